@@ -1,0 +1,129 @@
+"""One vocabulary of errors and argument checks for all of rubexp.
+
+Every error a user can trigger with bad input is a :class:`RubexpError` (or a subclass), and
+its message names the file (when there is one), the field and what was expected, in the form::
+
+    <file>: <field>: <problem> (expected <expectation>)
+
+Modelled on MNE-Python's ``_validate_type`` / ``_check_option``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+
+class RubexpError(ValueError):
+    """A problem with user input: a file, a setting, a record or an argument.
+
+    Parameters
+    ----------
+    problem : str
+        What is wrong.
+    source : str or Path, optional
+        The file (or other source) the problem was found in.
+    field : str, optional
+        The key, channel or attribute at fault.
+    expected : str, optional
+        What would have been valid.
+    """
+
+    def __init__(
+        self,
+        problem: str,
+        *,
+        source: str | Path | None = None,
+        field: str | None = None,
+        expected: str | None = None,
+    ) -> None:
+        self.problem = problem
+        self.source = None if source is None else str(source)
+        self.field = field
+        self.expected = expected
+        parts = []
+        if self.source is not None:
+            parts.append(self.source)
+        if field is not None:
+            parts.append(field)
+        msg = problem if not parts else ": ".join(parts) + ": " + problem
+        if expected is not None:
+            msg += f" (expected {expected})"
+        super().__init__(msg)
+
+
+class RigError(RubexpError):
+    """A bad rig description (rig.toml)."""
+
+
+class RecordError(RubexpError):
+    """A bad, truncated or unreadable record file."""
+
+
+class SettingsError(RubexpError):
+    """A bad processing, simulation or pipeline setting."""
+
+
+def validate_type(
+    value: Any,
+    types: type | tuple[type, ...],
+    name: str,
+    *,
+    source: str | Path | None = None,
+    error: type[RubexpError] = RubexpError,
+) -> Any:
+    """Check that ``value`` is an instance of ``types`` (bool is never accepted as a number)."""
+    tt = types if isinstance(types, tuple) else (types,)
+    numeric = any(t in (int, float) for t in tt)
+    if (isinstance(value, bool) and bool not in tt and numeric) or not isinstance(value, tt):
+        names = " or ".join(t.__name__ for t in tt)
+        raise error(f"got {type(value).__name__} {value!r}", source=source, field=name,
+                    expected=names)
+    return value
+
+
+def check_option(
+    value: Any,
+    allowed: Iterable[Any],
+    name: str,
+    *,
+    source: str | Path | None = None,
+    error: type[RubexpError] = RubexpError,
+) -> Any:
+    """Check that ``value`` is one of ``allowed``."""
+    allowed = list(allowed)
+    if value not in allowed:
+        raise error(f"invalid value {value!r}", source=source, field=name,
+                    expected="one of " + ", ".join(repr(a) for a in allowed))
+    return value
+
+
+def check_number(
+    value: Any,
+    name: str,
+    *,
+    source: str | Path | None = None,
+    error: type[RubexpError] = RubexpError,
+    positive: bool = False,
+    nonnegative: bool = False,
+    integer: bool = False,
+    minimum: float | None = None,
+    maximum: float | None = None,
+) -> float:
+    """Check a finite real number (optionally positive, non-negative, whole, within bounds)."""
+    validate_type(value, (int,) if integer else (int, float), name, source=source, error=error)
+    v = float(value)
+    if not math.isfinite(v):
+        raise error(f"not finite: {value!r}", source=source, field=name,
+                    expected="a finite number")
+    if positive and not v > 0:
+        raise error(f"must be > 0, got {value!r}", source=source, field=name)
+    if nonnegative and v < 0:
+        raise error(f"must be >= 0, got {value!r}", source=source, field=name)
+    if minimum is not None and v < minimum:
+        raise error(f"must be >= {minimum}, got {value!r}", source=source, field=name)
+    if maximum is not None and v > maximum:
+        raise error(f"must be <= {maximum}, got {value!r}", source=source, field=name)
+    return v

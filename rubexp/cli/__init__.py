@@ -1,0 +1,35 @@
+"""The ``rubexp`` command line: a thin layer over the Python API.
+
+Each command lives in its own module and only parses arguments, calls the API and prints.
+Exit codes: 0 all good, 1 some inputs failed, 2 usage error.
+"""
+
+from __future__ import annotations
+
+import click
+
+from rubexp import __version__
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(__version__, prog_name="rubexp")
+def main() -> None:
+    """rubexp: rotor/stator rub experiments: theory, simulation, processing and reports."""
+
+
+def _register() -> None:
+    # Commands are registered here, one module each; modules import only click at load time
+    # and the API inside the command, so `rubexp --help` stays fast.
+    import importlib
+
+    for mod in ("theory", "simulate", "process", "batch", "report", "bench"):
+        try:
+            m = importlib.import_module(f"rubexp.cli.{mod}_cmd")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"rubexp.cli.{mod}_cmd":
+                raise
+            continue
+        main.add_command(m.command)
+
+
+_register()

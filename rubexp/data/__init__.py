@@ -1,0 +1,1 @@
+"""Bundled data: the paper's two rigs."""

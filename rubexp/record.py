@@ -1,0 +1,269 @@
+"""The data object: a :class:`Record` of five channels, read lazily, with validated metadata.
+
+A record holds the rotor proximeters ``prox_x``/``prox_y``, the stator accelerometers
+``acc_x``/``acc_y`` (absent in stator-free records) and the ``gear`` pickup. Opening a record
+reads its metadata only; samples are read from the backend when asked for and checked then
+(NaN/Inf, length). Records are immutable: operations return new records and append a line to
+their ``provenance``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import numpy as np
+
+from rubexp._validate import RecordError, check_number, check_option
+
+__all__ = [
+    "CHANNELS", "VIBRATION_CHANNELS", "REGIMES", "UNITS_TO_SI", "ChannelInfo", "Truth",
+    "Backend", "MemoryBackend", "Record", "channel_kind",
+]
+
+#: Channel names fixed by the record format, in file order.
+CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y", "gear")
+#: The four channels behind the acquisition's analog low-pass.
+VIBRATION_CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y")
+#: Rub regimes, in code order (``Truth`` stores a regime per sample as an index into this).
+REGIMES: tuple[str, ...] = (
+    "no_rub", "partial_rub", "forward_whirl", "backward_rolling", "backward_slipping",
+)
+
+_G = 9.80665
+#: Allowed units per channel kind and their factor to SI (m, m/s^2, V).
+UNITS_TO_SI: dict[str, dict[str, float]] = {
+    "displacement": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
+    "acceleration": {"m/s^2": 1.0, "g": _G},
+    "voltage": {"V": 1.0},
+}
+
+
+def channel_kind(name: str) -> str:
+    """The physical kind of a channel: displacement, acceleration or voltage."""
+    check_option(name, CHANNELS, "channel", error=RecordError)
+    return {"p": "displacement", "a": "acceleration", "g": "voltage"}[name[0]]
+
+
+@dataclass(frozen=True)
+class ChannelInfo:
+    """Metadata of one channel: physical = stored * scale + offset, in ``units``."""
+
+    name: str
+    units: str
+    scale: float = 1.0
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        kind = channel_kind(self.name)
+        check_option(self.units, UNITS_TO_SI[kind], f"{self.name}.units", error=RecordError)
+        check_number(self.scale, f"{self.name}.scale", error=RecordError)
+        check_number(self.offset, f"{self.name}.offset", error=RecordError)
+        if self.scale == 0:
+            raise RecordError("must not be 0", field=f"{self.name}.scale")
+
+    @property
+    def to_si(self) -> float:
+        """Factor from the channel's physical unit to SI."""
+        return UNITS_TO_SI[channel_kind(self.name)][self.units]
+
+
+@dataclass(frozen=True)
+class Truth:
+    """What a simulator knows about a record: per-sample arrays and scalar attributes.
+
+    Per-sample arrays (same length as the channels) include at least ``speed_hz``,
+    ``whirl_hz`` (signed), ``regime`` (int codes into :data:`REGIMES`) and ``in_contact``;
+    a simulator may add ``normal_force_n``, ``tangential_force_n``, ``slip_velocity_m_s``,
+    ``rotor_x_m``, ``rotor_y_m``, ``stator_x_m``, ``stator_y_m``. ``attrs`` holds scalars
+    such as ``eccentricity_m``.
+    """
+
+    arrays: Mapping[str, np.ndarray]
+    attrs: Mapping[str, Any] = field(default_factory=dict)
+
+    def regime_names(self) -> np.ndarray:
+        """Per-sample regime names."""
+        return np.asarray(REGIMES, dtype=object)[np.asarray(self.arrays["regime"], dtype=int)]
+
+
+class Backend(Protocol):
+    """What a reader hands a :class:`Record`: samples on demand, in stored units."""
+
+    def read_channel(self, name: str) -> np.ndarray:
+        """Stored values of one channel (before scale/offset)."""
+        ...
+
+    def read_truth(self) -> Truth | None:
+        """The simulator's truth when the file holds one, else None."""
+        ...
+
+
+@dataclass(frozen=True)
+class MemoryBackend:
+    """A backend over arrays already in memory."""
+
+    channels: Mapping[str, np.ndarray]
+    truth: Truth | None = None
+
+    def read_channel(self, name: str) -> np.ndarray:
+        return np.asarray(self.channels[name])
+
+    def read_truth(self) -> Truth | None:
+        return self.truth
+
+
+@dataclass(frozen=True, eq=False)
+class Record:
+    """One acquisition record.
+
+    Parameters
+    ----------
+    source : str
+        The file it was read from (or ``"<memory>"``); named in every error.
+    sample_rate_hz : float
+        Sampling rate.
+    n_samples : int
+        Samples per channel.
+    stator_present : bool
+        False for a stator-free (baseline) record.
+    channels : Mapping[str, ChannelInfo]
+        Metadata of the channels present (``acc_x``/``acc_y`` may be absent when
+        ``stator_present`` is False).
+    backend : Backend
+        Where the samples come from.
+    nominal_speed_hz, start_time, description : optional
+        Root attributes of the record format.
+    format : str
+        The layout it was read from (``hdf5``, ``csv``, ``mat``, ``memory``).
+    provenance : tuple of str
+        Processing steps applied, oldest first.
+    """
+
+    source: str
+    sample_rate_hz: float
+    n_samples: int
+    stator_present: bool
+    channels: Mapping[str, ChannelInfo]
+    backend: Backend = field(repr=False)
+    nominal_speed_hz: float | None = None
+    start_time: str | None = None
+    description: str | None = None
+    format: str = "memory"
+    provenance: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        src = self.source
+        check_number(self.sample_rate_hz, "sample_rate_hz", source=src, error=RecordError,
+                     positive=True)
+        check_number(self.n_samples, "n_samples", source=src, error=RecordError, integer=True,
+                     minimum=1)
+        if not isinstance(self.stator_present, (bool, np.bool_)):
+            raise RecordError(f"got {self.stator_present!r}", source=src,
+                              field="stator_present", expected="a bool")
+        if self.nominal_speed_hz is not None:
+            check_number(self.nominal_speed_hz, "nominal_speed_hz", source=src,
+                         error=RecordError, nonnegative=True)
+        required = ["prox_x", "prox_y", "gear"] + (["acc_x", "acc_y"]
+                                                   if self.stator_present else [])
+        for name in required:
+            if name not in self.channels:
+                raise RecordError("missing channel", source=src, field=f"channels/{name}",
+                                  expected="the five channels of the record format"
+                                  if self.stator_present else "prox_x, prox_y and gear")
+        for name, info in self.channels.items():
+            if name != info.name:
+                raise RecordError(f"channel info named {info.name!r}", source=src, field=name)
+
+    # --- samples -------------------------------------------------------------------------
+    @property
+    def duration_s(self) -> float:
+        """Record length in seconds."""
+        return self.n_samples / self.sample_rate_hz
+
+    @property
+    def time_s(self) -> np.ndarray:
+        """Sample times from 0."""
+        return np.arange(self.n_samples) / self.sample_rate_hz
+
+    def has(self, name: str) -> bool:
+        """Whether the record holds channel ``name``."""
+        return name in self.channels
+
+    def raw(self, name: str) -> np.ndarray:
+        """Stored values of ``name`` (before scale/offset), read now, checked for length."""
+        if name not in self.channels:
+            raise RecordError("missing channel", source=self.source, field=f"channels/{name}")
+        try:
+            data = np.asarray(self.backend.read_channel(name))
+        except RecordError:
+            raise
+        except Exception as exc:  # a backend failing mid-read: name the file and channel
+            raise RecordError(f"cannot read samples: {exc}", source=self.source,
+                              field=f"channels/{name}") from exc
+        if data.ndim != 1 or data.shape[0] != self.n_samples:
+            raise RecordError(f"has shape {data.shape}", source=self.source,
+                              field=f"channels/{name}",
+                              expected=f"one dimension of {self.n_samples} samples")
+        return data
+
+    def data(self, name: str) -> np.ndarray:
+        """Physical values of ``name`` in its own units (``stored * scale + offset``)."""
+        info = self.channels[name] if name in self.channels else None
+        raw = self.raw(name)
+        assert info is not None
+        out = raw.astype(np.float64) * info.scale + info.offset
+        bad = ~np.isfinite(out)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise RecordError(f"{int(bad.sum())} non-finite samples (NaN/Inf), first at "
+                              f"sample {i} (t = {i / self.sample_rate_hz:.4g} s)",
+                              source=self.source, field=f"channels/{name}",
+                              expected="finite samples")
+        return out
+
+    def si(self, name: str) -> np.ndarray:
+        """Values of ``name`` in SI (m, m/s^2, V), in the record's own x/y axes."""
+        return self.data(name) * self.channels[name].to_si
+
+    def truth(self) -> Truth | None:
+        """The simulator's truth stored beside the samples, if any."""
+        return self.backend.read_truth()
+
+    # --- pure operations ---------------------------------------------------------------
+    def with_step(self, step: str, **changes: Any) -> Record:
+        """A new record with ``changes`` applied and ``step`` appended to the provenance."""
+        return dataclasses.replace(self, provenance=self.provenance + (step,), **changes)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        channels: Mapping[str, np.ndarray],
+        units: Mapping[str, str],
+        sample_rate_hz: float,
+        *,
+        stator_present: bool = True,
+        scale: Mapping[str, float] | None = None,
+        offset: Mapping[str, float] | None = None,
+        truth: Truth | None = None,
+        nominal_speed_hz: float | None = None,
+        start_time: str | None = None,
+        description: str | None = None,
+        source: str = "<memory>",
+    ) -> Record:
+        """Build an in-memory record from stored arrays (physical = stored*scale + offset)."""
+        scale = scale or {}
+        offset = offset or {}
+        lengths = {k: int(np.asarray(v).shape[0]) for k, v in channels.items()}
+        if len(set(lengths.values())) != 1:
+            raise RecordError(f"channels differ in length: {lengths}", source=source,
+                              expected="all channels the same length")
+        infos = {k: ChannelInfo(k, units[k], float(scale.get(k, 1.0)),
+                                float(offset.get(k, 0.0))) for k in channels}
+        return cls(source=source, sample_rate_hz=float(sample_rate_hz),
+                   n_samples=next(iter(lengths.values())), stator_present=bool(stator_present),
+                   channels=infos, backend=MemoryBackend(dict(channels), truth),
+                   nominal_speed_hz=nominal_speed_hz, start_time=start_time,
+                   description=description)
