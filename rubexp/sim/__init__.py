@@ -1,0 +1,1 @@
+"""Simulation: time-domain rotor/stator contact dynamics and the sensor chain."""
