@@ -1,0 +1,1 @@
+"""Analysis: eccentricity (Jeffcott fit), features and rub-regime classification."""

@@ -1,0 +1,1 @@
+"""Benchmarks: run time against error (``rubexp bench``). Never imported by the library."""

@@ -1,0 +1,1 @@
+"""Pipeline: the product graph, processing of a run, batches and executors."""

@@ -1,0 +1,1 @@
+"""Reports: figures and summaries, one shared style."""
