@@ -140,6 +140,8 @@ class Record:
         The layout it was read from (``hdf5``, ``csv``, ``mat``, ``memory``).
     provenance : tuple of str
         Processing steps applied, oldest first.
+    extra : Mapping[str, Any]
+        Optional root attributes beyond the format's (e.g. ``sweep_direction``), kept as read.
     """
 
     source: str
@@ -153,6 +155,7 @@ class Record:
     description: str | None = None
     format: str = "memory"
     provenance: tuple[str, ...] = ()
+    extra: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         src = self.source
@@ -252,6 +255,7 @@ class Record:
         start_time: str | None = None,
         description: str | None = None,
         source: str = "<memory>",
+        extra: Mapping[str, Any] | None = None,
     ) -> Record:
         """Build an in-memory record from stored arrays (physical = stored*scale + offset)."""
         scale = scale or {}
@@ -266,4 +270,4 @@ class Record:
                    n_samples=next(iter(lengths.values())), stator_present=bool(stator_present),
                    channels=infos, backend=MemoryBackend(dict(channels), truth),
                    nominal_speed_hz=nominal_speed_hz, start_time=start_time,
-                   description=description)
+                   description=description, extra=dict(extra or {}))
