@@ -1,0 +1,334 @@
+"""The products of rubexp's processing, registered in the graph of :mod:`rubexp.pipeline.graph`.
+
+Levels and inputs:
+
+* run: inputs ``rig`` (Rig), ``settings`` (ProcessSettings), ``baseline`` (list of Record);
+* record: input ``raw_record`` (Record as read);
+* window: input ``bounds`` ((i0, i1) sample range in the record).
+
+Orbits are complex, in the spin frame (positive frequency = forward whirl), SI, mean removed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rubexp._validate import RecordError
+from rubexp.analysis.classify import classify_regime
+from rubexp.analysis.features import contact_fraction, impulsiveness, orbit_runout, rub_features
+from rubexp.pipeline.graph import Context, product
+
+__all__ = ["Windows", "OUTPUT_PRODUCTS"]
+
+#: What each ``--only`` output needs from the graph.
+OUTPUT_PRODUCTS: dict[str, tuple[str, ...]] = {
+    "speed": ("speed_summary",),
+    "whirl": ("speed_summary", "whirl"),
+    "runout": ("speed_summary", "runout"),
+    "regime": ("speed_summary", "whirl", "runout", "regime"),
+    "eccentricity": ("eccentricity",),
+    "spectra": ("spectra",),
+}
+
+
+# --- record level -----------------------------------------------------------------------
+@product("record", "record")
+def _record(ctx: Context) -> Any:
+    """The record after ingestion: matching digital low-pass where needed (provenance kept)."""
+    from rubexp.io.ingest import prepare
+
+    return prepare(ctx.input("raw_record"), ctx.input("rig"))
+
+
+@product("rotor_orbit", "record", needs=("record",))
+def _rotor_orbit(ctx: Context) -> np.ndarray:
+    """Rotor orbit from the proximeters, spin frame, metres, mean removed."""
+    from rubexp.io.ingest import spin_frame
+
+    rec = ctx["record"]
+    z = spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.input("rig").spin)
+    return z - z.mean()
+
+
+@product("gear", "record", needs=("record",))
+def _gear(ctx: Context) -> Any:
+    """Gear pulses to instantaneous speed and shaft angle (with repair counts)."""
+    from rubexp.signal.speed import gear_speed
+
+    rec = ctx["record"]
+    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=ctx.input("rig").gear_teeth)
+
+
+@dataclass(frozen=True)
+class Speed:
+    """Rotor speed of a record: per-sample speed, its source, the gear's report."""
+
+    speed_hz: np.ndarray
+    source: str  # "gear" or "orbit_1x"
+    gear: Any
+    reason: str
+
+
+@product("speed", "record", needs=("record", "gear", "rotor_orbit"))
+def _speed(ctx: Context) -> Speed:
+    """Speed from the gear; when the gear is unusable, the proximeters' 1X line."""
+    g = ctx["gear"]
+    rec = ctx["record"]
+    if g.usable:
+        return Speed(np.asarray(g.speed_hz, dtype=float), "gear", g, "")
+    from rubexp.signal.speed import speed_from_orbit
+
+    nominal = rec.nominal_speed_hz
+    lo, hi = ((0.5 * nominal, 1.5 * nominal) if nominal else (0.5, 0.45 * rec.sample_rate_hz))
+    f = speed_from_orbit(ctx["rotor_orbit"], rec.sample_rate_hz, lo, hi)
+    return Speed(np.full(rec.n_samples, float(f)), "orbit_1x", g, str(g.reason))
+
+
+@product("stator_acc", "record", needs=("record",))
+def _stator_acc(ctx: Context) -> np.ndarray | None:
+    """Stator acceleration, spin frame, m/s^2 (None for stator-free records)."""
+    from rubexp.io.ingest import spin_frame
+
+    rec = ctx["record"]
+    if not (rec.has("acc_x") and rec.has("acc_y")):
+        return None
+    return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.input("rig").spin)
+
+
+@product("stator_orbit", "record", needs=("record", "stator_acc", "speed"))
+def _stator_orbit(ctx: Context) -> np.ndarray | None:
+    """Stator displacement by frequency-domain double integration (high-pass recorded)."""
+    from rubexp.signal.integrate import double_integrate
+
+    acc = ctx["stator_acc"]
+    if acc is None:
+        return None
+    rec = ctx["record"]
+    st = ctx.input("settings")
+    lowest = float(np.percentile(ctx["speed"].speed_hz, 1))
+    hp = max(st.highpass_fraction * lowest, 0.2)
+    z = double_integrate(acc, rec.sample_rate_hz, highpass_hz=hp,
+                         lowpass_hz=ctx.input("rig").lowpass_hz)
+    return z - z.mean()
+
+
+@product("relative_orbit", "record", needs=("rotor_orbit", "stator_orbit"))
+def _relative_orbit(ctx: Context) -> np.ndarray | None:
+    """Rotor relative to stator (the clearance is measured on this orbit)."""
+    zs = ctx["stator_orbit"]
+    return None if zs is None else ctx["rotor_orbit"] - zs
+
+
+#: Fewest shaft revolutions a record (after settling) must hold to be analysed.
+_MIN_REVOLUTIONS = 8
+
+
+@dataclass(frozen=True)
+class Windows:
+    """Sample ranges analysed in one record, and whether the record is a ramp."""
+
+    bounds: tuple[tuple[int, int], ...]
+    ramp: bool
+
+
+@product("windows", "record", needs=("record", "speed"))
+def _windows(ctx: Context) -> Windows:
+    """One window for a steady record (after settling); sliding windows for a ramp."""
+    rec = ctx["record"]
+    st = ctx.input("settings")
+    fs = rec.sample_rate_hz
+    n = rec.n_samples
+    i0 = min(int(round(st.settle_s * fs)), n - 1)
+    sp = ctx["speed"].speed_hz[i0:]
+    lo, hi = np.percentile(sp, [5, 95])
+    mid = max(0.5 * (lo + hi), 1e-9)
+    need_s = _MIN_REVOLUTIONS / mid
+    if (n - i0) / fs < need_s:
+        raise RecordError(f"too short for the analysis: {(n - i0) / fs:.3g} s analysed",
+                          source=rec.source, field="n_samples",
+                          expected=f"at least {_MIN_REVOLUTIONS} revolutions "
+                                   f"({need_s:.3g} s at {mid:.3g} Hz) after settle_s")
+    is_ramp = bool((hi - lo) / mid > st.ramp_threshold) or rec.extra.get(
+        "sweep_direction") == "ramp"
+    if not is_ramp:
+        return Windows(((i0, n),), False)
+    w = int(round(st.window_s * fs))
+    step = int(round(st.window_step_s * fs))
+    if w >= n - i0:
+        return Windows(((i0, n),), True)
+    starts = range(i0, n - w + 1, step)
+    return Windows(tuple((s, s + w) for s in starts), True)
+
+
+# --- window level -----------------------------------------------------------------------
+def _slice(ctx: Context, z: np.ndarray | None) -> np.ndarray | None:
+    if z is None:
+        return None
+    i0, i1 = ctx.input("bounds")
+    zz = z[i0:i1]
+    return zz - zz.mean()
+
+
+@product("speed_summary", "window", needs=("record", "speed"))
+def _speed_summary(ctx: Context) -> dict[str, Any]:
+    """Mean speed over the window and the gear's report."""
+    sp = ctx["speed"]
+    i0, i1 = ctx.input("bounds")
+    g = sp.gear
+    return {
+        "speed_hz": float(np.mean(sp.speed_hz[i0:i1])),
+        "speed_source": sp.source,
+        "gear_pulses": int(getattr(g, "n_pulses", 0)),
+        "gear_missing_filled": int(getattr(g, "n_missing_filled", 0)),
+        "gear_spurious_removed": int(getattr(g, "n_spurious_removed", 0)),
+        "flag_gear_unusable": sp.source != "gear",
+        "gear_reason": sp.reason,
+    }
+
+
+def _spectrum(ctx: Context, z: np.ndarray | None) -> Any:
+    from rubexp.signal.spectrum import full_spectrum
+
+    zz = _slice(ctx, z)
+    if zz is None:
+        return None
+    return full_spectrum(zz, ctx["record"].sample_rate_hz,
+                         window=ctx.input("settings").spectrum_window)
+
+
+@product("rotor_spectrum", "window", needs=("record", "rotor_orbit"))
+def _rotor_spectrum(ctx: Context) -> Any:
+    """Full spectrum of the rotor orbit."""
+    return _spectrum(ctx, ctx["rotor_orbit"])
+
+
+@product("stator_spectrum", "window", needs=("record", "stator_orbit"))
+def _stator_spectrum(ctx: Context) -> Any:
+    """Full spectrum of the stator orbit."""
+    return _spectrum(ctx, ctx["stator_orbit"])
+
+
+@product("relative_spectrum", "window", needs=("record", "relative_orbit"))
+def _relative_spectrum(ctx: Context) -> Any:
+    """Full spectrum of the relative orbit."""
+    return _spectrum(ctx, ctx["relative_orbit"])
+
+
+@product("whirl", "window", needs=("rotor_spectrum", "speed_summary"))
+def _whirl(ctx: Context) -> dict[str, Any]:
+    """Dominant whirl (signed), its directivity, and the 1X forward/backward lines."""
+    spec = ctx["rotor_spectrum"]
+    speed = ctx["speed_summary"]["speed_hz"]
+    peak = spec.dominant(f_min_hz=ctx.input("settings").min_whirl_hz)
+    x1f = abs(spec.line(speed)) if speed > 0 else math.nan
+    x1b = abs(spec.line(-speed)) if speed > 0 else math.nan
+    return {
+        "whirl_hz": float(peak.whirl_hz),
+        "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
+        "directivity": float(peak.directivity),
+        "whirl_ratio": float(peak.whirl_hz / speed) if speed > 0 else math.nan,
+        "x1_forward_mm": float(x1f) * 1e3,
+        "x1_backward_mm": float(x1b) * 1e3,
+    }
+
+
+@product("runout", "window", needs=("rotor_orbit", "stator_orbit", "relative_orbit"))
+def _runout(ctx: Context) -> dict[str, Any]:
+    """0-peak and peak-to-peak runouts of rotor, stator and relative orbits (mm)."""
+    out: dict[str, Any] = {}
+    for key, z in (("rotor", ctx["rotor_orbit"]), ("stator", ctx["stator_orbit"]),
+                   ("relative", ctx["relative_orbit"])):
+        zz = _slice(ctx, z)
+        r0, rpp = orbit_runout(zz) if zz is not None else (math.nan, math.nan)
+        out[f"{key}_runout_mm"] = r0 * 1e3
+        out[f"{key}_runout_pp_mm"] = rpp * 1e3
+    return out
+
+
+@product("features", "window",
+         needs=("whirl", "runout", "speed_summary", "relative_orbit", "stator_acc"))
+def _features(ctx: Context) -> Any:
+    """The classifier's features for this window."""
+    rig = ctx.input("rig")
+    st = ctx.input("settings")
+    w, ro, sp = ctx["whirl"], ctx["runout"], ctx["speed_summary"]
+    zr = _slice(ctx, ctx["relative_orbit"])
+    acc = _slice(ctx, ctx["stator_acc"])
+    return rub_features(
+        speed_hz=sp["speed_hz"], whirl_hz=w["whirl_hz"], directivity=w["directivity"],
+        rotor_runout_m=ro["rotor_runout_mm"] * 1e-3,
+        stator_runout_m=ro["stator_runout_mm"] * 1e-3,
+        relative_runout_m=ro["relative_runout_mm"] * 1e-3,
+        contact_frac=(contact_fraction(zr, rig.clearance_m, st.contact_margin)
+                      if zr is not None else math.nan),
+        stator_impulsiveness=impulsiveness(acc) if acc is not None else math.nan,
+        clearance_m=rig.clearance_m, contact_radius_m=rig.contact_radius_m)
+
+
+@product("regime", "window", needs=("features",))
+def _regime(ctx: Context) -> dict[str, Any]:
+    """Rub regime with its confidence, reasons and the features behind it."""
+    f = ctx["features"]
+    d = classify_regime(f)
+    row = {"regime": d.regime, "confidence": d.confidence, "reasons": "; ".join(d.reasons)}
+    row.update({f"feature_{k}": v for k, v in f.to_dict().items()
+                if k not in ("speed_hz", "whirl_hz")})
+    return row
+
+
+@product("spectra", "window",
+         needs=("rotor_spectrum", "stator_spectrum", "relative_spectrum", "rotor_orbit",
+                "stator_orbit", "relative_orbit"))
+def _spectra(ctx: Context) -> dict[str, np.ndarray]:
+    """Arrays for results.h5: full spectra and orbits of rotor, stator, relative."""
+    out: dict[str, np.ndarray] = {}
+    for key in ("rotor", "stator", "relative"):
+        spec = ctx[f"{key}_spectrum"]
+        if spec is not None:
+            out[f"{key}_spectrum_freq_hz"] = np.asarray(spec.freq_hz)
+            out[f"{key}_spectrum_amplitude_m"] = np.asarray(spec.amplitude)
+        z = _slice(ctx, ctx[f"{key}_orbit"])
+        if z is not None:
+            out[f"{key}_orbit_m"] = z
+    return out
+
+
+# --- run level --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class EccentricityResult:
+    """Eccentricity used for the run, where it came from, and the fit behind it."""
+
+    eccentricity_m: float | None
+    source: str  # "baseline_fit", "rig" or "none"
+    fit: Any
+    speeds_hz: tuple[float, ...] = ()
+    vectors_m: tuple[complex, ...] = ()
+    failures: tuple[tuple[str, str], ...] = ()
+
+
+@product("eccentricity", "run")
+def _eccentricity(ctx: Context) -> EccentricityResult:
+    """Rotor eccentricity from stator-free baseline records (Jeffcott fit), else rig.toml."""
+    from rubexp._validate import RubexpError
+    from rubexp.analysis.eccentricity import fit_jeffcott
+    from rubexp.analysis.phase import baseline_vectors
+
+    rig = ctx.input("rig")
+    st = ctx.input("settings")
+    baseline = ctx.input("baseline")
+    if st.use_baseline_eccentricity and len(baseline) >= 4:
+        speeds, vecs, failures = baseline_vectors(baseline, rig, ctx)
+        if len(speeds) >= 4:
+            try:
+                fit = fit_jeffcott(np.asarray(speeds), np.asarray(vecs))
+                return EccentricityResult(float(fit.eccentricity_m), "baseline_fit", fit,
+                                          tuple(speeds), tuple(vecs), tuple(failures))
+            except (RubexpError, ValueError, RuntimeError) as exc:
+                failures.append(("baseline", f"Jeffcott fit failed: {exc}"))
+    if rig.eccentricity_m is not None:
+        return EccentricityResult(rig.eccentricity_m, "rig", None)
+    return EccentricityResult(None, "none", None)
