@@ -1,0 +1,356 @@
+"""Batch reprocessing: find the run directories of a campaign and process them on an executor.
+
+One loop drives any :class:`concurrent.futures.Executor` (serial, process pool, Dask). Workers
+get paths and plain settings, call ``process_run`` (which writes its outputs atomically and
+skips a run whose provenance shows the same inputs and settings) and send back a small
+:class:`~rubexp.pipeline.batch_result.RunOutcome`. A worker that dies takes down only the tasks
+in flight on its pool; those are run again, each alone on a fresh pool, so the one that crashes
+is reported as failed and no other run is lost. An interrupted batch loses nothing already
+written: run it again and finished runs are skipped.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import time
+import traceback
+from collections import deque
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from rubexp._validate import RubexpError, SettingsError
+from rubexp.pipeline.batch_campaign import CAMPAIGN_CSV, build_campaign, write_campaign
+from rubexp.pipeline.batch_result import BatchResult, RunOutcome, outcome_from_result
+from rubexp.pipeline.executors import ExecutorHandle, ExecutorSpec, open_executor
+
+__all__ = [
+    "is_run_dir", "discover_runs", "process_one", "run_batch", "ProcessFn",
+    "BatchResult", "RunOutcome",
+]
+
+#: The processing function a batch calls: ``process_run`` or a stand-in with its signature
+#: ``fn(run_dir, *, out_dir, settings, only, force, report) -> RunResult``.
+ProcessFn = Callable[..., Any]
+_NOT_RUNS = {"results", "records", "baseline", "__pycache__"}
+
+
+def is_run_dir(path: str | Path) -> bool:
+    """True when ``path`` is a run directory: it holds ``rig.toml`` and a ``records/`` folder."""
+    p = Path(path)
+    return (p / "rig.toml").is_file() and (p / "records").is_dir()
+
+
+def discover_runs(root: str | Path) -> tuple[Path, ...]:
+    """Every run directory at or under ``root``, sorted by path.
+
+    A run's own folders, ``results/`` folders and hidden folders are not searched; symbolic
+    links to folders are followed (once: a link cycle is not walked twice).
+
+    Raises
+    ------
+    SettingsError
+        When ``root`` is not a directory.
+    """
+    root = Path(root)
+    if not root.is_dir():
+        raise SettingsError("no such directory", source=root,
+                            expected="a run directory or a folder of run directories")
+    found: list[Path] = []
+    seen: set[str] = set()
+    stack = [root]
+    while stack:
+        d = stack.pop()
+        real = os.path.realpath(d)
+        if real in seen:
+            continue
+        seen.add(real)
+        if is_run_dir(d):
+            found.append(d)
+            continue
+        try:
+            entries = list(os.scandir(d))
+        except OSError:
+            continue
+        for e in entries:
+            if e.name.startswith(".") or e.name in _NOT_RUNS:
+                continue
+            if e.is_dir(follow_symlinks=True):
+                stack.append(Path(e.path))
+    return tuple(sorted(found, key=lambda p: p.as_posix()))
+
+
+def _run_name(run_dir: Path, base: Path) -> str:
+    try:
+        return Path(os.path.relpath(run_dir, base)).as_posix()
+    except ValueError:  # pragma: no cover - different drives on Windows
+        return run_dir.as_posix()
+
+
+def process_one(
+    process_fn: ProcessFn | None,
+    run: str,
+    run_dir: str,
+    out_dir: str | None,
+    settings: dict[str, Any] | None,
+    only: tuple[str, ...] | None,
+    force: bool,
+    report: Any,
+) -> RunOutcome:
+    """Process one run in a worker and return its small summary (never raises for a bad run).
+
+    Parameters
+    ----------
+    process_fn : callable or None
+        The processing function (None: ``rubexp.pipeline.process.process_run``, with the plain
+        ``settings`` turned into ``ProcessSettings`` here, in the worker).
+    run : str
+        The run's name in the batch.
+    run_dir, out_dir : str
+        The run directory and where its results go (None: the run's ``results/``).
+    settings : dict or None
+        Plain processing settings.
+    only, force, report
+        Passed to the processing function.
+
+    Returns
+    -------
+    RunOutcome
+        ``failed`` with the reason when the function raised; otherwise built from its result.
+    """
+    t0 = time.perf_counter()
+    try:
+        if process_fn is None:
+            from rubexp.pipeline.process import ProcessSettings, process_run
+
+            fn: ProcessFn = process_run
+            arg: Any = (None if settings is None
+                        else ProcessSettings.from_dict(settings, source="batch settings"))
+        else:
+            fn, arg = process_fn, settings
+        result = fn(run_dir, out_dir=out_dir, settings=arg, only=only, force=force,
+                    report=report)
+    except RubexpError as exc:
+        return RunOutcome(run, run_dir, out_dir, "failed", str(exc),
+                          elapsed_s=time.perf_counter() - t0)
+    except Exception as exc:  # a bug on one run must not cost the others
+        where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+        at = f" (at {Path(where.filename).name}:{where.lineno})" if where else ""
+        return RunOutcome(run, run_dir, out_dir, "failed",
+                          f"internal error {type(exc).__name__}: {exc}{at}",
+                          elapsed_s=time.perf_counter() - t0)
+    return outcome_from_result(run, run_dir, result, time.perf_counter() - t0)
+
+
+@dataclass(frozen=True)
+class _Task:
+    run: str
+    run_dir: str
+    out_dir: str | None
+
+
+_CRASH_REASON = "the worker process died while processing this run (crash, os._exit or kill)"
+
+
+def _crashed(task: _Task) -> RunOutcome:
+    return RunOutcome(task.run, task.run_dir, task.out_dir, "failed", _CRASH_REASON)
+
+
+def _is_crash(exc: BaseException) -> bool:
+    # A local pool breaks as a whole; Dask gives up on the tasks of a worker that died
+    # (KilledWorker), innocent ones included when they were queued on it.
+    return isinstance(exc, BrokenProcessPool) or type(exc).__name__ == "KilledWorker"
+
+
+def _drive_pool(
+    handle: ExecutorHandle, queue: deque[_Task], submit: Callable[[Any, _Task], Future[Any]],
+    done_cb: Callable[[RunOutcome], None],
+) -> list[_Task]:
+    """Run tasks from ``queue`` on one open executor; returns the tasks lost to worker deaths.
+
+    After a local pool breaks nothing more is submitted to it (the rest stays in ``queue``).
+    """
+    in_flight: dict[Future[Any], _Task] = {}
+    lost: list[_Task] = []
+    while queue or in_flight:
+        broken = bool(lost) and handle.breaks_on_crash
+        while queue and not broken and len(in_flight) < handle.max_in_flight:
+            task = queue.popleft()
+            try:
+                in_flight[submit(handle.executor, task)] = task
+            except BrokenProcessPool:
+                lost.append(task)
+                broken = True
+        if not in_flight:
+            break
+        finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+        for fut in finished:
+            task = in_flight.pop(fut)
+            exc = fut.exception()
+            if exc is None:
+                done_cb(fut.result())
+            elif _is_crash(exc):
+                lost.append(task)
+            else:
+                done_cb(RunOutcome(task.run, task.run_dir, task.out_dir, "failed",
+                                   f"executor error {type(exc).__name__}: {exc}"))
+    return lost
+
+
+def _run_tasks(
+    tasks: Sequence[_Task], spec: ExecutorSpec, submit: Callable[[Any, _Task], Future[Any]],
+    done_cb: Callable[[RunOutcome], None],
+) -> str:
+    """Run all tasks, recovering from worker deaths; returns the executor's description."""
+    queue: deque[_Task] = deque(tasks)
+    suspects: deque[_Task] = deque()
+    description = spec.describe()
+    while queue:
+        with open_executor(spec) as handle:
+            description = handle.description
+            suspects.extend(_drive_pool(handle, queue, submit, done_cb))
+    # Tasks lost when a worker died are run again one at a time (a local pool: on a fresh
+    # one-worker pool after each crash), so only the run that kills its worker fails.
+    alone = dataclasses.replace(spec, jobs=1) if spec.kind == "process" else spec
+    while suspects:
+        with open_executor(alone) as handle:
+            one = dataclasses.replace(handle, max_in_flight=1)
+            while suspects:
+                task = suspects.popleft()
+                if _drive_pool(one, deque([task]), submit, done_cb):
+                    done_cb(_crashed(task))
+                    if handle.breaks_on_crash:
+                        break
+    return description
+
+
+def _plain_settings(settings: Any, process_fn: ProcessFn | None) -> dict[str, Any] | None:
+    if settings is None:
+        return None
+    if hasattr(settings, "to_dict") and not isinstance(settings, Mapping):
+        return dict(settings.to_dict())
+    if not isinstance(settings, Mapping):
+        raise SettingsError(f"got {type(settings).__name__}", field="settings",
+                            expected="a mapping or ProcessSettings")
+    if process_fn is None:  # validate now, once, rather than in every worker
+        from rubexp.pipeline.process import ProcessSettings
+
+        return dict(ProcessSettings.from_dict(dict(settings), source="settings").to_dict())
+    return dict(settings)
+
+
+def _collect_runs(runs: str | Path | Iterable[str | Path]) -> tuple[list[Path], Path]:
+    if isinstance(runs, str | Path):
+        root = Path(runs)
+        found = list(discover_runs(root))
+        return found, (root.parent if is_run_dir(root) else root)
+    found = []
+    for r in runs:
+        found.extend(discover_runs(r))
+    if not found:
+        return [], Path.cwd()
+    base = Path(os.path.commonpath([os.path.abspath(p.parent) for p in found]))
+    return found, base
+
+
+def run_batch(
+    runs: str | Path | Iterable[str | Path],
+    *,
+    out_dir: str | Path | None = None,
+    settings: Mapping[str, Any] | Any | None = None,
+    only: Sequence[str] | None = None,
+    force: bool = False,
+    report: Any = None,
+    executor: ExecutorSpec | None = None,
+    process_fn: ProcessFn | None = None,
+    progress: Callable[[RunOutcome], None] | None = None,
+    campaign: bool = True,
+) -> BatchResult:
+    """Reprocess every run directory under a root (or in a list) and join their results.
+
+    Parameters
+    ----------
+    runs : str, Path or iterable of them
+        A campaign root searched with :func:`discover_runs`, or several roots / run
+        directories. Run names are paths relative to the root (for a list: to the deepest
+        folder holding them all).
+    out_dir : str or Path, optional
+        Write each run's results to ``out_dir/<run name>/`` and the campaign table to
+        ``out_dir``; by default each run writes to its ``results/`` and the table goes to
+        the root.
+    settings : mapping or ProcessSettings, optional
+        Processing settings, validated here (for the default ``process_fn``) and sent to the
+        workers as a plain dict.
+    only : sequence of str, optional
+        Products to make (None: all).
+    force : bool
+        Reprocess runs whose results are up to date.
+    report : bool or mapping, optional
+        Passed to ``process_run``'s ``report`` argument.
+    executor : ExecutorSpec, optional
+        Where to run (default: a local process pool with one worker per CPU).
+    process_fn : callable, optional
+        The processing function (default ``rubexp.pipeline.process.process_run``); a
+        module-level function, so that it pickles by reference.
+    progress : callable, optional
+        Called in this process with each :class:`RunOutcome` as it arrives.
+    campaign : bool
+        Write the campaign table ``campaign.csv``.
+
+    Returns
+    -------
+    BatchResult
+        One outcome per run, in run order, and the campaign table's path. A
+        ``KeyboardInterrupt`` ends the batch early with ``interrupted=True``.
+
+    Raises
+    ------
+    SettingsError
+        For bad settings, a root that is not a folder, or an executor that cannot be opened.
+    """
+    t0 = time.perf_counter()
+    spec = executor if executor is not None else ExecutorSpec()
+    plain = _plain_settings(settings, process_fn)
+    only_t = None if only is None else tuple(str(p) for p in only)
+    found, base = _collect_runs(runs)
+    out = None if out_dir is None else Path(out_dir)
+    tasks = []
+    for run_dir in found:
+        name = _run_name(run_dir, base)
+        run_out = None if out is None else str(out / name)
+        tasks.append(_Task(name, str(run_dir), run_out))
+
+    def submit(ex: Any, task: _Task) -> Future[Any]:
+        return ex.submit(process_one, process_fn, task.run, task.run_dir, task.out_dir, plain,
+                         only_t, force, report)
+
+    outcomes: dict[str, RunOutcome] = {}
+
+    def done(outcome: RunOutcome) -> None:
+        outcomes[outcome.run] = outcome
+        if progress is not None:
+            progress(outcome)
+
+    interrupted = False
+    description = spec.describe()
+    try:
+        if tasks:
+            description = _run_tasks(tasks, spec, submit, done)
+    except KeyboardInterrupt:
+        interrupted = True
+    ordered = tuple(outcomes[t.run] for t in tasks if t.run in outcomes)
+    notes: tuple[str, ...] = ()
+    csv_path = None
+    if campaign and ordered and not interrupted:
+        table, notes = build_campaign(ordered)
+        if len(table):
+            csv_path = str(write_campaign(table, (out or base) / CAMPAIGN_CSV))
+    elif interrupted:
+        notes = ("campaign table not written: the batch was interrupted",)
+    return BatchResult(root=str(base), outcomes=ordered, campaign_csv=csv_path,
+                       executor=description, elapsed_s=time.perf_counter() - t0,
+                       interrupted=interrupted, notes=notes)
