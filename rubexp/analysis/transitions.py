@@ -1,0 +1,283 @@
+"""Regime transition speeds measured in a results table, to set against the theory's.
+
+The theory (:func:`rubexp.theory.transitions`) predicts rotor speeds where a regime becomes
+possible or impossible, and the whirl speed at which slipping locks. This module reads the same
+quantities from a processed run (``results.csv``: one row per analysed window, with
+``speed_hz``, signed ``whirl_hz``, ``regime`` and ``sweep_direction``) under the same keys, so
+the report can tabulate measured against predicted.
+
+Measured definitions (run-up = ``"up"`` rows, coast-down = ``"down"`` rows):
+
+``backward_rolling_from_hz``
+    Lowest run-up speed classified ``backward_rolling``.
+``backward_slipping_from_hz``
+    Lowest run-up speed classified ``backward_slipping``.
+``omega_slip_hz``
+    Highest run-up speed still classified ``backward_slipping`` (where slip is broken).
+``rolling_down_to_hz``
+    On the coast-down, the lowest speed of the rolling stretch that starts at the highest
+    rolling speed (rolling holds down to here, then the whirl jumps).
+``w_rs_plus_hz``
+    Median ``|whirl_hz|`` of the backward-slipping windows (the whirl locks near ``w_rs+``).
+
+A speed where a regime is first seen is known only to lie between the previous speed tested
+and this one; that bracket is kept (``brackets``) so a prediction can be judged against it.
+When a table has no run-up rows (direction unknown), all rows count as run-up.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rubexp._validate import RubexpError
+from rubexp.record import REGIMES
+
+__all__ = [
+    "MeasuredTransitions",
+    "TRANSITION_KEYS",
+    "sweep_directions",
+    "measured_transitions",
+    "transition_table",
+]
+
+#: Keys compared with the theory, with what each one means (for tables meant for people).
+TRANSITION_KEYS: dict[str, str] = {
+    "backward_rolling_from_hz": "backward rolling from (rotor speed, run-up)",
+    "backward_slipping_from_hz": "backward slipping from (rotor speed, run-up)",
+    "omega_slip_hz": "backward slipping ends / Omega_slip (rotor speed, run-up)",
+    "rolling_down_to_hz": "backward rolling holds down to (rotor speed, coast-down)",
+    "w_rs_plus_hz": "whirl while slipping / w_rs+ (|whirl|)",
+}
+
+_UP = {"up", "run-up", "runup", "run_up", "increasing", "ramp_up", "ramp-up"}
+_DOWN = {"down", "coast-down", "coastdown", "coast_down", "decreasing", "ramp_down",
+         "ramp-down"}
+_REQUIRED = ("speed_hz", "whirl_hz", "regime")
+
+
+@dataclass(frozen=True)
+class MeasuredTransitions:
+    """Transition speeds read from a results table (Hz; None where not observed).
+
+    Attributes
+    ----------
+    backward_rolling_from_hz, backward_slipping_from_hz, omega_slip_hz, rolling_down_to_hz
+        Rotor speeds (see the module docstring for each definition).
+    w_rs_plus_hz : float or None
+        Median ``|whirl|`` while backward slipping.
+    brackets : dict
+        For each rotor-speed key, ``(low, high)``: the transition lies between these two
+        tested speeds (``low`` is None when the first speed tested already shows it).
+    regime_bands_hz : dict
+        ``{direction: {regime: (lowest, highest speed where it was seen)}}``.
+    n_windows : int
+        Rows of the table used (finite speed and a regime).
+    """
+
+    backward_rolling_from_hz: float | None = None
+    backward_slipping_from_hz: float | None = None
+    omega_slip_hz: float | None = None
+    rolling_down_to_hz: float | None = None
+    w_rs_plus_hz: float | None = None
+    brackets: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
+    regime_bands_hz: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
+    n_windows: int = 0
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dict with the theory's key names (plus brackets and bands)."""
+        out: dict[str, Any] = {k: getattr(self, k) for k in TRANSITION_KEYS}
+        out["brackets"] = {k: list(v) for k, v in self.brackets.items()}
+        out["regime_bands_hz"] = {d: {r: list(b) for r, b in bands.items()}
+                                  for d, bands in self.regime_bands_hz.items()}
+        out["n_windows"] = self.n_windows
+        return out
+
+
+def _check_table(df: pd.DataFrame, source: str) -> None:
+    if not isinstance(df, pd.DataFrame):
+        raise RubexpError(f"expected a pandas DataFrame, got {type(df).__name__}",
+                          source=source, field="results")
+    missing = [c for c in _REQUIRED if c not in df.columns]
+    if missing:
+        raise RubexpError(f"missing column(s) {', '.join(missing)}", source=source,
+                          field="columns", expected=", ".join(_REQUIRED))
+
+
+def sweep_directions(df: pd.DataFrame) -> np.ndarray:
+    """Sweep direction of each row: ``"up"``, ``"down"`` or ``""`` when unknown.
+
+    Uses ``sweep_direction`` when it says up or down; otherwise, for a record analysed in
+    several windows (a ramp), the sign of its speed change from first to last window.
+    """
+    n = len(df)
+    out = np.full(n, "", dtype=object)
+    if "sweep_direction" in df.columns:
+        raw = df["sweep_direction"].fillna("").astype(str).str.strip().str.lower().to_numpy()
+        out[np.isin(raw, list(_UP))] = "up"
+        out[np.isin(raw, list(_DOWN))] = "down"
+    if "record" in df.columns:
+        speed = pd.to_numeric(df["speed_hz"], errors="coerce").to_numpy(dtype=float)
+        order = (pd.to_numeric(df["t_start_s"], errors="coerce").to_numpy(dtype=float)
+                 if "t_start_s" in df.columns else np.arange(n, dtype=float))
+        for _, idx in df.groupby("record", sort=False).indices.items():
+            idx = np.asarray(idx)
+            unknown = idx[out[idx] == ""]
+            if unknown.size < 2:
+                continue
+            s = speed[unknown][np.argsort(order[unknown], kind="stable")]
+            s = s[np.isfinite(s)]
+            if s.size >= 2 and s[-1] != s[0]:
+                out[unknown] = "up" if s[-1] > s[0] else "down"
+    return out
+
+
+def _first_seen(speeds: np.ndarray, is_regime: np.ndarray
+                ) -> tuple[float | None, tuple[float | None, float | None]]:
+    """Lowest speed with the regime, and the bracket (previous tested speed, that speed)."""
+    if not is_regime.any():
+        return None, (None, None)
+    first = float(np.min(speeds[is_regime]))
+    below = speeds[(speeds < first) & ~is_regime]
+    return first, (float(below.max()) if below.size else None, first)
+
+
+def _last_seen(speeds: np.ndarray, is_regime: np.ndarray
+               ) -> tuple[float | None, tuple[float | None, float | None]]:
+    """Highest speed with the regime, and the bracket (that speed, next tested speed)."""
+    if not is_regime.any():
+        return None, (None, None)
+    last = float(np.max(speeds[is_regime]))
+    above = speeds[(speeds > last) & ~is_regime]
+    return last, (last, float(above.min()) if above.size else None)
+
+
+def _rolling_down_to(speeds: np.ndarray, regimes: np.ndarray
+                     ) -> tuple[float | None, tuple[float | None, float | None]]:
+    """Lowest speed of the contiguous rolling stretch from the top rolling speed, going down.
+
+    Speeds may repeat (several windows at one speed): the stretch starts at the highest speed
+    with any rolling row and continues through lower speeds whose rows all roll.
+    """
+    rolling = regimes == "backward_rolling"
+    if not rolling.any():
+        return None, (None, None)
+    levels = np.unique(speeds)[::-1]
+    top = float(speeds[rolling].max())
+    lowest = top
+    for s in levels[levels < top]:
+        if not rolling[speeds == s].all():
+            break
+        lowest = float(s)
+    below = levels[levels < lowest]
+    return lowest, (float(below.max()) if below.size else None, lowest)
+
+
+def measured_transitions(results: pd.DataFrame, *, source: str = "results"
+                         ) -> MeasuredTransitions:
+    """Transition speeds observed in a results table.
+
+    Parameters
+    ----------
+    results : DataFrame
+        The run's results table (``results.csv``): needs ``speed_hz``, ``whirl_hz``,
+        ``regime``; uses ``sweep_direction``, ``record`` and ``t_start_s`` when present.
+    source : str
+        Name used in error messages (the file the table came from).
+
+    Returns
+    -------
+    MeasuredTransitions
+
+    Raises
+    ------
+    RubexpError
+        When the table misses a required column or names an unknown regime.
+    """
+    _check_table(results, source)
+    speed = pd.to_numeric(results["speed_hz"], errors="coerce").to_numpy(dtype=float)
+    whirl = pd.to_numeric(results["whirl_hz"], errors="coerce").to_numpy(dtype=float)
+    regime = results["regime"].fillna("").astype(str).to_numpy(dtype=object)
+    unknown = sorted({r for r in regime if r and r not in REGIMES})
+    if unknown:
+        raise RubexpError(f"unknown regime(s) {', '.join(unknown)}", source=source,
+                          field="regime", expected="one of " + ", ".join(REGIMES))
+    direction = sweep_directions(results)
+    keep = np.isfinite(speed) & (regime != "")
+    speed, whirl, regime, direction = speed[keep], whirl[keep], regime[keep], direction[keep]
+    up = direction == "up"
+    if not up.any():
+        up = direction != "down"
+    down = direction == "down"
+
+    brackets: dict[str, tuple[float | None, float | None]] = {}
+    values: dict[str, float | None] = {}
+    for key, reg, fn in (("backward_rolling_from_hz", "backward_rolling", _first_seen),
+                         ("backward_slipping_from_hz", "backward_slipping", _first_seen),
+                         ("omega_slip_hz", "backward_slipping", _last_seen)):
+        values[key], brackets[key] = fn(speed[up], regime[up] == reg)
+    values["rolling_down_to_hz"], brackets["rolling_down_to_hz"] = _rolling_down_to(
+        speed[down], regime[down])
+    slipping = (regime == "backward_slipping") & np.isfinite(whirl)
+    w_rs = float(np.median(np.abs(whirl[slipping]))) if slipping.any() else None
+
+    bands: dict[str, dict[str, tuple[float, float]]] = {}
+    for name, mask in (("up", up), ("down", down), ("all", np.ones_like(up))):
+        per: dict[str, tuple[float, float]] = {}
+        for reg in REGIMES:
+            m = mask & (regime == reg)
+            if m.any():
+                per[reg] = (float(speed[m].min()), float(speed[m].max()))
+        if per:
+            bands[name] = per
+    return MeasuredTransitions(w_rs_plus_hz=w_rs, brackets=brackets, regime_bands_hz=bands,
+                               n_windows=int(keep.sum()), **values)
+
+
+def _num(v: Any) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return x
+
+
+def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
+                     predicted: Mapping[str, Any]) -> pd.DataFrame:
+    """Measured against predicted transitions, one row per key of :data:`TRANSITION_KEYS`.
+
+    Parameters
+    ----------
+    measured : MeasuredTransitions or mapping
+        From :func:`measured_transitions` (or its ``to_dict()``).
+    predicted : mapping
+        The theory's ``transitions(rig).to_dict()``; keys it lacks give NaN.
+
+    Returns
+    -------
+    DataFrame
+        Columns ``key``, ``quantity``, ``predicted_hz``, ``measured_hz``, ``difference_hz``
+        (measured - predicted), ``bracket_low_hz``, ``bracket_high_hz``, ``within_bracket``
+        (the prediction lies between the tested speeds that bracket the observation).
+    """
+    m = measured.to_dict() if isinstance(measured, MeasuredTransitions) else dict(measured)
+    br = m.get("brackets", {}) or {}
+    rows = []
+    for key, label in TRANSITION_KEYS.items():
+        p, v = _num(predicted.get(key)), _num(m.get(key))
+        lo, hi = (list(br.get(key) or [None, None]) + [None, None])[:2]
+        lo_f, hi_f = _num(lo), _num(hi)
+        within: bool | None = None
+        if math.isfinite(p) and math.isfinite(v) and key != "w_rs_plus_hz":
+            a = lo_f if math.isfinite(lo_f) else -math.inf
+            b = hi_f if math.isfinite(hi_f) else math.inf
+            within = bool(a <= p <= b)
+        rows.append({"key": key, "quantity": label, "predicted_hz": p, "measured_hz": v,
+                     "difference_hz": v - p, "bracket_low_hz": lo_f, "bracket_high_hz": hi_f,
+                     "within_bracket": within})
+    return pd.DataFrame(rows)
