@@ -1,0 +1,287 @@
+"""What every reader and writer shares: metadata validation, value conversion, atomic writes.
+
+Each reader gathers the root attributes and per-channel metadata of its layout into plain
+Python values and hands them to :func:`build_record`, so all layouts are checked by the same
+rules and give the same errors (``<file>: <field>: <problem> (expected ...)``).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import math
+import os
+import uuid
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rubexp._validate import RecordError
+from rubexp.record import CHANNELS, UNITS_TO_SI, Backend, ChannelInfo, Record, channel_kind
+
+__all__ = [
+    "ROOT_KEYS", "ChannelMeta", "atomic_path", "build_record", "to_python", "check_file",
+    "record_root_attrs",
+]
+
+#: Root attributes with a meaning in the record format (everything else goes to ``extra``).
+ROOT_KEYS: tuple[str, ...] = (
+    "rubexp_format", "format_version", "sample_rate_hz", "stator_present", "nominal_speed_hz",
+    "start_time", "description",
+)
+#: Format versions this package reads.
+FORMAT_VERSIONS: tuple[int, ...] = (1,)
+
+
+@dataclass(frozen=True)
+class ChannelMeta:
+    """One channel as a reader found it, before validation.
+
+    Attributes
+    ----------
+    shape : tuple of int
+        Shape of the stored vector (readers flatten MATLAB's n x 1 / 1 x n first).
+    dtype : numpy dtype
+        Stored dtype.
+    units, scale, offset : Any
+        As found in the file (None when absent; scale and offset then default to 1 and 0).
+    """
+
+    shape: tuple[int, ...]
+    dtype: np.dtype
+    units: Any = None
+    scale: Any = None
+    offset: Any = None
+
+
+def to_python(value: Any) -> Any:
+    """Convert a value read from a file (numpy scalar, bytes, 0-d / 1-element array) to Python."""
+    if isinstance(value, bytes):
+        return value.decode("utf-8", errors="replace")
+    if isinstance(value, np.ndarray):
+        if value.dtype.kind in "SU" and value.size == 1:
+            return to_python(value.reshape(-1)[0])
+        if value.dtype.kind == "O" and value.size == 1:
+            return to_python(value.reshape(-1)[0])
+        if value.size == 1 and value.dtype.kind in "biuf":
+            return to_python(value.reshape(-1)[0])
+        if value.dtype.kind in "SUO":
+            return [to_python(v) for v in value.reshape(-1)]
+        return value
+    if isinstance(value, np.bool_):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.floating):
+        return float(value)
+    if isinstance(value, np.str_):
+        return str(value)
+    return value
+
+
+def check_file(path: Path) -> None:
+    """Refuse a missing, unreadable or empty file with a RecordError naming it."""
+    if not path.exists():
+        raise RecordError("no such file", source=path, field="file")
+    if not path.is_file():
+        raise RecordError("not a regular file", source=path, field="file")
+    if path.stat().st_size == 0:
+        raise RecordError("empty file (0 bytes)", source=path, field="file",
+                          expected="a record in one of the layouts of the record format")
+
+
+def _as_bool(value: Any, source: str) -> bool:
+    value = to_python(value)
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, (int, float)) and value in (0, 1):
+        return bool(value)
+    if isinstance(value, str) and value.lower() in ("true", "false"):
+        return value.lower() == "true"
+    raise RecordError(f"got {value!r}", source=source, field="stator_present",
+                      expected="a bool (true/false or 1/0)")
+
+
+def _as_float(value: Any, field: str, source: str, *, positive: bool = False,
+              nonnegative: bool = False) -> float:
+    value = to_python(value)
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise RecordError(f"got {type(value).__name__} {value!r}", source=source, field=field,
+                          expected="a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise RecordError(f"not finite: {v!r}", source=source, field=field,
+                          expected="a finite number")
+    if positive and not v > 0:
+        raise RecordError(f"must be > 0, got {v!r}", source=source, field=field)
+    if nonnegative and v < 0:
+        raise RecordError(f"must be >= 0, got {v!r}", source=source, field=field)
+    return v
+
+
+def _as_str(value: Any, field: str, source: str) -> str:
+    value = to_python(value)
+    if not isinstance(value, str):
+        raise RecordError(f"got {type(value).__name__} {value!r}", source=source, field=field,
+                          expected="a string")
+    return value
+
+
+def build_record(
+    source: str | Path,
+    fmt: str,
+    attrs: Mapping[str, Any],
+    channels: Mapping[str, ChannelMeta],
+    backend: Backend,
+) -> Record:
+    """Validate a layout's metadata and build the lazy :class:`Record`.
+
+    Parameters
+    ----------
+    source : str or Path
+        The file, named in every error.
+    fmt : str
+        Layout name stored in ``Record.format``.
+    attrs : Mapping
+        Root attributes as found (``sample_rate_hz``, ``stator_present``, optional
+        ``nominal_speed_hz``, ``start_time``, ``description``, ``rubexp_format``,
+        ``format_version`` and any extra keys, which are kept in ``Record.extra``).
+    channels : Mapping[str, ChannelMeta]
+        The channels the file holds, by name (names outside :data:`CHANNELS` are refused).
+    backend : Backend
+        Where the samples come from.
+
+    Raises
+    ------
+    RecordError
+        On a missing or bad attribute or channel, naming the file and the field.
+    """
+    src = str(source)
+    if "rubexp_format" in attrs and to_python(attrs["rubexp_format"]) != "record":
+        raise RecordError(f"is {to_python(attrs['rubexp_format'])!r}", source=src,
+                          field="rubexp_format", expected="'record'")
+    if "format_version" in attrs:
+        version = to_python(attrs["format_version"])
+        if isinstance(version, float) and version.is_integer():
+            version = int(version)
+        if version not in FORMAT_VERSIONS:
+            raise RecordError(f"unsupported version {version!r}", source=src,
+                              field="format_version",
+                              expected="one of " + ", ".join(map(str, FORMAT_VERSIONS)))
+    if "sample_rate_hz" not in attrs:
+        raise RecordError("missing attribute", source=src, field="sample_rate_hz",
+                          expected="the sampling rate in Hz (> 0)")
+    fs = _as_float(attrs["sample_rate_hz"], "sample_rate_hz", src, positive=True)
+    if "stator_present" not in attrs:
+        raise RecordError("missing attribute", source=src, field="stator_present",
+                          expected="a bool")
+    stator = _as_bool(attrs["stator_present"], src)
+    speed = attrs.get("nominal_speed_hz")
+    speed = None if speed is None else _as_float(speed, "nominal_speed_hz", src,
+                                                 nonnegative=True)
+    start = attrs.get("start_time")
+    if start is not None:
+        start = _as_str(start, "start_time", src)
+        try:
+            _dt.datetime.fromisoformat(start)
+        except ValueError as exc:
+            raise RecordError(f"not an ISO 8601 time: {start!r}", source=src,
+                              field="start_time",
+                              expected="e.g. '2024-05-01T12:00:00'") from exc
+    desc = attrs.get("description")
+    desc = None if desc is None else _as_str(desc, "description", src)
+
+    for name in channels:
+        if name not in CHANNELS:
+            raise RecordError("unknown channel", source=src, field=f"channels/{name}",
+                              expected="one of " + ", ".join(CHANNELS))
+    required = ["prox_x", "prox_y", "gear"] + (["acc_x", "acc_y"] if stator else [])
+    for name in required:
+        if name not in channels:
+            raise RecordError("missing channel", source=src, field=f"channels/{name}",
+                              expected="the five channels of the record format" if stator
+                              else "prox_x, prox_y and gear (stator_present is false)")
+    infos: dict[str, ChannelInfo] = {}
+    lengths: dict[str, int] = {}
+    for name in CHANNELS:
+        if name not in channels:
+            continue
+        meta = channels[name]
+        fld = f"channels/{name}"
+        if len(meta.shape) != 1:
+            raise RecordError(f"has shape {meta.shape}", source=src, field=fld,
+                              expected="one dimension (a vector)")
+        if meta.dtype.kind not in "biuf":
+            raise RecordError(f"has dtype {meta.dtype}", source=src, field=fld,
+                              expected="a real dtype (float or integer counts)")
+        if meta.shape[0] < 1:
+            raise RecordError("has no samples", source=src, field=fld,
+                              expected="at least one sample")
+        lengths[name] = int(meta.shape[0])
+        if meta.units is None:
+            raise RecordError("missing units", source=src, field=f"{fld}.units",
+                              expected=" or ".join(UNITS_TO_SI[channel_kind(name)]))
+        units = _as_str(meta.units, f"{fld}.units", src).strip()
+        allowed = UNITS_TO_SI[channel_kind(name)]
+        if units not in allowed:
+            raise RecordError(f"invalid units {units!r}", source=src, field=f"{fld}.units",
+                              expected=" or ".join(allowed) + f" for a {channel_kind(name)}")
+        scale = 1.0 if meta.scale is None else _as_float(meta.scale, f"{fld}.scale", src)
+        if scale == 0:
+            raise RecordError("must not be 0", source=src, field=f"{fld}.scale")
+        offset = 0.0 if meta.offset is None else _as_float(meta.offset, f"{fld}.offset", src)
+        infos[name] = ChannelInfo(name, units, scale, offset)
+    if len(set(lengths.values())) > 1:
+        first = next(iter(lengths))
+        odd = next(k for k, v in lengths.items() if v != lengths[first])
+        raise RecordError(f"has {lengths[odd]} samples but {first} has {lengths[first]}",
+                          source=src, field=f"channels/{odd}",
+                          expected="all channels the same length")
+    extra = {k: to_python(v) for k, v in attrs.items() if k not in ROOT_KEYS}
+    return Record(source=src, sample_rate_hz=fs, n_samples=next(iter(lengths.values())),
+                  stator_present=stator, channels=infos, backend=backend,
+                  nominal_speed_hz=speed, start_time=start, description=desc, format=fmt,
+                  extra=extra)
+
+
+def record_root_attrs(record: Record) -> dict[str, Any]:
+    """The root attributes a writer stores for ``record`` (format's, then ``extra``)."""
+    attrs: dict[str, Any] = {
+        "rubexp_format": "record", "format_version": 1,
+        "sample_rate_hz": float(record.sample_rate_hz),
+        "stator_present": bool(record.stator_present),
+    }
+    if record.nominal_speed_hz is not None:
+        attrs["nominal_speed_hz"] = float(record.nominal_speed_hz)
+    if record.start_time is not None:
+        attrs["start_time"] = record.start_time
+    if record.description is not None:
+        attrs["description"] = record.description
+    for k, v in record.extra.items():
+        if k in attrs:
+            raise RecordError("extra attribute shadows a format attribute",
+                              source=record.source, field=f"extra/{k}")
+        attrs[k] = to_python(v)
+    return attrs
+
+
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """Yield a temporary path in ``path``'s folder; on success move it onto ``path``.
+
+    The temporary file is removed when the block raises, so a failed write never leaves a
+    half-written record under the final name (``os.replace`` is atomic on one file system).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp_path = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+    try:
+        yield tmp_path
+        os.replace(tmp_path, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp_path.unlink()
+        raise

@@ -1,0 +1,232 @@
+"""The CSV record layout: ``<stem>.csv`` (``time_s`` + channel columns) and ``<stem>.toml``.
+
+The ``.toml`` holds the root attributes as keys, a ``[units]`` table and optional ``[scale]``
+and ``[offset]`` tables. rubexp's writer adds two optional tables other tools need not write:
+``[dtype]`` (stored dtype per channel, so integer counts read back as, e.g., int16) and
+``[truth]`` (the simulator's scalar truth plus ``regimes``, the regime code names), with the
+per-sample truth arrays in ``<stem>.truth.csv``. Any other root key or table is kept in
+``Record.extra``.
+
+Opening reads the ``.toml``, the header row and the ``time_s`` column (the CSV's only source of
+length and sample rate), and checks the time steps; channel columns are parsed when read.
+Time rule: every ``time_s[k]`` must lie within a quarter step of ``time_s[0] + k / fs`` with
+``fs`` the ``.toml``'s ``sample_rate_hz``. This tolerates times printed with few decimals and
+catches a dropped or repeated sample, a jittered clock and a sample rate that disagrees with
+the time column by more than a quarter step over the record.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from rubexp._validate import RecordError
+from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
+from rubexp.record import CHANNELS, REGIMES, Record, Truth
+from rubexp.rig import dumps_toml
+
+__all__ = ["CSVBackend", "sniff", "read", "write", "sidecar_path", "truth_path",
+           "TIME_TOLERANCE_STEPS"]
+
+#: Largest allowed departure of a sample time from the uniform grid, in sample steps.
+TIME_TOLERANCE_STEPS = 0.25
+_TABLES = ("units", "scale", "offset", "dtype", "truth")
+
+
+def sidecar_path(path: Path) -> Path:
+    """The ``.toml`` beside a ``.csv`` record."""
+    return Path(path).with_suffix(".toml")
+
+
+def truth_path(path: Path) -> Path:
+    """Where rubexp's writer puts the per-sample truth of a CSV record."""
+    p = Path(path)
+    return p.with_name(p.stem + ".truth.csv")
+
+
+def _header(path: Path) -> list[str]:
+    with open(path, encoding="utf-8", errors="replace") as f:
+        line = f.readline()
+    return [c.strip() for c in line.strip().lstrip("\ufeff").split(",")]
+
+
+def sniff(path: Path) -> bool:
+    """A text file whose first row names ``time_s`` and channel columns."""
+    with open(path, "rb") as f:
+        head = f.read(4096)
+    if b"\x00" in head:
+        return False
+    cols = _header(path)
+    return "time_s" in cols and any(c in CHANNELS for c in cols)
+
+
+def _load_toml(path: Path) -> dict[str, Any]:
+    side = sidecar_path(path)
+    if not side.is_file():
+        raise RecordError("missing metadata file", source=side, field="file",
+                          expected=f"a .toml of the same stem beside {Path(path).name}")
+    try:
+        return tomllib.loads(side.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise RecordError(f"not valid TOML: {exc}", source=side, field="file") from exc
+
+
+def _read_column(path: Path, name: str) -> np.ndarray:
+    try:
+        col = pd.read_csv(path, usecols=[name], skipinitialspace=True)[name]
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        raise RecordError(f"cannot parse column: {exc}", source=path, field=name) from exc
+    if col.dtype == object:
+        num = pd.to_numeric(col, errors="coerce")
+        bad = int(np.flatnonzero(num.isna() & col.notna())[0])
+        raise RecordError(f"non-numeric value {col.iloc[bad]!r} at line {bad + 2}",
+                          source=path, field=name, expected="numbers")
+    return col.to_numpy()
+
+
+def _check_time(path: Path, time_s: np.ndarray, fs: float) -> None:
+    n = time_s.shape[0]
+    if not np.isfinite(time_s).all():
+        i = int(np.flatnonzero(~np.isfinite(time_s))[0])
+        raise RecordError(f"non-finite time at line {i + 2}", source=path, field="time_s",
+                          expected="finite, uniformly spaced times")
+    if n < 2:
+        return
+    steps = np.diff(time_s)
+    if (steps <= 0).any():
+        i = int(np.flatnonzero(steps <= 0)[0])
+        raise RecordError(f"time does not increase at line {i + 3} ({time_s[i + 1]!r} after "
+                          f"{time_s[i]!r})", source=path, field="time_s",
+                          expected="strictly increasing, uniform steps")
+    dt = 1.0 / fs
+    resid = time_s - time_s[0] - np.arange(n) * dt
+    if np.abs(resid).max() <= TIME_TOLERANCE_STEPS * dt:
+        return
+    median = float(np.median(steps))
+    jump = np.abs(steps - median) > TIME_TOLERANCE_STEPS * median
+    if not jump.any():
+        fs_csv = (n - 1) / float(time_s[-1] - time_s[0])
+        raise RecordError(f"the .toml says {fs:.6g} Hz but the time_s steps give "
+                          f"{fs_csv:.6g} Hz", source=path, field="sample_rate_hz",
+                          expected="the sample rate of the time column")
+    i = int(np.flatnonzero(jump)[0])
+    raise RecordError(f"non-uniform time steps: step {steps[i]:.6g} s at line {i + 3} "
+                      f"(typical step {median:.6g} s)", source=path, field="time_s",
+                      expected=f"uniform steps of 1/sample_rate_hz = {dt:.6g} s")
+
+
+@dataclass(frozen=True)
+class CSVBackend:
+    """Samples of a CSV record, parsed column by column on demand (picklable)."""
+
+    path: str
+    dtypes: tuple[tuple[str, str], ...] = ()
+
+    def read_channel(self, name: str) -> np.ndarray:
+        path = Path(self.path)
+        col = _read_column(path, name)
+        want = dict(self.dtypes).get(name)
+        if want is not None and np.dtype(want) != col.dtype:
+            dt = np.dtype(want)
+            if dt.kind in "iu" and col.size:
+                info = np.iinfo(dt)
+                if col.dtype.kind == "f" and not np.all(np.isfinite(col)):
+                    raise RecordError("empty or non-finite cells in an integer channel",
+                                      source=path, field=f"channels/{name}")
+                if col.min() < info.min or col.max() > info.max or np.any(col != np.round(col)):
+                    raise RecordError(f"values do not fit the declared dtype {dt}",
+                                      source=path, field=f"channels/{name}")
+            col = col.astype(dt)
+        return col
+
+    def read_truth(self) -> Truth | None:
+        tpath = truth_path(Path(self.path))
+        if not tpath.is_file():
+            return None
+        meta = _load_toml(Path(self.path)).get("truth", {})
+        table = pd.read_csv(tpath)
+        arrays = {c: table[c].to_numpy() for c in table.columns}
+        names = meta.get("regimes")
+        if names is not None and "regime" in arrays and list(names) != list(REGIMES):
+            lut = np.array([REGIMES.index(n) if n in REGIMES else -1 for n in names])
+            arrays["regime"] = lut[arrays["regime"].astype(int)]
+        return Truth(arrays=arrays, attrs={k: v for k, v in meta.items() if k != "regimes"})
+
+
+def read(path: Path) -> Record:
+    """Open a CSV record (its ``.toml``, header and time column); channels on demand."""
+    path = Path(path)
+    meta = _load_toml(path)
+    side = sidecar_path(path)
+    cols = _header(path)
+    if "time_s" not in cols:
+        raise RecordError(f"no time_s column in the header {cols!r}", source=path,
+                          field="time_s", expected="a header row with time_s and the channels")
+    if len(set(cols)) != len(cols):
+        dup = next(c for c in cols if cols.count(c) > 1)
+        raise RecordError("column appears twice", source=path, field=dup)
+    for tab in ("units", "scale", "offset", "dtype"):
+        if tab in meta and not isinstance(meta[tab], dict):
+            raise RecordError(f"is a {type(meta[tab]).__name__}", source=side, field=tab,
+                              expected=f"a [{tab}] table")
+    units = meta.get("units")
+    if units is None:
+        raise RecordError("missing table", source=side, field="units",
+                          expected="a [units] table, e.g. prox_x = \"mm\"")
+    time_s = _read_column(path, "time_s").astype(np.float64)
+    n = int(time_s.shape[0])
+    attrs = {k: v for k, v in meta.items() if k not in _TABLES}
+    metas = {}
+    for c in cols:
+        if c not in CHANNELS:  # time_s and any other column: not channel data
+            continue
+        metas[c] = ChannelMeta((n,), np.dtype(meta.get("dtype", {}).get(c, "float64")),
+                               units.get(c), meta.get("scale", {}).get(c),
+                               meta.get("offset", {}).get(c))
+    # metadata errors of the .toml name the .toml; column errors name the .csv
+    try:
+        rec = build_record(path, "csv", attrs, metas, CSVBackend(
+            str(path), tuple(sorted(meta.get("dtype", {}).items()))))
+    except RecordError as exc:
+        if exc.field in ("sample_rate_hz", "stator_present", "nominal_speed_hz",
+                         "start_time", "description", "rubexp_format", "format_version") or (
+                exc.field or "").endswith((".units", ".scale", ".offset")):
+            raise RecordError(exc.problem, source=side, field=exc.field,
+                              expected=exc.expected) from exc
+        raise
+    _check_time(path, time_s, rec.sample_rate_hz)
+    return rec
+
+
+def write(record: Record, path: Path) -> None:
+    """Write ``record`` as ``.csv`` + ``.toml`` (and ``.truth.csv`` when it has a truth)."""
+    path = Path(path)
+    names = [c for c in CHANNELS if c in record.channels]
+    meta: dict[str, Any] = dict(record_root_attrs(record))
+    meta["units"] = {c: record.channels[c].units for c in names}
+    meta["scale"] = {c: float(record.channels[c].scale) for c in names}
+    meta["offset"] = {c: float(record.channels[c].offset) for c in names}
+    columns = {"time_s": record.time_s}
+    columns.update({c: record.raw(c) for c in names})
+    meta["dtype"] = {c: str(columns[c].dtype) for c in names}
+    truth = record.truth()
+    if truth is not None:
+        meta["truth"] = {k: to_python(v) for k, v in truth.attrs.items() if v is not None}
+        meta["truth"]["regimes"] = list(REGIMES)
+    text = dumps_toml({k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                       for k, v in meta.items()})
+    with atomic_path(sidecar_path(path)) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    if truth is not None:
+        with atomic_path(truth_path(path)) as tmp:
+            pd.DataFrame({k: np.asarray(v) for k, v in truth.arrays.items()}).to_csv(
+                tmp, index=False)
+    else:
+        truth_path(path).unlink(missing_ok=True)
+    with atomic_path(path) as tmp:
+        pd.DataFrame(columns).to_csv(tmp, index=False)

@@ -1,0 +1,171 @@
+"""The HDF5 record layout (``.h5``): root attributes, ``/channels/<name>``, optional ``/truth``.
+
+Opening reads the attributes and dataset headers and closes the file again; the backend keeps
+only the path (h5py objects do not pickle) and re-opens the file for each channel it reads.
+A truncated file is caught at opening: either HDF5 refuses it, or a channel's stored chunks
+end beyond the end of the file or are missing.
+
+``/truth`` (written by the simulator, ignored as record data): one dataset per per-sample
+array, the scalars as attributes, and the attribute ``regimes`` naming the regime codes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from rubexp._validate import RecordError
+from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
+from rubexp.record import CHANNELS, REGIMES, Record, Truth
+
+__all__ = ["HDF5Backend", "sniff", "read", "write", "read_truth_group", "write_truth_group"]
+
+_SIGNATURE = b"\x89HDF\r\n\x1a\n"
+#: Samples per chunk along time (64 Ki samples: 128 KiB of int16, 512 KiB of float64).
+CHUNK_SAMPLES = 65536
+
+
+def sniff(path: Path) -> bool:
+    """An HDF5 file (signature at offset 0) that is not a MATLAB v7.3 file."""
+    with open(path, "rb") as f:
+        head = f.read(8)
+    return head == _SIGNATURE
+
+
+def _open(path: Path) -> h5py.File:
+    try:
+        return h5py.File(path, "r")
+    except OSError as exc:
+        raise RecordError(f"cannot open as HDF5 (truncated or corrupt file?): {exc}",
+                          source=path, field="file", expected="a complete HDF5 file") from exc
+
+
+def _check_storage(ds: h5py.Dataset, file_size: int, path: Path, fld: str) -> None:
+    """Refuse a dataset whose stored bytes lie beyond the end of the file or are missing."""
+    n = int(ds.shape[0]) if ds.shape else 0
+    if ds.chunks is None:
+        offset = ds.id.get_offset()
+        if offset is None:  # compact (in the header) or never written
+            if ds.id.get_storage_size() == 0 and n > 0 and ds.layout != h5py.h5d.COMPACT:
+                raise RecordError("no samples stored (incomplete file?)", source=path,
+                                  field=fld, expected="a complete HDF5 file")
+            return
+        end = offset + ds.id.get_storage_size()
+        if end > file_size:
+            raise RecordError(f"samples end at byte {end} beyond the file's {file_size} "
+                              "bytes (truncated file)", source=path, field=fld,
+                              expected="a complete HDF5 file")
+        return
+    n_chunks = ds.id.get_num_chunks()
+    expected = math.ceil(n / ds.chunks[0]) if n else 0
+    if n_chunks < expected:
+        raise RecordError(f"only {n_chunks} of {expected} chunks stored (truncated or "
+                          "incomplete file)", source=path, field=fld,
+                          expected="a complete HDF5 file")
+    for i in range(n_chunks):
+        info = ds.id.get_chunk_info(i)
+        end = info.byte_offset + info.size
+        if end > file_size:
+            raise RecordError(f"chunk {i} ends at byte {end} beyond the file's {file_size} "
+                              "bytes (truncated file)", source=path, field=fld,
+                              expected="a complete HDF5 file")
+
+
+def read_truth_group(group: h5py.Group) -> Truth:
+    """The :class:`Truth` stored in an HDF5 group (datasets and attributes)."""
+    arrays = {k: np.asarray(v[()]) for k, v in group.items() if isinstance(v, h5py.Dataset)}
+    attrs = {k: to_python(v) for k, v in group.attrs.items() if k != "regimes"}
+    names = group.attrs.get("regimes")
+    if names is not None and "regime" in arrays:
+        arrays["regime"] = _recode_regimes(arrays["regime"], [str(to_python(n)) for n in
+                                                              np.atleast_1d(names)])
+    return Truth(arrays=arrays, attrs=attrs)
+
+
+def _recode_regimes(codes: np.ndarray, names: list[str]) -> np.ndarray:
+    """Map codes written against ``names`` onto :data:`REGIMES` codes."""
+    if list(names) == list(REGIMES):
+        return codes
+    lut = np.array([REGIMES.index(n) if n in REGIMES else -1 for n in names])
+    return lut[np.asarray(codes, dtype=int)]
+
+
+def write_truth_group(group: h5py.Group, truth: Truth) -> None:
+    """Store ``truth`` in an (empty) HDF5 group, compressed along time."""
+    for k, v in truth.arrays.items():
+        arr = np.asarray(v)
+        kw = _dataset_kw(arr) if arr.ndim == 1 and arr.size else {}
+        group.create_dataset(k, data=arr, **kw)
+    for k, v in truth.attrs.items():
+        if v is not None:
+            group.attrs[k] = to_python(v)
+    group.attrs["regimes"] = list(REGIMES)
+
+
+@dataclass(frozen=True)
+class HDF5Backend:
+    """Samples of an HDF5 record, read by re-opening the file (picklable: holds the path)."""
+
+    path: str
+
+    def read_channel(self, name: str) -> np.ndarray:
+        with _open(Path(self.path)) as f:
+            return np.asarray(f["channels"][name][()])
+
+    def read_truth(self) -> Truth | None:
+        with _open(Path(self.path)) as f:
+            return read_truth_group(f["truth"]) if "truth" in f else None
+
+
+def read(path: Path) -> Record:
+    """Open an HDF5 record: validated metadata, samples on demand."""
+    path = Path(path)
+    size = path.stat().st_size
+    with _open(path) as f:
+        attrs = {k: to_python(v) for k, v in f.attrs.items()}
+        if "channels" not in f or not isinstance(f["channels"], h5py.Group):
+            raise RecordError("missing group", source=path, field="channels",
+                              expected="a group /channels holding the channel datasets")
+        metas: dict[str, ChannelMeta] = {}
+        for name, ds in f["channels"].items():
+            fld = f"channels/{name}"
+            if not isinstance(ds, h5py.Dataset):
+                raise RecordError("is a group", source=path, field=fld,
+                                  expected="a dataset")
+            if name in CHANNELS and ds.ndim == 1:
+                _check_storage(ds, size, path, fld)
+            metas[name] = ChannelMeta(tuple(ds.shape), ds.dtype, ds.attrs.get("units"),
+                                      ds.attrs.get("scale"), ds.attrs.get("offset"))
+    return build_record(path, "hdf5", attrs, metas, HDF5Backend(str(path)))
+
+
+def _dataset_kw(arr: np.ndarray) -> dict[str, Any]:
+    return {"chunks": (min(arr.shape[0], CHUNK_SAMPLES),), "compression": "gzip",
+            "compression_opts": 4, "shuffle": True, "fletcher32": True}
+
+
+def write(record: Record, path: Path) -> None:
+    """Write ``record`` as an HDF5 record atomically (gzip + shuffle, chunked along time)."""
+    path = Path(path)
+    attrs = record_root_attrs(record)
+    truth = record.truth()
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        for k, v in attrs.items():
+            f.attrs[k] = v
+        grp = f.create_group("channels")
+        for name in CHANNELS:
+            if name not in record.channels:
+                continue
+            arr = record.raw(name)
+            info = record.channels[name]
+            ds = grp.create_dataset(name, data=arr, **_dataset_kw(arr))
+            ds.attrs["units"] = info.units
+            ds.attrs["scale"] = float(info.scale)
+            ds.attrs["offset"] = float(info.offset)
+        if truth is not None:
+            write_truth_group(f.create_group("truth"), truth)

@@ -1,0 +1,134 @@
+"""A run directory: the rig, its records, its stator-free baseline, and what failed to open.
+
+:func:`read_run` opens every record lazily (metadata only) and never stops at a bad file: a
+record that cannot be opened goes to :attr:`Run.failures` with its error, so the good records
+are still processed. What it looks at in ``records/`` and ``baseline/``:
+
+* files a reader claims by extension or content are records (``.h5``, ``.csv``, ``.mat``,
+  ``.tdms``, or any extension whose content sniffs as a layout);
+* a ``.toml`` beside a ``.csv`` of the same stem is that record's metadata; a lone ``.toml``
+  is a failure (a CSV record missing its data);
+* ``<stem>.truth.csv`` (the simulator's truth beside a CSV record), hidden files, temporary
+  files of an interrupted write and folders are skipped; anything else (a README, a plot) is
+  ignored.
+
+Records are sorted by ``nominal_speed_hz``; records without it come after, by file name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from rubexp._validate import RecordError
+from rubexp.io.registry import detect, read
+from rubexp.record import Record
+from rubexp.rig import Rig, load_rig
+
+__all__ = ["Run", "read_run", "record_files"]
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """An opened run directory.
+
+    Attributes
+    ----------
+    path : Path
+        The run directory.
+    rig : Rig
+        From ``rig.toml``.
+    records : tuple of Record
+        ``records/``, stator in place, sorted by nominal speed.
+    baseline : tuple of Record
+        ``baseline/`` (stator-free), sorted the same way; empty when the folder is absent.
+    failures : tuple of (Path, RecordError)
+        Files of either folder that could not be opened, with why.
+    """
+
+    path: Path
+    rig: Rig
+    records: tuple[Record, ...]
+    baseline: tuple[Record, ...] = ()
+    failures: tuple[tuple[Path, RecordError], ...] = ()
+
+    def __iter__(self) -> Iterator[Record]:
+        return iter(self.records)
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+
+def _sort_key(rec: Record) -> tuple[int, float, str]:
+    speed = rec.nominal_speed_hz
+    return (0, speed, rec.source) if speed is not None else (1, 0.0, rec.source)
+
+
+def record_files(folder: Path) -> list[Path]:
+    """The files of ``folder`` that :func:`read_run` treats as records (see the module)."""
+    out = []
+    for p in sorted(Path(folder).iterdir()):
+        name = p.name
+        if not p.is_file() or name.startswith(".") or name.endswith((".tmp", ".truth.csv")):
+            continue
+        if p.suffix.lower() == ".toml":
+            if not p.with_suffix(".csv").is_file() and not p.with_suffix(".CSV").is_file():
+                out.append(p)  # a sidecar without its data: reported as a failure
+            continue
+        if detect(p) is not None:  # by content, or by extension (an empty .h5 is a failure)
+            out.append(p)
+    return out
+
+
+def _open_folder(folder: Path) -> tuple[list[Record], list[tuple[Path, RecordError]]]:
+    records: list[Record] = []
+    failures: list[tuple[Path, RecordError]] = []
+    for p in record_files(folder):
+        try:
+            if p.suffix.lower() == ".toml":
+                raise RecordError("metadata file without its .csv", source=p, field="file",
+                                  expected=f"{p.with_suffix('.csv').name} beside it")
+            records.append(read(p))
+        except RecordError as exc:
+            failures.append((p, exc))
+    records.sort(key=_sort_key)
+    return records, failures
+
+
+def read_run(run_dir: str | Path) -> Run:
+    """Open a run directory lazily.
+
+    Parameters
+    ----------
+    run_dir : str or Path
+        Holds ``rig.toml``, ``records/`` and optionally ``baseline/``.
+
+    Returns
+    -------
+    Run
+        Rig, records and baseline sorted by nominal speed, and the files that failed.
+
+    Raises
+    ------
+    RecordError
+        When ``run_dir`` or its ``records/`` folder is missing.
+    RigError
+        When ``rig.toml`` is missing or bad.
+    """
+    path = Path(run_dir)
+    if not path.is_dir():
+        raise RecordError("no such run directory", source=path, field="run_dir",
+                          expected="a folder with rig.toml and records/")
+    rig = load_rig(path / "rig.toml")
+    rec_dir = path / "records"
+    if not rec_dir.is_dir():
+        raise RecordError("missing folder", source=path, field="records/",
+                          expected="a records/ folder with one record per file")
+    records, failures = _open_folder(rec_dir)
+    baseline: list[Record] = []
+    if (path / "baseline").is_dir():
+        baseline, base_failures = _open_folder(path / "baseline")
+        failures += base_failures
+    return Run(path=path, rig=rig, records=tuple(records), baseline=tuple(baseline),
+               failures=tuple(failures))
