@@ -315,7 +315,13 @@ def run_batch(
     t0 = time.perf_counter()
     spec = executor if executor is not None else ExecutorSpec()
     plain = _plain_settings(settings, process_fn)
+    if isinstance(only, str):
+        only = [only]
     only_t = None if only is None else tuple(str(p) for p in only)
+    if process_fn is None and only_t is not None:  # refuse an unknown output before starting
+        from rubexp.pipeline.process import resolve_outputs
+
+        only_t = resolve_outputs(only_t)
     found, base = _collect_runs(runs)
     out = None if out_dir is None else Path(out_dir)
     tasks = []

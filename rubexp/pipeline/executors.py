@@ -86,6 +86,8 @@ class ExecutorSpec:
         Start method of the process pool.
     memory_limit : str
         Memory limit per worker of a Dask LocalCluster (Dask syntax, e.g. ``"1GiB"``).
+    connect_timeout_s : float
+        How long to try to reach an existing Dask scheduler.
     """
 
     kind: ExecutorKind = "process"
@@ -93,12 +95,15 @@ class ExecutorSpec:
     scheduler: str | None = None
     mp_context: str = "spawn"
     memory_limit: str = "1GiB"
+    connect_timeout_s: float = 10.0
 
     def __post_init__(self) -> None:
         check_option(self.kind, _KINDS, "executor", error=SettingsError)
         if self.jobs is not None:
             check_number(self.jobs, "jobs", integer=True, minimum=1, error=SettingsError)
         check_option(self.mp_context, _MP_CONTEXTS, "mp_context", error=SettingsError)
+        check_number(self.connect_timeout_s, "connect_timeout_s", positive=True,
+                     error=SettingsError)
         if self.scheduler is not None:
             if self.kind != "dask":
                 raise SettingsError("a scheduler address needs the Dask executor",
@@ -216,8 +221,8 @@ def _open_dask(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
                 )
                 client = distributed.Client(cluster, set_as_default=False)
             else:
-                client = distributed.Client(spec.scheduler, timeout="10s",
-                                            set_as_default=False)
+                client = distributed.Client(spec.scheduler, set_as_default=False,
+                                            timeout=f"{spec.connect_timeout_s}s")
         except OSError as exc:
             if cluster is not None:
                 cluster.close()

@@ -92,28 +92,46 @@ def test_serial_and_pool_give_identical_results(tmp_path: Path) -> None:
     pd.testing.assert_frame_equal(_campaign(serial.campaign_csv), _campaign(pool.campaign_csv))
 
 
-@pytest.mark.slow
-def test_dask_local_cluster_gives_identical_results(tmp_path: Path, monkeypatch) -> None:
+@pytest.fixture
+def dask_path(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Dask workers are fresh processes: let them import the fakes by name."""
     pytest.importorskip("distributed")
-    # Dask workers are fresh processes: let them import the fakes by name.
-    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH",
-                                                                                  "")]))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(HERE),
+                                                      os.environ.get("PYTHONPATH", "")]))
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_identical_results(tmp_path: Path, dask_path: None) -> None:
     make_campaign(tmp_path / "a", n_runs=6)
     make_campaign(tmp_path / "b", n_runs=6)
     serial = _batch(tmp_path / "a", SERIAL)
-    dask = _batch(tmp_path / "b", ExecutorSpec(kind="dask", jobs=2),
-                  settings={"crash_on": "run_003"})
-    assert dask.executor.startswith("dask LocalCluster")
-    # every run but the crashing one agrees with the serial batch; the crash is reported
-    crashed = [o for o in dask.outcomes if o.run.endswith("run_003")]
-    assert len(crashed) == 1 and crashed[0].status == "failed"
-    assert "worker process died" in crashed[0].reason
-    same = [o.comparable() for o in serial.outcomes if not o.run.endswith("run_003")]
-    other = [o.comparable() for o in dask.outcomes if not o.run.endswith("run_003")]
-    assert same == other
-    s_tab = _campaign(serial.campaign_csv)
-    pd.testing.assert_frame_equal(s_tab[~s_tab["run"].str.endswith("run_003")]
-                                  .reset_index(drop=True), _campaign(dask.campaign_csv))
+    dask = _batch(tmp_path / "b", ExecutorSpec(kind="dask", jobs=2))
+    assert dask.executor == "dask LocalCluster (2 workers)"
+    assert [o.comparable() for o in serial.outcomes] == [o.comparable() for o in dask.outcomes]
+    pd.testing.assert_frame_equal(_campaign(serial.campaign_csv), _campaign(dask.campaign_csv))
+
+
+@pytest.mark.slow
+def test_dask_scheduler_crash_loses_no_other_run(tmp_path: Path, dask_path: None) -> None:
+    import distributed
+
+    make_campaign(tmp_path, n_runs=6)
+    # An existing cluster, joined by address (the --scheduler path), with Dask's default
+    # retries: the crashing run kills a worker on every try; the others must all come through.
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None, memory_limit="1GiB") as cluster:
+        res = _batch(tmp_path, ExecutorSpec(kind="dask", scheduler=cluster.scheduler_address),
+                     settings={"crash_on": "run_003"})
+    status = {o.run.split("/")[-1]: o for o in res.outcomes}
+    assert status["run_003"].status == "failed"
+    assert "worker process died" in status["run_003"].reason
+    # A bystander whose summary died with a worker after its results were written is found
+    # up to date when run again: skipped, not lost.
+    others = [o for n, o in status.items() if n != "run_003"]
+    assert all(o.status in ("processed", "skipped") for o in others)
+    assert all(Path(o.results_csv).is_file() for o in others)
+    assert len(status) == 6 and res.exit_code == 1
+    assert set(_campaign(res.campaign_csv)["run"]) == {o.run for o in others}
 
 
 def test_a_crashing_worker_loses_no_other_run(tmp_path: Path) -> None:

@@ -1,0 +1,94 @@
+"""Executors: the serial executor behaves like a pool, specs are validated, Dask is optional."""
+
+from __future__ import annotations
+
+import multiprocessing
+import operator
+import sys
+
+import pytest
+
+from rubexp._validate import SettingsError
+from rubexp.pipeline.executors import (
+    ExecutorSpec,
+    SerialExecutor,
+    as_spec,
+    check_dask_available,
+    open_executor,
+)
+
+
+def _start_method(_: int) -> str:
+    return multiprocessing.get_start_method()
+
+
+def test_serial_executor_returns_finished_futures_and_stores_exceptions() -> None:
+    ex = SerialExecutor()
+    ok = ex.submit(operator.mul, 6, 7)
+    bad = ex.submit(operator.truediv, 1, 0)
+    assert ok.done() and ok.result() == 42
+    assert isinstance(bad.exception(), ZeroDivisionError)
+    assert list(ex.map(operator.neg, [1, 2])) == [-1, -2]
+    ex.shutdown()
+    with pytest.raises(RuntimeError):
+        ex.submit(operator.neg, 1)
+
+
+def test_process_pool_uses_spawn_not_fork() -> None:
+    # h5py and fork do not mix: the pool's workers must have been spawned.
+    with open_executor(ExecutorSpec(kind="process", jobs=2)) as handle:
+        assert handle.breaks_on_crash and handle.max_in_flight == 4
+        methods = set(handle.executor.map(_start_method, range(4)))
+    assert methods == {"spawn"}
+
+
+@pytest.mark.parametrize(("kwargs", "field"), [
+    ({"kind": "threads"}, "executor"),
+    ({"jobs": 0}, "jobs"),
+    ({"jobs": 1.5}, "jobs"),
+    ({"kind": "process", "scheduler": "tcp://x:1"}, "scheduler"),
+    ({"kind": "dask", "scheduler": " "}, "scheduler"),
+    ({"mp_context": "fork"}, "mp_context"),
+])
+def test_bad_specs_are_settings_errors(kwargs: dict, field: str) -> None:
+    with pytest.raises(SettingsError) as info:
+        ExecutorSpec(**kwargs)
+    assert info.value.field == field
+
+
+def test_as_spec_maps_cli_choices_and_refuses_two() -> None:
+    assert as_spec().kind == "process"
+    assert as_spec(jobs=3).n_workers == 3
+    assert as_spec(serial=True).kind == "serial"
+    assert as_spec(dask_local=True, jobs=2) == ExecutorSpec(kind="dask", jobs=2)
+    assert as_spec(scheduler="tcp://h:8786").scheduler == "tcp://h:8786"
+    with pytest.raises(SettingsError, match="--serial and --dask-local"):
+        as_spec(serial=True, dask_local=True)
+
+
+def test_missing_dask_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setitem(sys.modules, "distributed", None)  # import distributed -> ImportError
+    with pytest.raises(SettingsError, match=r"pip install rubexp\[dask\]"):
+        check_dask_available()
+    with pytest.raises(SettingsError, match=r"rubexp\[dask\]"), \
+            open_executor(ExecutorSpec(kind="dask")):
+        pass
+
+
+def test_unreachable_scheduler_is_a_settings_error() -> None:
+    pytest.importorskip("distributed")
+    # port 9 (discard) is closed here; a short timeout keeps the test quick
+    spec = ExecutorSpec(kind="dask", scheduler="tcp://127.0.0.1:9", connect_timeout_s=1.0)
+    with pytest.raises(SettingsError, match="cannot reach the Dask scheduler"), \
+            open_executor(spec):
+        pass
+
+
+def test_dask_is_not_imported_by_the_batch_modules() -> None:
+    import subprocess
+
+    code = ("import sys, rubexp.pipeline.batch, rubexp.pipeline.executors, rubexp.cli; "
+            "print('distributed' in sys.modules or 'dask' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip() == "False"
