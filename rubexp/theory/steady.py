@@ -1,0 +1,192 @@
+"""Steady full annular rub without eccentricity (paper Eq. 4-7), for signed whirl speeds.
+
+With ``Z_r = r_r e^{iwt}`` and the contact angle ``alpha = w t + tau``::
+
+    N (1 + i mu) = -C D_r D_s / D_rs
+    r_r = C |D_s| / |D_rs|,   r_s = C |D_r| / |D_rs|,   tau = -arg(D_s / D_rs)
+    gamma = arg(-D_r / D_s)   (stator phase against the rotor)
+
+``N`` is even in the whirl speed and ``T = mu N`` odd. Infinite values (an undamped resonance)
+are reported as signed ``inf``, never NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import polynomial as P
+
+from rubexp._validate import RubexpError, check_number
+from rubexp.rig import Rig
+from rubexp.theory._poly import Band, positive_bands, real_positive_roots
+from rubexp.theory.stiffness import (
+    TWO_PI,
+    crossing_frequencies,
+    dynamic_stiffness,
+    stiffness_polynomials,
+)
+
+__all__ = [
+    "FullRub",
+    "full_rub",
+    "normal_force_bands_hz",
+    "rolling_whirl_hz",
+    "dry_whip_whirl_hz",
+    "force_polynomial",
+    "friction_limit_polynomial",
+    "resolve_friction",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class FullRub:
+    """Steady full annular rub at each whirl speed (no eccentricity).
+
+    Attributes
+    ----------
+    whirl_hz : ndarray
+        Signed whirl speed.
+    normal_force_n, tangential_force_n : ndarray
+        ``N`` and ``T`` on the stator (``T > 0`` in the spin direction).
+    friction_ratio : ndarray
+        ``mu = T / N`` needed to hold this whirl (``tan(beta_r + beta_s - beta_rs)``).
+    rotor_runout_m, stator_runout_m : ndarray
+        Orbit radii of rotor and stator centres.
+    tau_rad : ndarray
+        Phase of the contact normal ahead of the rotor displacement.
+    gamma_rad : ndarray
+        Phase of the stator displacement against the rotor's, in (-pi, pi].
+    admissible : bool ndarray
+        ``N > 0``.
+    """
+
+    whirl_hz: np.ndarray
+    normal_force_n: np.ndarray
+    tangential_force_n: np.ndarray
+    friction_ratio: np.ndarray
+    rotor_runout_m: np.ndarray
+    stator_runout_m: np.ndarray
+    tau_rad: np.ndarray
+    gamma_rad: np.ndarray
+    admissible: np.ndarray
+
+
+def _signed_inf(x: np.ndarray) -> np.ndarray:
+    return np.where(x > 0, np.inf, np.where(x < 0, -np.inf, 0.0))
+
+
+def _ratio(num: np.ndarray, den: np.ndarray) -> np.ndarray:
+    """``num / den`` for real arrays with ``x / 0 = sign(x) inf`` and ``0 / 0 = 0``."""
+    safe = np.where(den == 0, 1.0, den)
+    return np.where(den == 0, _signed_inf(num), num / safe)
+
+
+def full_rub(rig: Rig, whirl_hz: np.ndarray | float) -> FullRub:
+    """Steady full annular rub at the given signed whirl speeds (paper Eq. 4-7, e = 0).
+
+    Parameters
+    ----------
+    rig : Rig
+    whirl_hz : array_like
+        Signed whirl speed in Hz (negative = backward).
+
+    Returns
+    -------
+    FullRub
+        All fields broadcast to the shape of ``whirl_hz``.
+    """
+    d = dynamic_stiffness(rig, whirl_hz)
+    c = rig.clearance_m
+    num = -c * d.rotor * d.stator                       # N + iT = num / D_rs
+    drs2 = (d.combined * np.conj(d.combined)).real      # |D_rs|^2, exact 0 at a resonance
+    q = num * np.conj(d.combined)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        normal = _ratio(q.real, drs2)
+        tangential = _ratio(q.imag, drs2)
+        # mu = tan(arg(N + iT)), from the phases so it stays finite where N and T are infinite
+        theta = np.angle(-d.rotor) + np.angle(d.stator) - np.angle(d.combined)
+        mu = np.tan(theta)
+        mu = np.where(np.isfinite(normal) & np.isfinite(tangential) & (normal != 0),
+                      tangential / np.where(normal == 0, 1.0, normal), mu)
+        abs_rs = np.abs(d.combined)
+        r_r = _ratio(c * np.abs(d.stator), abs_rs)
+        r_s = _ratio(c * np.abs(d.rotor), abs_rs)
+    tau = np.angle(d.combined) - np.angle(d.stator)
+    tau = np.angle(np.exp(1j * tau))
+    gamma = np.angle(np.exp(1j * (math.pi + np.angle(d.rotor) - np.angle(d.stator))))
+    return FullRub(d.whirl_hz, normal, tangential, mu, r_r, r_s, tau, gamma, normal > 0)
+
+
+def force_polynomial(rig: Rig) -> np.ndarray:
+    """Complex polynomial in ``w`` (rad/s) of ``P = D_r D_s conj(D_rs)``.
+
+    ``N + iT = -C P / |D_rs|^2``, so ``N > 0`` exactly where ``-Re P > 0``.
+    """
+    dr, ds, drs = stiffness_polynomials(rig)
+    return P.polymul(P.polymul(dr, ds), np.conj(drs))
+
+
+def friction_limit_polynomial(rig: Rig, friction_coefficient: float) -> np.ndarray:
+    """Real polynomial ``mu^2 (Re P)^2 - (Im P)^2`` in ``w`` (>= 0 where ``|T/N| <= mu``)."""
+    p = force_polynomial(rig)
+    re, im = p.real, p.imag
+    return P.polysub(friction_coefficient**2 * P.polymul(re, re), P.polymul(im, im))
+
+
+def normal_force_bands_hz(rig: Rig, *, signed: bool = False) -> list[Band]:
+    """Whirl-speed bands (Hz) where the steady full rub has ``N > 0`` (e = 0).
+
+    ``N`` is even in the whirl speed, so by default the bands are given for ``|w|``; with
+    ``signed=True`` the mirrored backward bands are included (their ``low`` is ``-inf`` when
+    unbounded and ``high`` None stays for the unbounded forward band).
+
+    Returns
+    -------
+    list of (low_hz, high_hz or None)
+    """
+    p = force_polynomial(rig)
+    bands = [(lo / TWO_PI, None if hi is None else hi / TWO_PI)
+             for lo, hi in positive_bands([-p.real])]
+    if not signed:
+        return bands
+    back: list[Band] = [(-math.inf if hi is None else -hi, -lo) for lo, hi in reversed(bands)]
+    return back + bands
+
+
+def rolling_whirl_hz(rig: Rig, speed_hz: np.ndarray | float) -> np.ndarray:
+    """Backward rolling whirl ``w = -a Omega / C`` (signed Hz) at rotor speed ``speed_hz``."""
+    return -rig.contact_radius_m * np.asarray(speed_hz, dtype=float) / rig.clearance_m
+
+
+def resolve_friction(rig: Rig, friction_coefficient: float | None) -> float:
+    """The friction coefficient to use: the argument, else the rig's; an error when neither."""
+    if friction_coefficient is None:
+        friction_coefficient = rig.friction_coefficient
+    if friction_coefficient is None:
+        raise RubexpError("no friction coefficient given and the rig has none",
+                          source=rig.source, field="friction_coefficient",
+                          expected="friction_coefficient= or [contact] friction_coefficient")
+    return check_number(friction_coefficient, "friction_coefficient", nonnegative=True)
+
+
+def dry_whip_whirl_hz(rig: Rig, friction_coefficient: float | None = None) -> float | None:
+    """Backward whirl (signed Hz) where the needed ``|T/N|`` equals the friction coefficient.
+
+    Black's friction limit: rolling at ``|w|`` below the coupled natural frequency needs a
+    friction ratio that grows without bound towards ``w_rs+``; slip (dry whip) sets in where
+    it reaches the Coulomb coefficient. Returns the root with ``N > 0`` closest below
+    ``w_rs+`` (else the closest one), negative; None when there is none.
+    """
+    mu = resolve_friction(rig, friction_coefficient)
+    roots = real_positive_roots(friction_limit_polynomial(rig, mu)) / TWO_PI
+    if roots.size == 0:
+        return None
+    ok = roots[full_rub(rig, roots).normal_force_n > 0]
+    if ok.size == 0:
+        return None
+    plus = crossing_frequencies(rig)[0]
+    below = ok[ok <= plus]
+    pick = below.max() if below.size else ok[np.argmin(np.abs(ok - plus))]
+    return -float(pick)
