@@ -10,6 +10,8 @@ Measured definitions (run-up = ``"up"`` rows, coast-down = ``"down"`` rows):
 
 ``backward_rolling_from_hz``
     Lowest run-up speed classified ``backward_rolling``.
+``backward_rolling_to_hz``
+    Highest run-up speed classified ``backward_rolling``.
 ``backward_slipping_from_hz``
     Lowest run-up speed classified ``backward_slipping``.
 ``omega_slip_hz``
@@ -19,6 +21,14 @@ Measured definitions (run-up = ``"up"`` rows, coast-down = ``"down"`` rows):
     rolling speed (rolling holds down to here, then the whirl jumps).
 ``w_rs_plus_hz``
     Median ``|whirl_hz|`` of the backward-slipping windows (the whirl locks near ``w_rs+``).
+``free_contact_band_hz``
+    ``[lowest, highest]`` speed classified ``partial_rub`` or ``forward_whirl`` (the free,
+    forward-whirling rotor touches the stator; the paper's 9.7-16.3 Hz for case 1).
+``forward_whirl_bands_hz``
+    ``[[lowest, highest]]`` speed classified ``forward_whirl`` (one band).
+
+Band keys appear in the comparison table as ``<key>.low`` and ``<key>.high``; for a list of
+predicted bands the one overlapping the measured band (else the first) is used.
 
 A speed where a regime is first seen is known only to lie between the previous speed tested
 and this one; that bracket is kept (``brackets``) so a prediction can be judged against it.
@@ -49,10 +59,15 @@ __all__ = [
 #: Keys compared with the theory, with what each one means (for tables meant for people).
 TRANSITION_KEYS: dict[str, str] = {
     "backward_rolling_from_hz": "backward rolling from (rotor speed, run-up)",
+    "backward_rolling_to_hz": "backward rolling up to (rotor speed, run-up)",
     "backward_slipping_from_hz": "backward slipping from (rotor speed, run-up)",
     "omega_slip_hz": "backward slipping ends / Omega_slip (rotor speed, run-up)",
     "rolling_down_to_hz": "backward rolling holds down to (rotor speed, coast-down)",
     "w_rs_plus_hz": "whirl while slipping / w_rs+ (|whirl|)",
+    "free_contact_band_hz.low": "forward contact (partial rub / forward whirl) from",
+    "free_contact_band_hz.high": "forward contact (partial rub / forward whirl) up to",
+    "forward_whirl_bands_hz.low": "forward whirl from (rotor speed)",
+    "forward_whirl_bands_hz.high": "forward whirl up to (rotor speed)",
 }
 
 _UP = {"up", "run-up", "runup", "run_up", "increasing", "ramp_up", "ramp-up"}
@@ -81,17 +96,23 @@ class MeasuredTransitions:
     """
 
     backward_rolling_from_hz: float | None = None
+    backward_rolling_to_hz: float | None = None
     backward_slipping_from_hz: float | None = None
     omega_slip_hz: float | None = None
     rolling_down_to_hz: float | None = None
     w_rs_plus_hz: float | None = None
+    free_contact_band_hz: tuple[float, float] | None = None
+    forward_whirl_bands_hz: tuple[tuple[float, float], ...] = ()
     brackets: dict[str, tuple[float | None, float | None]] = field(default_factory=dict)
     regime_bands_hz: dict[str, dict[str, tuple[float, float]]] = field(default_factory=dict)
     n_windows: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able dict with the theory's key names (plus brackets and bands)."""
-        out: dict[str, Any] = {k: getattr(self, k) for k in TRANSITION_KEYS}
+        out: dict[str, Any] = {k: getattr(self, k) for k in TRANSITION_KEYS if "." not in k}
+        out["free_contact_band_hz"] = (None if self.free_contact_band_hz is None
+                                       else list(self.free_contact_band_hz))
+        out["forward_whirl_bands_hz"] = [list(b) for b in self.forward_whirl_bands_hz]
         out["brackets"] = {k: list(v) for k, v in self.brackets.items()}
         out["regime_bands_hz"] = {d: {r: list(b) for r, b in bands.items()}
                                   for d, bands in self.regime_bands_hz.items()}
@@ -218,6 +239,7 @@ def measured_transitions(results: pd.DataFrame, *, source: str = "results"
     brackets: dict[str, tuple[float | None, float | None]] = {}
     values: dict[str, float | None] = {}
     for key, reg, fn in (("backward_rolling_from_hz", "backward_rolling", _first_seen),
+                         ("backward_rolling_to_hz", "backward_rolling", _last_seen),
                          ("backward_slipping_from_hz", "backward_slipping", _first_seen),
                          ("omega_slip_hz", "backward_slipping", _last_seen)):
         values[key], brackets[key] = fn(speed[up], regime[up] == reg)
@@ -226,6 +248,11 @@ def measured_transitions(results: pd.DataFrame, *, source: str = "results"
     slipping = (regime == "backward_slipping") & np.isfinite(whirl)
     w_rs = float(np.median(np.abs(whirl[slipping]))) if slipping.any() else None
 
+    contact = np.isin(regime, ["partial_rub", "forward_whirl"])
+    free_band = ((float(speed[contact].min()), float(speed[contact].max()))
+                 if contact.any() else None)
+    fwd = regime == "forward_whirl"
+    fwd_bands = (((float(speed[fwd].min()), float(speed[fwd].max())),) if fwd.any() else ())
     bands: dict[str, dict[str, tuple[float, float]]] = {}
     for name, mask in (("up", up), ("down", down), ("all", np.ones_like(up))):
         per: dict[str, tuple[float, float]] = {}
@@ -235,16 +262,41 @@ def measured_transitions(results: pd.DataFrame, *, source: str = "results"
                 per[reg] = (float(speed[m].min()), float(speed[m].max()))
         if per:
             bands[name] = per
-    return MeasuredTransitions(w_rs_plus_hz=w_rs, brackets=brackets, regime_bands_hz=bands,
+    return MeasuredTransitions(w_rs_plus_hz=w_rs, free_contact_band_hz=free_band,
+                               forward_whirl_bands_hz=fwd_bands, brackets=brackets,
+                               regime_bands_hz=bands,
                                n_windows=int(keep.sum()), **values)
 
 
 def _num(v: Any) -> float:
     try:
-        x = float(v)
+        return float(v)
     except (TypeError, ValueError):
         return math.nan
-    return x
+
+
+def _band(value: Any, near: Any = None) -> tuple[float, float]:
+    """(low, high) of a band value: ``[lo, hi]``, ``[[lo, hi], ...]`` or None (NaN)."""
+    if value is None or (isinstance(value, (list, tuple)) and len(value) == 0):
+        return math.nan, math.nan
+    if isinstance(value[0], (list, tuple)):
+        bands = [_band(b) for b in value]
+        ref = _band(near) if near is not None else (math.nan, math.nan)
+        if math.isfinite(ref[0]):
+            for lo, hi in bands:
+                if lo <= ref[1] and (not math.isfinite(hi) or hi >= ref[0]):
+                    return lo, hi
+        return bands[0]
+    hi = _num(value[1])
+    return _num(value[0]), (math.inf if value[1] is None else hi)
+
+
+def _value(d: Mapping[str, Any], key: str, near: Mapping[str, Any] | None = None) -> float:
+    if "." not in key:
+        return _num(d.get(key))
+    base, side = key.split(".")
+    lo, hi = _band(d.get(base), None if near is None else near.get(base))
+    return lo if side == "low" else hi
 
 
 def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
@@ -263,17 +315,18 @@ def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
     DataFrame
         Columns ``key``, ``quantity``, ``predicted_hz``, ``measured_hz``, ``difference_hz``
         (measured - predicted), ``bracket_low_hz``, ``bracket_high_hz``, ``within_bracket``
-        (the prediction lies between the tested speeds that bracket the observation).
+        (the prediction lies between the tested speeds that bracket the observation; None
+        where there is no bracket).
     """
     m = measured.to_dict() if isinstance(measured, MeasuredTransitions) else dict(measured)
     br = m.get("brackets", {}) or {}
     rows = []
     for key, label in TRANSITION_KEYS.items():
-        p, v = _num(predicted.get(key)), _num(m.get(key))
+        p, v = _value(predicted, key, near=m), _value(m, key)
         lo, hi = (list(br.get(key) or [None, None]) + [None, None])[:2]
         lo_f, hi_f = _num(lo), _num(hi)
         within: bool | None = None
-        if math.isfinite(p) and math.isfinite(v) and key != "w_rs_plus_hz":
+        if math.isfinite(p) and math.isfinite(v) and key in br:
             a = lo_f if math.isfinite(lo_f) else -math.inf
             b = hi_f if math.isfinite(hi_f) else math.inf
             within = bool(a <= p <= b)

@@ -66,7 +66,10 @@ def test_paper_shaped_run_gives_the_tabulated_speeds() -> None:
     assert m.brackets["rolling_down_to_hz"] == (10.0, 11.0)
     # median |whirl| of slipping rows: all lie within 19.4-19.35..19.43
     assert m.w_rs_plus_hz == pytest.approx(19.4, abs=0.06)
+    assert m.backward_rolling_to_hz == 6.0
     assert m.regime_bands_hz["up"]["partial_rub"] == (16.0, 18.0)
+    assert m.free_contact_band_hz == (16.0, 18.0)
+    assert m.forward_whirl_bands_hz == ()
     assert m.n_windows == 34
 
 
@@ -97,6 +100,13 @@ def test_table_against_prediction() -> None:
     assert not t.loc["omega_slip_hz", "within_bracket"]  # 10.4 outside [15, 16]
     assert not t.loc["rolling_down_to_hz", "within_bracket"]  # 11.03 outside [10, 11]
     assert t.loc["omega_slip_hz", "difference_hz"] == pytest.approx(15.0 - 10.4)
+    # bands: the predicted band overlapping the measured one is compared, edge by edge
+    t3 = transition_table(m, {"free_contact_band_hz": [9.6, 16.27],
+                              "forward_whirl_bands_hz": [[1.0, 2.0], [22.9, None]]}
+                          ).set_index("key")
+    assert t3.loc["free_contact_band_hz.low", "predicted_hz"] == 9.6
+    assert t3.loc["free_contact_band_hz.high", "measured_hz"] == 18.0
+    assert math.isnan(t3.loc["forward_whirl_bands_hz.low", "measured_hz"])
     # a key the theory lacks is NaN, not an error
     t2 = transition_table(m, {}).set_index("key")
     assert math.isnan(t2.loc["omega_slip_hz", "predicted_hz"])
