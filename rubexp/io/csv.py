@@ -81,7 +81,7 @@ def _read_column(path: Path, name: str) -> np.ndarray:
         col = pd.read_csv(path, usecols=[name], skipinitialspace=True)[name]
     except (ValueError, pd.errors.ParserError, UnicodeDecodeError) as exc:
         raise RecordError(f"cannot parse column: {exc}", source=path, field=name) from exc
-    if col.dtype == object:
+    if not pd.api.types.is_numeric_dtype(col.dtype):
         num = pd.to_numeric(col, errors="coerce")
         bad = int(np.flatnonzero(num.isna() & col.notna())[0])
         raise RecordError(f"non-numeric value {col.iloc[bad]!r} at line {bad + 2}",

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -68,3 +70,104 @@ def make_run_dir(root: Path, rig: str = "choi1994-case1") -> Path:
     (root / "records").mkdir()
     (root / "baseline").mkdir()
     return root
+
+
+# --- the corpus of bad inputs: each builder writes one bad file and says which field is at
+# --- fault; files are generated in the test's tmp dir, never committed.
+def _h5_edit(path: Path, edit: Callable[[Any], None]) -> Path:
+    import h5py
+
+    from rubexp import io
+
+    io.write(counts_record(truth=False), path)
+    with h5py.File(path, "r+") as f:
+        edit(f)
+    return path
+
+
+def bad_truncated_h5(d: Path, fraction: float = 0.6) -> tuple[Path, str]:
+    from rubexp import io
+
+    p = io.write(float_record(n=20_000), d / "truncated.h5")
+    data = p.read_bytes()
+    p.write_bytes(data[: int(len(data) * fraction)])
+    return p, "file"
+
+
+def bad_missing_channel(d: Path) -> tuple[Path, str]:
+    return _h5_edit(d / "missing_channel.h5", lambda f: f.__delitem__("channels/acc_y")), \
+        "channels/acc_y"
+
+
+def bad_wrong_units(d: Path) -> tuple[Path, str]:
+    def edit(f: Any) -> None:
+        f["channels/prox_x"].attrs["units"] = "inch"
+
+    return _h5_edit(d / "wrong_units.h5", edit), "channels/prox_x.units"
+
+
+def bad_acc_in_mm(d: Path) -> tuple[Path, str]:
+    def edit(f: Any) -> None:
+        f["channels/acc_x"].attrs["units"] = "mm"
+
+    return _h5_edit(d / "acc_in_mm.h5", edit), "channels/acc_x.units"
+
+
+def bad_empty_file(d: Path, name: str = "empty.h5") -> tuple[Path, str]:
+    p = d / name
+    p.write_bytes(b"")
+    return p, "file"
+
+
+def bad_csv_time(d: Path, how: str = "dropped_row") -> tuple[Path, str]:
+    from rubexp import io
+
+    p = io.write(float_record(n=500), d / f"time_{how}.csv")
+    lines = p.read_text().splitlines()
+    if how == "dropped_row":  # a lost sample: one step of 2/fs
+        del lines[200]
+        field = "time_s"
+    elif how == "jitter":  # clock jitter of 40 % of a step
+        t = np.arange(500) / FS_HZ
+        t[1::2] += 0.4 / FS_HZ
+        lines = [lines[0]] + [f"{float(t[i])!r}," + row.split(",", 1)[1]
+                              for i, row in enumerate(lines[1:])]
+        field = "time_s"
+    elif how == "backwards":
+        lines[100], lines[101] = lines[101], lines[100]
+        field = "time_s"
+    elif how == "rate_mismatch":  # time column at 2001 Hz, .toml says 2000 Hz
+        t = np.arange(500) / (FS_HZ * 1.002)
+        lines = [lines[0]] + [f"{float(t[i])!r}," + row.split(",", 1)[1]
+                              for i, row in enumerate(lines[1:])]
+        field = "sample_rate_hz"
+    else:
+        raise ValueError(how)
+    p.write_text("\n".join(lines) + "\n")
+    return p, field
+
+
+def nan_burst_h5(d: Path) -> tuple[Path, str]:
+    """Opens (metadata is fine); 50 samples of acc_x are NaN from sample 100."""
+    from rubexp import io
+
+    rec = float_record(truth=False)
+    chans = {c: rec.raw(c).copy() for c in rec.channels}
+    chans["acc_x"][100:150] = np.nan
+    bad = Record.from_arrays(chans, {c: i.units for c, i in rec.channels.items()}, FS_HZ,
+                             nominal_speed_hz=11.0)
+    return io.write(bad, d / "nan_burst.h5"), "channels/acc_x"
+
+
+#: Files that must fail to open, with the field named: (builder, expected field).
+OPEN_FAILURES = {
+    "truncated_h5": bad_truncated_h5,
+    "missing_channel": bad_missing_channel,
+    "wrong_units": bad_wrong_units,
+    "acc_in_mm": bad_acc_in_mm,
+    "empty_file": bad_empty_file,
+    "csv_dropped_row": lambda d: bad_csv_time(d, "dropped_row"),
+    "csv_jitter": lambda d: bad_csv_time(d, "jitter"),
+    "csv_backwards": lambda d: bad_csv_time(d, "backwards"),
+    "csv_rate_mismatch": lambda d: bad_csv_time(d, "rate_mismatch"),
+}
