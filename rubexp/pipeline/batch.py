@@ -267,7 +267,7 @@ def run_batch(
     report: Any = None,
     executor: ExecutorSpec | None = None,
     process_fn: ProcessFn | None = None,
-    progress: Callable[[RunOutcome], None] | None = None,
+    progress: Callable[[int, int, RunOutcome | None], None] | None = None,
     campaign: bool = True,
 ) -> BatchResult:
     """Reprocess every run directory under a root (or in a list) and join their results.
@@ -297,7 +297,9 @@ def run_batch(
         The processing function (default ``rubexp.pipeline.process.process_run``); a
         module-level function, so that it pickles by reference.
     progress : callable, optional
-        Called in this process with each :class:`RunOutcome` as it arrives.
+        ``progress(n_done, n_total, outcome)``, called in this process once before the first
+        run (``n_done=0``, ``outcome=None``) and then with each :class:`RunOutcome` as it
+        arrives.
     campaign : bool
         Write the campaign table ``campaign.csv``.
 
@@ -339,10 +341,12 @@ def run_batch(
     def done(outcome: RunOutcome) -> None:
         outcomes[outcome.run] = outcome
         if progress is not None:
-            progress(outcome)
+            progress(len(outcomes), len(tasks), outcome)
 
     interrupted = False
     description = spec.describe()
+    if progress is not None:
+        progress(0, len(tasks), None)
     try:
         if tasks:
             description = _run_tasks(tasks, spec, submit, done)

@@ -192,8 +192,10 @@ def test_incremental_skip_force_and_changed_inputs(tmp_path: Path) -> None:
 def test_progress_is_called_once_per_run(tmp_path: Path) -> None:
     make_campaign(tmp_path, n_runs=3)
     seen = []
-    res = _batch(tmp_path, POOL, progress=seen.append)
-    assert sorted(o.run for o in seen) == [o.run for o in res.outcomes]
+    res = _batch(tmp_path, POOL, progress=lambda i, n, o: seen.append((i, n, o)))
+    assert [(i, n) for i, n, _ in seen] == [(0, 3), (1, 3), (2, 3), (3, 3)]
+    assert seen[0][2] is None
+    assert sorted(o.run for _, _, o in seen[1:]) == [o.run for o in res.outcomes]
 
 
 def test_empty_root_gives_an_empty_result(tmp_path: Path) -> None:
