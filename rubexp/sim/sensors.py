@@ -61,6 +61,9 @@ DEFAULT_LOWPASS_ORDER = 4
 #: How much truth a record carries: the four required arrays, or also positions and forces.
 TRUTH_DETAILS: tuple[str, ...] = ("compact", "full")
 
+#: Truth whirl frequencies are stored in steps of 1 / _WHIRL_QUANTUM Hz.
+_WHIRL_QUANTUM = 1024.0
+
 _TUPLE_FIELDS = ("prox_offset_mm", "acc_offset_g", "mechanical_runout_mm",
                  "mechanical_runout_phase_rad", "electrical_runout_mm",
                  "electrical_runout_phase_rad")
@@ -315,8 +318,8 @@ def measure(
     nominal_speed_hz, description, extra : optional
         Root attributes of the record (``extra`` e.g. ``sweep_direction``, ``step_index``).
     truth_detail : {"compact", "full"}
-        ``compact``: ``speed_hz``, ``whirl_hz`` (float32), ``regime`` (uint8), ``in_contact``
-        (bool); ``full`` adds true positions in probe axes and contact forces (float32).
+        ``compact``: ``speed_hz``, ``whirl_hz`` (float32, the latter in steps of 2^-10 Hz),
+        ``regime`` (uint8), ``in_contact`` (bool); ``full`` adds true positions in probe axes and contact forces (float32).
     source : str
         Name given to the in-memory record.
 
@@ -424,7 +427,10 @@ def _truth(motion: Motion, rig: Rig, settings: SensorSettings, t_rec: np.ndarray
                             field="motion.regime")
     arrays: dict[str, np.ndarray] = {
         "speed_hz": smooth(motion.speed_hz),
-        "whirl_hz": smooth(motion.whirl_hz),
+        # quantised to 2^-10 Hz (~1 mHz, far below any estimator's resolution): the low
+        # mantissa bits are zero and the array compresses tenfold
+        "whirl_hz": (np.round(smooth(motion.whirl_hz).astype(np.float64) * _WHIRL_QUANTUM)
+                     / _WHIRL_QUANTUM).astype(np.float32),
         "regime": regime.astype(np.uint8),
         "in_contact": np.asarray(_nearest(t_m, np.asarray(motion.in_contact), t_rec, idx),
                                  dtype=bool),

@@ -1,0 +1,499 @@
+"""Simulated experiments: a whole run directory from a rig and a speed sweep.
+
+:func:`simulate_run` plans the run (:func:`plan_run`), integrates each step with
+:func:`rubexp.sim.dynamics.simulate_motion`, measures it with
+:func:`rubexp.sim.sensors.measure` and writes the run directory of the record format::
+
+    OUT_DIR/rig.toml
+    OUT_DIR/records/000_up_02.00hz.h5 ...     stator in place, in acquisition order
+    OUT_DIR/baseline/000_baseline_03.51hz.h5  stator-free, speeds spanning f_n
+
+How the run is made (what gives it its hysteresis):
+
+- A stepped sweep continues each step from the previous step's final state: the speed moves
+  to the new value over the first part of the settling time (``settle_s``), the rest lets the
+  motion settle, then a filter warm-up of :data:`FILTER_WARMUP_S` feeds the analog low-pass and
+  the record starts. Up then down (``sweep="both"``) is one continuous history.
+- Backward whirl needs a trigger, as on the real rig: ``backward_trigger_hz`` taps the rotor
+  into backward whirl at the first run-up step at or above that speed (during its settling),
+  and ``coast_down_from="backward_whirl"`` taps it at the top speed before the coast-down. The
+  paper's choices are in :func:`paper_triggers` (case 1: tap at ~4.1 Hz, coast-down from
+  rolling at the top speed; case 2: backward whirl from 7 Hz).
+- ``ramp=True`` records one continuous ramp per direction instead of steps (a trigger lands
+  where the ramp crosses ``backward_trigger_hz``).
+- Baseline records are stator-free (no accelerometers): a stepped run-up through
+  :func:`default_baseline_speeds` (around the rotor's natural frequency, so the Jeffcott fit
+  of eccentricity, natural frequency and damping is well conditioned). The stator - and with
+  it the contact ring - is removed: the dynamics run with the clearance opened to
+  :data:`BASELINE_CLEARANCE_M`, so the rotor is a free Jeffcott rotor.
+
+Every record gets its own random stream (``SeedSequence(seed).spawn``), so a run is
+reproducible from its seed. The directory is built beside ``OUT_DIR`` and moved into place
+when complete.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import shutil
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rubexp._validate import SettingsError, check_number, check_option
+from rubexp.rig import Rig, load_rig, rig_to_toml
+from rubexp.sim.sensors import TRUTH_DETAILS, SensorSettings, measure
+
+__all__ = [
+    "SWEEPS", "FORMATS", "COAST_DOWN_FROM", "FILTER_WARMUP_S", "BASELINE_CLEARANCE_M",
+    "StepPlan", "speed_range", "paper_triggers", "default_baseline_speeds", "plan_run",
+    "simulate_run",
+]
+
+#: Sweep directions of :func:`simulate_run`.
+SWEEPS: tuple[str, ...] = ("up", "down", "both")
+#: Record layouts by file extension.
+FORMATS: tuple[str, ...] = ("h5", "csv", "mat")
+#: How the coast-down starts: from the run-up's last state, or tapped into backward whirl.
+COAST_DOWN_FROM: tuple[str, ...] = ("continue", "backward_whirl")
+#: Motion fed to the analog low-pass before each record starts (its transient decays to
+#: ~1e-5 for a 100 Hz Butterworth of order up to 8).
+FILTER_WARMUP_S = 0.1
+#: Clearance of the dynamics on stator-free runs (no ring to touch).
+BASELINE_CLEARANCE_M = 0.1
+#: Fraction of the settling time over which a step changes the speed.
+_SPEED_CHANGE_FRACTION = 0.4
+#: Baseline speeds as fractions of the rotor natural frequency.
+_BASELINE_FRACTIONS = (0.3, 0.45, 0.6, 0.7, 0.8, 0.87, 1.15, 1.25, 1.4, 1.6)
+#: Samples per gear tooth the record rate must give at the top speed.
+_MIN_SAMPLES_PER_TOOTH = 3.0
+
+Progress = Callable[[int, int, str], None]
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """One record of a run, before it is simulated.
+
+    Attributes
+    ----------
+    folder : {"records", "baseline"}
+    filename_stem : str
+        File name without extension (acquisition order first).
+    direction : {"up", "down", "ramp"}
+        Stored as the record's ``sweep_direction``.
+    step_index : int
+        Position within its sweep direction (its ``step_index``).
+    start_hz, stop_hz : float
+        Speed at the start and the end of the recorded window (equal for a steady step).
+    previous_hz : float or None
+        Speed the settling starts from (None: the first step, started at rest at
+        ``start_hz``).
+    tap : bool
+        Tap the rotor into backward whirl (during settling, or on a ramp where it crosses
+        ``tap_hz``).
+    tap_hz : float or None
+        Speed of the tap on a ramp.
+    stator_present : bool
+    continues : bool
+        Start from the previous step's final state (False: at rest).
+    """
+
+    folder: str
+    filename_stem: str
+    direction: str
+    step_index: int
+    start_hz: float
+    stop_hz: float
+    previous_hz: float | None
+    tap: bool = False
+    tap_hz: float | None = None
+    stator_present: bool = True
+    continues: bool = True
+
+    @property
+    def nominal_speed_hz(self) -> float | None:
+        """The steady speed of a step; None for a ramp."""
+        return self.start_hz if self.direction != "ramp" else None
+
+
+def speed_range(start_hz: float, stop_hz: float, step_hz: float) -> tuple[float, ...]:
+    """Speeds ``start, start + step, ...`` up to ``stop`` inclusive (``START:STOP:STEP``).
+
+    ``stop`` is included when it lies on the grid to 1e-9 of a step; ``start > stop`` with a
+    positive step is refused (use ``sweep="down"`` for a coast-down).
+    """
+    a = check_number(start_hz, "speeds start", error=SettingsError, positive=True)
+    b = check_number(stop_hz, "speeds stop", error=SettingsError, positive=True)
+    s = check_number(step_hz, "speeds step", error=SettingsError, positive=True)
+    if b < a:
+        raise SettingsError(f"stop {b} Hz below start {a} Hz", field="speeds",
+                            expected="START <= STOP (the sweep direction is --sweep)")
+    n = int(math.floor((b - a) / s + 1e-9)) + 1
+    return tuple(round(a + k * s, 10) for k in range(n))
+
+
+def paper_triggers(rig: Rig) -> dict[str, Any]:
+    """Where Choi (1994) saw backward whirl start, as :func:`simulate_run` keywords.
+
+    Case 1: backward whirl from 4.1 Hz on the run-up, and the coast-down from backward rolling
+    at the top speed. Case 2: backward whirling from 7 Hz. Other rigs: no triggers.
+    """
+    if rig.name == "choi1994-case1":
+        return {"backward_trigger_hz": 4.1, "coast_down_from": "backward_whirl"}
+    if rig.name == "choi1994-case2":
+        return {"backward_trigger_hz": 7.0, "coast_down_from": "continue"}
+    return {"backward_trigger_hz": None, "coast_down_from": "continue"}
+
+
+def default_baseline_speeds(rig: Rig, max_speed_hz: float) -> tuple[float, ...]:
+    """Stator-free speeds around the rotor natural frequency ``f_n``: 0.3-1.6 ``f_n``.
+
+    Points on both sides of the resonance (not closer than 13 %, where runout would grow beyond
+    a few eccentricities), capped at ``max_speed_hz`` (what the record rate allows for the
+    gear).
+    """
+    fn = rig.rotor_natural_frequency_hz
+    speeds = tuple(round(fn * r, 2) for r in _BASELINE_FRACTIONS if fn * r <= max_speed_hz)
+    if len(speeds) < 4:
+        raise SettingsError(f"only {len(speeds)} baseline speeds up to {max_speed_hz:.3g} Hz "
+                            f"around f_n = {fn} Hz", field="baseline_speeds_hz",
+                            expected="a record rate high enough for 1.15 f_n, or explicit "
+                                     "baseline speeds")
+    return speeds
+
+
+def _stem(seq: int, label: str, speed_hz: float) -> str:
+    return f"{seq:03d}_{label}_{speed_hz:05.2f}hz"
+
+
+def plan_run(
+    rig: Rig,
+    *,
+    speeds_hz: Sequence[float],
+    sweep: str = "both",
+    ramp: bool = False,
+    backward_trigger_hz: float | None = None,
+    coast_down_from: str = "continue",
+    baseline: bool = True,
+    baseline_speeds_hz: Sequence[float] | None = None,
+    max_speed_hz: float = math.inf,
+) -> tuple[StepPlan, ...]:
+    """The records of a run, in acquisition order (pure: no simulation).
+
+    Parameters are those of :func:`simulate_run`; ``max_speed_hz`` caps the default baseline
+    speeds.
+
+    Returns
+    -------
+    tuple of StepPlan
+        Stator records first (up, then down), then the baseline.
+    """
+    check_option(sweep, SWEEPS, "sweep", error=SettingsError)
+    check_option(coast_down_from, COAST_DOWN_FROM, "coast_down_from", error=SettingsError)
+    speeds = sorted(check_number(f, f"speeds_hz[{i}]", error=SettingsError, positive=True)
+                    for i, f in enumerate(speeds_hz))
+    if not speeds:
+        raise SettingsError("no speeds", field="speeds_hz", expected="at least one speed")
+    if ramp and len(speeds) < 2:
+        raise SettingsError("a ramp needs two speeds", field="speeds_hz",
+                            expected="start and stop speeds")
+    trig = None if backward_trigger_hz is None else check_number(
+        backward_trigger_hz, "backward_trigger_hz", error=SettingsError, positive=True)
+    plans: list[StepPlan] = []
+    prev: float | None = None
+    lo, hi = speeds[0], speeds[-1]
+    if ramp:
+        if sweep in ("up", "both"):
+            tap = trig is not None and lo <= trig <= hi
+            plans.append(StepPlan("records", _stem(len(plans), "ramp_up", lo), "ramp", 0,
+                                  lo, hi, None, tap=tap, tap_hz=trig if tap else None))
+            prev = hi
+        if sweep in ("down", "both"):
+            tap = coast_down_from == "backward_whirl"
+            plans.append(StepPlan("records", _stem(len(plans), "ramp_down", hi), "ramp",
+                                  len(plans), hi, lo, prev, tap=tap,
+                                  tap_hz=hi if tap else None))
+    else:
+        if sweep in ("up", "both"):
+            tapped = False
+            for i, f in enumerate(speeds):
+                tap = trig is not None and not tapped and f >= trig
+                tapped = tapped or tap
+                plans.append(StepPlan("records", _stem(len(plans), "up", f), "up", i, f, f,
+                                      prev, tap=tap))
+                prev = f
+        if sweep in ("down", "both"):
+            for i, f in enumerate(reversed(speeds)):
+                tap = i == 0 and coast_down_from == "backward_whirl"
+                plans.append(StepPlan("records", _stem(len(plans), "down", f), "down", i, f,
+                                      f, prev, tap=tap))
+                prev = f
+    if baseline:
+        bl = (default_baseline_speeds(rig, max_speed_hz) if baseline_speeds_hz is None
+              else sorted(check_number(f, f"baseline_speeds_hz[{i}]", error=SettingsError,
+                                       positive=True) for i, f in enumerate(baseline_speeds_hz)))
+        prev = None
+        for i, f in enumerate(bl):
+            plans.append(StepPlan("baseline", _stem(i, "baseline", f), "up", i, f, f, prev,
+                                  stator_present=False, continues=i > 0))
+            prev = f
+    return tuple(plans)
+
+
+def _step_motion(plan: StepPlan, rig: Rig, state: Any, *, duration_s: float, settle_s: float,
+                 output_rate_hz: float, eccentricity_phase_rad: float,
+                 friction_coefficient: float | None, sim_settings: Any) -> tuple[Any, Any]:
+    """Integrate one planned record (settling + warm-up + record); the run clock's 0 is the
+    end of settling, the record starts at :data:`FILTER_WARMUP_S`."""
+    from rubexp.sim.dynamics import simulate_motion
+    from rubexp.sim.profiles import SpeedProfile
+    from rubexp.sim.state import Trigger
+
+    warm = FILTER_WARMUP_S
+    change_s = _SPEED_CHANGE_FRACTION * settle_s
+    triggers = []
+    if plan.direction == "ramp":
+        profile = SpeedProfile.ramp(plan.start_hz, plan.stop_hz, duration_s, t0_s=warm)
+        if plan.tap and plan.tap_hz is not None:
+            frac = (plan.tap_hz - plan.start_hz) / (plan.stop_hz - plan.start_hz)
+            t_tap = warm + frac * duration_s if plan.tap_hz != plan.start_hz else -settle_s
+            triggers.append(Trigger(time_s=t_tap, backward_whirl=True))
+    else:
+        if plan.previous_hz is None or plan.previous_hz == plan.start_hz or change_s == 0:
+            profile = SpeedProfile.steady(plan.start_hz)
+        else:
+            profile = SpeedProfile.piecewise([-settle_s, -settle_s + change_s],
+                                             [plan.previous_hz, plan.start_hz])
+        if plan.tap:
+            triggers.append(Trigger(time_s=-settle_s + change_s, backward_whirl=True))
+    dyn_rig = rig if plan.stator_present else rig.replace(clearance_m=BASELINE_CLEARANCE_M)
+    return simulate_motion(
+        dyn_rig, profile, warm + duration_s, output_rate_hz=output_rate_hz,
+        eccentricity_phase_rad=eccentricity_phase_rad, stator_present=plan.stator_present,
+        initial_state=state if plan.continues else None, triggers=tuple(triggers),
+        settle_s=settle_s, friction_coefficient=friction_coefficient, settings=sim_settings)
+
+
+def _prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
+    if out_dir.exists() and not out_dir.is_dir():
+        raise SettingsError("exists and is not a directory", source=out_dir, field="OUT_DIR")
+    if out_dir.is_dir() and any(out_dir.iterdir()) and not overwrite:
+        raise SettingsError("directory is not empty", source=out_dir, field="OUT_DIR",
+                            expected="an empty or new directory, or overwrite=True "
+                                     "(--overwrite)")
+
+
+def _move_into_place(tmp: Path, out_dir: Path) -> None:
+    old = None
+    if out_dir.exists():
+        old = out_dir.with_name(f".{out_dir.name}.old-{uuid.uuid4().hex[:8]}")
+        os.replace(out_dir, old)
+    os.replace(tmp, out_dir)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def simulate_run(
+    rig: Rig | str | Path,
+    out_dir: str | Path,
+    *,
+    speeds_hz: Sequence[float],
+    sweep: str = "both",
+    ramp: bool = False,
+    duration_s: float = 2.0,
+    settle_s: float = 1.0,
+    sample_rate_hz: float = 5000.0,
+    noise: float = 1.0,
+    seed: int = 0,
+    baseline: bool = True,
+    baseline_speeds_hz: Sequence[float] | None = None,
+    baseline_settle_s: float = 3.0,
+    format: str = "h5",
+    backward_trigger_hz: float | None = None,
+    coast_down_from: str = "continue",
+    eccentricity_phase_rad: float = 0.0,
+    output_rate_hz: float = 10000.0,
+    sensor_settings: SensorSettings | None = None,
+    truth_detail: str = "compact",
+    friction_coefficient: float | None = None,
+    sim_settings: Any = None,
+    overwrite: bool = False,
+    progress: Progress | None = None,
+) -> Path:
+    """Simulate an experiment and write its run directory.
+
+    Parameters
+    ----------
+    rig : Rig, str or Path
+        A rig, a ``rig.toml`` path or a bundled name (``choi1994-case1``/``-case2``).
+    out_dir : str or Path
+        The run directory to write; refused when it exists and is not empty, unless
+        ``overwrite``.
+    speeds_hz : sequence of float
+        Rotor speeds of the stepped sweep (any order; sorted), or the ramp's start and stop
+        (lowest and highest).
+    sweep : {"up", "down", "both"}
+        Run-up, coast-down, or run-up then coast-down (one continuous history).
+    ramp : bool
+        One continuous record per direction instead of steps.
+    duration_s : float
+        Length of each record (of the ramp with ``ramp=True``).
+    settle_s : float
+        Settling before each step (speed change, then settling; not recorded).
+    sample_rate_hz : float
+        Record rate (>= 3 samples per gear tooth at the top speed).
+    noise : float
+        Sensor noise level (:attr:`SensorSettings.noise`; 0 = no random noise).
+    seed : int
+        Seed of every random part of the run.
+    baseline : bool
+        Also write stator-free records to ``baseline/``.
+    baseline_speeds_hz : sequence of float, optional
+        Their speeds (default :func:`default_baseline_speeds`).
+    baseline_settle_s : float
+        Settling before each baseline step (the free rotor's transients decay slowly:
+        time constant ``1 / (zeta w_n)``, 1.4 s for case 1).
+    format : {"h5", "csv", "mat"}
+        Record layout.
+    backward_trigger_hz : float, optional
+        Tap into backward whirl at the first run-up step at or above this speed.
+    coast_down_from : {"continue", "backward_whirl"}
+        Start the coast-down from the run-up's state, or tap into backward whirl first.
+    eccentricity_phase_rad : float
+        Phase of the unbalance on the shaft (the same rotor for all records).
+    output_rate_hz : float
+        Integrator output rate, where the analog low-pass acts (>= 8x its cutoff).
+    sensor_settings : SensorSettings, optional
+        The measurement chain (default ``SensorSettings(noise=noise)``; ``noise`` overrides
+        its level).
+    truth_detail : {"compact", "full"}
+        Truth stored with each record (see :func:`~rubexp.sim.sensors.measure`).
+    friction_coefficient : float, optional
+        Coulomb coefficient (default: the rig's).
+    sim_settings : optional
+        Contact and integrator settings for :func:`~rubexp.sim.dynamics.simulate_motion`.
+    overwrite : bool
+        Replace a non-empty ``out_dir``.
+    progress : callable, optional
+        Called as ``progress(done, total, filename)`` after each record.
+
+    Returns
+    -------
+    Path
+        The run directory.
+
+    Raises
+    ------
+    SettingsError
+        Bad arguments, a non-empty ``out_dir``, or a failed simulation (nothing is left
+        behind: the directory is built beside ``out_dir`` and moved in when complete).
+    RigError
+        A bad rig.
+    """
+    rig = load_rig(rig)
+    out = Path(out_dir)
+    check_option(format, FORMATS, "format", error=SettingsError)
+    check_option(truth_detail, TRUTH_DETAILS, "truth_detail", error=SettingsError)
+    dur = check_number(duration_s, "duration_s", error=SettingsError, positive=True)
+    settle = check_number(settle_s, "settle_s", error=SettingsError, nonnegative=True)
+    bl_settle = check_number(baseline_settle_s, "baseline_settle_s", error=SettingsError,
+                             nonnegative=True)
+    fs = check_number(sample_rate_hz, "sample_rate_hz", error=SettingsError, positive=True)
+    check_number(seed, "seed", error=SettingsError, integer=True, minimum=0)
+    check_number(output_rate_hz, "output_rate_hz", error=SettingsError, positive=True)
+    settings = (SensorSettings() if sensor_settings is None else sensor_settings).replace(
+        noise=check_number(noise, "noise", error=SettingsError, nonnegative=True))
+    gear_max_hz = fs / (_MIN_SAMPLES_PER_TOOTH * rig.gear_teeth)
+    plans = plan_run(rig, speeds_hz=speeds_hz, sweep=sweep, ramp=ramp,
+                     backward_trigger_hz=backward_trigger_hz, coast_down_from=coast_down_from,
+                     baseline=baseline, baseline_speeds_hz=baseline_speeds_hz,
+                     max_speed_hz=gear_max_hz / 1.05)
+    top = max(max(p.start_hz, p.stop_hz) for p in plans)
+    if top > gear_max_hz:
+        raise SettingsError(
+            f"{fs} Hz gives {fs / (rig.gear_teeth * top):.2f} samples per gear tooth at "
+            f"{top} Hz", field="sample_rate_hz",
+            expected=f">= {_MIN_SAMPLES_PER_TOOTH * rig.gear_teeth * top:.0f} Hz")
+    _prepare_out_dir(out, overwrite)
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.partial-{uuid.uuid4().hex[:8]}")
+    streams = np.random.SeedSequence(int(seed)).spawn(len(plans))
+    try:
+        (tmp / "records").mkdir(parents=True)
+        if baseline:
+            (tmp / "baseline").mkdir()
+        (tmp / "rig.toml").write_text(rig_to_toml(rig), encoding="utf-8")
+        _write_records(plans, rig, tmp, streams, settings=settings, duration_s=dur,
+                       settle_s=settle, baseline_settle_s=bl_settle, sample_rate_hz=fs,
+                       output_rate_hz=output_rate_hz, format=format,
+                       eccentricity_phase_rad=eccentricity_phase_rad,
+                       friction_coefficient=friction_coefficient, sim_settings=sim_settings,
+                       truth_detail=truth_detail, seed=int(seed), progress=progress)
+        _move_into_place(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
+                   streams: Sequence[np.random.SeedSequence], *, settings: SensorSettings,
+                   duration_s: float, settle_s: float, baseline_settle_s: float,
+                   sample_rate_hz: float, output_rate_hz: float, format: str,
+                   eccentricity_phase_rad: float, friction_coefficient: float | None,
+                   sim_settings: Any, truth_detail: str, seed: int,
+                   progress: Progress | None) -> None:
+    from rubexp import io
+
+    state: dict[str, Any] = {"records": None, "baseline": None}
+    for k, (plan, stream) in enumerate(zip(plans, streams, strict=True)):
+        motion, state[plan.folder] = _step_motion(
+            plan, rig, state[plan.folder], duration_s=duration_s,
+            settle_s=settle_s if plan.stator_present else baseline_settle_s,
+            output_rate_hz=output_rate_hz, eccentricity_phase_rad=eccentricity_phase_rad,
+            friction_coefficient=friction_coefficient, sim_settings=sim_settings)
+        motion.attrs.update(seed=seed, record_stream=k, tapped=plan.tap)
+        what = ("stator-free" if not plan.stator_present else "stator in place")
+        speed = (f"{plan.start_hz:.2f} Hz" if plan.direction != "ramp"
+                 else f"ramp {plan.start_hz:.2f} -> {plan.stop_hz:.2f} Hz")
+        extra: dict[str, Any] = {"sweep_direction": plan.direction,
+                                 "step_index": plan.step_index}
+        if plan.direction == "ramp":
+            extra.update(ramp_start_hz=plan.start_hz, ramp_stop_hz=plan.stop_hz)
+        record = measure(
+            motion, rig, settings, np.random.default_rng(stream),
+            sample_rate_hz=sample_rate_hz, warmup_s=FILTER_WARMUP_S,
+            stator_present=plan.stator_present, nominal_speed_hz=plan.nominal_speed_hz,
+            description=f"{rig.name}: simulated {plan.direction} step {plan.step_index}, "
+                        f"{speed}, {what}" + (", tapped into backward whirl"
+                                               if plan.tap else ""),
+            extra=extra, truth_detail=truth_detail, source=plan.filename_stem)
+        n_want = int(round(duration_s * sample_rate_hz))
+        if record.n_samples != n_want:  # the motion's last sample may round one more in
+            record = _trim(record, n_want)
+        name = f"{plan.filename_stem}.{format}"
+        io.write(record, root / plan.folder / name)
+        if progress is not None:
+            progress(k + 1, len(plans), f"{plan.folder}/{name}")
+
+
+def _trim(record: Any, n: int) -> Any:
+    """The first ``n`` samples of an in-memory record (and of its truth)."""
+    from rubexp.record import MemoryBackend, Truth
+
+    if record.n_samples < n:
+        raise SettingsError(f"record has {record.n_samples} samples, {n} expected",
+                            field="duration_s")
+    truth = record.truth()
+    chans = {k: record.raw(k)[:n] for k in record.channels}
+    t2 = None if truth is None else Truth(
+        {k: np.asarray(v)[:n] for k, v in truth.arrays.items()}, dict(truth.attrs))
+    return dataclasses.replace(record, n_samples=n, backend=MemoryBackend(chans, t2))
