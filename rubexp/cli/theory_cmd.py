@@ -1,0 +1,109 @@
+"""``rubexp theory RIG``: the predicted transition table (or JSON), and the theory figures."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import click
+
+__all__ = ["command", "PAPER_VALUES"]
+
+#: Values quoted by Choi (1994) for the bundled cases (Hz; None = "none" in the paper).
+PAPER_VALUES: dict[str, dict[str, Any]] = {
+    "choi1994-case1": {
+        "w_rs_plus_hz": 19.5, "w_rs_minus_hz": 34.1, "backward_rolling_from_hz": 3.86,
+        "backward_slipping_from_hz": 6.4, "rolling_down_to_hz": 11.2, "omega_slip_hz": 10.6,
+        "free_contact_band_hz": "9.7-16.3 (partial rub, measured)",
+    },
+    "choi1994-case2": {
+        "w_rs_plus_hz": 14.3, "w_rs_minus_hz": None, "backward_rolling_from_hz": 4.3,
+        "backward_slipping_from_hz": None, "forward_whirl_bands_hz": "11.9-14.3",
+    },
+}
+
+_ROWS: tuple[tuple[str, str], ...] = (
+    ("w_rs_plus_hz", "coupled natural frequency w_rs+ (whirl, Hz)"),
+    ("w_rs_minus_hz", "second receptance crossing w_rs- (whirl, Hz)"),
+    ("positive_normal_force_whirl_bands_hz", "N > 0 whirl bands |w| (Hz)"),
+    ("rolling_whirl_bands_hz", "backward rolling holds, |w| (Hz)"),
+    ("backward_rolling_from_hz", "run-up: backward rolling from (rotor Hz)"),
+    ("backward_rolling_to_hz", "run-up: backward rolling to (rotor Hz)"),
+    ("backward_slipping_from_hz", "run-up: backward slipping from (rotor Hz)"),
+    ("backward_slipping_whirl_hz", "slipping whirl (Hz)"),
+    ("omega_slip_hz", "Omega_slip: eccentricity breaks slip (rotor Hz)"),
+    ("backward_slipping_to_hz", "run-up: backward slipping to (rotor Hz)"),
+    ("rolling_down_to_hz", "coast-down: rolling holds down to (rotor Hz)"),
+    ("forward_whirl_bands_hz", "forward synchronous full rub (rotor Hz)"),
+    ("free_contact_band_hz", "free rotor reaches clearance (rotor Hz)"),
+    ("dry_whip_whirl_hz", "friction limit: dry-whip whirl (Hz)"),
+    ("friction_backward_slipping_from_hz", "friction limit: slipping from (rotor Hz)"),
+    ("friction_rolling_down_to_hz", "friction limit: coast-down rolling to (rotor Hz)"),
+)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "none"
+    if isinstance(v, str):
+        return v
+    if isinstance(v, float):
+        return "inf" if math.isinf(v) else f"{v:.2f}"
+    if isinstance(v, (list, tuple)):
+        if len(v) == 2 and all(x is None or isinstance(x, float) for x in v):
+            return f"{_fmt(v[0])}-{'inf' if v[1] is None else _fmt(v[1])}"
+        return ", ".join(_fmt(x) for x in v) if v else "none"
+    return str(v)
+
+
+def format_table(d: dict[str, Any], paper: dict[str, Any]) -> str:
+    """The transition table as aligned text: quantity, value, paper value."""
+    rows = [("quantity", "rubexp", "paper")]
+    for key, label in _ROWS:
+        rows.append((label, _fmt(d.get(key)), _fmt(paper[key]) if key in paper else ""))
+    widths = [max(len(r[i]) for r in rows) for i in range(3)]
+    lines = ["  ".join(c.ljust(wd) for c, wd in zip(r, widths, strict=True)).rstrip()
+             for r in rows]
+    lines.insert(1, "  ".join("-" * wd for wd in widths))
+    for note in d.get("criteria_disagree", []):
+        lines.append(f"criteria disagree: {note}")
+    return "\n".join(lines)
+
+
+@click.command("theory")
+@click.argument("rig")
+@click.option("--json", "as_json", is_flag=True, help="Print the predictions as one JSON object.")
+@click.option("--criterion", type=click.Choice(["receptance", "friction"]),
+              default="receptance", show_default=True,
+              help="Slip criterion: the paper's receptance comparison or Black's |T/N| <= mu.")
+@click.option("--friction", "friction_coefficient", type=float, default=None,
+              help="Coulomb friction coefficient (default: the rig's).")
+@click.option("--save-figures", "figures_dir", type=click.Path(file_okay=False), default=None,
+              help="Write the theory figures (PNG and PDF) into this directory.")
+def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float | None,
+            figures_dir: str | None) -> None:
+    """Predicted whirl frequencies and transition speeds of RIG (a rig.toml, a run directory or
+    a bundled case: choi1994-case1, choi1994-case2)."""
+    from rubexp._validate import RubexpError
+    from rubexp.rig import load_rig
+    from rubexp.theory import transitions
+
+    try:
+        r = load_rig(rig)
+        if friction_coefficient is not None:
+            r = r.replace(friction_coefficient=friction_coefficient)
+        t = transitions(r, criterion)  # type: ignore[arg-type]
+    except RubexpError as exc:
+        raise click.UsageError(str(exc)) from exc
+    d = t.to_dict()
+    if as_json:
+        click.echo(json.dumps(d, indent=2, allow_nan=False))
+    else:
+        click.echo(f"rig: {r.name}   criterion: {criterion}")
+        click.echo(format_table(d, PAPER_VALUES.get(r.name, {})))
+    if figures_dir is not None:
+        from rubexp.report.theory_figures import save_theory_figures
+
+        paths = save_theory_figures(r, figures_dir)
+        click.echo(f"wrote {len(paths)} figure files to {figures_dir}", err=as_json)
