@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any, Literal
 
 __all__ = ["RunStatus", "RunOutcome", "BatchResult", "outcome_from_result"]
@@ -168,13 +169,23 @@ class BatchResult:
         lines = [fmt(headers), fmt(tuple("-" * len(h) for h in headers))]
         for o, row in zip(self.outcomes, rows, strict=True):
             lines.append(fmt(row))
-            lines.extend(f"    {f}: {_one_line(m)}" for f, m in o.failures)
+            lines.extend(f"    {_failure_line(o.run_dir, f, m)}" for f, m in o.failures)
         lines.append("")
         lines.append(self.summary_line())
         lines.extend(self.notes)
         if self.campaign_csv is not None:
             lines.append(f"campaign table: {self.campaign_csv}")
         return "\n".join(lines)
+
+
+def _failure_line(run_dir: str, file: str, message: str) -> str:
+    """``file: message`` with the file relative to its run and not repeated in the message."""
+    message = message.removeprefix(f"{file}: ")
+    try:
+        rel = Path(file).relative_to(run_dir).as_posix()
+    except ValueError:
+        rel = file
+    return f"{rel}: {_one_line(message)}"
 
 
 def _one_line(text: str, limit: int = 160) -> str:
