@@ -103,15 +103,15 @@ def fit_jeffcott(speed_hz: ArrayLike, vectors_m: ArrayLike, *,
     if np.unique(f).size < 4:
         raise RubexpError(f"only {np.unique(f).size} distinct speeds", field="speed_hz",
                           expected="at least 4 (6 real parameters from 2 numbers each)")
+    scale = float(np.max(np.abs(z))) or 1.0
+    zs = z / scale  # fit in units of the largest vector; sigma scales alike
     if sigma is None:
         wt = np.ones_like(f)
     else:
         sg = np.broadcast_to(as_signal(sigma, "sigma"), f.shape).astype(float)
         if np.any(sg <= 0):
             raise RubexpError("holds values <= 0", field="sigma")
-        wt = 1.0 / sg
-    scale = float(np.max(np.abs(z))) or 1.0
-    zs = z / scale
+        wt = scale / sg
     # start: grid over f_n (within and around the measured speeds) and eta
     fn_grid = np.geomspace(0.3 * f.min(), 3.0 * f.max(), 80)
     eta_grid = np.geomspace(0.005, 1.0, 25)

@@ -13,7 +13,8 @@ back and crop. The gain is
 Edges: the even reflection keeps the acceleration continuous but puts a kink in the velocity
 at each end, so the first and last ``3 / highpass_hz`` seconds of the displacement
 settle (errors of the order of the amplitude in the first period, below 1 % after about
-``3 / highpass_hz``, measured on tones); :func:`settling_samples` gives the count to trim. The middle is exact.
+``3 / highpass_hz``, measured on tones); :func:`settling_samples` gives the count to trim.
+The middle is exact.
 
 So nothing below ``highpass_hz / 2`` survives (no drift, no DC), and lines above
 ``highpass_hz`` are integrated exactly. Choose ``highpass_hz`` about 0.3-0.5 of the lowest
