@@ -1,0 +1,128 @@
+"""Settings of the contact model and of the integrator, validated, with benchmarked defaults.
+
+The defaults come from ``rubexp bench sim`` (:mod:`rubexp.bench.sim`): adaptive
+Dormand-Prince 5(4) at ``rtol = 1e-6`` in a compiled kernel, penalty contact
+``k_c = 5e6 N/m`` and the stabilised stick-slip friction law (no regularisation bias).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from rubexp._validate import SettingsError, check_number, check_option
+
+__all__ = ["ContactSettings", "IntegratorSettings", "SimSettings"]
+
+FrictionModel = Literal["stick_slip", "regularised"]
+Method = Literal["dopri5", "rk4"]
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """The contact law.
+
+    Parameters
+    ----------
+    contact_stiffness_n_m : float
+        Penalty stiffness ``k_c``. Penetration is ``N / k_c``: 5e6 N/m keeps it below 1 um
+        (0.1 % of the paper's clearances) up to N = 5 N, and the rolling whirl is then
+        ``-a Omega / (C + N / k_c)``, within 0.1 % of ``-a Omega / C``.
+    contact_damping_ratio : float
+        Damping of the contact mode, ``c_c = 2 zeta_c sqrt(k_c m_rs)`` with
+        ``1/m_rs = 1/M_r + 1/M_s``; sets the energy lost per impact in partial rub.
+    friction_model : {"stick_slip", "regularised"}
+        ``"stick_slip"`` (default): the tangential force that holds the slip velocity at zero,
+        relaxing as ``dv/dt = -v / stick_relaxation_s``, clipped to ``mu N`` (rolling has no
+        bias). ``"regularised"``: ``mu N v / sqrt(v^2 + v_eps^2)`` (biased; for comparison).
+    stick_relaxation_s : float
+        Relaxation time ``tau`` of the stick constraint (drift correction only: a steady
+        rolling state is exact for any ``tau``).
+    slip_regularisation_m_s : float
+        ``v_eps`` of the regularised law.
+    """
+
+    contact_stiffness_n_m: float = 1e7
+    contact_damping_ratio: float = 0.2
+    friction_model: FrictionModel = "stick_slip"
+    stick_relaxation_s: float = 5e-4
+    slip_regularisation_m_s: float = 1e-3
+
+    def __post_init__(self) -> None:
+        check_number(self.contact_stiffness_n_m, "contact_stiffness_n_m", error=SettingsError,
+                     positive=True)
+        check_number(self.contact_damping_ratio, "contact_damping_ratio",
+                     error=SettingsError, nonnegative=True, maximum=10.0)
+        check_option(self.friction_model, ("stick_slip", "regularised"), "friction_model",
+                     error=SettingsError)
+        check_number(self.stick_relaxation_s, "stick_relaxation_s", error=SettingsError,
+                     positive=True)
+        check_number(self.slip_regularisation_m_s, "slip_regularisation_m_s",
+                     error=SettingsError, positive=True)
+
+
+@dataclass(frozen=True)
+class IntegratorSettings:
+    """The time integrator.
+
+    Parameters
+    ----------
+    method : {"dopri5", "rk4"}
+        ``"dopri5"`` (default): adaptive Dormand-Prince 5(4) with error control;
+        ``"rk4"``: classical fixed-step RK4 (no error control; for the benchmark).
+    rtol : float
+        Relative tolerance of ``dopri5``; absolute tolerances are ``rtol * C`` on positions and
+        ``rtol * C * w_ref`` on velocities (``w_ref`` the fastest of the natural frequencies
+        and the rolling whirl at the top speed).
+    step_s : float
+        Fixed step of ``rk4``; first step of ``dopri5``.
+    max_step_s : float
+        Largest step of ``dopri5`` (steps also land on every output sample).
+    divergence_clearances : float
+        The run fails with a SettingsError when ``|z_r - z_s|`` exceeds this many clearances
+        (a penetrating, diverging solution: contact stiffness or step too coarse).
+    """
+
+    method: Method = "dopri5"
+    rtol: float = 1e-7
+    step_s: float = 2e-5
+    max_step_s: float = 1e-3
+    divergence_clearances: float = 3.0
+
+    def __post_init__(self) -> None:
+        check_option(self.method, ("dopri5", "rk4"), "method", error=SettingsError)
+        check_number(self.rtol, "rtol", error=SettingsError, positive=True, maximum=1e-2)
+        check_number(self.step_s, "step_s", error=SettingsError, positive=True, maximum=1e-2)
+        check_number(self.max_step_s, "max_step_s", error=SettingsError, positive=True)
+        check_number(self.divergence_clearances, "divergence_clearances",
+                     error=SettingsError, minimum=1.0)
+
+
+@dataclass(frozen=True)
+class SimSettings:
+    """Both settings of :func:`rubexp.sim.dynamics.simulate_motion`."""
+
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    integrator: IntegratorSettings = field(default_factory=IntegratorSettings)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.contact, ContactSettings):
+            raise SettingsError(f"got {type(self.contact).__name__}", field="contact",
+                                expected="ContactSettings")
+        if not isinstance(self.integrator, IntegratorSettings):
+            raise SettingsError(f"got {type(self.integrator).__name__}", field="integrator",
+                                expected="IntegratorSettings")
+
+    @classmethod
+    def coerce(cls, settings: object) -> SimSettings:
+        """Accept None, a SimSettings, a ContactSettings or an IntegratorSettings."""
+        if settings is None:
+            return cls()
+        if isinstance(settings, SimSettings):
+            return settings
+        if isinstance(settings, ContactSettings):
+            return cls(contact=settings)
+        if isinstance(settings, IntegratorSettings):
+            return cls(integrator=settings)
+        raise SettingsError(f"got {type(settings).__name__}", field="settings",
+                            expected="None, SimSettings, ContactSettings or IntegratorSettings")
