@@ -9,10 +9,12 @@ Clipping rules:
 * integer counts at the stored dtype's full scale (``iinfo(dtype).min`` or ``.max``) for at
   least ``FULL_SCALE_RUN`` consecutive samples: the converter saturated;
 * a vibration channel stuck at its own extreme (max or min) for at least ``EXTREME_RUN``
-  consecutive samples: an amplifier or a probe out of range. A band-limited signal dwells on
-  its extreme value for a few samples at most unless it is coarsely quantised and heavily
-  oversampled, so this is a warning. The gear channel is exempt (a pulse train legitimately
-  sits at its two levels).
+  consecutive samples *and* holding at least ``EXTREME_SPIKE`` times as many samples at that
+  extreme as at the next value inwards: an amplifier or a probe out of range. A coarsely
+  quantised, oversampled smooth peak also dwells many samples on its top level, but its
+  level counts fall off gently (a sine's top quantisation level holds about
+  ``1 / (sqrt(2) - 1) = 2.4`` times the next one), whereas a rail piles samples on one value.
+  The gear channel is exempt (a pulse train legitimately sits at its two levels).
 """
 
 from __future__ import annotations
@@ -26,12 +28,15 @@ from numpy.typing import NDArray
 from rubexp._validate import RecordError
 from rubexp.record import VIBRATION_CHANNELS, Record
 
-__all__ = ["QualityFlag", "validate", "longest_run", "FULL_SCALE_RUN", "EXTREME_RUN"]
+__all__ = ["QualityFlag", "validate", "longest_run", "FULL_SCALE_RUN", "EXTREME_RUN",
+           "EXTREME_SPIKE"]
 
 #: Consecutive samples at the integer full scale that count as clipping.
 FULL_SCALE_RUN = 2
 #: Consecutive samples at a vibration channel's extreme that count as clipping.
 EXTREME_RUN = 8
+#: Samples at the extreme over samples at the next value inwards that count as clipping.
+EXTREME_SPIKE = 5.0
 
 
 @dataclass(frozen=True)
@@ -115,7 +120,12 @@ def _channel_flags(record: Record, name: str) -> list[QualityFlag]:
         for label, value in (("maximum", good.max()), ("minimum", good.min())):
             at = phys == value
             run, start = longest_run(at)
-            if run >= EXTREME_RUN:
+            inner = good[good != value]
+            if not inner.size:
+                continue
+            nxt = inner.max() if label == "maximum" else inner.min()
+            spike = int(at.sum()) / max(int((good == nxt).sum()), 1)
+            if run >= EXTREME_RUN and spike >= EXTREME_SPIKE:
                 flags.append(QualityFlag(src, fld, "clipped", "warning",
                                          f"stuck at its {label} {value:.6g} {info.units} for "
                                          f"{run} samples from sample {start} "

@@ -157,3 +157,34 @@ def test_validate_clipping_and_flat() -> None:
     assert flags[("channels/acc_x", "clipped")].n_samples == 12
     assert all(f.source == "bad.h5" and f.severity == "warning" for f in flags.values())
     assert str(flags[("channels/acc_y", "flat")]).startswith("bad.h5: channels/acc_y: flat")
+
+
+def _one_channel(acc_x: np.ndarray, fs_hz: float) -> Record:
+    n = acc_x.shape[0]
+    rng = np.random.default_rng(2)
+    chans = {c: rng.standard_normal(n) for c in CHANNELS}
+    chans["acc_x"] = acc_x
+    units = {"prox_x": "m", "prox_y": "m", "acc_x": "g", "acc_y": "g", "gear": "V"}
+    return Record.from_arrays(chans, units, fs_hz)
+
+
+def test_validate_quantised_slow_peak_is_not_clipping() -> None:
+    """A 5 Hz sine of 20 counts at 10 kHz sits ~70 samples on its top level: not a rail."""
+    fs = 10_000.0
+    t = np.arange(20_000) / fs
+    counts = np.round(20 * np.sin(2 * np.pi * 5 * t)).astype(np.int16)
+    rec = _one_channel(counts, fs)
+    from rubexp.io.quality import EXTREME_RUN, longest_run
+
+    assert longest_run(counts == counts.max())[0] > EXTREME_RUN  # run length alone would flag
+    assert validate(rec) == []
+
+
+def test_validate_clipped_sine_is_flagged() -> None:
+    """The same sine at 1.5 x the amplifier's rail: both rails are flagged."""
+    fs = 10_000.0
+    t = np.arange(20_000) / fs
+    x = np.clip(1.5 * np.sin(2 * np.pi * 5 * t), -1.0, 1.0)
+    kinds = {(f.field, f.kind) for f in validate(_one_channel(x, fs))}
+    assert kinds == {("channels/acc_x", "clipped")}
+    assert len(validate(_one_channel(x, fs))) == 2  # the maximum and the minimum
