@@ -319,7 +319,8 @@ def measure(
         Root attributes of the record (``extra`` e.g. ``sweep_direction``, ``step_index``).
     truth_detail : {"compact", "full"}
         ``compact``: ``speed_hz``, ``whirl_hz`` (float32, the latter in steps of 2^-10 Hz),
-        ``regime`` (uint8), ``in_contact`` (bool); ``full`` adds true positions in probe axes and contact forces (float32).
+        ``regime`` (uint8), ``in_contact`` (bool); ``full`` adds true positions in probe axes
+        and contact forces (float32).
     source : str
         Name given to the in-memory record.
 
@@ -450,8 +451,9 @@ def _truth(motion: Motion, rig: Rig, settings: SensorSettings, t_rec: np.ndarray
         record_start_time_s=float(t_rec[0]), gear_teeth_passed=int(pulses.n_teeth_passed),
         gear_missing_pulses=int(pulses.missing_times_s.size),
         gear_extra_pulses=int(pulses.extra_times_s.size),
-        gear_missing_times_s=np.asarray(pulses.missing_times_s, dtype=float),
-        gear_extra_times_s=np.asarray(pulses.extra_times_s, dtype=float),
+        # lists, not arrays: every layout's writer can store a list of floats
+        gear_missing_times_s=[float(x) for x in pulses.missing_times_s],
+        gear_extra_times_s=[float(x) for x in pulses.extra_times_s],
         sensor_settings_json=json.dumps(settings.to_dict()),
         **{f"adc_clipped_{k}": int(v) for k, v in clipped.items()},
     )
