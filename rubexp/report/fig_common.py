@@ -1,0 +1,198 @@
+"""What the report's figures share: the figure record, markers per regime, bands, saving.
+
+Every figure function returns a :class:`FigureData`: the matplotlib figure plus the arrays it
+plotted (``measured``) and the theory lines it drew (``theory``), so tests and users can check
+what a figure shows without reading pixels. Artists that carry data have a ``gid``
+(``"measured:<series>"`` or ``"theory:<line>"``) for the same purpose.
+
+matplotlib is imported inside the functions (Agg backend, no import side effects).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rubexp.record import REGIMES
+
+__all__ = [
+    "FigureData",
+    "REGIME_LABELS",
+    "REGIME_MARKERS",
+    "DIRECTION_FILL",
+    "new_figure",
+    "report_style",
+    "theory_line_style",
+    "save_figure",
+    "contiguous_bands",
+    "shade_bands",
+    "finish_axes",
+]
+
+#: Regime names for people.
+REGIME_LABELS: dict[str, str] = {
+    "no_rub": "no rub",
+    "partial_rub": "partial rub",
+    "forward_whirl": "forward whirl",
+    "backward_rolling": "backward rolling",
+    "backward_slipping": "backward slipping",
+}
+#: One marker shape per regime: the regimes stay apart in black-and-white print.
+REGIME_MARKERS: dict[str, str] = {
+    "no_rub": "o",
+    "partial_rub": "x",
+    "forward_whirl": "^",
+    "backward_rolling": "s",
+    "backward_slipping": "D",
+}
+#: Run-up filled markers, coast-down open markers (readable without colour).
+DIRECTION_FILL: dict[str, str] = {"up": "full", "down": "none", "": "full"}
+#: Hatches for the theory's regime bands (grey in print, still told apart by hatch).
+REGIME_HATCH: dict[str, str] = {
+    "no_rub": "",
+    "partial_rub": "..",
+    "forward_whirl": "\\\\",
+    "backward_rolling": "//",
+    "backward_slipping": "xx",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class FigureData:
+    """A drawn figure and the data behind it.
+
+    Attributes
+    ----------
+    name : str
+        Figure name (``whirl``, ``runout``, ``cascade``, ``orbits``, ``theory``).
+    figure : matplotlib.figure.Figure
+        The figure (Agg canvas).
+    measured : dict of str to ndarray
+        Arrays plotted from the results, by series (e.g. ``"speed_hz"``, ``"whirl_hz"``).
+    theory : dict of str to ndarray
+        Theory lines drawn, each an ``(n, 2)`` array of (x, y) in the axes' units.
+    notes : tuple of str
+        What was left out and why (e.g. no eccentricity known: no eccentricity band).
+    """
+
+    name: str
+    figure: Any
+    measured: dict[str, np.ndarray] = field(default_factory=dict)
+    theory: dict[str, np.ndarray] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+
+@contextlib.contextmanager
+def report_style() -> Iterator[None]:
+    """matplotlib rcParams of the shared style (:data:`rubexp.report.style.RC`) in a block."""
+    import matplotlib
+
+    from rubexp.report.style import RC
+
+    with matplotlib.rc_context(RC):
+        yield
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, *, width_in: float = 7.0,
+               height_in: float = 4.5, **kwargs: Any) -> tuple[Any, Any]:
+    """A new figure on an Agg canvas (not registered with pyplot) and its axes (2-d array).
+
+    Call inside :func:`report_style` so that text drawn later gets the shared style too.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    with report_style():
+        fig = Figure(figsize=(width_in, height_in), layout="constrained")
+        FigureCanvasAgg(fig)
+        axes = fig.subplots(nrows, ncols, squeeze=False, **kwargs)
+    return fig, axes
+
+
+def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
+                ) -> tuple[Path, Path]:
+    """Save ``name.png`` and ``name.pdf`` in ``out_dir`` atomically; return their paths."""
+    from rubexp.io._common import atomic_path
+    from rubexp.report.style import FIGURE_FORMATS
+
+    out = Path(out_dir)
+    paths = []
+    with report_style():
+        for ext in FIGURE_FORMATS:
+            path = out / f"{name}.{ext}"
+            with atomic_path(path) as tmp:
+                fig.savefig(tmp, format=ext, dpi=dpi)
+            paths.append(path)
+    return paths[0], paths[1]
+
+
+def theory_line_style(i: int) -> dict[str, Any]:
+    """Plot keywords of theory line ``i``: the shared series colour and dash, no markers."""
+    from rubexp.report.style import series
+
+    s = series(i + 1)  # series 0 (black, solid) is left to the measured points
+    return {"color": s.color, "linestyle": s.linestyle, "linewidth": 1.3}
+
+
+def contiguous_bands(x: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
+    """``(x_low, x_high)`` of each run of True in ``mask`` over the sorted grid ``x``."""
+    x = np.asarray(x, dtype=float)
+    m = np.asarray(mask, dtype=bool)
+    bands = []
+    i = 0
+    while i < m.size:
+        if m[i]:
+            j = i
+            while j + 1 < m.size and m[j + 1]:
+                j += 1
+            bands.append((float(x[i]), float(x[j])))
+            i = j + 1
+        else:
+            i += 1
+    return bands
+
+
+def shade_bands(ax: Any, speed_hz: np.ndarray, possible: Mapping[str, np.ndarray],
+                regimes: Sequence[str] = REGIMES, *, vertical: bool = True
+                ) -> dict[str, list[tuple[float, float]]]:
+    """Shade the rotor-speed bands where the theory allows each regime (hatched, light grey).
+
+    Returns the bands drawn, by regime. ``vertical`` spans along x (speed on x), otherwise
+    along y (speed on y).
+    """
+    drawn: dict[str, list[tuple[float, float]]] = {}
+    for k, reg in enumerate(r for r in regimes if r in possible and r != "no_rub"):
+        bands = contiguous_bands(speed_hz, possible[reg])
+        drawn[reg] = bands
+        for i, (lo, hi) in enumerate(bands):
+            kw = dict(facecolor=(0.5, 0.5, 0.5, 0.08 + 0.04 * k), edgecolor=(0.4, 0.4, 0.4, 0.5),
+                      hatch=REGIME_HATCH.get(reg, ""), linewidth=0.0, zorder=0,
+                      label=f"theory: {REGIME_LABELS[reg]} possible" if i == 0 else None,
+                      gid=f"band:{reg}")
+            (ax.axvspan if vertical else ax.axhspan)(lo, hi, **kw)
+    return drawn
+
+
+def finish_axes(ax: Any, *, xlabel: str, ylabel: str, title: str | None = None,
+                rig_name: str = "", legend: bool = True, legend_loc: str = "best") -> None:
+    """Labels with units, the title ``"<title> - <rig name>"``, a legend without duplicates."""
+    from rubexp.report import style
+
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        style.title(ax, title, rig_name)
+    if legend:
+        handles, labels = ax.get_legend_handles_labels()
+        seen: dict[str, Any] = {}
+        for h, lab in zip(handles, labels, strict=True):
+            if lab and not lab.startswith("_") and lab not in seen:
+                seen[lab] = h
+        if seen:
+            ax.legend(list(seen.values()), list(seen.keys()), loc=legend_loc, fontsize="small",
+                      framealpha=0.85)

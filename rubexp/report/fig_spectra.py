@@ -1,0 +1,266 @@
+"""Figures from the per-window arrays of ``results.h5``: full-spectrum cascade and orbits.
+
+``results.h5`` holds, per analysed window, ``records/<record>/window_<k>/`` with
+``<who>_spectrum_freq_hz``, ``<who>_spectrum_amplitude_m`` (0-peak, signed frequency) and
+``<who>_orbit_m`` (complex, spin frame, mean removed) for ``who`` in rotor, stator, relative.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rubexp._validate import RubexpError
+from rubexp.record import REGIMES
+from rubexp.report.fig_common import (
+    REGIME_LABELS,
+    FigureData,
+    finish_axes,
+    new_figure,
+    report_style,
+    theory_line_style,
+)
+from rubexp.report.fig_whirl import whirl_theory_lines
+from rubexp.rig import Rig
+
+__all__ = ["WindowArrays", "read_window_arrays", "choose_orbit_windows", "plot_cascade",
+           "plot_orbits", "cascade_scale_hz_per_mm"]
+
+CASCADE_NEEDS: tuple[str, ...] = ("speed", "spectra")
+ORBITS_NEEDS: tuple[str, ...] = ("spectra",)
+_MM = 1e3
+
+
+@dataclass(frozen=True, eq=False)
+class WindowArrays:
+    """The stored arrays of one analysed window, with its row of the results table."""
+
+    record: str
+    window: int
+    speed_hz: float
+    regime: str
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def key(self) -> str:
+        """``<record>/window_<k>``, the group name in ``results.h5``."""
+        return f"{self.record}/window_{self.window}"
+
+
+def read_window_arrays(h5_path: str | Path, results: pd.DataFrame,
+                       windows: Sequence[tuple[str, int]] | None = None,
+                       prefixes: Sequence[str] = ("rotor", "stator", "relative"),
+                       kinds: Sequence[str] = ("spectrum", "orbit")) -> list[WindowArrays]:
+    """Read per-window arrays of ``results.h5`` for the rows of ``results`` (in table order).
+
+    Parameters
+    ----------
+    h5_path : path
+        The run's ``results.h5``.
+    results : DataFrame
+        The results table (``record``, ``window``, ``speed_hz``, ``regime``).
+    windows : sequence of (record, window), optional
+        Only these windows (default: every row).
+    prefixes, kinds : sequence of str
+        Which arrays to read (``<prefix>_<kind>...``).
+
+    Raises
+    ------
+    RubexpError
+        When the file is missing or is not a results file.
+    """
+    import h5py
+
+    path = Path(h5_path)
+    if not path.is_file():
+        raise RubexpError("missing (run the processing with the spectra output)",
+                          source=str(path), field="results.h5")
+    wanted = None if windows is None else {(str(r), int(w)) for r, w in windows}
+    out: list[WindowArrays] = []
+    with h5py.File(path, "r") as f:
+        if "records" not in f:
+            raise RubexpError("no per-window arrays (process with the spectra output)",
+                              source=str(path), field="records")
+        grp = f["records"]
+        for _, row in results.iterrows():
+            rec, k = str(row["record"]), int(row["window"])
+            if wanted is not None and (rec, k) not in wanted:
+                continue
+            name = f"{rec}/window_{k}"
+            if name not in grp:
+                continue
+            g = grp[name]
+            arrays = {key: np.asarray(g[key]) for key in g
+                      if key.split("_")[0] in prefixes and key.split("_")[1] in kinds}
+            out.append(WindowArrays(rec, k, float(row["speed_hz"]), str(row.get("regime", "")),
+                                    arrays))
+    return out
+
+
+def choose_orbit_windows(results: pd.DataFrame, records: Sequence[str] | None = None,
+                         max_windows: int = 5) -> list[tuple[str, int]]:
+    """Windows for the orbit figure: the named records, else one per regime found.
+
+    For a record the window of highest confidence is taken; per regime (in
+    :data:`rubexp.record.REGIMES` order) the most confident window of that regime. A record
+    name matches the ``record`` column with or without its file suffix.
+
+    Raises
+    ------
+    RubexpError
+        When a named record is not in the results.
+    """
+    df = results.copy()
+    conf = (pd.to_numeric(df["confidence"], errors="coerce") if "confidence" in df
+            else pd.Series(0.0, index=df.index))
+    df["_conf"] = conf.fillna(0.0)
+    chosen: list[tuple[str, int]] = []
+    if records:
+        stems = df["record"].astype(str).map(lambda s: Path(s).stem)
+        for name in records:
+            sel = df[(df["record"].astype(str) == name) | (stems == Path(name).stem)]
+            if sel.empty:
+                raise RubexpError("not in the results", source="--records", field=str(name),
+                                  expected="one of " + ", ".join(
+                                      sorted(set(df["record"].astype(str)))[:10]))
+            best = sel.sort_values("_conf", ascending=False, kind="stable").iloc[0]
+            chosen.append((str(best["record"]), int(best["window"])))
+        return chosen
+    regime = df["regime"].fillna("").astype(str) if "regime" in df else pd.Series("", df.index)
+    for reg in [*REGIMES, ""]:
+        sel = df[regime == reg]
+        if sel.empty:
+            continue
+        best = sel.sort_values("_conf", ascending=False, kind="stable").iloc[0]
+        chosen.append((str(best["record"]), int(best["window"])))
+        if len(chosen) >= max_windows:
+            break
+    return chosen
+
+
+def cascade_scale_hz_per_mm(windows: Sequence[WindowArrays], who: str = "rotor") -> float:
+    """Vertical scale of the cascade: the largest line spans 2.5 speed steps (Hz per mm)."""
+    speeds = np.unique([w.speed_hz for w in windows])
+    step = float(np.median(np.diff(speeds))) if speeds.size > 1 else max(speeds.max(), 1.0) / 5
+    peaks = [float(np.max(w.arrays[f"{who}_spectrum_amplitude_m"])) * _MM for w in windows
+             if f"{who}_spectrum_amplitude_m" in w.arrays]
+    top = max(peaks) if peaks else 1.0
+    return 2.5 * step / top if top > 0 else 1.0
+
+
+def plot_cascade(windows: Sequence[WindowArrays], rig: Rig, *, who: str = "rotor",
+                 freq_limit_hz: float | None = None) -> FigureData:
+    """Full-spectrum cascade: one spectrum per window, rotor speed against signed frequency.
+
+    Each window's spectrum is drawn at height ``speed_hz + amplitude_mm * scale`` (scale from
+    :func:`cascade_scale_hz_per_mm`, written in the title), over the theory's whirl lines.
+
+    Returns
+    -------
+    FigureData
+        ``measured``: ``speed_hz`` per window, ``scale_hz_per_mm``, and per window
+        ``<record>/window_<k>`` an (n, 2) array (frequency Hz, amplitude mm) of what was drawn;
+        ``theory``: (whirl Hz, speed Hz) lines ``backward_rolling``, ``backward_slipping``,
+        ``1x``.
+    """
+    with report_style():
+        return _draw_cascade(windows, rig, who, freq_limit_hz)
+
+
+def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
+                  freq_limit_hz: float | None) -> FigureData:
+    fig, axes = new_figure(height_in=5.5)
+    ax = axes[0, 0]
+    usable = [w for w in windows if f"{who}_spectrum_freq_hz" in w.arrays]
+    notes: list[str] = []
+    if not usable:
+        notes.append(f"no {who} spectra in results.h5")
+    speeds = np.array([w.speed_hz for w in usable], dtype=float)
+    top_speed = float(np.nanmax(speeds)) * 1.05 if speeds.size else 1.0
+    grid = np.linspace(0.0, top_speed, 801)
+    lines_sw = whirl_theory_lines(rig, grid)
+    if freq_limit_hz is None:
+        roll = np.abs(lines_sw["backward_rolling"][:, 1])
+        freq_limit_hz = 1.15 * max(top_speed, float(np.nanmax(roll, initial=0.0)),
+                                   abs(float(np.nanmin(lines_sw["backward_slipping"][:, 1],
+                                                       initial=0.0))), 5.0)
+        freq_limit_hz = min(freq_limit_hz, rig.lowpass_hz)
+    scale = cascade_scale_hz_per_mm(usable, who) if usable else 1.0
+    measured: dict[str, np.ndarray] = {"speed_hz": speeds, "scale_hz_per_mm": np.array([scale])}
+    for w in sorted(usable, key=lambda w: w.speed_hz, reverse=True):
+        f = np.asarray(w.arrays[f"{who}_spectrum_freq_hz"], dtype=float)
+        a = np.asarray(w.arrays[f"{who}_spectrum_amplitude_m"], dtype=float) * _MM
+        sel = np.abs(f) <= freq_limit_hz
+        measured[w.key] = np.column_stack([f[sel], a[sel]])
+        y = w.speed_hz + scale * a[sel]
+        ax.fill_between(f[sel], w.speed_hz, y, facecolor="white", edgecolor="none", zorder=3)
+        ax.plot(f[sel], y, color="black", linewidth=0.7, gid=f"measured:{w.key}", zorder=4)
+    theory: dict[str, np.ndarray] = {}
+    labels = {"backward_rolling": "theory: backward rolling $-a\\Omega/C$",
+              "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$",
+              "1x": "1X"}
+    for i, (key, xy) in enumerate(lines_sw.items()):
+        swapped = xy[:, ::-1].copy()
+        theory[key] = swapped
+        ax.plot(swapped[:, 0], swapped[:, 1], label=labels[key], gid=f"theory:{key}",
+                zorder=5, **theory_line_style(i))
+    ax.plot([], [], color="black", linewidth=0.7, label=f"measured {who} full spectrum")
+    ax.axvline(0.0, color="0.5", linewidth=0.5)
+    ax.set_xlim(-freq_limit_hz, freq_limit_hz)
+    ax.set_ylim(0.0, top_speed + 3 * (scale * 0.4))
+    finish_axes(ax, xlabel="whirl frequency (Hz, backward < 0)",
+                ylabel=f"rotor speed (Hz); line height {1 / scale:.3g} mm per Hz",
+                title=f"Full-spectrum cascade ({who})", rig_name=rig.name,
+                legend_loc="upper left")
+    return FigureData("cascade", fig, measured, theory, tuple(notes))
+
+
+def plot_orbits(windows: Sequence[WindowArrays], rig: Rig) -> FigureData:
+    """Orbits of chosen windows: rotor, stator, relative (with the clearance circle), in mm.
+
+    Returns
+    -------
+    FigureData
+        ``measured``: ``<record>/window_<k>/<who>`` an (n, 2) array of (x, y) mm drawn;
+        ``theory``: ``clearance`` (the circle of radius C, mm).
+    """
+    with report_style():
+        return _draw_orbits(windows, rig)
+
+
+def _draw_orbits(windows: Sequence[WindowArrays], rig: Rig) -> FigureData:
+    n = max(len(windows), 1)
+    fig, axes = new_figure(n, 3, width_in=7.5, height_in=2.5 * n + 0.4)
+    c_mm = rig.clearance_m * _MM
+    phi = np.linspace(0.0, 2 * np.pi, 361)
+    circle = np.column_stack([c_mm * np.cos(phi), c_mm * np.sin(phi)])
+    measured: dict[str, np.ndarray] = {}
+    notes: list[str] = [] if windows else ["no windows chosen"]
+    for i, w in enumerate(windows):
+        for j, who in enumerate(("rotor", "stator", "relative")):
+            ax = axes[i, j]
+            z = w.arrays.get(f"{who}_orbit_m")
+            if z is None:
+                ax.text(0.5, 0.5, f"no {who} orbit", transform=ax.transAxes, ha="center")
+                notes.append(f"{w.key}: no {who} orbit")
+            else:
+                xy = np.column_stack([np.real(z), np.imag(z)]) * _MM
+                measured[f"{w.key}/{who}"] = xy
+                ax.plot(xy[:, 0], xy[:, 1], color="black", linewidth=0.6,
+                        gid=f"measured:{w.key}/{who}", label=f"{who} orbit")
+            if who == "relative":
+                ax.plot(circle[:, 0], circle[:, 1], gid="theory:clearance",
+                        label=f"clearance C = {c_mm:.3g} mm", **theory_line_style(0))
+            ax.set_aspect("equal", adjustable="datalim")
+            head = (f"{w.record} ({w.speed_hz:.2f} Hz, "
+                    f"{REGIME_LABELS.get(w.regime, w.regime or 'unclassified')})")
+            finish_axes(ax, xlabel="x (mm)", ylabel="y (mm)" if j == 0 else "",
+                        legend=(who == "relative"), legend_loc="lower right")
+            ax.set_title(f"{who}" + (f"\n{head}" if j == 0 else ""), fontsize="small",
+                         loc="left" if j == 0 else "center")
+    fig.suptitle(f"Orbits (spin frame, x towards y) - {rig.name}")
+    return FigureData("orbits", fig, measured, {"clearance": circle}, tuple(notes))

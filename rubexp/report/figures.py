@@ -1,0 +1,154 @@
+"""The report's figures: what each needs from the processing, and how it is drawn.
+
+=========  ========================================  =========================================
+name       shows                                     processing outputs needed
+=========  ========================================  =========================================
+whirl      whirl frequency against rotor speed       speed, whirl, regime
+runout     rotor and stator runout against speed     speed, runout, regime, eccentricity
+cascade    full-spectrum cascade                     speed, spectra
+orbits     orbits of chosen windows                  spectra
+theory     stiffness, receptance, N, T, runout       (theory only)
+=========  ========================================  =========================================
+
+:func:`outputs_for` gives the union of outputs for a set of figures, so ``rubexp report
+--figure whirl`` asks the pipeline only for the whirl products. :func:`draw_figure` draws one
+figure from a :class:`ReportInputs`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from rubexp._validate import RubexpError, check_option
+from rubexp.report.fig_common import FigureData, new_figure, report_style
+from rubexp.rig import Rig
+
+__all__ = ["FIGURES", "FIGURE_NEEDS", "ReportInputs", "outputs_for", "resolve_figures",
+           "draw_figure", "plot_theory"]
+
+#: Processing outputs each figure needs (see the module table).
+FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
+    "whirl": ("speed", "whirl", "regime"),
+    "runout": ("speed", "runout", "regime", "eccentricity"),
+    "cascade": ("speed", "spectra"),
+    "orbits": ("spectra",),
+    "theory": (),
+}
+#: Figure names, in report order.
+FIGURES: tuple[str, ...] = tuple(FIGURE_NEEDS)
+#: Output order of the pipeline (kept here to order the union).
+_OUTPUT_ORDER = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra")
+
+
+@dataclass(frozen=True, eq=False)
+class ReportInputs:
+    """What the figures are drawn from.
+
+    Attributes
+    ----------
+    rig : Rig
+        The run's rig (its eccentricity replaced by the run's fitted one when there is one).
+    results : DataFrame
+        ``results.csv``.
+    results_h5 : Path or None
+        ``results.h5`` (per-window spectra and orbits).
+    eccentricity_m : float or None
+        The eccentricity used for theory (baseline fit, else the rig's).
+    records : tuple of str
+        Records chosen for the orbit figure (empty: one per regime).
+    """
+
+    rig: Rig
+    results: pd.DataFrame
+    results_h5: Path | None = None
+    eccentricity_m: float | None = None
+    records: tuple[str, ...] = field(default_factory=tuple)
+
+
+def resolve_figures(figures: Iterable[str] | str | None) -> tuple[str, ...]:
+    """Validated figure names in report order (all when None); comma lists allowed."""
+    if figures is None:
+        return FIGURES
+    names = [figures] if isinstance(figures, str) else list(figures)
+    flat = [n.strip() for item in names for n in str(item).split(",") if n.strip()]
+    if not flat:
+        return FIGURES
+    for n in flat:
+        check_option(n, FIGURES, "figure")
+    return tuple(f for f in FIGURES if f in flat)
+
+
+def outputs_for(figures: Iterable[str] | str | None) -> tuple[str, ...]:
+    """Union of the processing outputs the figures need, in pipeline order."""
+    need = {o for f in resolve_figures(figures) for o in FIGURE_NEEDS[f]}
+    return tuple(o for o in _OUTPUT_ORDER if o in need)
+
+
+def plot_theory(rig: Rig) -> FigureData:
+    """The rig's theory page (paper Figs. 2-6): dynamic stiffness, receptance, N and T, runout.
+
+    Drawn with :mod:`rubexp.report.theory_figures`; ``theory`` holds every line as an (n, 2)
+    array under ``"<panel>:<line>"`` (panels ``stiffness``, ``receptance``, ``forces``,
+    ``runout``).
+    """
+    from rubexp.report import theory_figures as tf
+
+    with report_style():
+        fig, axes = new_figure(2, 2, width_in=10.0, height_in=7.5)
+        panels: Sequence[tuple[str, Callable[..., object], dict[str, object]]] = (
+            ("stiffness", tf.plot_stiffness, {"kind": "stiffness"}),
+            ("receptance", tf.plot_stiffness, {"kind": "receptance"}),
+            ("forces", tf.plot_forces, {}),
+            ("runout", tf.plot_runout, {}),
+        )
+        lines: dict[str, np.ndarray] = {}
+        for ax, (panel, fn, kw) in zip(axes.ravel(), panels, strict=True):
+            plot = fn(rig, ax=ax, **kw)
+            for key, (x, y) in plot.data.items():  # type: ignore[attr-defined]
+                lines[f"{panel}:{key}"] = np.column_stack([x, y])
+        fig.suptitle(f"Theory (Choi 1994, Eq. 4-7) - {rig.name}")
+    return FigureData("theory", fig, {}, lines)
+
+
+def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
+    """Draw the figure ``name`` from ``inputs``.
+
+    Raises
+    ------
+    RubexpError
+        For an unknown figure name or when the results lack what the figure needs.
+    """
+    check_option(name, FIGURES, "figure")
+    if name == "theory":
+        return plot_theory(inputs.rig)
+    if name == "whirl":
+        from rubexp.report.fig_whirl import plot_whirl
+
+        return plot_whirl(inputs.results, inputs.rig)
+    if name == "runout":
+        from rubexp.report.fig_runout import plot_runout
+
+        return plot_runout(inputs.results, inputs.rig, eccentricity_m=inputs.eccentricity_m)
+    from rubexp.report.fig_spectra import (
+        choose_orbit_windows,
+        plot_cascade,
+        plot_orbits,
+        read_window_arrays,
+    )
+
+    if inputs.results_h5 is None:
+        raise RubexpError("no results.h5 for the spectra figures", field=name)
+    if name == "cascade":
+        windows = read_window_arrays(inputs.results_h5, inputs.results, prefixes=("rotor",),
+                                     kinds=("spectrum",))
+        return plot_cascade(windows, inputs.rig)
+    chosen = choose_orbit_windows(inputs.results, inputs.records or None)
+    windows = read_window_arrays(inputs.results_h5, inputs.results, chosen, kinds=("orbit",))
+    order = {w: i for i, w in enumerate(chosen)}
+    windows.sort(key=lambda w: order.get((w.record, w.window), 0))
+    return plot_orbits(windows, inputs.rig)
