@@ -99,23 +99,23 @@ def full_rub(rig: Rig, whirl_hz: np.ndarray | float) -> FullRub:
     """
     d = dynamic_stiffness(rig, whirl_hz)
     c = rig.clearance_m
-    num = -c * d.rotor * d.stator                       # N + iT = num / D_rs
-    drs2 = (d.combined * np.conj(d.combined)).real      # |D_rs|^2, exact 0 at a resonance
-    q = num * np.conj(d.combined)
+    dr, ds, drs = d.rotor, d.stator, d.combined
+    drs2 = drs.real**2 + drs.imag**2                    # |D_rs|^2, exact 0 at a resonance
+    q = -c * (dr * ds) * np.conj(drs)                   # N + iT = q / |D_rs|^2
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         normal = _ratio(q.real, drs2)
         tangential = _ratio(q.imag, drs2)
-        # mu = tan(arg(N + iT)), from the phases so it stays finite where N and T are infinite
-        theta = np.angle(-d.rotor) + np.angle(d.stator) - np.angle(d.combined)
-        mu = np.tan(theta)
-        mu = np.where(np.isfinite(normal) & np.isfinite(tangential) & (normal != 0),
-                      tangential / np.where(normal == 0, 1.0, normal), mu)
-        abs_rs = np.abs(d.combined)
-        r_r = _ratio(c * np.abs(d.stator), abs_rs)
-        r_s = _ratio(c * np.abs(d.rotor), abs_rs)
-    tau = np.angle(d.combined) - np.angle(d.stator)
-    tau = np.angle(np.exp(1j * tau))
-    gamma = np.angle(np.exp(1j * (math.pi + np.angle(d.rotor) - np.angle(d.stator))))
+        mu = q.imag / q.real                            # = T / N where |D_rs| > 0
+        bad = ~np.isfinite(mu)
+        if np.any(bad):
+            # N = 0 or an undamped resonance: mu = tan(arg(N + iT)) from the phases
+            theta = np.angle(-dr) + np.angle(ds) - np.angle(drs)
+            mu = np.where(bad, np.tan(theta), mu)
+        abs_rs = np.sqrt(drs2)
+        r_r = _ratio(c * np.abs(ds), abs_rs)
+        r_s = _ratio(c * np.abs(dr), abs_rs)
+    tau = np.angle(drs * np.conj(ds))
+    gamma = np.angle(-dr * np.conj(ds))
     return FullRub(d.whirl_hz, normal, tangential, mu, r_r, r_s, tau, gamma, normal > 0)
 
 

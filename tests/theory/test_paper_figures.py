@@ -107,7 +107,7 @@ def test_forward_and_partial_bands() -> None:
     assert lo1 == pytest.approx(9.7, rel=0.03)
     assert hi1 == pytest.approx(16.3, rel=0.03)
     # ... and no forward full rub there: the forward band lies between w_s and w_rs-
-    for blo, bhi in t1.forward_whirl_bands_hz:
+    for blo, _bhi in t1.forward_whirl_bands_hz:
         assert blo > hi1
 
 
