@@ -144,8 +144,11 @@ def choose_orbit_windows(results: pd.DataFrame, records: Sequence[str] | None = 
 
 def cascade_scale_hz_per_mm(windows: Sequence[WindowArrays], who: str = "rotor") -> float:
     """Vertical scale of the cascade: the largest line spans 2.5 speed steps (Hz per mm)."""
-    speeds = np.unique([w.speed_hz for w in windows])
-    step = float(np.median(np.diff(speeds))) if speeds.size > 1 else max(speeds.max(), 1.0) / 5
+    speeds = np.sort([w.speed_hz for w in windows])
+    top_speed = max(float(speeds[-1]), 1.0) if speeds.size else 1.0
+    gaps = np.diff(speeds)
+    gaps = gaps[gaps > 0.01 * top_speed]  # windows at one nominal speed are one level
+    step = float(np.median(gaps)) if gaps.size else top_speed / 5
     peaks = [float(np.max(w.arrays[f"{who}_spectrum_amplitude_m"])) * _MM for w in windows
              if f"{who}_spectrum_amplitude_m" in w.arrays]
     top = max(peaks) if peaks else 1.0
@@ -213,7 +216,7 @@ def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
     ax.set_xlim(-freq_limit_hz, freq_limit_hz)
     ax.set_ylim(0.0, top_speed + 3 * (scale * 0.4))
     finish_axes(ax, xlabel="whirl frequency (Hz, backward < 0)",
-                ylabel=f"rotor speed (Hz); line height {1 / scale:.3g} mm per Hz",
+                ylabel=f"rotor speed (Hz); spectrum: 1 mm = {scale:.3g} Hz",
                 title=f"Full-spectrum cascade ({who})", rig_name=rig.name,
                 legend_loc="upper left")
     return FigureData("cascade", fig, measured, theory, tuple(notes))
