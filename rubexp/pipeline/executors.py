@@ -180,6 +180,10 @@ def open_executor(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
             ex.shutdown()
     elif spec.kind == "process":
         ctx = multiprocessing.get_context(spec.mp_context)
+        if spec.mp_context == "forkserver":
+            # The server imports the processing stack once; workers fork from it (no HDF5
+            # file is open in the server, so this is not the h5py + fork hazard).
+            ctx.set_forkserver_preload(["rubexp.pipeline.batch", "rubexp.pipeline.process"])
         pool = ProcessPoolExecutor(max_workers=spec.n_workers, mp_context=ctx)
         try:
             yield ExecutorHandle(pool, 2 * spec.n_workers, True, spec.describe())

@@ -1,0 +1,146 @@
+"""Benchmark of batch reprocessing (``rubexp bench batch``): pool speed-up and Dask overhead.
+
+1. The sample campaign (``data_samples/choi1994-case1`` and ``-case2`` when present, else the
+   same two cases simulated here, stepped up and down) and scaled-up copies of it (hard-linked
+   run directories, so every copy has its own ``results/``) are processed with ``force=True``
+   serially and on a local process pool (spawn, and forkserver with rubexp preloaded): wall
+   time, time per run and the pool's speed-up over serial.
+2. The per-run overhead of each executor, from a no-op processing function: the slope of wall
+   time against run count between a small and a large batch, so that the fixed cost of
+   starting the pool or cluster cancels; the fixed cost is the intercept.
+
+Wall times on a shared machine are noisy: each figure is the best of ``repeats``.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rubexp.pipeline.batch import discover_runs, run_batch
+from rubexp.pipeline.executors import ExecutorSpec, default_jobs
+
+__all__ = ["run", "noop_process"]
+
+_REPO_SAMPLES = Path(__file__).resolve().parents[2] / "data_samples"
+
+
+def noop_process(run_dir: str, *, out_dir: str | None = None, settings: Any = None,
+                 only: Any = None, force: bool = False, report: Any = None) -> None:
+    """A processing function that does nothing: what is left is the executor's overhead."""
+    return None
+
+
+def _sample_runs(work: Path) -> list[Path]:
+    runs = [p for p in (_REPO_SAMPLES / "choi1994-case1", _REPO_SAMPLES / "choi1994-case2")
+            if p.is_dir()]
+    if len(runs) == 2:
+        return runs
+    from rubexp.sim.sweeps import simulate_run
+
+    return [simulate_run(case, work / "samples" / case, speeds_hz=(6.0, 10.0, 14.0, 18.0),
+                         sweep="both", duration_s=2.0, settle_s=1.0, sample_rate_hz=5000.0,
+                         seed=1, baseline_speeds_hz=(8.0, 16.0))
+            for case in ("choi1994-case1", "choi1994-case2")]
+
+
+def _link_tree(src: Path, dst: Path) -> None:
+    """Copy a run directory as hard links (a copy where links are not possible)."""
+    for dirpath, dirnames, filenames in os.walk(src):
+        dirnames[:] = [d for d in dirnames if d != "results"]
+        rel = Path(dirpath).relative_to(src)
+        (dst / rel).mkdir(parents=True, exist_ok=True)
+        for f in filenames:
+            try:
+                os.link(Path(dirpath) / f, dst / rel / f)
+            except OSError:
+                shutil.copy2(Path(dirpath) / f, dst / rel / f)
+
+
+def _scaled_campaign(samples: Sequence[Path], n_runs: int, root: Path) -> Path:
+    if root.exists():
+        return root
+    for i in range(n_runs):
+        src = samples[i % len(samples)]
+        _link_tree(src, root / f"copy_{i // len(samples):03d}" / src.name)
+    return root
+
+
+def _time(root: Path, spec: ExecutorSpec, repeats: int, **kw: Any) -> tuple[float, Any]:
+    best, res = float("inf"), None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = run_batch(root, executor=spec, force=True, campaign=False, **kw)
+        best = min(best, time.perf_counter() - t0)
+    assert res is not None and not res.failed, res.table()
+    return best, res
+
+
+def run(sizes: Sequence[int] = (2, 20, 200), repeats: int = 2,
+        overhead_sizes: tuple[int, int] = (20, 200), dask: bool = True) -> str:
+    """Run the benchmark and return its tables.
+
+    Parameters
+    ----------
+    sizes : sequence of int
+        Campaign sizes (runs) for the speed-up table; 2 is the sample campaign itself.
+    repeats : int
+        Best of this many batches per figure.
+    overhead_sizes : (int, int)
+        The small and large batch of the overhead fit.
+    dask : bool
+        Include Dask LocalCluster rows (needs ``rubexp[dask]``).
+    """
+    jobs = default_jobs()
+    specs = [("serial", ExecutorSpec(kind="serial")),
+             (f"pool x{jobs} spawn", ExecutorSpec(jobs=jobs)),
+             (f"pool x{jobs} forkserver", ExecutorSpec(jobs=jobs, mp_context="forkserver"))]
+    if dask:
+        specs.append((f"dask local x{jobs}", ExecutorSpec(kind="dask", jobs=jobs)))
+    out = [f"batch benchmark: {jobs} CPUs available, best of {repeats}, force=True",
+           ""]
+    with tempfile.TemporaryDirectory(prefix="rubexp-bench-batch-") as tmp:
+        work = Path(tmp)
+        samples = _sample_runs(work)
+        n_rec = sum(len(list((s / "records").iterdir())) for s in samples)
+        out.append(f"sample campaign: {len(samples)} runs, {n_rec} records "
+                   f"({', '.join(s.name for s in samples)})")
+        out.append("")
+        out.append("runs  executor                 wall_s   s/run  speed-up")
+        out.append("----  -----------------------  -------  ------  --------")
+        for n in sizes:
+            root = work / f"camp{n}"
+            if n == len(samples):
+                root.mkdir()
+                for s in samples:
+                    _link_tree(s, root / s.name)
+            else:
+                _scaled_campaign(samples, n, root)
+            assert len(discover_runs(root)) == n
+            serial_s = None
+            for label, spec in specs:
+                wall, _ = _time(root, spec, repeats)
+                serial_s = wall if serial_s is None else serial_s
+                out.append(f"{n:>4}  {label:<23}  {wall:7.2f}  {wall / n:6.3f}  "
+                           f"{serial_s / wall:8.2f}")
+        out.append("")
+        lo, hi = overhead_sizes
+        out.append(f"executor overhead (no-op processing; slope between {lo} and {hi} runs)")
+        out.append("executor                 fixed_s  ms/run")
+        out.append("-----------------------  -------  ------")
+        roots = {n: _scaled_campaign(samples, n, work / f"camp{n}") for n in (lo, hi)}
+        for label, spec in specs:
+            t_lo, _ = _time(roots[lo], spec, repeats, process_fn=noop_process)
+            t_hi, _ = _time(roots[hi], spec, repeats, process_fn=noop_process)
+            per = (t_hi - t_lo) / (hi - lo)
+            out.append(f"{label:<23}  {t_lo - per * lo:7.2f}  {1e3 * per:6.2f}")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    print(run())
