@@ -180,7 +180,10 @@ def shade_bands(ax: Any, speed_hz: np.ndarray, possible: Mapping[str, np.ndarray
 
 def finish_axes(ax: Any, *, xlabel: str, ylabel: str, title: str | None = None,
                 rig_name: str = "", legend: bool = True, legend_loc: str = "best") -> None:
-    """Labels with units, the title ``"<title> - <rig name>"``, a legend without duplicates."""
+    """Labels with units, the title ``"<title> - <rig name>"``, a legend without duplicates.
+
+    ``legend_loc="outside"`` puts the legend right of the axes (never over the data).
+    """
     from rubexp.report import style
 
     ax.set_xlabel(xlabel)
@@ -194,5 +197,9 @@ def finish_axes(ax: Any, *, xlabel: str, ylabel: str, title: str | None = None,
             if lab and not lab.startswith("_") and lab not in seen:
                 seen[lab] = h
         if seen:
-            ax.legend(list(seen.values()), list(seen.keys()), loc=legend_loc, fontsize="small",
-                      framealpha=0.85)
+            if legend_loc == "outside":
+                ax.legend(list(seen.values()), list(seen.keys()), loc="upper left",
+                          bbox_to_anchor=(1.01, 1.0), fontsize="small", frameon=False)
+            else:
+                ax.legend(list(seen.values()), list(seen.keys()), loc=legend_loc,
+                          fontsize="small", framealpha=0.85)

@@ -110,7 +110,7 @@ def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
 def _draw_runout(results: pd.DataFrame, rig: Rig, ax: Any, eccentricity_m: float | None
                  ) -> FigureData:
     if ax is None:
-        fig, axes = new_figure(2, 1, height_in=6.5, sharex=True)
+        fig, axes = new_figure(2, 1, width_in=9.0, height_in=6.5, sharex=True)
         ax_r, ax_s = axes[0, 0], axes[1, 0]
     else:
         ax_r, ax_s = ax
@@ -145,8 +145,10 @@ def _draw_runout(results: pd.DataFrame, rig: Rig, ax: Any, eccentricity_m: float
     ax_s.set_ylim(0.0, 1.15 * top_s)
     ax_s.set_xlim(0.0, speed[-1])
     finish_axes(ax_r, xlabel="", ylabel="rotor runout, 0-peak (mm)",
-                title="Runout against rotor speed", rig_name=rig.name)
-    finish_axes(ax_s, xlabel="rotor speed $\\Omega$ (Hz)", ylabel="stator runout, 0-peak (mm)")
+                title="Runout against rotor speed", rig_name=rig.name,
+                legend_loc="outside")
+    finish_axes(ax_s, xlabel="rotor speed $\\Omega$ (Hz)", ylabel="stator runout, 0-peak (mm)",
+                legend_loc="outside")
     measured = {
         "speed_hz": pts_r["speed_hz"].to_numpy(),
         "rotor_runout_mm": pts_r["rotor_runout_mm"].to_numpy(),

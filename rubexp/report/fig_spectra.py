@@ -176,7 +176,7 @@ def plot_cascade(windows: Sequence[WindowArrays], rig: Rig, *, who: str = "rotor
 
 def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
                   freq_limit_hz: float | None) -> FigureData:
-    fig, axes = new_figure(height_in=5.5)
+    fig, axes = new_figure(width_in=9.0, height_in=5.5)
     ax = axes[0, 0]
     usable = [w for w in windows if f"{who}_spectrum_freq_hz" in w.arrays]
     notes: list[str] = []
@@ -204,7 +204,8 @@ def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
         ax.plot(f[sel], y, color="black", linewidth=0.7, gid=f"measured:{w.key}", zorder=4)
     theory: dict[str, np.ndarray] = {}
     labels = {"backward_rolling": "theory: backward rolling $-a\\Omega/C$",
-              "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$",
+              "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$ (run-up)",
+              "backward_slipping_down": "theory: backward slipping, coast-down only",
               "1x": "1X"}
     for i, (key, xy) in enumerate(lines_sw.items()):
         swapped = xy[:, ::-1].copy()
@@ -218,7 +219,7 @@ def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
     finish_axes(ax, xlabel="whirl frequency (Hz, backward < 0)",
                 ylabel=f"rotor speed (Hz); spectrum: 1 mm = {scale:.3g} Hz",
                 title=f"Full-spectrum cascade ({who})", rig_name=rig.name,
-                legend_loc="upper left")
+                legend_loc="outside")
     return FigureData("cascade", fig, measured, theory, tuple(notes))
 
 

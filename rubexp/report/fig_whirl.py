@@ -59,10 +59,11 @@ def whirl_theory_lines(rig: Rig, speed_hz: np.ndarray) -> dict[str, np.ndarray]:
     -------
     dict
         ``"backward_rolling"`` (``-a Omega / C`` where rolling can exist on run-up or
-        coast-down), ``"backward_slipping"`` (``-w_rs+`` where slipping can exist, up to
-        ``Omega_slip``, per :func:`rubexp.theory.regimes_at`, which caps slipping at
-        ``Omega_slip`` when the rig's eccentricity is known), ``"1x"`` (whirl = rotor speed);
-        NaN where a line does not apply.
+        coast-down), ``"backward_slipping"`` (``-w_rs+`` where slipping can exist on the
+        run-up, up to ``Omega_slip`` when the rig's eccentricity is known, per
+        :func:`rubexp.theory.regimes_at`), ``"backward_slipping_down"`` (``-w_rs+`` where
+        slipping can exist only on the coast-down, below the end of rolling), ``"1x"``
+        (whirl = rotor speed); NaN where a line does not apply.
     """
     from rubexp import theory
 
@@ -71,11 +72,13 @@ def whirl_theory_lines(rig: Rig, speed_hz: np.ndarray) -> dict[str, np.ndarray]:
     down = theory.regimes_at(rig, speed, direction="down")
     rolling_ok = np.asarray(up["backward_rolling"]) | np.asarray(down["backward_rolling"])
     w_rs_plus, _ = theory.crossing_frequencies(rig)
-    slip_ok = np.asarray(up["backward_slipping"]) | np.asarray(down["backward_slipping"])
+    slip_up = np.asarray(up["backward_slipping"])
+    slip_down = np.asarray(down["backward_slipping"]) & ~slip_up
     return {
         "backward_rolling": _masked(speed, np.asarray(theory.rolling_whirl_hz(rig, speed)),
                                     rolling_ok),
-        "backward_slipping": _masked(speed, np.full(speed.shape, -w_rs_plus), slip_ok),
+        "backward_slipping": _masked(speed, np.full(speed.shape, -w_rs_plus), slip_up),
+        "backward_slipping_down": _masked(speed, np.full(speed.shape, -w_rs_plus), slip_down),
         "1x": np.column_stack([speed, speed]),
     }
 
@@ -136,7 +139,7 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any) -> FigureData:
     from rubexp import theory
 
     if ax is None:
-        fig, axes = new_figure()
+        fig, axes = new_figure(width_in=9.0)
         ax = axes[0, 0]
     else:
         fig = ax.figure
@@ -145,7 +148,8 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any) -> FigureData:
     shade_bands(ax, speed, theory.regimes_at(rig, speed, direction="up"))
     lines = whirl_theory_lines(rig, speed)
     labels = {"backward_rolling": "theory: backward rolling $-a\\Omega/C$",
-              "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$",
+              "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$ (run-up)",
+              "backward_slipping_down": "theory: backward slipping, coast-down only",
               "1x": "1X (whirl = rotor speed)"}
     for i, (key, xy) in enumerate(lines.items()):
         ax.plot(xy[:, 0], xy[:, 1], label=labels[key], gid=f"theory:{key}", zorder=2,
@@ -155,6 +159,7 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any) -> FigureData:
     ax.set_xlim(0.0, speed[-1])
     finish_axes(ax, xlabel="rotor speed $\\Omega$ (Hz)",
                 ylabel="whirl frequency (Hz, backward < 0)",
-                title="Whirl frequency against rotor speed", rig_name=rig.name)
+                title="Whirl frequency against rotor speed", rig_name=rig.name,
+                legend_loc="outside")
     measured = {c: pts[c].to_numpy() for c in ("speed_hz", "whirl_hz", "regime", "direction")}
     return FigureData("whirl", fig, measured, lines)
