@@ -18,7 +18,9 @@ the slip velocity relaxing to zero, ``dv_t/dt = -v_t / tau``, clipped to the Cou
 
 where ``R`` is ``dv_t/dt`` without friction. While the cone is not reached (stick, rolling)
 ``v_t -> 0`` exactly: no regularisation bias; while slipping ``|T| = mu N`` with the sign of
-``v_t``. ``friction_mode`` 1: regularised Coulomb ``T = mu N v_t / sqrt(v_t^2 + v_eps^2)``
+``v_t``. The price: on the way into stick, while ``|v_t| < tau (mu N / m_rs + |R|)`` (a few
+mm/s with the default ``tau``), the slip decays over a few ``tau`` with ``|T| < mu N``.
+``friction_mode`` 1: regularised Coulomb ``T = mu N v_t / sqrt(v_t^2 + v_eps^2)``
 (kept for the benchmark, which measures its bias).
 """
 

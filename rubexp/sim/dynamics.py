@@ -113,7 +113,10 @@ def build_model(rig: Rig, profile: SpeedProfile, *, friction_coefficient: float,
     p[k.P_PHI0] = shaft_angle_offset_rad
     w_ref = max(rig.rotor_omega_rad_s, rig.stator_omega_rad_s,
                 2 * math.pi * profile.max_speed_hz * rig.contact_radius_m / rig.clearance_m)
-    atol_pos = integ.rtol * rig.clearance_m
+    # position scale: C, or 2 e when smaller (a stator-free rotor with the ring opened wide)
+    scale_m = rig.clearance_m if eccentricity_m <= 0 else min(rig.clearance_m,
+                                                              2 * eccentricity_m)
+    atol_pos = integ.rtol * scale_m
     atol = np.array([atol_pos, atol_pos, atol_pos * w_ref, atol_pos * w_ref] * 2)
     kt, kf, krev = profile.knots
     return SimModel(p, kt, kf, krev, atol, integ.rtol, integ.step_s, integ.max_step_s,

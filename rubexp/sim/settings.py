@@ -1,8 +1,8 @@
 """Settings of the contact model and of the integrator, validated, with benchmarked defaults.
 
 The defaults come from ``rubexp bench sim`` (:mod:`rubexp.bench.sim`): adaptive
-Dormand-Prince 5(4) at ``rtol = 1e-6`` in a compiled kernel, penalty contact
-``k_c = 5e6 N/m`` and the stabilised stick-slip friction law (no regularisation bias).
+Dormand-Prince 5(4) at ``rtol = 1e-7`` in a compiled kernel, penalty contact
+``k_c = 1e7 N/m`` and the stabilised stick-slip friction law (no regularisation bias).
 """
 
 from __future__ import annotations
@@ -25,9 +25,11 @@ class ContactSettings:
     Parameters
     ----------
     contact_stiffness_n_m : float
-        Penalty stiffness ``k_c``. Penetration is ``N / k_c``: 5e6 N/m keeps it below 1 um
-        (0.1 % of the paper's clearances) up to N = 5 N, and the rolling whirl is then
-        ``-a Omega / (C + N / k_c)``, within 0.1 % of ``-a Omega / C``.
+        Penalty stiffness ``k_c``. Penetration is ``N / k_c``: with 1e7 N/m it stays below
+        0.5 % of C in continuous contact on the paper's rigs (N <= ~20 N; measured <= 0.15 %)
+        and below 2.5 % of C at partial-rub impacts (N peaks ~200 N; measured <= 1.9 %); the
+        rolling whirl is ``-a Omega / (C + N / k_c)``, within 0.2 % of ``-a Omega / C``
+        up to 13 Hz on case 1.
     contact_damping_ratio : float
         Damping of the contact mode, ``c_c = 2 zeta_c sqrt(k_c m_rs)`` with
         ``1/m_rs = 1/M_r + 1/M_s``; sets the energy lost per impact in partial rub.
@@ -71,9 +73,9 @@ class IntegratorSettings:
         ``"dopri5"`` (default): adaptive Dormand-Prince 5(4) with error control;
         ``"rk4"``: classical fixed-step RK4 (no error control; for the benchmark).
     rtol : float
-        Relative tolerance of ``dopri5``; absolute tolerances are ``rtol * C`` on positions and
-        ``rtol * C * w_ref`` on velocities (``w_ref`` the fastest of the natural frequencies
-        and the rolling whirl at the top speed).
+        Relative tolerance of ``dopri5``; absolute tolerances are ``rtol * L`` on positions and
+        ``rtol * L * w_ref`` on velocities (``L = C``, or ``2 e`` when smaller; ``w_ref`` the
+        fastest of the natural frequencies and the rolling whirl at the top speed).
     step_s : float
         Fixed step of ``rk4``; first step of ``dopri5``.
     max_step_s : float
