@@ -97,7 +97,7 @@ def _small_run(tmp_path_factory: pytest.TempPathFactory, case: str) -> Path:
 
     out = tmp_path_factory.mktemp(case) / "run"
     return simulate_run(case, out, speeds_hz=(4.0, 8.0, 12.0), sweep="both", duration_s=0.5,
-                        settle_s=0.5, sample_rate_hz=4000.0, noise=1.0, seed=7,
+                        min_revolutions=0.0, settle_s=0.5, sample_rate_hz=4000.0, noise=1.0, seed=7,
                         baseline_speeds_hz=(6.0, 16.0), baseline_settle_s=2.0,
                         eccentricity_phase_rad=0.7, **paper_triggers(load_rig(case)))
 

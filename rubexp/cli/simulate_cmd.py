@@ -32,6 +32,8 @@ def _parse_speeds(text: str) -> tuple[float, float, float]:
               help="One continuous record per direction (START to STOP) instead of steps.")
 @click.option("--duration", "duration_s", type=float, default=2.0, show_default=True,
               help="Seconds per record (of the ramp with --ramp).")
+@click.option("--min-revs", "min_revolutions", type=float, default=9.0, show_default=True,
+              help="Lengthen steady records to at least this many revolutions (0: never).")
 @click.option("--settle", "settle_s", type=float, default=1.0, show_default=True,
               help="Seconds of settling before each step (not recorded).")
 @click.option("--sample-rate", "sample_rate_hz", type=float, default=5000.0,
@@ -55,7 +57,7 @@ def _parse_speeds(text: str) -> tuple[float, float, float]:
 @click.option("--overwrite", is_flag=True, help="Replace a non-empty OUT_DIR.")
 @click.option("-q", "--quiet", is_flag=True, help="Print only the run directory.")
 def command(rig: str, out_dir: str, speeds: str, sweep: str, ramp: bool, duration_s: float,
-            settle_s: float, sample_rate_hz: float, noise: float, seed: int,
+            min_revolutions: float, settle_s: float, sample_rate_hz: float, noise: float, seed: int,
             no_baseline: bool, fmt: str, trigger_hz: float | None, down_from: str | None,
             paper_triggers: bool, ecc_phase: float, overwrite: bool, quiet: bool) -> None:
     """Simulate a rub experiment on RIG and write the run directory OUT_DIR.
@@ -88,7 +90,8 @@ def command(rig: str, out_dir: str, speeds: str, sweep: str, ramp: bool, duratio
 
         path = sweeps.simulate_run(
             the_rig, out_dir, speeds_hz=speeds_hz, sweep=sweep, ramp=ramp,
-            duration_s=duration_s, settle_s=settle_s, sample_rate_hz=sample_rate_hz,
+            duration_s=duration_s, min_revolutions=min_revolutions, settle_s=settle_s,
+            sample_rate_hz=sample_rate_hz,
             noise=noise, seed=seed, baseline=not no_baseline, format=fmt,
             eccentricity_phase_rad=ecc_phase, overwrite=overwrite, progress=progress, **trig)
     except RubexpError as exc:

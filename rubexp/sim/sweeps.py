@@ -308,6 +308,7 @@ def simulate_run(
     sweep: str = "both",
     ramp: bool = False,
     duration_s: float = 2.0,
+    min_revolutions: float = 9.0,
     settle_s: float = 1.0,
     sample_rate_hz: float = 5000.0,
     noise: float = 1.0,
@@ -345,6 +346,9 @@ def simulate_run(
         One continuous record per direction instead of steps.
     duration_s : float
         Length of each record (of the ramp with ``ramp=True``).
+    min_revolutions : float
+        Steady records are lengthened to hold at least this many revolutions (processing
+        wants about 8: at 2 Hz a 2 s record becomes 4.5 s); 0 keeps ``duration_s``.
     settle_s : float
         Settling before each step (speed change, then settling; not recorded).
     sample_rate_hz : float
@@ -402,6 +406,8 @@ def simulate_run(
     check_option(format, FORMATS, "format", error=SettingsError)
     check_option(truth_detail, TRUTH_DETAILS, "truth_detail", error=SettingsError)
     dur = check_number(duration_s, "duration_s", error=SettingsError, positive=True)
+    min_revs = check_number(min_revolutions, "min_revolutions", error=SettingsError,
+                            nonnegative=True)
     settle = check_number(settle_s, "settle_s", error=SettingsError, nonnegative=True)
     bl_settle = check_number(baseline_settle_s, "baseline_settle_s", error=SettingsError,
                              nonnegative=True)
@@ -432,7 +438,8 @@ def simulate_run(
             (tmp / "baseline").mkdir()
         (tmp / "rig.toml").write_text(rig_to_toml(rig), encoding="utf-8")
         _write_records(plans, rig, tmp, streams, settings=settings, duration_s=dur,
-                       settle_s=settle, baseline_settle_s=bl_settle, sample_rate_hz=fs,
+                       min_revolutions=min_revs, settle_s=settle, baseline_settle_s=bl_settle,
+                       sample_rate_hz=fs,
                        output_rate_hz=output_rate_hz, format=format,
                        eccentricity_phase_rad=eccentricity_phase_rad,
                        friction_coefficient=friction_coefficient, sim_settings=sim_settings,
@@ -446,7 +453,8 @@ def simulate_run(
 
 def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
                    streams: Sequence[np.random.SeedSequence], *, settings: SensorSettings,
-                   duration_s: float, settle_s: float, baseline_settle_s: float,
+                   duration_s: float, min_revolutions: float, settle_s: float,
+                   baseline_settle_s: float,
                    sample_rate_hz: float, output_rate_hz: float, format: str,
                    eccentricity_phase_rad: float, friction_coefficient: float | None,
                    sim_settings: Any, truth_detail: str, seed: int,
@@ -455,8 +463,11 @@ def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
 
     state: dict[str, Any] = {"records": None, "baseline": None}
     for k, (plan, stream) in enumerate(zip(plans, streams, strict=True)):
+        dur = duration_s
+        if plan.direction != "ramp" and min_revolutions > 0:
+            dur = max(dur, math.ceil(min_revolutions / plan.start_hz * 10) / 10)
         motion, state[plan.folder] = _step_motion(
-            plan, rig, state[plan.folder], duration_s=duration_s,
+            plan, rig, state[plan.folder], duration_s=dur,
             settle_s=settle_s if plan.stator_present else baseline_settle_s,
             output_rate_hz=output_rate_hz, eccentricity_phase_rad=eccentricity_phase_rad,
             friction_coefficient=friction_coefficient, sim_settings=sim_settings)
@@ -476,7 +487,7 @@ def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
                         f"{speed}, {what}" + (", tapped into backward whirl"
                                                if plan.tap else ""),
             extra=extra, truth_detail=truth_detail, source=plan.filename_stem)
-        n_want = int(round(duration_s * sample_rate_hz))
+        n_want = int(round(dur * sample_rate_hz))
         if record.n_samples != n_want:  # the motion's last sample may round one more in
             record = _trim(record, n_want)
         name = f"{plan.filename_stem}.{format}"

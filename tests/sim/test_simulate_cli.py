@@ -13,7 +13,8 @@ from rubexp.cli import main
 io = pytest.importorskip("rubexp.io")
 pytest.importorskip("rubexp.sim.dynamics")
 
-FAST = ["--duration", "0.3", "--settle", "0.2", "--sample-rate", "4000", "-q"]
+FAST = ["--duration", "0.3", "--min-revs", "0", "--settle", "0.2", "--sample-rate", "4000",
+        "-q"]
 
 
 def run(*args: str) -> object:

@@ -173,7 +173,8 @@ def test_truth_round_trips_through_hdf5(make_motion, tmp_path: Path) -> None:
 
 
 def _tiny(out: Path, **kw) -> Path:
-    args = dict(speeds_hz=(5.0,), sweep="up", duration_s=0.3, settle_s=0.2,
+    args = dict(speeds_hz=(5.0,), sweep="up", duration_s=0.3, min_revolutions=0.0,
+                settle_s=0.2,
                 sample_rate_hz=4000.0, baseline=False, seed=1)
     args.update(kw)
     return simulate_run("choi1994-case2", out, **args)
@@ -237,6 +238,13 @@ def test_ramp_record(tmp_path: Path) -> None:
     # linear ramp 3 -> 6 Hz over the 0.5 s record (float32: 1e-6 relative)
     np.testing.assert_allclose(speed, 3.0 + 6.0 * rec.time_s, rtol=1e-5)
     assert math.isclose(float(speed[-1]), 6.0, rel_tol=2e-3)
+
+
+def test_min_revolutions_lengthens_slow_records(tmp_path: Path) -> None:
+    # 9 revolutions at 2 Hz need 4.5 s; at 5 Hz 1.8 s < the 2 s asked for
+    run = io.read_run(_tiny(tmp_path / "revs", speeds_hz=(2.0, 5.0), duration_s=2.0,
+                            min_revolutions=9.0))
+    assert [r.duration_s for r in run.records] == [4.5, 2.0]
 
 
 def test_csv_format(tmp_path: Path) -> None:
