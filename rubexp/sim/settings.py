@@ -26,7 +26,7 @@ class ContactSettings:
     ----------
     contact_stiffness_n_m : float
         Penalty stiffness ``k_c``. Penetration is ``N / k_c``: with 1e7 N/m it stays below
-        0.5 % of C in continuous contact on the paper's rigs (N <= ~20 N; measured <= 0.15 %)
+        0.5 % of C in continuous contact on the paper's rigs (N <= ~20 N; measured <= 0.3 %)
         and below 2.5 % of C at partial-rub impacts (N peaks ~200 N; measured <= 1.9 %); the
         rolling whirl is ``-a Omega / (C + N / k_c)``, within 0.2 % of ``-a Omega / C``
         up to 13 Hz on case 1.

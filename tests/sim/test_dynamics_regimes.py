@@ -19,7 +19,7 @@ CASE2 = load_rig("choi1994-case2")
 CODE = {n: i for i, n in enumerate(REGIMES)}
 FS = 4000.0
 #: Penetration guaranteed by the default contact stiffness (1e7 N/m), as a fraction of C:
-#: continuous contact (rolling, slipping, forward full rub; N up to ~20 N, measured <= 0.15 %)
+#: continuous contact (rolling, slipping, forward full rub; N up to ~20 N, measured <= 0.3 %)
 #: and impacts in partial rub (peaks of N ~ 200 N, measured <= 1.9 %).
 MAX_PENETRATION_CONTINUOUS = 0.005
 MAX_PENETRATION_IMPACT = 0.025
