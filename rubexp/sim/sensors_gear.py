@@ -8,7 +8,9 @@ perfect gear, and what processing must cope with:
 - tooth-spacing errors: fixed angular errors per tooth (the same gear in every record);
 - jitter: a random timing shift of each pulse (trigger noise), in seconds rms;
 - a missing pulse (a tooth the detector did not see) or an extra pulse (a short glitch half
-  way between two teeth), placed at random tooth passes away from the record ends;
+  way between two teeth, half a pulse wide but never narrower than 1.2 sample intervals, so
+  it is always sampled; at fewer than ~8 samples per tooth it can merge with a neighbouring
+  pulse), placed at random tooth passes away from the record ends;
 - additive electrical noise (white; the channel is not filtered).
 """
 
@@ -71,6 +73,13 @@ def pulse_shape(s: np.ndarray, shape: str, duty: float, edge: float) -> np.ndarr
     if shape == "sine":
         return np.where(a < 0.5, 0.5 * (1 + np.cos(2 * np.pi * s)), 0.0)
     raise ValueError(f"unknown pulse shape {shape!r}")
+
+
+def _glitch_width(u: np.ndarray, duty: float, edge: float) -> float:
+    """Width (teeth) of an extra pulse: half a pulse, but at least 1.2 sample intervals so it
+    is never lost between two samples, and at most 60 % of the gap between two pulses."""
+    teeth_per_sample = float(np.median(np.abs(np.diff(u)))) if u.size > 1 else 0.0
+    return min(max(duty / 2, 1.2 * teeth_per_sample), 0.6 * (1 - duty - edge))
 
 
 def gear_signal(
@@ -142,10 +151,10 @@ def gear_signal(
             if j < missing:
                 volts[k == kk] = 0.0
                 missing_times = np.append(missing_times, np.interp(centre, u, time_s))
-            else:  # a short glitch half way to the next tooth, half the width of a pulse
+            else:  # a short glitch half way to the next tooth
                 c = centre + 0.5
                 near = np.abs(u - c) < 0.5
                 volts[near] = np.maximum(volts[near], amplitude_v * pulse_shape(
-                    u[near] - c, shape, duty / 2, edge / 2))
+                    u[near] - c, shape, _glitch_width(u, duty, edge), edge / 2))
                 extra_times = np.append(extra_times, np.interp(c, u, time_s))
     return GearPulses(volts, n_passed, np.sort(missing_times), np.sort(extra_times))

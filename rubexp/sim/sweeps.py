@@ -70,9 +70,11 @@ BASELINE_CLEARANCE_M = 0.1
 #: Fraction of the settling time over which a step changes the speed.
 _SPEED_CHANGE_FRACTION = 0.4
 #: Baseline speeds as fractions of the rotor natural frequency.
-_BASELINE_FRACTIONS = (0.3, 0.45, 0.6, 0.7, 0.8, 0.87, 1.15, 1.25, 1.4, 1.6)
+_BASELINE_FRACTIONS = (0.3, 0.45, 0.6, 0.7, 0.8, 0.87, 1.15, 1.2, 1.3, 1.45, 1.6)
 #: Samples per gear tooth the record rate must give at the top speed.
 _MIN_SAMPLES_PER_TOOTH = 3.0
+#: ... and at the top default baseline speed (gear decoders want about 4).
+_BASELINE_SAMPLES_PER_TOOTH = 4.0
 
 Progress = Callable[[int, int, str], None]
 
@@ -156,8 +158,8 @@ def default_baseline_speeds(rig: Rig, max_speed_hz: float) -> tuple[float, ...]:
     """Stator-free speeds around the rotor natural frequency ``f_n``: 0.3-1.6 ``f_n``.
 
     Points on both sides of the resonance (not closer than 13 %, where runout would grow beyond
-    a few eccentricities), capped at ``max_speed_hz`` (what the record rate allows for the
-    gear).
+    a few eccentricities), capped at ``max_speed_hz`` (:func:`simulate_run` passes the speed
+    that leaves 4 samples per gear tooth at the record rate).
     """
     fn = rig.rotor_natural_frequency_hz
     speeds = tuple(round(fn * r, 2) for r in _BASELINE_FRACTIONS if fn * r <= max_speed_hz)
@@ -420,7 +422,7 @@ def simulate_run(
     plans = plan_run(rig, speeds_hz=speeds_hz, sweep=sweep, ramp=ramp,
                      backward_trigger_hz=backward_trigger_hz, coast_down_from=coast_down_from,
                      baseline=baseline, baseline_speeds_hz=baseline_speeds_hz,
-                     max_speed_hz=gear_max_hz / 1.05)
+                     max_speed_hz=fs / (_BASELINE_SAMPLES_PER_TOOTH * rig.gear_teeth))
     top = max(max(p.start_hz, p.stop_hz) for p in plans)
     if top > gear_max_hz:
         raise SettingsError(

@@ -139,8 +139,12 @@ def test_jitter_level(make_motion) -> None:
 def test_pulse_count_law(speed_hz: float, duration_s: float, angle0: float, missing: int,
                          extra: int) -> None:
     # law: rising edges = teeth passed - missing + extra, and teeth passed = 60 revolutions
-    # (+-1 for the pulses the record ends cut)
+    # (+-1 for the pulses the record ends cut). A glitch half way between two teeth is only
+    # resolved when the gap either side of it holds a sample: >= ~8 samples per tooth, i.e.
+    # up to 10 Hz at 5 kHz (above, it merges with a neighbour, as on a real acquisition)
     fs = 5000.0
+    if extra:
+        speed_hz = min(speed_hz, 10.0)
     t = np.arange(int(duration_s * fs)) / fs
     theta = angle0 + 2 * np.pi * speed_hz * t
     p = gear_signal(t, theta, np.full(t.size, speed_hz), teeth=60, errors_rad=np.zeros(60),

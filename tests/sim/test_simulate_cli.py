@@ -44,10 +44,10 @@ def test_baseline_and_paper_triggers(tmp_path: Path) -> None:
     # case 2 is tapped at the first step >= 7 Hz, i.e. at 8 Hz
     taps = {x.nominal_speed_hz: x.truth().attrs["tapped"] for x in r.records}
     assert taps == {6.0: False, 8.0: True}
-    # default baselines: 0.3-1.15 f_n of case 2 (16.6 Hz) below the 4 kHz gear limit of
-    # 4000 / (3 x 60) / 1.05 = 21.2 Hz
+    # default baselines: 0.3-1.6 f_n of case 2 (16.6 Hz) up to 4 samples per gear tooth,
+    # 4000 / (4 x 60) = 16.7 Hz at 4 kHz: all below f_n then
     speeds = [x.nominal_speed_hz for x in r.baseline]
-    assert min(speeds) < 16.6 < max(speeds) <= 21.2
+    assert len(speeds) == 6 and max(speeds) < 16.6
     assert all(not x.stator_present for x in r.baseline)
 
 
