@@ -11,11 +11,13 @@ Measured definitions (run-up = ``"up"`` rows, coast-down = ``"down"`` rows):
 ``backward_rolling_from_hz``
     Lowest run-up speed classified ``backward_rolling``.
 ``backward_rolling_to_hz``
-    Highest run-up speed classified ``backward_rolling``.
+    Top of the run-up rolling stretch that starts at ``backward_rolling_from_hz`` (the
+    highest speed reached through speeds whose windows all roll).
 ``backward_slipping_from_hz``
     Lowest run-up speed classified ``backward_slipping``.
 ``omega_slip_hz``
-    Highest run-up speed still classified ``backward_slipping`` (where slip is broken).
+    Top of the run-up slipping stretch that starts at ``backward_slipping_from_hz`` (where
+    slip is broken).
 ``rolling_down_to_hz``
     On the coast-down, the lowest speed of the rolling stretch that starts at the highest
     rolling speed (rolling holds down to here, then the whirl jumps).
@@ -32,7 +34,8 @@ predicted bands the one overlapping the measured band (else the first) is used.
 
 A speed where a regime is first seen is known only to lie between the previous speed tested
 and this one; that bracket is kept (``brackets``) so a prediction can be judged against it.
-When a table has no run-up rows (direction unknown), all rows count as run-up.
+When a table has no run-up rows, its rows of unknown direction count as run-up (coast-down
+rows never do).
 """
 
 from __future__ import annotations
@@ -168,14 +171,21 @@ def _first_seen(speeds: np.ndarray, is_regime: np.ndarray
     return first, (float(below.max()) if below.size else None, first)
 
 
-def _last_seen(speeds: np.ndarray, is_regime: np.ndarray
-               ) -> tuple[float | None, tuple[float | None, float | None]]:
-    """Highest speed with the regime, and the bracket (that speed, next tested speed)."""
+def _stretch_end(speeds: np.ndarray, is_regime: np.ndarray
+                 ) -> tuple[float | None, tuple[float | None, float | None]]:
+    """Highest speed of the stretch that starts at the lowest speed with the regime and goes up
+    through speeds whose rows all show it; bracket (that speed, next tested speed)."""
     if not is_regime.any():
         return None, (None, None)
-    last = float(np.max(speeds[is_regime]))
-    above = speeds[(speeds > last) & ~is_regime]
-    return last, (last, float(above.min()) if above.size else None)
+    levels = np.unique(speeds)
+    start = float(speeds[is_regime].min())
+    end = start
+    for s in levels[levels > start]:
+        if not is_regime[speeds == s].all():
+            break
+        end = float(s)
+    above = levels[levels > end]
+    return end, (end, float(above.min()) if above.size else None)
 
 
 def _rolling_down_to(speeds: np.ndarray, regimes: np.ndarray
@@ -239,9 +249,9 @@ def measured_transitions(results: pd.DataFrame, *, source: str = "results"
     brackets: dict[str, tuple[float | None, float | None]] = {}
     values: dict[str, float | None] = {}
     for key, reg, fn in (("backward_rolling_from_hz", "backward_rolling", _first_seen),
-                         ("backward_rolling_to_hz", "backward_rolling", _last_seen),
+                         ("backward_rolling_to_hz", "backward_rolling", _stretch_end),
                          ("backward_slipping_from_hz", "backward_slipping", _first_seen),
-                         ("omega_slip_hz", "backward_slipping", _last_seen)):
+                         ("omega_slip_hz", "backward_slipping", _stretch_end)):
         values[key], brackets[key] = fn(speed[up], regime[up] == reg)
     values["rolling_down_to_hz"], brackets["rolling_down_to_hz"] = _rolling_down_to(
         speed[down], regime[down])

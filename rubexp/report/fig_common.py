@@ -45,7 +45,7 @@ REGIME_LABELS: dict[str, str] = {
 #: One marker shape per regime: the regimes stay apart in black-and-white print.
 REGIME_MARKERS: dict[str, str] = {
     "no_rub": "o",
-    "partial_rub": "x",
+    "partial_rub": "v",
     "forward_whirl": "^",
     "backward_rolling": "s",
     "backward_slipping": "D",

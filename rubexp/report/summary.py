@@ -76,7 +76,8 @@ def _read_results(out: Path) -> tuple[pd.DataFrame | None, dict[str, Any]]:
     from rubexp.pipeline.outputs import read_json
 
     csv = out / "results.csv"
-    df = pd.read_csv(csv) if csv.is_file() else None
+    text_cols = {"record": str, "regime": str, "sweep_direction": str, "reasons": str}
+    df = pd.read_csv(csv, dtype=text_cols) if csv.is_file() else None
     if df is not None and "regime" in df.columns:
         df["regime"] = df["regime"].fillna("").astype(str)
     if df is not None and "sweep_direction" in df.columns:

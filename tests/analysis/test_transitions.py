@@ -73,6 +73,18 @@ def test_paper_shaped_run_gives_the_tabulated_speeds() -> None:
     assert m.n_windows == 34
 
 
+def test_stretches_stop_at_the_first_other_regime() -> None:
+    df = pd.DataFrame({"speed_hz": [4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+                       "regime": ["backward_rolling", "backward_rolling", "backward_slipping",
+                                  "partial_rub", "backward_rolling", "backward_rolling"],
+                       "whirl_hz": -1.0, "sweep_direction": "up"})
+    m = measured_transitions(df)
+    # the second rolling stretch (8-9 Hz) is not the end of the first
+    assert m.backward_rolling_to_hz == 5.0
+    assert m.brackets["backward_rolling_to_hz"] == (5.0, 6.0)
+    assert m.omega_slip_hz == 6.0
+
+
 def test_rows_without_direction_count_as_run_up() -> None:
     df = _paper_case1_table()
     df = df[df["sweep_direction"] == "up"].drop(columns="sweep_direction")
@@ -129,14 +141,17 @@ def test_laws_first_last_and_order_independence(rows, rnd) -> None:
     df = pd.DataFrame(rows, columns=["speed_hz", "regime", "sweep_direction"])
     df["whirl_hz"] = -1.0
     m = measured_transitions(df)
-    up = df[df["sweep_direction"] == "up"]
-    if len(up) == 0:
-        up = df
+    up = df[df["sweep_direction"] == "up"]  # never empty of up rows here unless all are down
     slip = up[up["regime"] == "backward_slipping"]["speed_hz"]
     if len(slip):
         assert m.backward_slipping_from_hz == slip.min()
-        assert m.omega_slip_hz == slip.max()
+        assert m.omega_slip_hz in set(slip)
         assert m.backward_slipping_from_hz <= m.omega_slip_hz
+        # the stretch: every run-up row above its start (where one slipping row suffices)
+        # up to its end slips
+        inside = up[(up["speed_hz"] > m.backward_slipping_from_hz)
+                    & (up["speed_hz"] <= m.omega_slip_hz)]
+        assert (inside["regime"] == "backward_slipping").all()
     else:
         assert m.backward_slipping_from_hz is None and m.omega_slip_hz is None
     idx = list(range(len(df)))

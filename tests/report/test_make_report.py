@@ -1,0 +1,139 @@
+"""make_report and ``rubexp report`` end to end on a small simulated run.
+
+The run is simulated once per session (case 1, two steady speeds up and down, 1.2 s records
+at 3 kHz, two baselines: a few seconds to simulate and to process), so these tests are slow.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+from click.testing import CliRunner
+
+from rubexp import theory
+from rubexp.rig import load_rig
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="session")
+def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from rubexp.sim.sweeps import simulate_run
+
+    out = tmp_path_factory.mktemp("report") / "run"
+    # 8 revolutions at 8 Hz need 1 s after settling: 1.2 s records are about the shortest usable
+    return simulate_run("choi1994-case1", out, speeds_hz=(8.0, 12.0), sweep="both",
+                        duration_s=1.2, settle_s=0.5, sample_rate_hz=3000.0, noise=1.0, seed=7,
+                        baseline_speeds_hz=(6.0, 16.0))
+
+
+@pytest.fixture(scope="session")
+def full_report(small_run: Path, tmp_path_factory: pytest.TempPathFactory):
+    from rubexp.report.summary import make_report
+
+    out = tmp_path_factory.mktemp("full") / "results"
+    return make_report(small_run, out_dir=out, dpi=40, keep_figures=True)
+
+
+def test_every_figure_is_written_in_png_and_pdf(full_report) -> None:
+    assert full_report.status == "written"
+    assert set(full_report.figures) == {"whirl", "runout", "cascade", "orbits", "theory"}
+    for png, pdf in full_report.figures.values():
+        assert Path(png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert Path(pdf).read_bytes()[:5] == b"%PDF-"
+    assert Path(full_report.report_dir).name == "report"
+
+
+def test_plotted_data_equals_the_results(full_report) -> None:
+    out = Path(full_report.report_dir).parent
+    df = pd.read_csv(out / "results.csv")
+    whirl = full_report.figure_data["whirl"]
+    ok = np.isfinite(df["speed_hz"]) & np.isfinite(df["whirl_hz"])
+    # the figure plots the CSV values as read back: exact equality
+    np.testing.assert_array_equal(whirl.measured["speed_hz"], df.loc[ok, "speed_hz"])
+    np.testing.assert_array_equal(whirl.measured["whirl_hz"], df.loc[ok, "whirl_hz"])
+    np.testing.assert_array_equal(whirl.measured["regime"], df.loc[ok, "regime"])
+    runout = full_report.figure_data["runout"]
+    ok = np.isfinite(df["speed_hz"]) & np.isfinite(df["rotor_runout_mm"])
+    np.testing.assert_array_equal(runout.measured["rotor_runout_mm"],
+                                  df.loc[ok, "rotor_runout_mm"])
+    cascade = full_report.figure_data["cascade"]
+    with h5py.File(out / "results.h5") as f:
+        for _, row in df.iterrows():
+            key = f"{row['record']}/window_{row['window']}"
+            g = f["records"][key]
+            freq = g["rotor_spectrum_freq_hz"][()]
+            amp = g["rotor_spectrum_amplitude_m"][()] * 1e3
+            xy = cascade.measured[key]
+            sel = np.isin(freq, xy[:, 0])
+            np.testing.assert_array_equal(xy[:, 0], freq[sel])
+            np.testing.assert_array_equal(xy[:, 1], amp[sel])
+    orbits = full_report.figure_data["orbits"]
+    assert orbits.measured  # one per regime found
+    regimes = set(df["regime"].dropna())
+    assert len({k.split("/")[0] for k in orbits.measured}) == len(regimes)
+
+
+def test_theory_lines_use_the_runs_eccentricity(full_report) -> None:
+    out = Path(full_report.report_dir).parent
+    prov = json.loads((out / "provenance.json").read_text())
+    e = prov["eccentricity"]["eccentricity_mm"] * 1e-3
+    rig = load_rig(full_report.run_dir)
+    free = full_report.figure_data["runout"].theory["rotor_free"]
+    np.testing.assert_allclose(free[:, 1], np.abs(theory.jeffcott_response(
+        rig, free[:, 0], eccentricity_m=e)) * 1e3, rtol=1e-12)
+
+
+def test_summary_page(full_report) -> None:
+    page = Path(full_report.summary_html).read_text()
+    assert "choi1994-case1" in page
+    assert page.count("data:image/png;base64,") == 5
+    assert "measured against predicted" in page
+    out = Path(full_report.report_dir).parent
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["settings_hash"] in page
+    t = pd.read_csv(full_report.transitions_csv).set_index("key")
+    pred = theory.transitions(load_rig(full_report.run_dir)).to_dict()
+    assert t.loc["w_rs_plus_hz", "predicted_hz"] == pytest.approx(pred["w_rs_plus_hz"])
+    assert t.loc["backward_rolling_from_hz", "predicted_hz"] == pytest.approx(
+        pred["backward_rolling_from_hz"])
+
+
+def test_whirl_figure_computes_only_the_whirl_products(small_run: Path, tmp_path: Path) -> None:
+    from rubexp.report.summary import make_report
+
+    run = tmp_path / "run"
+    shutil.copytree(small_run, run, ignore=shutil.ignore_patterns("results"))
+    r = make_report(run, figures=["whirl"], dpi=40)
+    assert set(r.figures) == {"whirl"}
+    prov = json.loads((run / "results" / "provenance.json").read_text())
+    for products in (set(r.computed), set(prov["products"])):
+        assert "whirl" in products
+        assert "eccentricity" not in products and "spectra" not in products
+        assert not any("spectrum" in p and p != "rotor_spectrum" for p in products)
+    assert sorted(p.name for p in (run / "results" / "report").glob("*.p*")) == [
+        "whirl.pdf", "whirl.png"]
+
+
+def test_cli(small_run: Path, tmp_path: Path) -> None:
+    from rubexp.cli import main
+
+    runner = CliRunner()
+    out = tmp_path / "res"
+    res = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure",
+                               "theory", "-q"])
+    assert res.exit_code == 0, res.output
+    assert (out / "report" / "theory.pdf").is_file()
+    bad = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure", "bode"])
+    assert bad.exit_code == 2 and "bode" in bad.output
+    missing = runner.invoke(main, ["report", str(tmp_path / "nope")])
+    assert missing.exit_code == 2
+    rec = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure",
+                               "orbits", "--records", "no_such_record"])
+    assert rec.exit_code == 2 and "no_such_record" in rec.output
