@@ -31,7 +31,7 @@ class ClassifierThresholds:
     """Decision thresholds (dimensionless), with the scale of each margin for the confidence."""
 
     no_contact_fraction: float = 0.02
-    full_contact_fraction: float = 0.85
+    full_contact_fraction: float = 0.9
     rolling_min_ratio: float = 0.93
     forward_sync_tolerance: float = 0.15
     margin_scale: float = 0.05

@@ -61,11 +61,13 @@ def tooth_offset(sig_ref: np.ndarray, sig: np.ndarray) -> ToothAlignment:
 
 
 def baseline_vectors(records: Sequence[Any], rig: Any, run_ctx: Any
-                     ) -> tuple[list[float], list[complex], list[tuple[str, str]]]:
+                     ) -> tuple[list[float], list[complex], list[tuple[str, str]],
+                                list[tuple[str, str]]]:
     """1X forward vectors (m) of stator-free records, in one shaft-angle reference.
 
-    Returns the mean speeds, the vectors and the failures (file, message). Records whose
-    tooth alignment is not distinct keep their own reference and are reported.
+    Returns the mean speeds, the vectors, the failures (file, message: records that could
+    not be read) and the warnings (records left out of the fit because their tooth alignment
+    is not distinct, so their phase is unknown).
     """
     from rubexp._validate import RubexpError
     from rubexp.pipeline.graph import Context
@@ -74,6 +76,7 @@ def baseline_vectors(records: Sequence[Any], rig: Any, run_ctx: Any
     speeds: list[float] = []
     vecs: list[complex] = []
     failures: list[tuple[str, str]] = []
+    warnings: list[tuple[str, str]] = []
     ref_sig: np.ndarray | None = None
     teeth = rig.gear_teeth
     for rec in records:
@@ -95,11 +98,12 @@ def baseline_vectors(records: Sequence[Any], rig: Any, run_ctx: Any
                 ref_sig = sig
             else:
                 al = tooth_offset(ref_sig, sig)
-                if al.distinct:
-                    v *= np.exp(-2j * np.pi * al.offset / teeth)
-                else:
-                    failures.append((rec.source, "1X phase not aligned: gear tooth "
-                                     f"signature too weak (score {al.score:.2f})"))
+                if not al.distinct:
+                    warnings.append((rec.source, "left out of the eccentricity fit: 1X phase "
+                                     "not aligned, gear tooth signature too weak "
+                                     f"(score {al.score:.2f})"))
+                    continue
+                v *= np.exp(-2j * np.pi * al.offset / teeth)
         speeds.append(float(np.mean(speed.speed_hz)))
         vecs.append(v)
-    return speeds, vecs, failures
+    return speeds, vecs, failures, warnings

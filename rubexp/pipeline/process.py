@@ -45,6 +45,7 @@ class RunResult:
     n_records: int = 0
     n_failed: int = 0
     failures: tuple[tuple[str, str], ...] = ()
+    warnings: tuple[tuple[str, str], ...] = ()
     message: str = ""
     results_csv: str | None = None
     input_hash: str = ""
@@ -116,6 +117,7 @@ def is_up_to_date(run_dir: str | Path, out_dir: str | Path | None = None,
     input_hash, settings_hash = run_fingerprint(run_dir, settings)
     return (prov.get("input_hash") == input_hash
             and prov.get("settings_hash") == settings_hash
+            and prov.get("rubexp_version") == rubexp.__version__
             and set(resolve_outputs(only)) <= set(prov.get("outputs", []))
             and (_default_out(run_dir, out_dir) / "results.csv").exists())
 
@@ -244,9 +246,11 @@ def process_run(
         _save_cache(cache_file, key, settings_hash, outputs, r_rows, r_arrays)
 
     run_attrs: dict[str, Any] = {"rig": run.rig.name}
+    warnings: list[tuple[str, str]] = []
     if "eccentricity" in outputs:
         ecc = run_ctx.get("eccentricity")
         failures.extend(ecc.failures)
+        warnings.extend(ecc.warnings)
         run_attrs["eccentricity"] = _ecc_dict(ecc)
     df = results_frame(rows)
     write_results(out, df, arrays, run_attrs)
@@ -263,12 +267,13 @@ def process_run(
         "n_records": len(run.records) + len(run.failures),
         "n_failed": n_failed,
         "failures": failures,
+        "warnings": warnings,
         "rig": run.rig.name,
         **run_attrs,
     }
     write_json(out / "provenance.json", prov)
     result = RunResult(str(run_path), str(out), "processed", n_records=prov["n_records"],
-                       n_failed=n_failed, failures=tuple(failures),
+                       n_failed=n_failed, failures=tuple(failures), warnings=tuple(warnings),
                        message=f"{len(rows)} rows, {n_failed} failed",
                        results_csv=str(out / "results.csv"), input_hash=input_hash,
                        settings_hash=settings_hash, elapsed_s=time.perf_counter() - t0,
@@ -285,13 +290,17 @@ def _ecc_dict(ecc: Any) -> dict[str, Any]:
                          else ecc.eccentricity_m * 1e3, "source": ecc.source}
     fit = ecc.fit
     if fit is not None:
-        for k in ("natural_frequency_hz", "loss_factor", "residual_rms_m"):
-            if hasattr(fit, k):
-                d[k] = float(getattr(fit, k))
-        for k in ("eccentricity_m", "natural_frequency_hz", "loss_factor"):
-            sd = getattr(fit, f"{k}_std", None)
-            if sd is not None:
-                d[f"{k}_std"] = float(sd)
+        d.update({
+            "eccentricity_std_mm": fit.eccentricity_std_m * 1e3,
+            "natural_frequency_hz": fit.natural_frequency_hz,
+            "natural_frequency_std_hz": fit.natural_frequency_std_hz,
+            "loss_factor": fit.loss_factor,
+            "loss_factor_std": fit.loss_factor_std,
+            "slow_roll_mm": abs(fit.slow_roll_m) * 1e3,
+            "residual_rms_mm": fit.residual_rms_m * 1e3,
+            "n_points": fit.n_points,
+            "speeds_hz": list(ecc.speeds_hz),
+        })
     return d
 
 
@@ -306,7 +315,8 @@ def _load_cache(path: Path, key: str, settings_hash: str, outputs: tuple[str, ..
         return None
     want = {o for o in outputs if o != "eccentricity"}
     if (c.get("version") != _CACHE_VERSION or c.get("key") != key
-            or c.get("settings_hash") != settings_hash or not want <= set(c.get("outputs", ()))):
+            or c.get("settings_hash") != settings_hash or not want <= set(c.get("outputs", ()))
+            or c.get("rubexp_version") != rubexp.__version__):
         return None
     return c["rows"], c["arrays"]
 
@@ -314,7 +324,8 @@ def _load_cache(path: Path, key: str, settings_hash: str, outputs: tuple[str, ..
 def _save_cache(path: Path, key: str, settings_hash: str, outputs: tuple[str, ...],
                 rows: list[dict[str, Any]], arrays: dict[str, dict[str, np.ndarray]]) -> None:
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        pickle.dump({"version": _CACHE_VERSION, "key": key, "settings_hash": settings_hash,
+        pickle.dump({"version": _CACHE_VERSION, "rubexp_version": rubexp.__version__,
+                     "key": key, "settings_hash": settings_hash,
                      "outputs": [o for o in outputs if o != "eccentricity"], "rows": rows,
                      "arrays": arrays}, f, protocol=pickle.HIGHEST_PROTOCOL)
 

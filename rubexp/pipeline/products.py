@@ -60,7 +60,8 @@ def _gear(ctx: Context) -> Any:
     from rubexp.signal.speed import gear_speed
 
     rec = ctx["record"]
-    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=ctx.input("rig").gear_teeth)
+    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=ctx.input("rig").gear_teeth,
+                      expected_speed_hz=rec.nominal_speed_hz or None)
 
 
 @dataclass(frozen=True)
@@ -101,8 +102,8 @@ def _stator_acc(ctx: Context) -> np.ndarray | None:
 
 @product("stator_orbit", "record", needs=("record", "stator_acc", "speed"))
 def _stator_orbit(ctx: Context) -> np.ndarray | None:
-    """Stator displacement by frequency-domain double integration (high-pass recorded)."""
-    from rubexp.signal.integrate import double_integrate
+    """Stator displacement: steady lines integrated exactly, the rest in the frequency domain."""
+    from rubexp.signal.integrate_lines import double_integrate_lines
 
     acc = ctx["stator_acc"]
     if acc is None:
@@ -111,7 +112,7 @@ def _stator_orbit(ctx: Context) -> np.ndarray | None:
     st = ctx.input("settings")
     lowest = float(np.percentile(ctx["speed"].speed_hz, 1))
     hp = max(st.highpass_fraction * lowest, 0.2)
-    z = double_integrate(acc, rec.sample_rate_hz, highpass_hz=hp,
+    z = double_integrate_lines(acc, rec.sample_rate_hz, highpass_hz=hp,
                          lowpass_hz=ctx.input("rig").lowpass_hz)
     return z - z.mean()
 
@@ -165,10 +166,19 @@ def _windows(ctx: Context) -> Windows:
 
 
 # --- window level -----------------------------------------------------------------------
-def _slice(ctx: Context, z: np.ndarray | None) -> np.ndarray | None:
+def _slice(ctx: Context, z: np.ndarray | None, *, trim_edges: bool = False
+           ) -> np.ndarray | None:
+    """The window's part of a record-level array, mean removed; with ``trim_edges`` the
+    record's first and last ``edge_trim_fraction`` are left out (integration settling)."""
     if z is None:
         return None
     i0, i1 = ctx.input("bounds")
+    if trim_edges:
+        n = z.shape[0]
+        e = int(ctx.input("settings").edge_trim_fraction * n)
+        lo, hi = max(i0, e), min(i1, n - e)
+        if hi - lo >= 0.5 * (i1 - i0):
+            i0, i1 = lo, hi
     zz = z[i0:i1]
     return zz - zz.mean()
 
@@ -223,9 +233,18 @@ def _whirl(ctx: Context) -> dict[str, Any]:
     """Dominant whirl (signed), its directivity, and the 1X forward/backward lines."""
     spec = ctx["rotor_spectrum"]
     speed = ctx["speed_summary"]["speed_hz"]
-    peak = spec.dominant(f_min_hz=ctx.input("settings").min_whirl_hz)
+    st = ctx.input("settings")
+    peak = spec.dominant(f_min_hz=st.min_whirl_hz)
     x1f = abs(spec.line(speed)) if speed > 0 else math.nan
     x1b = abs(spec.line(-speed)) if speed > 0 else math.nan
+    sync_band = (0.97 * speed, 1.03 * speed)
+    if speed > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
+        # the unbalance response dominates: is there a whirl across the clearance beside it?
+        other = spec.dominant(f_min_hz=st.min_whirl_hz, exclude=[sync_band])
+        clearance_m = ctx.input("rig").clearance_m
+        if (other.amplitude >= st.whirl_sync_ratio * peak.amplitude
+                or other.amplitude >= st.whirl_min_clearance_fraction * clearance_m):
+            peak = other
     return {
         "whirl_hz": float(peak.whirl_hz),
         "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
@@ -242,7 +261,7 @@ def _runout(ctx: Context) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, z in (("rotor", ctx["rotor_orbit"]), ("stator", ctx["stator_orbit"]),
                    ("relative", ctx["relative_orbit"])):
-        zz = _slice(ctx, z)
+        zz = _slice(ctx, z, trim_edges=key != "rotor")
         r0, rpp = orbit_runout(zz) if zz is not None else (math.nan, math.nan)
         out[f"{key}_runout_mm"] = r0 * 1e3
         out[f"{key}_runout_pp_mm"] = rpp * 1e3
@@ -256,7 +275,7 @@ def _features(ctx: Context) -> Any:
     rig = ctx.input("rig")
     st = ctx.input("settings")
     w, ro, sp = ctx["whirl"], ctx["runout"], ctx["speed_summary"]
-    zr = _slice(ctx, ctx["relative_orbit"])
+    zr = _slice(ctx, ctx["relative_orbit"], trim_edges=True)
     acc = _slice(ctx, ctx["stator_acc"])
     return rub_features(
         speed_hz=sp["speed_hz"], whirl_hz=w["whirl_hz"], directivity=w["directivity"],
@@ -308,6 +327,7 @@ class EccentricityResult:
     speeds_hz: tuple[float, ...] = ()
     vectors_m: tuple[complex, ...] = ()
     failures: tuple[tuple[str, str], ...] = ()
+    warnings: tuple[tuple[str, str], ...] = ()
 
 
 @product("eccentricity", "run")
@@ -321,14 +341,20 @@ def _eccentricity(ctx: Context) -> EccentricityResult:
     st = ctx.input("settings")
     baseline = ctx.input("baseline")
     if st.use_baseline_eccentricity and len(baseline) >= 4:
-        speeds, vecs, failures = baseline_vectors(baseline, rig, ctx)
+        speeds, vecs, failures, warnings = baseline_vectors(baseline, rig, ctx)
         if len(speeds) >= 4:
             try:
                 fit = fit_jeffcott(np.asarray(speeds), np.asarray(vecs))
                 return EccentricityResult(float(fit.eccentricity_m), "baseline_fit", fit,
-                                          tuple(speeds), tuple(vecs), tuple(failures))
+                                          tuple(speeds), tuple(vecs), tuple(failures),
+                                          tuple(warnings))
             except (RubexpError, ValueError, RuntimeError) as exc:
-                failures.append(("baseline", f"Jeffcott fit failed: {exc}"))
-    if rig.eccentricity_m is not None:
-        return EccentricityResult(rig.eccentricity_m, "rig", None)
-    return EccentricityResult(None, "none", None)
+                warnings.append(("baseline", f"Jeffcott fit failed: {exc}"))
+        else:
+            warnings.append(("baseline", f"only {len(speeds)} usable baseline records: "
+                             "eccentricity not fitted"))
+    else:
+        failures, warnings = [], []
+    src = "rig" if rig.eccentricity_m is not None else "none"
+    return EccentricityResult(rig.eccentricity_m, src, None, failures=tuple(failures),
+                              warnings=tuple(warnings))

@@ -37,7 +37,18 @@ class ProcessSettings:
     min_whirl_hz : float
         Lowest |frequency| searched for the dominant whirl line.
     contact_margin : float
-        Relative orbit radius above ``(1 - contact_margin) C`` counts as contact.
+        Relative orbit radius above ``(1 - contact_margin) C`` counts as contact (the margin
+        covers the measurement scatter of the relative radius: noise, slow-roll runout and
+        integration error, about +-3 % of C in steady rub and +-8 % while slipping).
+    edge_trim_fraction : float
+        Share of the record at each end left out of the stator-based quantities (stator and
+        relative runout, contact), where double integration settles.
+    whirl_sync_ratio : float
+        The whirl is the strongest non-synchronous line when it reaches this fraction of the
+        1X line, else the 1X (a rubbing rotor keeps a large unbalance response beside it).
+    whirl_min_clearance_fraction : float
+        A non-synchronous line of at least this fraction of C is the whirl whatever the 1X
+        (near the coupled resonance the unbalance response dwarfs a rolling whirl).
     use_baseline_eccentricity : bool
         Fit the eccentricity from ``baseline/`` records when present.
     """
@@ -49,7 +60,10 @@ class ProcessSettings:
     ramp_threshold: float = 0.05
     highpass_fraction: float = 0.4
     min_whirl_hz: float = 0.5
-    contact_margin: float = 0.05
+    contact_margin: float = 0.15
+    edge_trim_fraction: float = 0.1
+    whirl_sync_ratio: float = 0.3
+    whirl_min_clearance_fraction: float = 0.2
     use_baseline_eccentricity: bool = True
 
     def __post_init__(self) -> None:
@@ -64,6 +78,12 @@ class ProcessSettings:
         check_number(self.min_whirl_hz, "min_whirl_hz", error=SettingsError, positive=True)
         check_number(self.contact_margin, "contact_margin", error=SettingsError, positive=True,
                      maximum=0.5)
+        check_number(self.edge_trim_fraction, "edge_trim_fraction", error=SettingsError,
+                     nonnegative=True, maximum=0.3)
+        check_number(self.whirl_sync_ratio, "whirl_sync_ratio", error=SettingsError,
+                     positive=True)
+        check_number(self.whirl_min_clearance_fraction, "whirl_min_clearance_fraction",
+                     error=SettingsError, positive=True)
         validate_type(self.use_baseline_eccentricity, bool, "use_baseline_eccentricity",
                       error=SettingsError)
 

@@ -1,0 +1,39 @@
+"""``rubexp bench [NAME ...]``: run the benchmarks (time against error) and print their tables."""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+
+import click
+
+
+def _available() -> list[str]:
+    import rubexp.bench
+
+    return sorted(m.name for m in pkgutil.iter_modules(rubexp.bench.__path__)
+                  if not m.name.startswith("_"))
+
+
+@click.command("bench")
+@click.argument("names", nargs=-1)
+@click.option("--list", "list_", is_flag=True, help="List the benchmarks and exit.")
+def command(names: tuple[str, ...], list_: bool) -> None:
+    """Run benchmarks NAMES (default: all) and print time-against-error tables.
+
+    Benchmarks time things on purpose (tests never do); run them on a quiet machine and
+    compare ratios measured in one run.
+    """
+    avail = _available()
+    if list_:
+        click.echo("\n".join(avail))
+        return
+    for n in names:
+        if n not in avail:
+            raise click.UsageError(f"unknown benchmark {n!r} (expected one of "
+                                   f"{', '.join(avail)})")
+    for n in names or tuple(avail):
+        mod = importlib.import_module(f"rubexp.bench.{n}")
+        click.echo(f"== {n} ==")
+        click.echo(mod.run())
+        click.echo("")

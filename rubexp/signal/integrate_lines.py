@@ -1,0 +1,122 @@
+"""Double integration with the spectral lines taken out first (no edge error for steady whirl).
+
+The frequency-domain integrator of :mod:`rubexp.signal.integrate` is exact in the middle of a
+record, but its first and last ``~3 / highpass_hz`` seconds settle: a steady record of a few
+seconds at low shaft speed would be edge almost everywhere. Steady rub states are line
+spectra (whirl, 1X and their families), and a line integrates exactly in closed form:
+
+1. find the strongest lines of the acceleration (full spectrum, sub-bin peak), up to
+   ``max_lines`` or until a line is below ``rel_threshold`` of the strongest;
+2. fit their complex amplitudes and refine their frequencies jointly by Gauss-Newton least
+   squares on the samples;
+3. displacement = sum of ``A_k / -(2 pi f_k)^2 * G(f_k)`` lines (the same band gain ``G`` as
+   the frequency-domain path) + the frequency-domain integral of the residual (impacts,
+   noise, anything that is not a steady line), whose edge error scales with the residual.
+
+A record with impacts (partial rub) keeps its broadband part in the residual path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rubexp.signal.integrate import _check, double_integrate, integration_gain
+
+__all__ = ["fit_lines", "double_integrate_lines"]
+
+
+def _design(t: NDArray, freqs: NDArray) -> NDArray[np.complex128]:
+    return np.exp(2j * np.pi * t[:, None] * freqs[None, :])
+
+
+def _lstsq(e: NDArray, x: NDArray) -> NDArray[np.complex128]:
+    return np.linalg.lstsq(e, x, rcond=None)[0]
+
+
+def fit_lines(x: ArrayLike, sample_rate_hz: float, *, f_min_hz: float, max_lines: int = 8,
+              rel_threshold: float = 0.02, gauss_newton_steps: int = 3
+              ) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
+    """Frequencies (signed, Hz) and complex amplitudes of the strongest lines of ``x``.
+
+    ``x(t) ~ sum_k A_k exp(i 2 pi f_k t)`` with ``t = n / fs`` from the first sample; only
+    lines with ``|f| >= f_min_hz``. For real input the lines come in conjugate pairs.
+    """
+    from rubexp.signal.spectrum import full_spectrum
+
+    z = np.asarray(x)
+    zc = z.astype(np.complex128) - z.mean()
+    fs = float(sample_rate_hz)
+    n = zc.shape[0]
+    t = np.arange(n) / fs
+    freqs: list[float] = []
+    amps = np.zeros(0, dtype=np.complex128)
+    resid = zc
+    first = None
+    real_in = not np.iscomplexobj(z)
+    for _ in range(max_lines):
+        spec = full_spectrum(resid, fs)
+        exclude = [(f - 2.0 * spec.bin_hz, f + 2.0 * spec.bin_hz) for f in freqs]
+        try:
+            peak = spec.dominant(f_min_hz=f_min_hz, exclude=exclude)
+        except Exception:  # noqa: BLE001 - nothing left to search
+            break
+        amp = peak.amplitude
+        first = amp if first is None else first
+        if amp < rel_threshold * first or amp == 0:
+            break
+        new = [peak.whirl_hz] + ([-peak.whirl_hz] if real_in else [])
+        freqs.extend(f for f in new if all(abs(f - g) > 0.5 * spec.bin_hz for g in freqs))
+        f_arr = np.asarray(freqs)
+        e = _design(t, f_arr)
+        amps = _lstsq(e, zc)
+        resid = zc - e @ amps
+    if not freqs:
+        return np.zeros(0), np.zeros(0, dtype=np.complex128)
+    f_arr = np.asarray(freqs)
+    f_init = f_arr.copy()
+    lim = 0.4 * fs / n  # each line stays within 0.4 bin of its spectral estimate, so lines
+    # found >= 2 bins apart never merge into an ill-conditioned pair
+    tc = t - t.mean()
+    for _ in range(gauss_newton_steps):
+        e = _design(t, f_arr)
+        amps = _lstsq(e, zc)
+        resid = zc - e @ amps
+        # d/df_k of A_k exp(i 2 pi f_k t) = i 2 pi t A_k exp(...); use centred t for conditioning
+        jac = (2j * np.pi * tc[:, None]) * e * amps[None, :]
+        jr = np.concatenate([jac.real, jac.imag])
+        rr = np.concatenate([resid.real, resid.imag])
+        step = np.linalg.lstsq(jr, rr, rcond=None)[0]
+        f_arr = np.clip(f_arr + step, f_init - lim, f_init + lim)
+    e = _design(t, f_arr)
+    amps = _lstsq(e, zc)
+    return f_arr, amps
+
+
+def double_integrate_lines(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: float,
+                           lowpass_hz: float | None = None, max_lines: int = 8,
+                           rel_threshold: float = 0.02) -> NDArray:
+    """Displacement from acceleration: exact lines + frequency-domain residual.
+
+    Same contract as :func:`rubexp.signal.integrate.double_integrate` (SI in, zero-mean
+    displacement out, content below ``highpass_hz / 2`` removed, the same band gain).
+    """
+    arr, fs, hp, lp = _check(acc, sample_rate_hz, highpass_hz, lowpass_hz)
+    x = arr - arr.mean()
+    freqs, amps = fit_lines(x, fs, f_min_hz=0.5 * hp, max_lines=max_lines,
+                            rel_threshold=rel_threshold)
+    n = x.shape[0]
+    t = np.arange(n) / fs
+    if freqs.size:
+        e = _design(t, freqs)
+        lines_acc = e @ amps
+        gain = integration_gain(freqs, hp, lp)
+        disp_lines = e @ (amps * (-gain / (2 * np.pi * freqs) ** 2))
+        if not np.iscomplexobj(arr):
+            lines_acc, disp_lines = lines_acc.real, disp_lines.real
+        resid = x - lines_acc
+    else:
+        disp_lines = np.zeros_like(x)
+        resid = x
+    disp = disp_lines + double_integrate(resid, fs, highpass_hz=hp, lowpass_hz=lp)
+    return disp - disp.mean()
