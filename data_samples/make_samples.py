@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 from rubexp.rig import load_rig
+from rubexp.sim.sensors import SensorSettings
 from rubexp.sim.sweeps import paper_triggers, simulate_run, speed_range
 
 HERE = Path(__file__).resolve().parent
@@ -28,7 +29,11 @@ HERE = Path(__file__).resolve().parent
 SEEDS = {"choi1994-case1": 1994, "choi1994-case2": 1995}
 #: The unbalance sits 0.7 rad ahead of the (arbitrary) gear reference.
 ECCENTRICITY_PHASE_RAD = 0.7
-COMMON = dict(duration_s=2.0, min_revolutions=9.0, settle_s=1.0, sample_rate_hz=4800.0, noise=1.0,
+#: The default chain, with a gear cut a little less precisely (1 mrad rms tooth-spacing
+#: errors, ~1 % of the pitch): a clearer tooth signature to align 1X phase across records.
+SENSORS = SensorSettings(gear_tooth_error_rms_rad=1e-3)
+COMMON = dict(sensor_settings=SENSORS, duration_s=2.0, min_revolutions=9.0, settle_s=1.0,
+              sample_rate_hz=4800.0, noise=1.0,
               baseline=True, baseline_settle_s=3.0, format="h5", sweep="both",
               eccentricity_phase_rad=ECCENTRICITY_PHASE_RAD)
 
