@@ -30,8 +30,10 @@ SEEDS = {"choi1994-case1": 1994, "choi1994-case2": 1995}
 #: The unbalance sits 0.7 rad ahead of the (arbitrary) gear reference.
 ECCENTRICITY_PHASE_RAD = 0.7
 #: The default chain, with a gear cut a little less precisely (1 mrad rms tooth-spacing
-#: errors, ~1 % of the pitch): a clearer tooth signature to align 1X phase across records.
-SENSORS = SensorSettings(gear_tooth_error_rms_rad=1e-3)
+#: errors, ~1 % of the pitch): a clearer tooth signature to align 1X phase across records;
+#: and the proximeters at 1 V/mm (a +-10 mm range) so that case 2's large forward-whirl
+#: runouts near 14 Hz do not clip the ADC.
+SENSORS = SensorSettings(gear_tooth_error_rms_rad=1e-3, prox_sensitivity_v_per_mm=1.0)
 COMMON = dict(sensor_settings=SENSORS, duration_s=2.0, min_revolutions=9.0, settle_s=1.0,
               sample_rate_hz=4800.0, noise=1.0,
               baseline=True, baseline_settle_s=3.0, format="h5", sweep="both",

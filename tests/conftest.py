@@ -11,7 +11,8 @@ clean_record, dirty_record
     an extra gear pulse.
 case1_run_dir, case2_run_dir
     Session-scoped small run directories written by :func:`rubexp.sim.sweeps.simulate_run`:
-    4, 8 and 12 Hz stepped up then down (0.5 s records at 4 kHz, seed 7, backward-whirl taps
+    4, 8 and 12 Hz stepped up then down (1 s records, 2 s at 4 Hz for the 8 revolutions
+    that processing needs, at 4 kHz, seed 7, backward-whirl taps
     where the paper saw them: case 1 at 8 Hz on the way up and at 12 Hz before the
     coast-down, case 2 at 8 Hz), stator-free baselines at 6 and 16 Hz; skipped while the
     dynamics or io packages are missing.
@@ -96,8 +97,8 @@ def _small_run(tmp_path_factory: pytest.TempPathFactory, case: str) -> Path:
     from rubexp.sim.sweeps import paper_triggers, simulate_run
 
     out = tmp_path_factory.mktemp(case) / "run"
-    return simulate_run(case, out, speeds_hz=(4.0, 8.0, 12.0), sweep="both", duration_s=0.5,
-                        min_revolutions=0.0, settle_s=0.5, sample_rate_hz=4000.0, noise=1.0, seed=7,
+    return simulate_run(case, out, speeds_hz=(4.0, 8.0, 12.0), sweep="both", duration_s=1.0,
+                        min_revolutions=8.0, settle_s=0.5, sample_rate_hz=4000.0, noise=1.0, seed=7,
                         baseline_speeds_hz=(6.0, 16.0), baseline_settle_s=2.0,
                         eccentricity_phase_rad=0.7, **paper_triggers(load_rig(case)))
 

@@ -7,7 +7,9 @@ The rules follow the physics of the paper:
 2. **Full annular rub** (contact fraction above ``full_contact_fraction``):
    * whirl forward and near +1X: **forward_whirl**;
    * whirl backward at the rolling whirl ``-a Omega / C`` (``rolling_ratio`` above
-     ``rolling_min_ratio``; contact compliance makes it slightly lower): **backward_rolling**;
+     ``rolling_min_ratio`` = 0.99; contact compliance makes a rolling whirl up to ~0.5 %
+     slower, while the slip of a slipping rotor is a few % of ``a Omega`` or more):
+     **backward_rolling**;
    * whirl backward but slower than rolling (locked near the coupled natural frequency):
      **backward_slipping**.
 3. Anything in between (intermittent contact, impacts): **partial_rub**.
@@ -32,9 +34,10 @@ class ClassifierThresholds:
 
     no_contact_fraction: float = 0.02
     full_contact_fraction: float = 0.9
-    rolling_min_ratio: float = 0.93
+    rolling_min_ratio: float = 0.99
     forward_sync_tolerance: float = 0.15
     margin_scale: float = 0.05
+    rolling_margin_scale: float = 0.005
 
 
 @dataclass(frozen=True)
@@ -84,10 +87,12 @@ def classify_regime(f: RubFeatures, th: ClassifierThresholds | None = None) -> R
     roll = f.rolling_ratio - th.rolling_min_ratio
     if roll >= 0:
         return RegimeDecision(
-            "backward_rolling", _conf(full, roll, scale=s),
+            "backward_rolling",
+            min(_conf(full, scale=s), _conf(roll, scale=th.rolling_margin_scale)),
             (f"full contact ({cf:.3f})",
              f"backward whirl at {f.rolling_ratio:.3f} of -a Omega / C"))
     return RegimeDecision(
-        "backward_slipping", _conf(full, -roll, scale=s),
+        "backward_slipping",
+        min(_conf(full, scale=s), _conf(-roll, scale=th.rolling_margin_scale)),
         (f"full contact ({cf:.3f})",
          f"backward whirl at {f.rolling_ratio:.3f} of -a Omega / C: slipping"))

@@ -87,4 +87,8 @@ def write_results(
         for name, named in arrays.items():
             g = grp.require_group(name)
             for key, arr in named.items():
-                g.create_dataset(key, data=np.asarray(arr), compression="gzip", shuffle=True)
+                a = np.asarray(arr)
+                # single precision is plenty for plots (7 digits); light gzip keeps it fast
+                a = a.astype(np.complex64 if np.iscomplexobj(a) else np.float32)
+                g.create_dataset(key, data=a, compression="gzip", compression_opts=1,
+                                 shuffle=True)

@@ -227,7 +227,7 @@ def process_run(
         rel = str(Path(rec.source).resolve().relative_to(run_path.resolve()))
         key = per_file.get(rel, "")
         cache_file = cache_dir / f"{Path(name).stem}.pkl"
-        cached = _load_cache(cache_file, key, settings_hash, outputs)
+        cached = None if force else _load_cache(cache_file, key, settings_hash, outputs)
         if cached is not None:
             rows.extend(cached[0])
             arrays.update(cached[1])

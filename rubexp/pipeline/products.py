@@ -237,7 +237,9 @@ def _whirl(ctx: Context) -> dict[str, Any]:
     peak = spec.dominant(f_min_hz=st.min_whirl_hz)
     x1f = abs(spec.line(speed)) if speed > 0 else math.nan
     x1b = abs(spec.line(-speed)) if speed > 0 else math.nan
-    sync_band = (0.97 * speed, 1.03 * speed)
+    # the 1X line with its window main lobe (+-3 bins) and a 3 % speed tolerance
+    half = 3 * spec.bin_hz + 0.03 * speed
+    sync_band = (speed - half, speed + half)
     if speed > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
         # the unbalance response dominates: is there a whirl across the clearance beside it?
         other = spec.dominant(f_min_hz=st.min_whirl_hz, exclude=[sync_band])
@@ -305,11 +307,13 @@ def _regime(ctx: Context) -> dict[str, Any]:
 def _spectra(ctx: Context) -> dict[str, np.ndarray]:
     """Arrays for results.h5: full spectra and orbits of rotor, stator, relative."""
     out: dict[str, np.ndarray] = {}
+    f_keep = 1.5 * ctx.input("rig").lowpass_hz  # nothing survives the low-pass above this
     for key in ("rotor", "stator", "relative"):
         spec = ctx[f"{key}_spectrum"]
         if spec is not None:
-            out[f"{key}_spectrum_freq_hz"] = np.asarray(spec.freq_hz)
-            out[f"{key}_spectrum_amplitude_m"] = np.asarray(spec.amplitude)
+            keep = np.abs(spec.freq_hz) <= f_keep
+            out[f"{key}_spectrum_freq_hz"] = np.asarray(spec.freq_hz)[keep]
+            out[f"{key}_spectrum_amplitude_m"] = np.asarray(spec.amplitude)[keep]
         z = _slice(ctx, ctx[f"{key}_orbit"])
         if z is not None:
             out[f"{key}_orbit_m"] = z

@@ -62,7 +62,7 @@ class ProcessSettings:
     min_whirl_hz: float = 0.5
     contact_margin: float = 0.15
     edge_trim_fraction: float = 0.1
-    whirl_sync_ratio: float = 0.3
+    whirl_sync_ratio: float = 0.5
     whirl_min_clearance_fraction: float = 0.2
     use_baseline_eccentricity: bool = True
 

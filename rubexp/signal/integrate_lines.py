@@ -30,23 +30,36 @@ def _design(t: NDArray, freqs: NDArray) -> NDArray[np.complex128]:
     return np.exp(2j * np.pi * t[:, None] * freqs[None, :])
 
 
-def _lstsq(e: NDArray, x: NDArray) -> NDArray[np.complex128]:
-    return np.linalg.lstsq(e, x, rcond=None)[0]
+def _lstsq(e: NDArray, x: NDArray) -> NDArray:
+    """Least squares by the normal equations: the lines are kept >= 1.2 bins apart, so
+    ``E^H E`` is well conditioned, and a k x k solve is far cheaper than an SVD of n x k."""
+    a = e.conj().T @ e
+    b = e.conj().T @ x
+    try:
+        return np.linalg.solve(a, b)
+    except np.linalg.LinAlgError:
+        return np.linalg.lstsq(e, x, rcond=None)[0]
 
 
-def fit_lines(x: ArrayLike, sample_rate_hz: float, *, f_min_hz: float, max_lines: int = 8,
-              rel_threshold: float = 0.02, gauss_newton_steps: int = 3
+def fit_lines(x: ArrayLike, sample_rate_hz: float, *, f_min_hz: float,
+              f_max_hz: float | None = None, max_lines: int = 8, rel_threshold: float = 0.02,
+              gauss_newton_steps: int = 2
               ) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
     """Frequencies (signed, Hz) and complex amplitudes of the strongest lines of ``x``.
 
     ``x(t) ~ sum_k A_k exp(i 2 pi f_k t)`` with ``t = n / fs`` from the first sample; only
-    lines with ``|f| >= f_min_hz``. For real input the lines come in conjugate pairs.
+    lines with ``f_min_hz <= |f| <= f_max_hz``. For real input the lines come in conjugate
+    pairs. When ``f_max_hz`` is well below Nyquist (a low-passed signal), the fit runs on every
+    q-th sample with ``fs / q >= 4 f_max_hz``: the lines are the same, the cost q times less.
     """
     from rubexp.signal.spectrum import full_spectrum
 
     z = np.asarray(x)
+    fs0 = float(sample_rate_hz)
+    q = 1 if f_max_hz is None else max(1, int(fs0 // (4.0 * f_max_hz)))
+    z = z[::q]
     zc = z.astype(np.complex128) - z.mean()
-    fs = float(sample_rate_hz)
+    fs = fs0 / q
     n = zc.shape[0]
     t = np.arange(n) / fs
     freqs: list[float] = []
@@ -58,19 +71,21 @@ def fit_lines(x: ArrayLike, sample_rate_hz: float, *, f_min_hz: float, max_lines
         spec = full_spectrum(resid, fs)
         exclude = [(f - 2.0 * spec.bin_hz, f + 2.0 * spec.bin_hz) for f in freqs]
         try:
-            peak = spec.dominant(f_min_hz=f_min_hz, exclude=exclude)
+            peak = spec.dominant(f_min_hz=f_min_hz, f_max_hz=f_max_hz, exclude=exclude)
         except Exception:  # noqa: BLE001 - nothing left to search
             break
         amp = peak.amplitude
         first = amp if first is None else first
         if amp < rel_threshold * first or amp == 0:
             break
-        new = [peak.whirl_hz] + ([-peak.whirl_hz] if real_in else [])
-        freqs.extend(f for f in new if all(abs(f - g) > 0.5 * spec.bin_hz for g in freqs))
-        f_arr = np.asarray(freqs)
-        e = _design(t, f_arr)
-        amps = _lstsq(e, zc)
-        resid = zc - e @ amps
+        new = [f for f in [peak.whirl_hz] + ([-peak.whirl_hz] if real_in else [])
+               if all(abs(f - g) > 0.5 * spec.bin_hz for g in freqs)]
+        freqs.extend(new)
+        # matching pursuit: take the new line out of the residual by its own projection; the
+        # joint least squares below settles the amplitudes of all lines together
+        for f in new:
+            ph = np.exp(2j * np.pi * f * t)
+            resid = resid - np.mean(resid * ph.conj()) * ph
     if not freqs:
         return np.zeros(0), np.zeros(0, dtype=np.complex128)
     f_arr = np.asarray(freqs)
@@ -86,7 +101,7 @@ def fit_lines(x: ArrayLike, sample_rate_hz: float, *, f_min_hz: float, max_lines
         jac = (2j * np.pi * tc[:, None]) * e * amps[None, :]
         jr = np.concatenate([jac.real, jac.imag])
         rr = np.concatenate([resid.real, resid.imag])
-        step = np.linalg.lstsq(jr, rr, rcond=None)[0]
+        step = _lstsq(jr, rr)
         f_arr = np.clip(f_arr + step, f_init - lim, f_init + lim)
     e = _design(t, f_arr)
     amps = _lstsq(e, zc)
@@ -103,8 +118,9 @@ def double_integrate_lines(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz
     """
     arr, fs, hp, lp = _check(acc, sample_rate_hz, highpass_hz, lowpass_hz)
     x = arr - arr.mean()
-    freqs, amps = fit_lines(x, fs, f_min_hz=0.5 * hp, max_lines=max_lines,
-                            rel_threshold=rel_threshold)
+    freqs, amps = fit_lines(x, fs, f_min_hz=0.5 * hp,
+                            f_max_hz=None if lp is None else min(1.25 * lp, 0.5 * fs),
+                            max_lines=max_lines, rel_threshold=rel_threshold)
     n = x.shape[0]
     t = np.arange(n) / fs
     if freqs.size:
