@@ -148,7 +148,7 @@ def _windows(ctx: Context) -> Windows:
     lo, hi = np.percentile(sp, [5, 95])
     mid = max(0.5 * (lo + hi), 1e-9)
     need_s = _MIN_REVOLUTIONS / mid
-    if (n - i0) / fs < need_s:
+    if (n - i0) / fs < 0.98 * need_s:  # 2 % slack: a record of exactly 8 nominal turns passes
         raise RecordError(f"too short for the analysis: {(n - i0) / fs:.3g} s analysed",
                           source=rec.source, field="n_samples",
                           expected=f"at least {_MIN_REVOLUTIONS} revolutions "
@@ -244,8 +244,7 @@ def _whirl(ctx: Context) -> dict[str, Any]:
         # the unbalance response dominates: is there a whirl across the clearance beside it?
         other = spec.dominant(f_min_hz=st.min_whirl_hz, exclude=[sync_band])
         clearance_m = ctx.input("rig").clearance_m
-        if (other.amplitude >= st.whirl_sync_ratio * peak.amplitude
-                or other.amplitude >= st.whirl_min_clearance_fraction * clearance_m):
+        if other.amplitude >= st.whirl_min_clearance_fraction * clearance_m:
             peak = other
     return {
         "whirl_hz": float(peak.whirl_hz),

@@ -43,12 +43,11 @@ class ProcessSettings:
     edge_trim_fraction : float
         Share of the record at each end left out of the stator-based quantities (stator and
         relative runout, contact), where double integration settles.
-    whirl_sync_ratio : float
-        The whirl is the strongest non-synchronous line when it reaches this fraction of the
-        1X line, else the 1X (a rubbing rotor keeps a large unbalance response beside it).
     whirl_min_clearance_fraction : float
-        A non-synchronous line of at least this fraction of C is the whirl whatever the 1X
-        (near the coupled resonance the unbalance response dwarfs a rolling whirl).
+        The whirl is the strongest line of the rotor's full spectrum, except that when that is
+        the 1X, a non-synchronous line of at least this fraction of C is the whirl (a whirl
+        across the clearance: near the coupled resonance the unbalance response can dwarf a
+        rolling whirl, while a free rotor's decaying transients stay well below C).
     use_baseline_eccentricity : bool
         Fit the eccentricity from ``baseline/`` records when present.
     """
@@ -62,7 +61,6 @@ class ProcessSettings:
     min_whirl_hz: float = 0.5
     contact_margin: float = 0.15
     edge_trim_fraction: float = 0.1
-    whirl_sync_ratio: float = 0.5
     whirl_min_clearance_fraction: float = 0.2
     use_baseline_eccentricity: bool = True
 
@@ -80,8 +78,6 @@ class ProcessSettings:
                      maximum=0.5)
         check_number(self.edge_trim_fraction, "edge_trim_fraction", error=SettingsError,
                      nonnegative=True, maximum=0.3)
-        check_number(self.whirl_sync_ratio, "whirl_sync_ratio", error=SettingsError,
-                     positive=True)
         check_number(self.whirl_min_clearance_fraction, "whirl_min_clearance_fraction",
                      error=SettingsError, positive=True)
         validate_type(self.use_baseline_eccentricity, bool, "use_baseline_eccentricity",
