@@ -81,14 +81,17 @@ def _time(root: Path, spec: ExecutorSpec, repeats: int, **kw: Any) -> tuple[floa
     return best, res
 
 
-def run(sizes: Sequence[int] = (2, 20, 200), repeats: int = 2,
+def run(sizes: Sequence[int] = (2, 20), repeats: int = 1,
         overhead_sizes: tuple[int, int] = (20, 200), dask: bool = True) -> str:
     """Run the benchmark and return its tables.
 
     Parameters
     ----------
     sizes : sequence of int
-        Campaign sizes (runs) for the speed-up table; 2 is the sample campaign itself.
+        Campaign sizes (runs) for the speed-up table; 2 is the sample campaign itself. A run
+        of the sample campaign (74 records) takes about 10 s to process on one core, so 200
+        runs with real processing take about half an hour serially: pass ``sizes=(2, 20,
+        200)`` for that; the 200-run overhead rows below use no-op processing.
     repeats : int
         Best of this many batches per figure.
     overhead_sizes : (int, int)
