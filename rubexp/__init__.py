@@ -5,6 +5,8 @@ has no side effects)::
 
     import rubexp
     rig = rubexp.load_rig("choi1994-case1")
+    print(rubexp.theory.transitions(rig).to_dict())
+    result = rubexp.process_run("data_samples/choi1994-case1")
 """
 
 from __future__ import annotations
@@ -22,16 +24,34 @@ _API: dict[str, str] = {
     "Record": "rubexp.record",
     "Truth": "rubexp.record",
     "REGIMES": "rubexp.record",
+    "read": "rubexp.io",
+    "write": "rubexp.io",
+    "Run": "rubexp.run",
+    "read_run": "rubexp.run",
+    "process_run": "rubexp.pipeline.process",
+    "ProcessSettings": "rubexp.pipeline.settings",
+    "RunResult": "rubexp.pipeline.process",
+    "run_batch": "rubexp.pipeline.batch",
+    "simulate_run": "rubexp.sim.sweeps",
+    "simulate_motion": "rubexp.sim.dynamics",
+    "make_report": "rubexp.report.summary",
+    "compare_with_truth": "rubexp.analysis.truth",
     "RubexpError": "rubexp._validate",
     "RigError": "rubexp._validate",
     "RecordError": "rubexp._validate",
     "SettingsError": "rubexp._validate",
 }
 
-__all__ = ["__version__", *_API]
+__all__ = ["__version__", *_API, "theory"]
+
+
+#: subpackages reachable as attributes (``rubexp.theory.full_rub(...)``), imported on first use
+_SUBMODULES = ("theory", "signal", "io", "sim", "analysis", "pipeline", "report")
 
 
 def __getattr__(name: str) -> Any:
+    if name in _SUBMODULES:
+        return importlib.import_module(f"rubexp.{name}")
     if name in _API:
         return getattr(importlib.import_module(_API[name]), name)
     raise AttributeError(f"module 'rubexp' has no attribute {name!r}")
