@@ -238,7 +238,10 @@ def gear_speed(gear_v: ArrayLike, sample_rate_hz: float, teeth: int = 60, *,
                          scatter=scatter)
     pulse_rate = 1.0 / float(np.median(dt))
     peak_hz = _spectral_peak_hz(x, fs, 0.2 * pulse_rate)
-    if abs(peak_hz / pulse_rate - 1) > 0.1:
+    # the spectral peak must lie within the range of pulse rates the record swept (a steady
+    # record: its one rate; a run-up or coast-down: anywhere between its end rates)
+    rate_lo, rate_hi = 1.0 / float(np.max(med)), 1.0 / float(np.min(med))
+    if not 0.9 * rate_lo <= peak_hz <= 1.1 * rate_hi:
         return _unusable(n, f"low-passed or distorted pulses: spectral peak at {peak_hz:.4g} Hz, "
                             f"pulse rate {pulse_rate:.4g} Hz", times, filled=filled,
                          removed=removed, scatter=scatter)

@@ -69,7 +69,8 @@ def test_plotted_data_equals_the_results(full_report) -> None:
             key = f"{row['record']}/window_{row['window']}"
             g = f["records"][key]
             freq = g["rotor_spectrum_freq_hz"][()]
-            amp = g["rotor_spectrum_amplitude_m"][()] * 1e3
+            # stored in single precision; the figure converts to double before scaling
+            amp = g["rotor_spectrum_amplitude_m"][()].astype(float) * 1e3
             xy = cascade.measured[key]
             sel = np.isin(freq, xy[:, 0])
             np.testing.assert_array_equal(xy[:, 0], freq[sel])

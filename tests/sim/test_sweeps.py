@@ -104,7 +104,9 @@ def test_run_reads_back(case1_run_dir: Path) -> None:
     assert sorted(r.nominal_speed_hz for r in run.records) == [4, 4, 8, 8, 12, 12]
     for rec in run.records:
         assert rec.stator_present and rec.has("acc_x")
-        assert rec.sample_rate_hz == 4000.0 and rec.n_samples == 2000
+        # 1 s records, stretched to the 8 revolutions processing needs (2 s at 4 Hz)
+        expected_s = max(1.0, 8.0 / rec.nominal_speed_hz)
+        assert rec.sample_rate_hz == 4000.0 and rec.n_samples == round(4000 * expected_s)
         assert rec.extra["sweep_direction"] in ("up", "down")
         assert rec.raw("prox_x").dtype == np.int16
         assert rec.channels["prox_x"].units == "mm" and rec.channels["acc_x"].units == "g"
