@@ -1,0 +1,83 @@
+"""Smoke test of ``rubexp bench process``'s table builders on two records (no timings asserted)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rubexp._validate import SettingsError
+from rubexp.bench import process as bench
+
+_SAMPLE = Path(__file__).resolve().parents[2] / "data_samples" / "choi1994-case1"
+
+
+@pytest.fixture(scope="module")
+def two_record_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The first two records of the case-1 sample (hard links) with its rig.toml."""
+    if not (_SAMPLE / "records").is_dir():
+        pytest.skip("data_samples/choi1994-case1 is missing")
+    return bench.make_sweep_run(_SAMPLE, tmp_path_factory.mktemp("bench") / "run", 2)
+
+
+def test_make_sweep_run_takes_the_first_records(two_record_run: Path) -> None:
+    names = sorted(p.name for p in (two_record_run / "records").iterdir())
+    want = sorted(p.name for p in (_SAMPLE / "records").iterdir())[:2]
+    assert names == want
+    assert (two_record_run / "rig.toml").read_bytes() == (_SAMPLE / "rig.toml").read_bytes()
+    assert not (two_record_run / "baseline").exists()
+
+
+def test_make_sweep_run_refuses_more_records_than_there_are(tmp_path: Path,
+                                                            two_record_run: Path) -> None:
+    with pytest.raises(SettingsError, match="only 2 records"):
+        bench.make_sweep_run(two_record_run, tmp_path / "x", 3)
+
+
+def test_throughput_rows_have_the_jobs_and_columns(tmp_path: Path, two_record_run: Path
+                                                   ) -> None:
+    rows = bench.throughput_rows(two_record_run, tmp_path, repeats=1)
+    assert [r.job for r in rows] == [bench.BASELINE_JOB, bench.FULL_JOB, bench.WHIRL_JOB,
+                                     bench.REGIME_JOB, bench.AGAIN_JOB]
+    assert [f.name for f in dataclasses.fields(bench.ThroughputRow)] == [
+        "job", "wall_s", "ratio", "records_per_s", "note"]
+    by = {r.job: r for r in rows}
+    # ratios are relative to the baseline row, records/s is the record count over wall time:
+    # identities up to float rounding (1e-12 relative)
+    assert by[bench.BASELINE_JOB].ratio == 1.0
+    for r in rows:
+        assert r.wall_s > 0
+        assert r.ratio == pytest.approx(r.wall_s / by[bench.BASELINE_JOB].wall_s, rel=1e-12)
+        assert r.records_per_s == pytest.approx(2 / r.wall_s, rel=1e-12)
+    assert by[bench.FULL_JOB].note == "processed"
+    assert by[bench.AGAIN_JOB].note == "skipped"  # the second run reuses the first
+    text = bench.format_throughput(rows, 2, "two records", repeats=1)
+    assert "Target full <= 4x baseline" in text
+    assert all(r.job in text for r in rows)
+
+
+def test_tail_run_keeps_the_last_samples_and_truth(tmp_path: Path, two_record_run: Path
+                                                   ) -> None:
+    from rubexp.io import read_run
+
+    src = {Path(r.source).name: r for r in read_run(two_record_run).records}
+    out = bench.tail_run(two_record_run, tmp_path / "tail", 0.5)
+    cut = read_run(out).records
+    assert len(cut) == len(src)
+    for rec in cut:
+        orig = src[Path(rec.source).name]
+        n = int(round(0.5 * orig.sample_rate_hz))
+        assert rec.n_samples == n
+        for name in orig.channels:
+            np.testing.assert_array_equal(rec.si(name), orig.si(name)[-n:])
+        np.testing.assert_array_equal(rec.truth().arrays["whirl_hz"],
+                                      orig.truth().arrays["whirl_hz"][-n:])
+        assert rec.nominal_speed_hz == orig.nominal_speed_hz
+
+
+def test_tail_run_refuses_a_length_beyond_the_record(tmp_path: Path, two_record_run: Path
+                                                     ) -> None:
+    with pytest.raises(SettingsError, match="cannot keep"):
+        bench.tail_run(two_record_run, tmp_path / "tail", 100.0)
