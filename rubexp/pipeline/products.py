@@ -100,20 +100,43 @@ def _stator_acc(ctx: Context) -> np.ndarray | None:
     return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.input("rig").spin)
 
 
-@product("stator_orbit", "record", needs=("record", "stator_acc", "speed"))
+@product("stator_orbit", "record", needs=("record", "stator_acc", "speed", "windows"))
 def _stator_orbit(ctx: Context) -> np.ndarray | None:
-    """Stator displacement: steady lines integrated exactly, the rest in the frequency domain."""
-    from rubexp.signal.integrate_lines import double_integrate_lines
+    """Stator displacement: steady lines integrated exactly, the rest in the frequency domain.
 
+    A steady record is integrated whole. A ramp's lines are only steady over a window, so it
+    is integrated block by block: each block of ``window_step_s`` with half a window of
+    padding on either side, its high-pass set by the lowest speed in that stretch, and only
+    the block itself kept.
+    """
     acc = ctx["stator_acc"]
     if acc is None:
         return None
     rec = ctx["record"]
     st = ctx.input("settings")
-    lowest = float(np.percentile(ctx["speed"].speed_hz, 1))
+    speed = ctx["speed"].speed_hz
+    if not ctx["windows"].ramp:
+        return _integrate(acc, speed, rec.sample_rate_hz, st, ctx.input("rig").lowpass_hz)
+    n = acc.shape[0]
+    block = max(int(round(st.window_step_s * rec.sample_rate_hz)), 1)
+    pad = int(round(0.5 * st.window_s * rec.sample_rate_hz))
+    out = np.empty(n, dtype=complex)
+    for b0 in range(0, n, block):
+        b1 = min(b0 + block, n)
+        j0, j1 = max(0, b0 - pad), min(n, b1 + pad)
+        z = _integrate(acc[j0:j1], speed[j0:j1], rec.sample_rate_hz, st,
+                       ctx.input("rig").lowpass_hz)
+        out[b0:b1] = z[b0 - j0: b1 - j0]
+    return out - out.mean()
+
+
+def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: Any,
+               lowpass_hz: float) -> np.ndarray:
+    from rubexp.signal.integrate_lines import double_integrate_lines
+
+    lowest = float(np.percentile(speed_hz, 1))
     hp = max(st.highpass_fraction * lowest, 0.2)
-    z = double_integrate_lines(acc, rec.sample_rate_hz, highpass_hz=hp,
-                         lowpass_hz=ctx.input("rig").lowpass_hz)
+    z = double_integrate_lines(acc, fs, highpass_hz=hp, lowpass_hz=lowpass_hz)
     return z - z.mean()
 
 
