@@ -251,9 +251,9 @@ def _relative_spectrum(ctx: Context) -> Any:
     return _spectrum(ctx, ctx["relative_orbit"])
 
 
-@product("whirl", "window", needs=("rotor_spectrum", "speed_summary"))
+@product("whirl", "window", needs=("record", "rotor_spectrum", "speed_summary"))
 def _whirl(ctx: Context) -> dict[str, Any]:
-    """Dominant whirl (signed), its directivity, and the 1X forward/backward lines."""
+    """Dominant whirl (signed), its directivity, the 1X and the X/3, X/2, 2X, 3X lines."""
     spec = ctx["rotor_spectrum"]
     speed = ctx["speed_summary"]["speed_hz"]
     st = ctx.input("settings")
@@ -269,7 +269,7 @@ def _whirl(ctx: Context) -> dict[str, Any]:
         clearance_m = ctx.input("rig").clearance_m
         if other.amplitude >= st.whirl_min_clearance_fraction * clearance_m:
             peak = other
-    return {
+    row = {
         "whirl_hz": float(peak.whirl_hz),
         "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
         "directivity": float(peak.directivity),
@@ -277,6 +277,18 @@ def _whirl(ctx: Context) -> dict[str, Any]:
         "x1_forward_mm": float(x1f) * 1e3,
         "x1_backward_mm": float(x1b) * 1e3,
     }
+    # sub- and super-synchronous families (X/3, X/2, 2X, 3X), forward and backward lines
+    nyq = 0.5 * ctx["record"].sample_rate_hz
+    for label, order in _ORDERS:
+        f = order * speed
+        ok = speed > 0 and f < nyq
+        row[f"x{label}_forward_mm"] = float(abs(spec.line(f))) * 1e3 if ok else math.nan
+        row[f"x{label}_backward_mm"] = float(abs(spec.line(-f))) * 1e3 if ok else math.nan
+    return row
+
+
+#: Harmonic orders reported beside the 1X: label in the column name, order of the speed.
+_ORDERS: tuple[tuple[str, float], ...] = (("1_3", 1 / 3), ("1_2", 0.5), ("2", 2.0), ("3", 3.0))
 
 
 @product("runout", "window", needs=("rotor_orbit", "stator_orbit", "relative_orbit"))
