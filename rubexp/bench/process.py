@@ -1,31 +1,23 @@
 """Benchmark of processing (``rubexp bench process``): end-to-end cost, and time against error.
 
-Table 1 - end-to-end wall time of a 40-record sweep (the first 40 records of
-``data_samples/choi1994-case1``, or a simulated sweep of the same size when the samples are
-absent), all rows measured in one process after one warm-up run, best of ``repeats``, a fresh
-output directory per repeat, ``force=True``:
+Table 1: wall time of a 40-record sweep (the first 40 records of ``data_samples/choi1994-case1``,
+else a simulated sweep), every row in one process after a warm-up run, best of 3, fresh output
+per repeat, ``force=True``: (a) the baseline ``read_run`` + every channel in SI + one
+``numpy.fft.fft`` per channel; (b) the full :func:`~rubexp.pipeline.process.process_run`;
+(c) ``only="whirl"``; (d) ``only="regime"``; (e) the full run again without ``force`` (up to
+date); (f) the full run with ``baseline/`` (eccentricity fit). Table 1b: (a)-(e) again in a
+child process whose BLAS runs on one thread.
 
-(a) the baseline: ``read_run`` + every channel in SI (``record.si``) + one ``numpy.fft.fft``
-    per channel; (b) the full :func:`~rubexp.pipeline.process.process_run`; (c) ``only="whirl"``;
-    (d) ``only="regime"``; (e) the full pipeline run again without ``force`` (up to date: the
-    inputs are hashed and nothing is recomputed); (f) the full pipeline with the run's
-    ``baseline/`` (the Jeffcott eccentricity fit) when the sample has one.
-
-Table 2 - time against error on freshly simulated case-1 and case-2 run-ups (3-17 Hz, the
-paper's backward-whirl triggers, ``truth_detail="full"``: true rotor and stator positions per
-sample). Records are simulated 4 s long and cut to their last 0.5, 1, 2 or 4 s, so processing
-sees genuinely shorter records (integration included). Errors are against the simulator's
-truth: the whirl frequency against the median true whirl over the record (records whose truth
-is mostly partial rub, where the whirl is not one line, are left out), the 0-peak runouts
+Table 2: time against error on simulated case-1 and case-2 run-ups (3-17 Hz, the paper's
+backward-whirl triggers, ``truth_detail="full"``), 4 s records cut to their last 0.5-4 s so
+that processing sees genuinely shorter records. The whirl is scored against the median true
+whirl (records mostly in partial rub left out); the 0-peak runouts
 (:func:`~rubexp.analysis.features.orbit_runout`) against those of the true orbits passed
-through the same amplitude response as the measurement - the analog 100 Hz Butterworth of the
-acquisition and the zero-phase digital one of ingestion (``|H|^3``) - and, for the rotor, also
-against the raw true orbit (the low-pass and the probes' slow-roll runout are then part of
-the error). 2a: record length x ``spectrum_window`` through the pipeline (``only="whirl"``);
-2b: record length for the runouts (``only="runout"``; the window plays no part); 2c: peak
-interpolation at the signal level (the pipeline does not expose it as a setting): the
-pipeline's rotor orbit, ``full_spectrum(...).dominant(peak_method=m)`` searched within +-3 bins
-of the line the pipeline picked. ``*`` marks the defaults.
+through the measurement's amplitude response (analog Butterworth of the acquisition, then the
+zero-phase one of ingestion: ``|H|^3``) and, for the rotor, the raw true orbit. 2a: length x
+``spectrum_window`` (pipeline); 2b: length, runouts (pipeline); 2c: peak interpolation at the
+signal level (not a pipeline setting): ``dominant(peak_method=m)`` on the pipeline's rotor
+orbit within +-3 bins of the line the pipeline picked. ``*`` marks the defaults.
 """
 
 from __future__ import annotations
@@ -66,21 +58,8 @@ WITH_BASELINE_JOB = "(f) full + baseline/ (eccentricity fit)"
 # --- Table 1: end-to-end cost -----------------------------------------------------------
 @dataclass(frozen=True)
 class ThroughputRow:
-    """One Table 1 row: the best wall time of a job over the sweep.
-
-    Attributes
-    ----------
-    job : str
-        What was timed.
-    wall_s : float
-        Best wall time over the repeats (s).
-    ratio : float
-        ``wall_s`` over the baseline's.
-    records_per_s : float
-        Records of the sweep per second of ``wall_s``.
-    note : str
-        Status of the last repeat (``processed``/``skipped``, failures).
-    """
+    """One Table 1 row: ``job``, its best wall time ``wall_s`` (s), ``ratio`` to the
+    baseline's, ``records_per_s`` of the sweep, and the last repeat's status ``note``."""
 
     job: str
     wall_s: float
