@@ -516,7 +516,7 @@ def _table2(work: Path) -> str:
 
 
 def run() -> str:
-    """Run both tables and return them as text (about a minute on two cores)."""
+    """Run both tables and return them as text (under two minutes on two cores)."""
     with tempfile.TemporaryDirectory(prefix="rubexp-bench-process-") as tmp:
         work = Path(tmp)
         t0 = time.perf_counter()
