@@ -184,17 +184,43 @@ def open_executor(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
             # The server imports the processing stack once; workers fork from it (no HDF5
             # file is open in the server, so this is not the h5py + fork hazard).
             ctx.set_forkserver_preload(["rubexp.pipeline.batch", "rubexp.pipeline.process"])
-        pool = ProcessPoolExecutor(max_workers=spec.n_workers, mp_context=ctx)
+        saved = _one_thread_per_worker()
         try:
-            yield ExecutorHandle(pool, 2 * spec.n_workers, True, spec.describe())
-        except BaseException:
-            # Interrupted: do not wait for the tasks running (they write atomically).
-            pool.shutdown(wait=False, cancel_futures=True)
-            raise
-        pool.shutdown(wait=True, cancel_futures=True)
+            pool = ProcessPoolExecutor(max_workers=spec.n_workers, mp_context=ctx)
+            try:
+                yield ExecutorHandle(pool, 2 * spec.n_workers, True, spec.describe())
+            except BaseException:
+                # Interrupted: do not wait for the tasks running (they write atomically).
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+            pool.shutdown(wait=True, cancel_futures=True)
+        finally:
+            _restore_env(saved)
     else:
         with _open_dask(spec) as handle:
             yield handle
+
+
+#: Thread pools of the numeric libraries; a pool of worker processes runs each with one thread
+#: so that N workers on N cores do not oversubscribe them (unless the user set them).
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                "NUMBA_NUM_THREADS")
+
+
+def _one_thread_per_worker() -> dict[str, str | None]:
+    """Set the thread variables the spawned workers inherit; return what was there."""
+    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
+    for k in _THREAD_VARS:
+        os.environ.setdefault(k, "1")
+    return saved
+
+
+def _restore_env(saved: dict[str, str | None]) -> None:
+    for k, v in saved.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
 
 
 def _import_distributed() -> Any:

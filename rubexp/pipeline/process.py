@@ -279,9 +279,12 @@ def process_run(
                        settings_hash=settings_hash, elapsed_s=time.perf_counter() - t0,
                        computed=tuple(run_ctx.computed))
     if report:
+        import dataclasses
+
         from rubexp.report.summary import make_report
 
         make_report(run_path, out_dir=out)
+        result = dataclasses.replace(result, elapsed_s=time.perf_counter() - t0)
     return result
 
 
