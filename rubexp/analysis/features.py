@@ -49,9 +49,10 @@ def impulsiveness(acc: np.ndarray) -> float:
     vals = []
     for p in parts:
         p = p - p.mean()
-        var = float(np.mean(p * p))
+        p2 = p * p
+        var = float(np.mean(p2))
         if var > 0:
-            vals.append(float(np.mean(p**4)) / var**2)
+            vals.append(float(np.mean(p2 * p2)) / var**2)
     return float(np.mean(vals)) if vals else math.nan
 
 

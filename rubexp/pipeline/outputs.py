@@ -88,6 +88,9 @@ def write_results(
             g = grp.require_group(name)
             for key, arr in named.items():
                 a = np.asarray(arr)
+                if a.ndim == 0:
+                    g.attrs[key] = a.item()
+                    continue
                 # single precision is plenty for plots (7 digits); light gzip keeps it fast
                 a = a.astype(np.complex64 if np.iscomplexobj(a) else np.float32)
                 g.create_dataset(key, data=a, compression="gzip", compression_opts=1,

@@ -258,8 +258,6 @@ def _whirl(ctx: Context) -> dict[str, Any]:
     speed = ctx["speed_summary"]["speed_hz"]
     st = ctx.input("settings")
     peak = spec.dominant(f_min_hz=st.min_whirl_hz)
-    x1f = abs(spec.line(speed)) if speed > 0 else math.nan
-    x1b = abs(spec.line(-speed)) if speed > 0 else math.nan
     # the 1X line with its window main lobe (+-3 bins) and a 3 % speed tolerance
     half = 3 * spec.bin_hz + 0.03 * speed
     sync_band = (speed - half, speed + half)
@@ -274,21 +272,24 @@ def _whirl(ctx: Context) -> dict[str, Any]:
         "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
         "directivity": float(peak.directivity),
         "whirl_ratio": float(peak.whirl_hz / speed) if speed > 0 else math.nan,
-        "x1_forward_mm": float(x1f) * 1e3,
-        "x1_backward_mm": float(x1b) * 1e3,
     }
-    # sub- and super-synchronous families (X/3, X/2, 2X, 3X), forward and backward lines
+    # the 1X and the sub- and super-synchronous families (X/3, X/2, 2X, 3X), forward and
+    # backward, read off the spectrum in one evaluation
     nyq = 0.5 * ctx["record"].sample_rate_hz
-    for label, order in _ORDERS:
-        f = order * speed
-        ok = speed > 0 and f < nyq
-        row[f"x{label}_forward_mm"] = float(abs(spec.line(f))) * 1e3 if ok else math.nan
-        row[f"x{label}_backward_mm"] = float(abs(spec.line(-f))) * 1e3 if ok else math.nan
+    orders = [(label, o) for label, o in _ORDERS if speed > 0 and o * speed < nyq]
+    freqs = np.array([s * o * speed for _, o in orders for s in (1.0, -1.0)])
+    amps = np.abs(np.atleast_1d(spec.line(freqs))) * 1e3 if freqs.size else np.zeros(0)
+    for label, _ in _ORDERS:
+        row[f"x{label}_forward_mm"] = row[f"x{label}_backward_mm"] = math.nan
+    for k, (label, _) in enumerate(orders):
+        row[f"x{label}_forward_mm"] = float(amps[2 * k])
+        row[f"x{label}_backward_mm"] = float(amps[2 * k + 1])
     return row
 
 
 #: Harmonic orders reported beside the 1X: label in the column name, order of the speed.
-_ORDERS: tuple[tuple[str, float], ...] = (("1_3", 1 / 3), ("1_2", 0.5), ("2", 2.0), ("3", 3.0))
+_ORDERS: tuple[tuple[str, float], ...] = (
+    ("1", 1.0), ("1_3", 1 / 3), ("1_2", 0.5), ("2", 2.0), ("3", 3.0))
 
 
 @product("runout", "window", needs=("rotor_orbit", "stator_orbit", "relative_orbit"))
@@ -336,12 +337,15 @@ def _regime(ctx: Context) -> dict[str, Any]:
 
 
 @product("spectra", "window",
-         needs=("rotor_spectrum", "stator_spectrum", "relative_spectrum", "rotor_orbit",
-                "stator_orbit", "relative_orbit"))
+         needs=("record", "rotor_spectrum", "stator_spectrum", "relative_spectrum",
+                "rotor_orbit", "stator_orbit", "relative_orbit"))
 def _spectra(ctx: Context) -> dict[str, np.ndarray]:
     """Arrays for results.h5: full spectra and orbits of rotor, stator, relative."""
     out: dict[str, np.ndarray] = {}
     f_keep = 1.5 * ctx.input("rig").lowpass_hz  # nothing survives the low-pass above this
+    fs = ctx["record"].sample_rate_hz
+    # orbits are kept at >= 8 samples per cycle of the low-pass edge (plenty for plots)
+    q = max(1, int(fs // (8 * ctx.input("rig").lowpass_hz)))
     for key in ("rotor", "stator", "relative"):
         spec = ctx[f"{key}_spectrum"]
         if spec is not None:
@@ -350,7 +354,8 @@ def _spectra(ctx: Context) -> dict[str, np.ndarray]:
             out[f"{key}_spectrum_amplitude_m"] = np.asarray(spec.amplitude)[keep]
         z = _slice(ctx, ctx[f"{key}_orbit"])
         if z is not None:
-            out[f"{key}_orbit_m"] = z
+            out[f"{key}_orbit_m"] = z[::q]
+    out["orbit_sample_rate_hz"] = np.asarray(fs / q)
     return out
 
 

@@ -27,14 +27,27 @@ __all__ = ["fit_lines", "double_integrate_lines"]
 
 
 def _design(t: NDArray, freqs: NDArray) -> NDArray[np.complex128]:
-    return np.exp(2j * np.pi * t[:, None] * freqs[None, :])
+    """``exp(2 pi i f_k t_n)`` on the uniform grid ``t`` (shape n x k)."""
+    from rubexp.signal.peaks import phasors
+
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0
+    e = phasors(freqs * dt, t.size).T
+    if t.size and t[0] != 0:
+        e = e * np.exp(2j * np.pi * freqs * t[0])[None, :]
+    return e
+
+
+def _matvec(e: NDArray, a: NDArray) -> NDArray:
+    """``e @ a`` without BLAS (its threads cost more than they save on n x k with k <= 16)."""
+    return np.einsum("nk,k->n", e, a)
 
 
 def _lstsq(e: NDArray, x: NDArray) -> NDArray:
     """Least squares by the normal equations: the lines are kept >= 1.2 bins apart, so
     ``E^H E`` is well conditioned, and a k x k solve is far cheaper than an SVD of n x k."""
-    a = e.conj().T @ e
-    b = e.conj().T @ x
+    ec = e.conj()
+    a = np.einsum("ni,nj->ij", ec, e)
+    b = np.einsum("ni,n->i", ec, x)
     try:
         return np.linalg.solve(a, b)
     except np.linalg.LinAlgError:
@@ -96,7 +109,7 @@ def fit_lines(x: ArrayLike, sample_rate_hz: float, *, f_min_hz: float,
     for _ in range(gauss_newton_steps):
         e = _design(t, f_arr)
         amps = _lstsq(e, zc)
-        resid = zc - e @ amps
+        resid = zc - _matvec(e, amps)
         # d/df_k of A_k exp(i 2 pi f_k t) = i 2 pi t A_k exp(...); use centred t for conditioning
         jac = (2j * np.pi * tc[:, None]) * e * amps[None, :]
         jr = np.concatenate([jac.real, jac.imag])
@@ -125,9 +138,9 @@ def double_integrate_lines(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz
     t = np.arange(n) / fs
     if freqs.size:
         e = _design(t, freqs)
-        lines_acc = e @ amps
+        lines_acc = _matvec(e, amps)
         gain = integration_gain(freqs, hp, lp)
-        disp_lines = e @ (amps * (-gain / (2 * np.pi * freqs) ** 2))
+        disp_lines = _matvec(e, amps * (-gain / (2 * np.pi * freqs) ** 2))
         if not np.iscomplexobj(arr):
             lines_acc, disp_lines = lines_acc.real, disp_lines.real
         resid = x - lines_acc

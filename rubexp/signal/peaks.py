@@ -23,6 +23,7 @@ The estimators work on a DFT ``X`` of a windowed record whose time origin is its
 
 from __future__ import annotations
 
+import functools
 from typing import Literal
 
 import numpy as np
@@ -47,17 +48,43 @@ _JACOBSEN_SCALE = {"boxcar": 1.0, "hann": 2.0, "hamming": 1.815, "blackman": 2.5
 
 
 def window_values(window: str, n: int) -> NDArray[np.float64]:
-    """Periodic (DFT-even) window of ``n`` samples, one of :data:`WINDOWS`."""
+    """Periodic (DFT-even) window of ``n`` samples, one of :data:`WINDOWS` (read-only)."""
     check_option(window, WINDOWS, "window")
-    return np.asarray(get_window(window, n, fftbins=True), dtype=float)
+    return _window(window, int(n))
+
+
+@functools.lru_cache(maxsize=32)
+def _window(window: str, n: int) -> NDArray[np.float64]:
+    # a sweep analyses many records of one length: compute each window once
+    w = np.asarray(get_window(window, n, fftbins=True), dtype=float)
+    w.flags.writeable = False
+    return w
 
 
 def dtft(wz: NDArray, freq_bins: float | NDArray) -> NDArray[np.complex128]:
     """Windowed DTFT ``sum_n wz_n exp(-2 pi i f n / N)`` at fractional bins ``f`` (N = len)."""
     n = np.arange(wz.shape[-1])
     f = np.atleast_1d(np.asarray(freq_bins, dtype=float))
-    out = np.exp(-2j * np.pi * np.outer(f, n) / wz.shape[-1]) @ wz
-    return out
+    return np.einsum("fn,n->f", phasors(-f / wz.shape[-1], n.size), wz)
+
+
+def phasors(cycles_per_sample: NDArray, n: int) -> NDArray[np.complex128]:
+    """``exp(2 pi i c k)`` for k = 0..n-1 and each rate c: shape (len(c), n).
+
+    Built by a running product of the one-sample phasor, in blocks of 1024 samples restarted
+    from an exact ``exp`` (so rounding cannot accumulate past ~1e-13), which is several times
+    cheaper than an ``exp`` per element. Sums against it use ``einsum``, not ``@``: a
+    matrix-vector product goes to BLAS, whose threads cost far more than they save on short
+    vectors and stall on a busy machine.
+    """
+    c = np.atleast_1d(np.asarray(cycles_per_sample, dtype=float))
+    block = min(1024, max(n, 1))
+    step = np.exp(2j * np.pi * c)[:, None]
+    head = np.cumprod(np.concatenate([np.ones((c.size, 1), complex),
+                                      np.repeat(step, block - 1, axis=1)], axis=1), axis=1)
+    starts = np.exp(2j * np.pi * c[:, None] * np.arange(0, n, block)[None, :])
+    out = (starts[:, :, None] * head[:, None, :]).reshape(c.size, -1)
+    return out[:, :n]
 
 
 def interpolate_peak(spec: NDArray, k: int, method: str, window: str, *,
