@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import math
 import os
 import uuid
 from collections.abc import Iterator, Mapping
@@ -19,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from rubexp._validate import RecordError
+from rubexp._validate import RecordError, check_number
 from rubexp.record import CHANNELS, UNITS_TO_SI, Backend, ChannelInfo, Record, channel_kind
 
 __all__ = [
@@ -107,19 +106,8 @@ def _as_bool(value: Any, source: str) -> bool:
 
 def _as_float(value: Any, field: str, source: str, *, positive: bool = False,
               nonnegative: bool = False) -> float:
-    value = to_python(value)
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise RecordError(f"got {type(value).__name__} {value!r}", source=source, field=field,
-                          expected="a number")
-    v = float(value)
-    if not math.isfinite(v):
-        raise RecordError(f"not finite: {v!r}", source=source, field=field,
-                          expected="a finite number")
-    if positive and not v > 0:
-        raise RecordError(f"must be > 0, got {v!r}", source=source, field=field)
-    if nonnegative and v < 0:
-        raise RecordError(f"must be >= 0, got {v!r}", source=source, field=field)
-    return v
+    return check_number(to_python(value), field, source=source, error=RecordError,
+                        positive=positive, nonnegative=nonnegative)
 
 
 def _as_str(value: Any, field: str, source: str) -> str:

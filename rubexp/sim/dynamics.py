@@ -103,7 +103,9 @@ def build_model(rig: Rig, profile: SpeedProfile, *, friction_coefficient: float,
                                        rig.rotor_stiffness_n_m)
     p[k.P_MS], p[k.P_CS], p[k.P_KS] = (rig.stator_mass_kg, rig.stator_damping_ns_m,
                                        rig.stator_stiffness_n_m)
-    p[k.P_CLEAR], p[k.P_RADIUS] = rig.clearance_m, rig.contact_radius_m
+    # stator-free: the stator (and with it the contact ring) is removed, nothing to touch
+    p[k.P_CLEAR] = rig.clearance_m if stator_present else math.inf
+    p[k.P_RADIUS] = rig.contact_radius_m
     p[k.P_ECC], p[k.P_BETA], p[k.P_MU] = eccentricity_m, eccentricity_phase_rad, \
         friction_coefficient
     p[k.P_KC], p[k.P_CC] = c.contact_stiffness_n_m, c_c
@@ -119,8 +121,12 @@ def build_model(rig: Rig, profile: SpeedProfile, *, friction_coefficient: float,
     atol_pos = integ.rtol * scale_m
     atol = np.array([atol_pos, atol_pos, atol_pos * w_ref, atol_pos * w_ref] * 2)
     kt, kf, krev = profile.knots
+    # the divergence guard: a few clearances with a stator; without one, a few times the free
+    # rotor's resonance amplitude 2 e / eta (there is no ring to stop it)
+    reach_m = (rig.clearance_m if stator_present
+               else max(rig.clearance_m, 2 * eccentricity_m / max(rig.rotor_loss_factor, 1e-3)))
     return SimModel(p, kt, kf, krev, atol, integ.rtol, integ.step_s, integ.max_step_s,
-                    integ.divergence_clearances * rig.clearance_m,
+                    integ.divergence_clearances * reach_m,
                     0 if integ.method == "dopri5" else 1, c_c)
 
 
@@ -187,7 +193,8 @@ def simulate_motion(
     eccentricity_phase_rad : float
         Phase ``beta`` of the unbalance behind the shaft angle.
     stator_present : bool
-        False for a stator-free run (rigid, fixed stator ring; the stator does not move).
+        False for a stator-free run: the stator is removed, so the rotor whirls free (no
+        contact whatever its runout), as in the paper's eccentricity runs.
     initial_state : SimState, optional
         Where to start (default at rest); chain runs with the returned final state.
     triggers : sequence of Trigger

@@ -24,8 +24,8 @@ How the run is made (what gives it its hysteresis):
 - Baseline records are stator-free (no accelerometers): a stepped run-up through
   :func:`default_baseline_speeds` (around the rotor's natural frequency, so the Jeffcott fit
   of eccentricity, natural frequency and damping is well conditioned). The stator - and with
-  it the contact ring - is removed: the dynamics run with the clearance opened to
-  :data:`BASELINE_CLEARANCE_M`, so the rotor is a free Jeffcott rotor.
+  it the contact ring - is removed (``simulate_motion(stator_present=False)``), so the rotor
+  is a free Jeffcott rotor.
 
 Every record gets its own random stream (``SeedSequence(seed).spawn``), so a run is
 reproducible from its seed. The directory is built beside ``OUT_DIR`` and moved into place
@@ -51,7 +51,7 @@ from rubexp.rig import Rig, load_rig, rig_to_toml
 from rubexp.sim.sensors import TRUTH_DETAILS, SensorSettings, measure
 
 __all__ = [
-    "SWEEPS", "FORMATS", "COAST_DOWN_FROM", "FILTER_WARMUP_S", "BASELINE_CLEARANCE_M",
+    "SWEEPS", "FORMATS", "COAST_DOWN_FROM", "FILTER_WARMUP_S",
     "StepPlan", "speed_range", "paper_triggers", "default_baseline_speeds", "plan_run",
     "simulate_run",
 ]
@@ -65,8 +65,6 @@ COAST_DOWN_FROM: tuple[str, ...] = ("continue", "backward_whirl")
 #: Motion fed to the analog low-pass before each record starts (its transient decays to
 #: ~1e-5 for a 100 Hz Butterworth of order up to 8).
 FILTER_WARMUP_S = 0.1
-#: Clearance of the dynamics on stator-free runs (no ring to touch).
-BASELINE_CLEARANCE_M = 0.1
 #: Fraction of the settling time over which a step changes the speed.
 _SPEED_CHANGE_FRACTION = 0.4
 #: Baseline speeds as fractions of the rotor natural frequency.
@@ -275,9 +273,8 @@ def _step_motion(plan: StepPlan, rig: Rig, state: Any, *, duration_s: float, set
                                              [plan.previous_hz, plan.start_hz])
         if plan.tap:
             triggers.append(Trigger(time_s=-settle_s + change_s, backward_whirl=True))
-    dyn_rig = rig if plan.stator_present else rig.replace(clearance_m=BASELINE_CLEARANCE_M)
     return simulate_motion(
-        dyn_rig, profile, warm + duration_s, output_rate_hz=output_rate_hz,
+        rig, profile, warm + duration_s, output_rate_hz=output_rate_hz,
         eccentricity_phase_rad=eccentricity_phase_rad, stator_present=plan.stator_present,
         initial_state=state if plan.continues else None, triggers=tuple(triggers),
         settle_s=settle_s, friction_coefficient=friction_coefficient, settings=sim_settings)
