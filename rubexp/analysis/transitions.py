@@ -20,7 +20,8 @@ Measured definitions (run-up = ``"up"`` rows, coast-down = ``"down"`` rows):
     slip is broken).
 ``rolling_down_to_hz``
     On the coast-down, the lowest speed of the rolling stretch that starts at the highest
-    rolling speed (rolling holds down to here, then the whirl jumps).
+    rolling speed (rolling holds down to here, then the whirl jumps); slipping rows still on
+    the rolling line (whirl >= 0.9 of ``-a Omega / C``) do not end it.
 ``w_rs_plus_hz``
     Median ``|whirl_hz|`` of the backward-slipping windows (the whirl locks near ``w_rs+``).
 ``free_contact_band_hz``
@@ -188,14 +189,24 @@ def _stretch_end(speeds: np.ndarray, is_regime: np.ndarray
     return end, (end, float(above.min()) if above.size else None)
 
 
-def _rolling_down_to(speeds: np.ndarray, regimes: np.ndarray
+#: A backward whirl at this fraction of the rolling whirl or more is still on the rolling line.
+ROLLING_LINE_RATIO = 0.9
+
+
+def _rolling_down_to(speeds: np.ndarray, regimes: np.ndarray,
+                     rolling_ratio: np.ndarray | None = None
                      ) -> tuple[float | None, tuple[float | None, float | None]]:
     """Lowest speed of the contiguous rolling stretch from the top rolling speed, going down.
 
     Speeds may repeat (several windows at one speed): the stretch starts at the highest speed
-    with any rolling row and continues through lower speeds whose rows all roll.
+    with any rolling row and continues through lower speeds whose rows all roll. A slipping
+    row whose whirl stays on the rolling line (``rolling_ratio >= ROLLING_LINE_RATIO``: a
+    slip of a few % of ``a Omega``) does not break the stretch: the whirl has not jumped.
     """
     rolling = regimes == "backward_rolling"
+    if rolling_ratio is not None:
+        on_line = np.nan_to_num(np.asarray(rolling_ratio, dtype=float)) >= ROLLING_LINE_RATIO
+        rolling = rolling | ((regimes == "backward_slipping") & on_line)
     if not rolling.any():
         return None, (None, None)
     levels = np.unique(speeds)[::-1]
@@ -253,8 +264,10 @@ def measured_transitions(results: pd.DataFrame, *, source: str = "results"
                          ("backward_slipping_from_hz", "backward_slipping", _first_seen),
                          ("omega_slip_hz", "backward_slipping", _stretch_end)):
         values[key], brackets[key] = fn(speed[up], regime[up] == reg)
+    ratio = (results["feature_rolling_ratio"].to_numpy(dtype=float)
+             if "feature_rolling_ratio" in results.columns else None)
     values["rolling_down_to_hz"], brackets["rolling_down_to_hz"] = _rolling_down_to(
-        speed[down], regime[down])
+        speed[down], regime[down], None if ratio is None else ratio[down])
     slipping = (regime == "backward_slipping") & np.isfinite(whirl)
     w_rs = float(np.median(np.abs(whirl[slipping]))) if slipping.any() else None
 

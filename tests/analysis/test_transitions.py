@@ -157,3 +157,24 @@ def test_laws_first_last_and_order_independence(rows, rnd) -> None:
     idx = list(range(len(df)))
     rnd.shuffle(idx)
     assert measured_transitions(df.iloc[idx]).to_dict() == m.to_dict()
+
+
+def test_slipping_on_the_rolling_line_does_not_end_the_coast_down_stretch() -> None:
+    """Coast-down 20 -> 8 Hz rolling, but at 19 Hz one row slips by 2 % (still on the line)."""
+    rows = []
+    for s in np.arange(20.0, 7.0, -1.0):
+        reg, ratio = ("backward_rolling", 0.998) if s >= 9 else ("partial_rub", 0.4)
+        if s == 19:
+            reg, ratio = "backward_slipping", 0.98
+        rows.append({"record": f"down_{s:g}", "window": 0, "speed_hz": s,
+                     "whirl_hz": -A_OVER_C * s * ratio, "regime": reg,
+                     "sweep_direction": "down", "feature_rolling_ratio": ratio})
+    df = pd.DataFrame(rows)
+    assert measured_transitions(df).rolling_down_to_hz == pytest.approx(9.0)
+    # a slip well off the line (dry whip at w_rs+) does end it
+    df.loc[df["speed_hz"] == 12, ["regime", "feature_rolling_ratio"]] = ["backward_slipping",
+                                                                         0.5]
+    assert measured_transitions(df).rolling_down_to_hz == pytest.approx(13.0)
+    # without the feature column the rule is the strict one: only rolling rows count
+    assert measured_transitions(df.drop(columns="feature_rolling_ratio")
+                                ).rolling_down_to_hz == pytest.approx(20.0)
