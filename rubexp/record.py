@@ -212,10 +212,13 @@ class Record:
                               expected=f"one dimension of {self.n_samples} samples")
         return data
 
-    def data(self, name: str) -> np.ndarray:
-        """Physical values of ``name`` in its own units (``stored * scale + offset``)."""
+    def data(self, name: str, raw: np.ndarray | None = None) -> np.ndarray:
+        """Physical values of ``name`` in its own units (``stored * scale + offset``).
+
+        ``raw``: the stored values when the caller has already read them (not read again).
+        """
         info = self.channels[name] if name in self.channels else None
-        raw = self.raw(name)
+        raw = self.raw(name) if raw is None else raw
         assert info is not None
         out = raw.astype(np.float64) * info.scale + info.offset
         bad = ~np.isfinite(out)

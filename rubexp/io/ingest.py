@@ -20,8 +20,8 @@ is never filtered: its 60 pulses per revolution lie far above the low-pass.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -91,9 +91,16 @@ class PreparedBackend:
     record: Record
     sos: NDArray | None
     filtered: tuple[str, ...]
+    #: quality flags of the channels read so far (clipping, flat: found while converting,
+    #: so checking them costs no second read)
+    flags: dict[str, list[Any]] = field(default_factory=dict, compare=False, repr=False)
 
     def read_channel(self, name: str) -> NDArray:
-        x = self.record.si(name)
+        from rubexp.io.quality import channel_flags
+
+        raw = self.record.raw(name)
+        self.flags[name] = channel_flags(self.record, name, raw)
+        x = self.record.data(name, raw) * self.record.channels[name].to_si
         if self.sos is None or name not in self.filtered:
             return x
         padlen = 3 * (2 * self.sos.shape[0] + 1)

@@ -85,12 +85,18 @@ def longest_run(mask: NDArray[np.bool_]) -> tuple[int, int]:
 
 
 def _channel_flags(record: Record, name: str) -> list[QualityFlag]:
-    src, fld = record.source, f"channels/{name}"
-    fs = record.sample_rate_hz
     try:
         raw = record.raw(name)
     except RecordError as exc:
-        return [QualityFlag(src, fld, "unreadable", "error", exc.problem)]
+        return [QualityFlag(record.source, f"channels/{name}", "unreadable", "error",
+                            exc.problem)]
+    return channel_flags(record, name, raw)
+
+
+def channel_flags(record: Record, name: str, raw: NDArray) -> list[QualityFlag]:
+    """The flags of one channel from its stored values ``raw`` (already read)."""
+    src, fld = record.source, f"channels/{name}"
+    fs = record.sample_rate_hz
     info = record.channels[name]
     phys = raw.astype(np.float64) * info.scale + info.offset
     flags: list[QualityFlag] = []

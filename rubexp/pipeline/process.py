@@ -150,6 +150,16 @@ def _record_rows(rctx: Context, rec: Any, name: str, outputs: tuple[str, ...]
         if "confidence" in row:
             row["flag_low_confidence"] = bool(row["confidence"] < 0.7)
         rows.append(row)
+    # quality of the channels the products read (found while converting them: no extra I/O)
+    flags = [f for fl in getattr(rctx.get("record").backend, "flags", {}).values() for f in fl]
+    for row in rows:
+        row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
+        row["flag_flat"] = any(f.kind == "flat" for f in flags)
+        row["quality"] = "; ".join(f"{f.field}: {f.message}" for f in flags)
+        if row["flag_clipped"] and "confidence" in row:
+            # a clipped orbit understates runouts and distorts the spectrum: do not trust it
+            row["confidence"] = min(row["confidence"], 0.5)
+            row["flag_low_confidence"] = True
     return rows, arrays
 
 

@@ -206,3 +206,21 @@ def test_unusable_gear_falls_back_to_the_orbit(run_dir: Path) -> None:
     assert bool(row["flag_gear_unusable"]) and row["speed_source"] == "orbit_1x"
     assert "low-pass" in row["gear_reason"] or "aliased" in row["gear_reason"]
     assert row["speed_hz"] == pytest.approx(row["nominal_speed_hz"], rel=5e-3)
+
+
+def test_clipped_record_is_flagged_and_not_trusted(run_dir: Path) -> None:
+    rec = sorted((run_dir / "records").glob("*.h5"))[-1]
+    with h5py.File(rec, "r+") as f:
+        d = f["channels/prox_x"]
+        x = d[...].astype(np.int64)
+        top = int(np.quantile(x, 0.9))
+        d[...] = np.where(x > top, 32767, x).astype(np.int16)  # an overloaded ADC
+    res = process_run(run_dir)
+    assert res.n_failed == 0
+    df = pd.read_csv(run_dir / "results" / "results.csv", keep_default_na=False)
+    row = df[df["record"] == rec.name].iloc[0]
+    assert row["flag_clipped"] in (True, "True")
+    assert "channels/prox_x" in row["quality"] and "clipped" not in row["record"]
+    assert float(row["confidence"]) <= 0.5
+    others = df[df["record"] != rec.name]
+    assert not others["flag_clipped"].astype(str).eq("True").any()
