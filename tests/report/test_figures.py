@@ -187,3 +187,41 @@ def test_figure_needs() -> None:
 
     with pytest.raises(RubexpError, match="figure"):
         resolve_figures(["whirl", "bode"])
+
+
+def _print_signature(handle) -> tuple:
+    """What tells a legend entry apart on a black-and-white print (colour left out)."""
+    from matplotlib.collections import PathCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    if isinstance(handle, Line2D):
+        filled = handle.get_markerfacecolor() not in ("none", (0, 0, 0, 0))
+        # the dash sequence itself (custom dashes all report linestyle "--"); matplotlib keeps
+        # it in a private attribute, hence the fallback
+        offset, dashes = getattr(handle, "_unscaled_dash_pattern", (0, None))
+        return ("line", handle.get_linestyle(), None if dashes is None else tuple(dashes),
+                handle.get_linewidth(), handle.get_marker(), filled)
+    if isinstance(handle, Patch):
+        return ("patch", handle.get_hatch(), handle.get_fill())
+    if isinstance(handle, PathCollection):
+        return ("points", id(handle.get_paths()[0]) if handle.get_paths() else None)
+    return (type(handle).__name__,)
+
+
+@pytest.mark.parametrize("figure", ["whirl", "runout"])
+def test_every_series_is_told_apart_without_colour(figure: str) -> None:
+    df = _table()
+    fd = plot_whirl(df, RIG) if figure == "whirl" else plot_runout(df, RIG, eccentricity_m=5e-4)
+    for ax in fd.figure.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        handles = legend.legend_handles
+        sigs = [_print_signature(h) for h in handles]
+        labels = [t.get_text() for t in legend.get_texts()]
+        assert len(set(sigs)) == len(sigs), list(zip(labels, sigs, strict=True))
+        assert "(" in ax.get_ylabel()  # units on every y axis
+    # units on the (shared) x axis, and the rig's name in the title
+    assert "(" in fd.figure.axes[-1].get_xlabel() or "(" in fd.figure.axes[0].get_xlabel()
+    assert RIG.name in fd.figure.axes[0].get_title() or RIG.name in fd.figure.texts[0].get_text()
