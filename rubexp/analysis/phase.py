@@ -70,7 +70,9 @@ def baseline_vectors(records: Sequence[Any], rig: Any, run_ctx: Any
     is not distinct, so their phase is unknown).
     """
     from rubexp._validate import RubexpError
+    from rubexp.io.ingest import DEFAULT_LOWPASS_ORDER
     from rubexp.pipeline.graph import Context
+    from rubexp.signal.filters import analog_lowpass_response
     from rubexp.signal.spectrum import synchronous_vector
 
     speeds: list[float] = []
@@ -92,6 +94,10 @@ def baseline_vectors(records: Sequence[Any], rig: Any, run_ctx: Any
             continue
         g = speed.gear
         v = complex(synchronous_vector(z, np.asarray(g.shaft_angle_rad)))
+        # undo the acquisition's analog low-pass at 1X (its phase lag grows with speed)
+        f1 = float(np.mean(speed.speed_hz))
+        v /= complex(analog_lowpass_response(f1, rig.lowpass_hz,
+                                             rig.lowpass_order or DEFAULT_LOWPASS_ORDER)[0])
         sig = tooth_signature(np.asarray(g.pulse_times_s), teeth)
         if sig is not None:
             if ref_sig is None:
@@ -104,6 +110,6 @@ def baseline_vectors(records: Sequence[Any], rig: Any, run_ctx: Any
                                      f"(score {al.score:.2f})"))
                     continue
                 v *= np.exp(-2j * np.pi * al.offset / teeth)
-        speeds.append(float(np.mean(speed.speed_hz)))
+        speeds.append(f1)
         vecs.append(v)
     return speeds, vecs, failures, warnings

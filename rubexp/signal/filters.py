@@ -146,3 +146,20 @@ def bandpass_zero_phase(x: ArrayLike, sample_rate_hz: float, low_hz: float, high
     arr = as_signal(x, "x", min_samples=2)
     sos = _sps.butter(n, [lo, hi], btype="bandpass", fs=fs, output="sos")
     return _run(sos, arr)
+
+
+def analog_lowpass_response(frequency_hz: ArrayLike, cutoff_hz: float,
+                            order: int = 4) -> NDArray:
+    """Complex response ``H(i 2 pi f)`` of an analog Butterworth low-pass (the acquisition's).
+
+    Signed frequencies give ``H(-f) = conj(H(f))`` (a real filter), so the response can
+    correct forward and backward lines of a full spectrum alike. Dividing a measured 1X
+    vector by ``H`` at the shaft speed undoes the filter's phase lag (about
+    ``-2.6 f / f_c`` rad for order 4), which otherwise bends a Jeffcott fit's damping.
+    """
+    fc = check_number(cutoff_hz, "cutoff_hz", positive=True)
+    n = int(check_number(order, "order", integer=True, minimum=1))
+    b, a = _sps.butter(n, 2 * np.pi * fc, btype="low", analog=True)
+    f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
+    _, h = _sps.freqs(b, a, worN=2 * np.pi * np.abs(f))
+    return np.where(f < 0, np.conj(h), h)

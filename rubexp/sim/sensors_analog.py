@@ -108,10 +108,9 @@ def lowpass_sos(cutoff_hz: float, order: int, sample_rate_hz: float) -> np.ndarr
 def lowpass_response(frequency_hz: np.ndarray | float, cutoff_hz: float,
                      order: int) -> np.ndarray:
     """Complex response ``H(i 2 pi f)`` of the analog Butterworth low-pass (for checks)."""
-    b, a = sps.butter(order, 2 * math.pi * cutoff_hz, btype="low", analog=True)
-    _, h = sps.freqs(b, a, worN=2 * math.pi * np.atleast_1d(np.abs(frequency_hz)))
-    f = np.atleast_1d(frequency_hz)
-    return np.where(f < 0, np.conj(h), h)
+    from rubexp.signal.filters import analog_lowpass_response
+
+    return analog_lowpass_response(frequency_hz, cutoff_hz, order)
 
 
 def butterworth_noise_bandwidth_hz(cutoff_hz: float, order: int) -> float:
