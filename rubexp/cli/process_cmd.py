@@ -50,9 +50,9 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
         raise click.UsageError(f"{run_dir}: not a run directory")
     try:
         settings = ProcessSettings.from_dict(_parse_set(set_), source="--set")
-        want_report = not no_report and not only
+        # the report needs every output: with --only it is left out (use `rubexp report`)
         result = process_run(run_dir, out_dir=out_dir, settings=settings, only=only or None,
-                             force=force, report=want_report and _report_available())
+                             force=force, report=not no_report and not only)
     except RubexpError as exc:
         raise click.UsageError(str(exc)) from None
     if result.status == "failed":
@@ -63,12 +63,6 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     for src, msg in result.failures:
         click.echo(f"failed: {msg}" if src in msg else f"failed: {src}: {msg}", err=True)
     sys.exit(0 if result.n_failed == 0 else 1)
-
-
-def _report_available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("rubexp.report.summary") is not None
 
 
 def _print_summary(result: Any) -> None:
