@@ -82,8 +82,11 @@ class ExecutorSpec:
     scheduler : str, optional
         Address of an existing Dask scheduler (``tcp://host:8786``). With ``kind="dask"`` and no
         address a LocalCluster is started and closed again.
-    mp_context : {"spawn", "forkserver"}
-        Start method of the process pool.
+    mp_context : {"forkserver", "spawn"}
+        Start method of the process pool. ``forkserver`` (the default) imports rubexp once in
+        the server and forks each worker from it: no worker pays the imports, and no HDF5 file
+        is ever open in the server (the h5py + fork hazard does not arise). In ``rubexp bench
+        batch`` it gave 1.57x / 1.76x over serial (2 / 20 runs) against 0.99x / 1.30x for spawn.
     memory_limit : str
         Memory limit per worker of a Dask LocalCluster (Dask syntax, e.g. ``"1GiB"``).
     connect_timeout_s : float
@@ -93,7 +96,7 @@ class ExecutorSpec:
     kind: ExecutorKind = "process"
     jobs: int | None = None
     scheduler: str | None = None
-    mp_context: str = "spawn"
+    mp_context: str = "forkserver"
     memory_limit: str = "1GiB"
     connect_timeout_s: float = 10.0
 

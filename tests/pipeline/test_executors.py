@@ -34,12 +34,17 @@ def test_serial_executor_returns_finished_futures_and_stores_exceptions() -> Non
         ex.submit(operator.neg, 1)
 
 
-def test_process_pool_uses_spawn_not_fork() -> None:
-    # h5py and fork do not mix: the pool's workers must have been spawned.
-    with open_executor(ExecutorSpec(kind="process", jobs=2)) as handle:
+@pytest.mark.parametrize(("mp_context", "expected"),
+                         [(None, "forkserver"), ("forkserver", "forkserver"), ("spawn", "spawn")])
+def test_process_pool_never_forks_the_parent(mp_context: str | None, expected: str) -> None:
+    # h5py and a fork of a process with open files do not mix: workers are forked from a
+    # clean server (the default) or spawned, never forked from the batch process itself.
+    spec = (ExecutorSpec(kind="process", jobs=2) if mp_context is None
+            else ExecutorSpec(kind="process", jobs=2, mp_context=mp_context))
+    with open_executor(spec) as handle:
         assert handle.breaks_on_crash and handle.max_in_flight == 4
         methods = set(handle.executor.map(_start_method, range(4)))
-    assert methods == {"spawn"}
+    assert methods == {expected}
 
 
 @pytest.mark.parametrize(("kwargs", "field"), [
