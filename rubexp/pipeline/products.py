@@ -352,7 +352,7 @@ def _spectra(ctx: Context) -> dict[str, np.ndarray]:
             keep = np.abs(spec.freq_hz) <= f_keep
             out[f"{key}_spectrum_freq_hz"] = np.asarray(spec.freq_hz)[keep]
             out[f"{key}_spectrum_amplitude_m"] = np.asarray(spec.amplitude)[keep]
-        z = _slice(ctx, ctx[f"{key}_orbit"])
+        z = _slice(ctx, ctx[f"{key}_orbit"], trim_edges=key != "rotor")
         if z is not None:
             out[f"{key}_orbit_m"] = z[::q]
     out["orbit_sample_rate_hz"] = np.asarray(fs / q)
