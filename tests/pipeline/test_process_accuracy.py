@@ -60,7 +60,7 @@ def processed_sample(request: pytest.FixtureRequest, tmp_path_factory: pytest.Te
     if not src.is_dir():
         pytest.skip("data_samples not generated")
     run_dir = tmp_path_factory.mktemp(request.param) / "run"
-    shutil.copytree(src, run_dir)
+    shutil.copytree(src, run_dir, ignore=shutil.ignore_patterns("results"))  # a fresh run
     res = process_run(run_dir)
     assert res.status == "processed"
     assert res.n_failed == 0, res.failures
