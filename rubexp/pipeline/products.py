@@ -105,9 +105,9 @@ def _stator_orbit(ctx: Context) -> np.ndarray | None:
     """Stator displacement: steady lines integrated exactly, the rest in the frequency domain.
 
     A steady record is integrated whole. A ramp's lines are only steady over a window, so it
-    is integrated block by block: each block of ``window_step_s`` with half a window of
-    padding on either side, its high-pass set by the lowest speed in that stretch, and only
-    the block itself kept.
+    is integrated block by block: each block of ``window_step_s`` padded on either side by
+    the residual path's settling time (at least half a window), its high-pass set by the
+    lowest speed in that stretch, and only the block itself kept.
     """
     acc = ctx["stator_acc"]
     if acc is None:
@@ -118,11 +118,16 @@ def _stator_orbit(ctx: Context) -> np.ndarray | None:
     if not ctx["windows"].ramp:
         return _integrate(acc, speed, rec.sample_rate_hz, st, ctx.input("rig").lowpass_hz)
     n = acc.shape[0]
-    block = max(int(round(st.window_step_s * rec.sample_rate_hz)), 1)
-    pad = int(round(0.5 * st.window_s * rec.sample_rate_hz))
+    fs = rec.sample_rate_hz
+    block = max(int(round(st.window_step_s * fs)), 1)
     out = np.empty(n, dtype=complex)
     for b0 in range(0, n, block):
         b1 = min(b0 + block, n)
+        # pad by the residual path's settling time (3 periods of its high-pass) so that the
+        # block kept lies where the frequency-domain integration has settled
+        lowest = float(np.percentile(speed[b0:b1], 1))
+        hp = max(st.highpass_fraction * lowest, 0.2)
+        pad = int(round(max(0.5 * st.window_s, 3.0 / hp) * fs))
         j0, j1 = max(0, b0 - pad), min(n, b1 + pad)
         z = _integrate(acc[j0:j1], speed[j0:j1], rec.sample_rate_hz, st,
                        ctx.input("rig").lowpass_hz)

@@ -136,3 +136,26 @@ def test_fresh_rig_with_dirty_sensors(fresh_dirty_run: Path) -> None:
     prov = json.loads((fresh_dirty_run / "results" / "provenance.json").read_text())
     e_true = _true_eccentricity(fresh_dirty_run)
     assert abs(prov["eccentricity"]["eccentricity_mm"] * 1e-3 - e_true) < 0.05 * e_true
+
+
+@pytest.mark.slow
+def test_ramp_is_analysed_in_windows(tmp_path: Path) -> None:
+    """One continuous 3 -> 18 Hz run-up in 20 s (0.75 Hz/s, fast for a rig), tapped at 4.1 Hz.
+
+    Windows are 2 s with 1 s steps; a window where the regime changes has no single truth,
+    and at this sweep rate a rolling whirl chirps by ~5 Hz across one window, so the bar is
+    lower than for steady records: 80 % of windows (measured 16 of 19), speed 0.2 %.
+    """
+    from rubexp.sim.sweeps import simulate_run
+
+    run_dir = simulate_run("choi1994-case1", tmp_path / "ramp", speeds_hz=[3.0, 18.0],
+                           ramp=True, sweep="up", duration_s=20.0, baseline=False,
+                           backward_trigger_hz=4.1, seed=3)
+    res = process_run(run_dir)
+    assert res.n_failed == 0
+    df = compare_with_truth(run_dir)
+    assert len(df) >= 15 and df["flag_ramp"].all()
+    assert np.all(np.diff(df["speed_hz"]) > 0)  # windows follow the run-up
+    assert df["speed_error_rel"].abs().max() < 2e-3
+    assert df["regime_ok"].mean() >= 0.8
+    assert {"backward_rolling", "backward_slipping", "partial_rub"} <= set(df["regime"])
