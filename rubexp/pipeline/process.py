@@ -111,15 +111,22 @@ def is_up_to_date(run_dir: str | Path, out_dir: str | Path | None = None,
     """Whether the run's provenance shows the same inputs, settings and products."""
     run_dir = Path(run_dir)
     settings = settings or ProcessSettings()
-    prov = read_json(_default_out(run_dir, out_dir) / "provenance.json")
+    out = _default_out(run_dir, out_dir)
+    if read_json(out / "provenance.json") is None:
+        return False  # no need to hash the inputs
+    return _matches(out, run_fingerprint(run_dir, settings)[0], settings.settings_hash(), only)
+
+
+def _matches(out: Path, input_hash: str, settings_hash: str,
+             only: Iterable[str] | str | None) -> bool:
+    prov = read_json(out / "provenance.json")
     if prov is None:
         return False
-    input_hash, settings_hash = run_fingerprint(run_dir, settings)
     return (prov.get("input_hash") == input_hash
             and prov.get("settings_hash") == settings_hash
             and prov.get("rubexp_version") == rubexp.__version__
             and set(resolve_outputs(only)) <= set(prov.get("outputs", []))
-            and (_default_out(run_dir, out_dir) / "results.csv").exists())
+            and (out / "results.csv").exists())
 
 
 def _record_rows(rctx: Context, rec: Any, name: str, outputs: tuple[str, ...]
@@ -210,7 +217,8 @@ def process_run(
     settings_hash = settings.settings_hash()
     try:
         per_file, input_hash = _hash_inputs(run_path)
-        if not force and is_up_to_date(run_path, out, settings, outputs):
+        # inputs hashed once: the same hashes decide the skip and go into the provenance
+        if not force and _matches(out, input_hash, settings_hash, outputs):
             prov = read_json(out / "provenance.json") or {}
             return RunResult(str(run_path), str(out), "skipped",
                              n_records=int(prov.get("n_records", 0)),
