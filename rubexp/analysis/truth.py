@@ -29,7 +29,7 @@ def truth_table(records: Iterable[Any], windows: pd.DataFrame) -> pd.DataFrame:
     for row in windows.itertuples(index=False):
         rec = by_name.get(row.record)
         truth = rec.truth() if rec is not None else None
-        if truth is None:
+        if rec is None or truth is None:
             continue
         fs = rec.sample_rate_hz
         i0, i1 = int(round(row.t_start_s * fs)), int(round(row.t_end_s * fs))

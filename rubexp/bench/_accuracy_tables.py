@@ -250,6 +250,7 @@ def _table2c(tails: dict[float, list[Path]], kept: dict[float, pd.DataFrame]) ->
                         peak_method=method)
                     times.append(time.perf_counter() - t0)
                 best_s.append(min(times))
+                assert peak is not None
                 errs.append(abs(peak.whirl_hz - true))
                 bins.append(errs[-1] / df_hz)
             mark = "*" if method == DEFAULT_PEAK_METHOD and length == DEFAULT_LENGTH_S else " "
@@ -257,7 +258,7 @@ def _table2c(tails: dict[float, list[Path]], kept: dict[float, pd.DataFrame]) ->
             lines.append(f"{length:>8g} {method:>14} {len(orbits):>3} "
                          f"{_fmt(np.median(b), '11.4f'):>11} {_fmt(np.max(b), '8.4f'):>8} "
                          f"{_fmt(np.median(e), '9.4f'):>9} "
-                         f"{_fmt(1e6 * np.mean(best_s) if best_s else math.nan, '8.0f'):>8} "
+                         f"{_fmt(1e6 * float(np.mean(best_s)) if best_s else math.nan, '8.0f'):>8} "
                          f"{mark}")
         lines.append("")
     return lines

@@ -77,7 +77,8 @@ def _time(root: Path, spec: ExecutorSpec, repeats: int, **kw: Any) -> tuple[floa
         t0 = time.perf_counter()
         res = run_batch(root, executor=spec, force=True, campaign=False, **kw)
         best = min(best, time.perf_counter() - t0)
-    assert res is not None and not res.failed, res.table()
+    assert res is not None, "no batch ran"
+    assert not res.failed, res.table()
     return best, res
 
 

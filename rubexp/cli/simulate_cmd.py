@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import sys
+from typing import Any
 
 import click
 
@@ -77,7 +78,7 @@ def command(rig: str, out_dir: str, speeds: str, sweep: str, ramp: bool, duratio
         raise click.BadParameter(str(exc), param_hint="--speeds") from None
     try:
         the_rig = load_rig(rig)
-        trig = sweeps.paper_triggers(the_rig) if paper_triggers else {
+        trig: dict[str, Any] = sweeps.paper_triggers(the_rig) if paper_triggers else {
             "backward_trigger_hz": None, "coast_down_from": "continue"}
         if trigger_hz is not None:
             trig["backward_trigger_hz"] = trigger_hz

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 __all__ = ["RunStatus", "RunOutcome", "BatchResult", "outcome_from_result"]
 
@@ -71,7 +71,7 @@ def outcome_from_result(run: str, run_dir: str, result: Any, elapsed_s: float) -
     csv = getattr(result, "results_csv", None)
     return RunOutcome(
         run=run, run_dir=run_dir, out_dir=None if out_dir is None else str(out_dir),
-        status=status if status in _STATUSES else "failed",
+        status=cast(RunStatus, status if status in _STATUSES else "failed"),
         reason=str(getattr(result, "message", "") or ""),
         n_records=int(getattr(result, "n_records", 0) or 0),
         n_failed=int(getattr(result, "n_failed", len(failures)) or 0),

@@ -94,7 +94,7 @@ def report_style() -> Iterator[None]:
 
     from rubexp.report.style import RC
 
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context(RC):  # type: ignore[arg-type]  # RC keys are valid rc names
         yield
 
 

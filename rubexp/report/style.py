@@ -76,7 +76,7 @@ def apply_style() -> None:
     """
     import matplotlib
 
-    matplotlib.rcParams.update(RC)
+    matplotlib.rcParams.update(RC)  # type: ignore[arg-type]  # RC keys are valid rc names
 
 
 #: Alias of :func:`apply_style`.
@@ -94,7 +94,7 @@ def new_figure(width_in: float = 6.0, height_in: float = 3.8) -> tuple[Figure, A
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context(RC):  # type: ignore[arg-type]
         fig = Figure(figsize=(width_in, height_in), layout="constrained")
         FigureCanvasAgg(fig)
         ax = fig.add_subplot()
@@ -107,8 +107,8 @@ def _apply_axes_style(ax: Axes) -> None:
     for side in ("top", "right"):
         ax.spines[side].set_visible(False)
     ax.tick_params(labelsize=RC["font.size"])
-    ax.xaxis.label.set_size(RC["axes.labelsize"])
-    ax.yaxis.label.set_size(RC["axes.labelsize"])
+    ax.xaxis.label.set_fontsize(RC["axes.labelsize"])
+    ax.yaxis.label.set_fontsize(RC["axes.labelsize"])
 
 
 def title(ax: Axes, what: str, rig_name: str) -> None:
@@ -131,7 +131,7 @@ def save_figure(fig: Figure, directory: str | Path, name: str,
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    with matplotlib.rc_context(RC):
+    with matplotlib.rc_context(RC):  # type: ignore[arg-type]
         for fmt in formats:
             p = out / f"{name}.{fmt}"
             fig.savefig(p, format=fmt)

@@ -128,11 +128,11 @@ class FullSpectrum:
 
     def forward(self, f_hz: float) -> float:
         """Forward radius at ``+|f_hz|``."""
-        return float(abs(self.line(abs(float(f_hz)))))
+        return float(np.abs(self.line(abs(float(f_hz)))))
 
     def backward(self, f_hz: float) -> float:
         """Backward radius at ``-|f_hz|``."""
-        return float(abs(self.line(-abs(float(f_hz)))))
+        return float(np.abs(self.line(-abs(float(f_hz)))))
 
     def ellipse(self, f_hz: float) -> Ellipse:
         """Orbit ellipse of the components at ``+-|f_hz|``: (F + B, ``|F - B|``, direction).

@@ -67,4 +67,4 @@ def positive_bands(polys: Sequence[np.ndarray]) -> list[Band]:
             bands[-1] = (bands[-1][0], hi)
         else:
             bands.append((float(lo), hi))
-    return [(lo, None if math.isinf(hi) else hi) for lo, hi in bands]
+    return [(lo, None if hi is None or math.isinf(hi) else hi) for lo, hi in bands]

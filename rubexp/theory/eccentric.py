@@ -159,7 +159,7 @@ def eccentric_band(rig: Rig, speed_hz: np.ndarray | float,
     delta = np.linspace(0.0, 2 * np.pi, int(n_delta), endpoint=False)
     sol = eccentric_rub(rig, speed[..., None], whirl[..., None], delta,
                         eccentricity_m=eccentricity_m)
-    anyx = sol.exists.any(axis=-1)
+    anyx = np.asarray(sol.exists.any(axis=-1))
 
     def red(fn: str, x: np.ndarray) -> np.ndarray:
         safe = np.where(anyx[..., None], x, 0.0)
@@ -170,7 +170,7 @@ def eccentric_band(rig: Rig, speed_hz: np.ndarray | float,
         speed, np.asarray(whirl, dtype=float),
         red("nanmin", sol.rotor_runout_m), red("nanmax", sol.rotor_runout_m),
         red("nanmin", sol.normal_force_n), red("nanmax", sol.normal_force_n),
-        sol.exists.all(axis=-1),
+        np.asarray(sol.exists.all(axis=-1)),
     )
 
 

@@ -61,7 +61,7 @@ class SynchronousRub:
     @property
     def any_stable(self) -> np.ndarray:
         """A stable synchronous full rub exists at each speed."""
-        return self.stable.any(axis=-1)
+        return np.asarray(self.stable.any(axis=-1))
 
 
 def synchronous_full_rub(rig: Rig, speed_hz: np.ndarray | float,
