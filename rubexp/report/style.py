@@ -65,7 +65,8 @@ RC: dict[str, Any] = {
     "axes.spines.right": False,
     "savefig.dpi": 150,
     "figure.dpi": 100,
-    "pdf.fonttype": 42,
+    # Type 3 glyphs: text stays text, and saving is ~5x faster than subsetting TrueType (42)
+    "pdf.fonttype": 3,
 }
 
 
