@@ -159,3 +159,21 @@ def test_ramp_is_analysed_in_windows(tmp_path: Path) -> None:
     assert df["speed_error_rel"].abs().max() < 2e-3
     assert df["regime_ok"].mean() >= 0.8
     assert {"backward_rolling", "backward_slipping", "partial_rub"} <= set(df["regime"])
+
+
+@pytest.mark.slow
+def test_other_spin_direction_end_to_end(tmp_path: Path) -> None:
+    """A rig whose rotor spins from y towards x: the probes see the mirror image, and
+    processing (spin applied once, at ingestion) must give the same signed whirl as truth."""
+    from rubexp.rig import load_rig
+    from rubexp.sim.sweeps import simulate_run
+
+    rig = load_rig("choi1994-case1").replace(spin="y_to_x", name="mirrored")
+    run_dir = simulate_run(rig, tmp_path / "mirror", speeds_hz=[3.0, 5.0, 13.0], sweep="up",
+                           duration_s=3.0, backward_trigger_hz=4.5, baseline=False, seed=5)
+    res = process_run(run_dir)
+    assert res.n_failed == 0
+    df = compare_with_truth(run_dir)
+    assert (np.sign(df["whirl_hz"]) == np.sign(df["true_whirl_hz"])).all()
+    assert (df["whirl_hz"] > 0).any() and (df["whirl_hz"] < 0).any()  # both directions seen
+    assert df["regime_ok"].all()
