@@ -301,7 +301,7 @@ def process_run(
 
         from rubexp.report.summary import make_report
 
-        make_report(run_path, out_dir=out)
+        make_report(run_path, out_dir=out, processed=result)
         result = dataclasses.replace(result, elapsed_s=time.perf_counter() - t0)
     return result
 

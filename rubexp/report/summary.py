@@ -105,6 +105,7 @@ def make_report(
     records: Sequence[str] | None = None,
     dpi: float = 150.0,
     keep_figures: bool = False,
+    processed: Any = None,
 ) -> ReportResult:
     """Write the report of a run directory under ``<out_dir>/report/``.
 
@@ -125,6 +126,11 @@ def make_report(
         PNG resolution.
     keep_figures : bool
         Return the drawn :class:`FigureData` in ``figure_data`` (for checks).
+    processed : RunResult, optional
+        The result of a :func:`~rubexp.pipeline.process.process_run` that has just written
+        every output to ``out_dir`` (how ``process_run(report=True)`` calls this): the report
+        then draws from it without asking the processing again (no second hashing of the
+        inputs, and the run's own settings stay in force).
 
     Returns
     -------
@@ -145,7 +151,9 @@ def make_report(
     outputs = outputs_for(names)
     computed: tuple[str, ...] = ()
     n_failed = 0
-    if outputs:
+    if outputs and processed is not None:
+        computed, n_failed = tuple(processed.computed), processed.n_failed
+    elif outputs:
         res = process_run(run_path, out_dir=out, settings=settings, only=outputs)
         if res.status == "failed":
             return ReportResult(str(run_path), str(report_dir), "failed",

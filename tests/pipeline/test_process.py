@@ -224,3 +224,14 @@ def test_clipped_record_is_flagged_and_not_trusted(run_dir: Path) -> None:
     assert float(row["confidence"]) <= 0.5
     others = df[df["record"] != rec.name]
     assert not others["flag_clipped"].astype(str).eq("True").any()
+
+
+@pytest.mark.slow
+def test_report_keeps_the_run_settings(run_dir: Path) -> None:
+    """process_run(report=True) with non-default settings: the report draws from that run and
+    does not reprocess it with the defaults (which would overwrite its results)."""
+    res = process_run(run_dir, settings=ProcessSettings(contact_margin=0.2), report=True)
+    assert res.status == "processed"
+    prov = json.loads((run_dir / "results" / "provenance.json").read_text())
+    assert prov["settings"]["contact_margin"] == 0.2
+    assert (run_dir / "results" / "report" / "summary.html").is_file()
