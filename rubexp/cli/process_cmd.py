@@ -8,6 +8,8 @@ from typing import Any
 
 import click
 
+from rubexp.cli._common import call_api, exit_if_failed
+
 
 def _parse_set(values: tuple[str, ...]) -> dict[str, Any]:
     import tomllib
@@ -42,22 +44,16 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
 
     Exit code 0 when every record was processed, 1 when some failed, 2 on a usage error.
     """
-    from rubexp._validate import RubexpError
     from rubexp.pipeline.process import process_run
     from rubexp.pipeline.settings import ProcessSettings
 
     if not run_dir.is_dir():
         raise click.UsageError(f"{run_dir}: not a run directory")
-    try:
-        settings = ProcessSettings.from_dict(_parse_set(set_), source="--set")
-        # the report needs every output: with --only it is left out (use `rubexp report`)
-        result = process_run(run_dir, out_dir=out_dir, settings=settings, only=only or None,
-                             force=force, report=not no_report and not only)
-    except RubexpError as exc:
-        raise click.UsageError(str(exc)) from None
-    if result.status == "failed":
-        click.echo(f"error: {result.message}", err=True)
-        sys.exit(1)
+    settings = call_api(ProcessSettings.from_dict, _parse_set(set_), source="--set")
+    # the report needs every output: with --only it is left out (use `rubexp report`)
+    result = call_api(process_run, run_dir, out_dir=out_dir, settings=settings,
+                      only=only or None, force=force, report=not no_report and not only)
+    exit_if_failed(result)
     if not quiet:
         _print_summary(result)
     for src, msg in result.failures:

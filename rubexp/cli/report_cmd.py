@@ -7,6 +7,8 @@ from pathlib import Path
 
 import click
 
+from rubexp.cli._common import call_api, exit_if_failed
+
 _FIGURES = ("whirl", "runout", "cascade", "orbits", "theory")
 
 
@@ -29,21 +31,15 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     Exit code 0 when everything was processed, 1 when some records (or the run) failed,
     2 on a usage error.
     """
-    from rubexp._validate import RubexpError
     from rubexp.report.summary import make_report
 
     if not run_dir.is_dir():
         raise click.UsageError(f"{run_dir}: not a run directory")
     if dpi <= 0:
         raise click.UsageError(f"--dpi {dpi}: must be > 0")
-    try:
-        result = make_report(run_dir, out_dir=out_dir, figures=figures or None,
-                             records=records or None, dpi=dpi)
-    except RubexpError as exc:
-        raise click.UsageError(str(exc)) from None
-    if result.status == "failed":
-        click.echo(f"error: {result.message}", err=True)
-        sys.exit(1)
+    result = call_api(make_report, run_dir, out_dir=out_dir, figures=figures or None,
+                      records=records or None, dpi=dpi)
+    exit_if_failed(result)
     if not quiet:
         click.echo(f"{result.run_dir}: report in {result.report_dir} ({result.message})")
         for name, (png, _pdf) in result.figures.items():

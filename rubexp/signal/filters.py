@@ -104,18 +104,20 @@ def lowpass_zero_phase(x: ArrayLike, sample_rate_hz: float, cutoff_hz: float,
     RubexpError
         On a bad rate, a cut-off at or above Nyquist, a bad order or non-finite samples.
     """
-    fs, fc, n = _check_rate_cutoff(sample_rate_hz, cutoff_hz, order)
-    arr = as_signal(x, "x", min_samples=2)
-    sos = _sps.butter(n, fc, btype="lowpass", fs=fs, output="sos")
-    return _run(sos, arr)
+    return _one_edge(x, sample_rate_hz, cutoff_hz, order, "lowpass")
 
 
 def highpass_zero_phase(x: ArrayLike, sample_rate_hz: float, cutoff_hz: float,
                         order: int = 4) -> NDArray:
     """Zero-phase Butterworth high-pass (see :func:`lowpass_zero_phase` for parameters)."""
+    return _one_edge(x, sample_rate_hz, cutoff_hz, order, "highpass")
+
+
+def _one_edge(x: ArrayLike, sample_rate_hz: float, cutoff_hz: float, order: int,
+              btype: str) -> NDArray:
     fs, fc, n = _check_rate_cutoff(sample_rate_hz, cutoff_hz, order)
     arr = as_signal(x, "x", min_samples=2)
-    sos = _sps.butter(n, fc, btype="highpass", fs=fs, output="sos")
+    sos = _sps.butter(n, fc, btype=btype, fs=fs, output="sos")
     return _run(sos, arr)
 
 
