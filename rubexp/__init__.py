@@ -6,7 +6,8 @@ has no side effects)::
     import rubexp
     rig = rubexp.load_rig("choi1994-case1")
     print(rubexp.theory.transitions(rig).to_dict())
-    result = rubexp.process_run("data_samples/choi1994-case1")
+    results = rubexp.process_run("data_samples/choi1994-case1")   # a RunResults
+    results = rubexp.read_results("data_samples/choi1994-case1")  # the same, from disk
 """
 
 from __future__ import annotations
@@ -30,7 +31,9 @@ _API: dict[str, str] = {
     "read_run": "rubexp.run",
     "process_run": "rubexp.pipeline.process",
     "ProcessSettings": "rubexp.pipeline.settings",
-    "RunResult": "rubexp.pipeline.process",
+    "RunResults": "rubexp.results",
+    "read_results": "rubexp.results",
+    "report_run": "rubexp.pipeline.report_run",
     "run_batch": "rubexp.pipeline.batch",
     "simulate_run": "rubexp.sim.sweeps",
     "simulate_motion": "rubexp.sim.dynamics",

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 
-__all__ = ["tooth_signature", "tooth_offset", "baseline_vectors", "ToothAlignment"]
+__all__ = ["tooth_signature", "tooth_offset", "ToothAlignment", "BaselinePoint",
+           "synchronous_vector_corrected", "align_baseline_vectors"]
 
 
 def tooth_signature(pulse_times_s: np.ndarray, teeth: int) -> np.ndarray | None:
@@ -60,56 +60,82 @@ def tooth_offset(sig_ref: np.ndarray, sig: np.ndarray) -> ToothAlignment:
                           bool(best > 0.5 and best - second > 0.2))
 
 
-def baseline_vectors(records: Sequence[Any], rig: Any, run_ctx: Any
-                     ) -> tuple[list[float], list[complex], list[tuple[str, str]],
-                                list[tuple[str, str]]]:
-    """1X forward vectors (m) of stator-free records, in one shaft-angle reference.
+@dataclass(frozen=True)
+class BaselinePoint:
+    """One stator-free record's 1X vector, before the records are put in one phase reference.
 
-    Returns the mean speeds, the vectors, the failures (file, message: records that could
-    not be read) and the warnings (records left out of the fit because their tooth alignment
-    is not distinct, so their phase is unknown).
+    Attributes
+    ----------
+    source : str
+        The record's file (named in warnings).
+    speed_hz : float
+        Its mean shaft speed.
+    vector_m : complex
+        Forward 1X vector (0-peak, m) against the record's own shaft angle, corrected for the
+        acquisition's analog low-pass (:func:`synchronous_vector_corrected`).
+    pulse_times_s : ndarray
+        Its gear pulse times (for the tooth signature).
+    absolute_phase : bool
+        The shaft angle is referenced to a once-per-revolution mark (a keyphasor or a
+        missing-tooth gap): the vector needs no alignment.
     """
-    from rubexp._validate import RubexpError
-    from rubexp.io.ingest import DEFAULT_LOWPASS_ORDER
-    from rubexp.pipeline.graph import Context
+
+    source: str
+    speed_hz: float
+    vector_m: complex
+    pulse_times_s: np.ndarray
+    absolute_phase: bool = False
+
+
+def synchronous_vector_corrected(z: np.ndarray, shaft_angle_rad: np.ndarray, speed_hz: float,
+                                 lowpass_hz: float, lowpass_order: int) -> complex:
+    """Forward 1X vector of ``z`` with the acquisition's analog low-pass undone at 1X.
+
+    The filter's phase lag grows with speed (about ``-2.6 f / f_c`` rad for order 4) and
+    would otherwise bend a Jeffcott fit's damping.
+    """
     from rubexp.signal.filters import analog_lowpass_response
     from rubexp.signal.spectrum import synchronous_vector
 
+    v = complex(synchronous_vector(z, np.asarray(shaft_angle_rad)))
+    return v / complex(analog_lowpass_response(speed_hz, lowpass_hz, lowpass_order)[0])
+
+
+def align_baseline_vectors(points: Sequence[BaselinePoint], teeth: int
+                           ) -> tuple[list[float], list[complex], list[tuple[str, str]]]:
+    """Put baseline 1X vectors in one shaft-angle reference by their gear tooth signatures.
+
+    The first record with a signature is the reference; each other record's vector is
+    rotated by the tooth offset that best matches its signature. A record whose alignment is
+    not distinct is left out with a warning (its phase is unknown). Records with an absolute
+    phase reference are taken as they are.
+
+    Returns
+    -------
+    speeds_hz, vectors_m : list
+        The records kept, in order.
+    warnings : list of (source, message)
+        The records left out, and why.
+    """
     speeds: list[float] = []
     vecs: list[complex] = []
-    failures: list[tuple[str, str]] = []
     warnings: list[tuple[str, str]] = []
     ref_sig: np.ndarray | None = None
-    teeth = rig.gear_teeth
-    for rec in records:
-        ctx = Context("record", {"raw_record": rec}, parent=run_ctx)
-        try:
-            speed = ctx.get("speed")
-            z = ctx.get("rotor_orbit")
-        except RubexpError as exc:
-            failures.append((rec.source, str(exc)))
-            continue
-        if speed.source != "gear":
-            failures.append((rec.source, "gear unusable: no shaft angle for the 1X vector"))
-            continue
-        g = speed.gear
-        v = complex(synchronous_vector(z, np.asarray(g.shaft_angle_rad)))
-        # undo the acquisition's analog low-pass at 1X (its phase lag grows with speed)
-        f1 = float(np.mean(speed.speed_hz))
-        v /= complex(analog_lowpass_response(f1, rig.lowpass_hz,
-                                             rig.lowpass_order or DEFAULT_LOWPASS_ORDER)[0])
-        sig = tooth_signature(np.asarray(g.pulse_times_s), teeth)
-        if sig is not None:
-            if ref_sig is None:
-                ref_sig = sig
-            else:
-                al = tooth_offset(ref_sig, sig)
-                if not al.distinct:
-                    warnings.append((rec.source, "left out of the eccentricity fit: 1X phase "
-                                     "not aligned, gear tooth signature too weak "
-                                     f"(score {al.score:.2f})"))
-                    continue
-                v *= np.exp(-2j * np.pi * al.offset / teeth)
-        speeds.append(f1)
+    for pt in points:
+        v = complex(pt.vector_m)
+        if not pt.absolute_phase:
+            sig = tooth_signature(np.asarray(pt.pulse_times_s), teeth)
+            if sig is not None:
+                if ref_sig is None:
+                    ref_sig = sig
+                else:
+                    al = tooth_offset(ref_sig, sig)
+                    if not al.distinct:
+                        warnings.append((pt.source, "left out of the eccentricity fit: 1X phase "
+                                         "not aligned, gear tooth signature too weak "
+                                         f"(score {al.score:.2f})"))
+                        continue
+                    v *= np.exp(-2j * np.pi * al.offset / teeth)
+        speeds.append(float(pt.speed_hz))
         vecs.append(v)
-    return speeds, vecs, failures, warnings
+    return speeds, vecs, warnings

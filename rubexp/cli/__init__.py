@@ -1,7 +1,8 @@
 """The ``rubexp`` command line: a thin layer over the Python API.
 
 Each command lives in its own module and only parses arguments, calls the API and prints.
-Exit codes: 0 all good, 1 some inputs failed, 2 usage error.
+Exit codes (every command): 0 all done, 1 an input or the environment failed, 2 a bad
+command-line option or value (see :mod:`rubexp.cli._common`).
 """
 
 from __future__ import annotations
@@ -9,9 +10,10 @@ from __future__ import annotations
 import click
 
 from rubexp import __version__
+from rubexp.cli._common import RubexpGroup
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=RubexpGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="rubexp")
 def main() -> None:
     """rubexp: rotor/stator rub experiments: theory, simulation, processing and reports."""
@@ -22,7 +24,7 @@ def _register() -> None:
     # and the API inside the command, so `rubexp --help` stays fast.
     import importlib
 
-    for mod in ("theory", "simulate", "process", "batch", "report", "bench"):
+    for mod in ("theory", "simulate", "process", "batch", "report", "settings", "bench"):
         try:
             m = importlib.import_module(f"rubexp.cli.{mod}_cmd")
         except ModuleNotFoundError as exc:

@@ -1,28 +1,140 @@
-"""What every command does the same way: usage errors and the exit code of a failed run."""
+"""What every command does the same way: errors, exit codes, progress on a terminal.
+
+Exit codes, on every command:
+
+* 0 - everything asked for was done (every record of every run processed);
+* 1 - an input (rig file, record, run, results) or the environment (disk full, read-only,
+  permission) failed: each is named with its reason, one line each;
+* 2 - a bad command-line option or value, named as typed (``--duration``, not ``duration_s``).
+
+No Python traceback reaches a user: anything unexpected is one ``internal error`` line
+(``RUBEXP_DEBUG=1`` shows the traceback).
+"""
 
 from __future__ import annotations
 
+import os
 import sys
+import traceback
 from collections.abc import Callable
-from typing import Any, TypeVar
+from pathlib import Path
+from typing import Any, NoReturn, TypeVar
 
 import click
 
 T = TypeVar("T")
 
+__all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed"]
+
+_UNIT_SUFFIXES = ("_hz", "_s", "_m", "_mm", "_kg")
+
+
+def option_name(field: str | None, ctx: click.Context | None = None) -> str | None:
+    """The option of the current command that sets ``field``, as typed (``--duration``)."""
+    if not field:
+        return None
+    ctx = ctx or click.get_current_context(silent=True)
+    if ctx is None:
+        return None
+    base = field.split("[", 1)[0].split(".", 1)[0]
+    candidates = [base] + [base[: -len(s)] for s in _UNIT_SUFFIXES if base.endswith(s)]
+    for cand in candidates:
+        for p in ctx.command.params:
+            if p.name == cand and isinstance(p, click.Option):
+                return max(p.opts, key=len)
+    return None
+
+
+def fail(message: str, code: int = 1) -> NoReturn:
+    """Print ``error: message`` (one line) on stderr and exit with ``code``."""
+    click.echo(f"error: {' '.join(str(message).split())}", err=True)
+    sys.exit(code)
+
 
 def call_api(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
-    """Call the Python API; a RubexpError (bad argument, setting or rig) is a usage error (2)."""
-    from rubexp._validate import RubexpError
+    """Call the Python API. A RubexpError about a value this command's options set is a
+    usage error naming the option (exit 2); any other RubexpError is a failed input (1)."""
+    from rubexp._validate import RubexpError, SettingsError
 
     try:
         return fn(*args, **kwargs)
     except RubexpError as exc:
-        raise click.UsageError(str(exc)) from None
+        opt = option_name(exc.field)
+        if opt is not None:
+            detail = exc.problem + (f" (expected {exc.expected})" if exc.expected else "")
+            raise click.UsageError(f"{opt}: {detail}") from None
+        if isinstance(exc, SettingsError) and exc.source in ("--set", "--only"):
+            raise click.UsageError(str(exc)) from None
+        fail(str(exc))
 
 
 def exit_if_failed(result: Any) -> None:
     """A run that could not be processed at all: its message on stderr and exit code 1."""
     if result.status == "failed":
-        click.echo(f"error: {result.message}", err=True)
-        sys.exit(1)
+        fail(result.message)
+
+
+def _environment_message(exc: OSError) -> str:
+    where = exc.filename if exc.filename is not None else ""
+    what = exc.strerror or str(exc)
+    return f"{where}: {what}" if where else what
+
+
+class RubexpGroup(click.Group):
+    """A click group whose commands never show a traceback (see the module notes)."""
+
+    def invoke(self, ctx: click.Context) -> Any:
+        from rubexp._validate import RubexpError
+
+        try:
+            return super().invoke(ctx)
+        except (click.exceptions.ClickException, click.exceptions.Exit,
+                click.exceptions.Abort, SystemExit):
+            raise
+        except KeyboardInterrupt:
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+        except RubexpError as exc:
+            fail(str(exc))
+        except OSError as exc:
+            fail(_environment_message(exc))
+        except MemoryError:
+            fail("out of memory (the input or the settings ask for more than this machine "
+                 "has; see `rubexp settings`)")
+        except Exception as exc:  # noqa: BLE001 - the last line of defence
+            if os.environ.get("RUBEXP_DEBUG"):
+                traceback.print_exc()
+            tb = traceback.extract_tb(exc.__traceback__)
+            at = f" (at {Path(tb[-1].filename).name}:{tb[-1].lineno})" if tb else ""
+            fail(f"internal error {type(exc).__name__}: {exc}{at}; please report it "
+                 "(RUBEXP_DEBUG=1 shows the traceback)")
+
+
+class Progress:
+    """``done/total`` progress on stderr when it is a terminal; nothing in pipes and logs."""
+
+    def __init__(self, label: str, enabled: bool | None = None) -> None:
+        self.label = label
+        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.bar: Any = None
+
+    def __call__(self, n_done: int, n_total: int, item: Any = None) -> None:
+        if not self.enabled or n_total == 0:
+            return
+        if self.bar is None:
+            self.bar = click.progressbar(length=n_total, label=self.label, file=sys.stderr,
+                                         show_pos=True, item_show_func=lambda s: s)
+            self.bar.__enter__()
+        if item is not None and n_done > 0:
+            self.bar.update(n_done - self.bar.pos, str(item))
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+            self.bar = None
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 import tomllib
 from pathlib import Path
 from typing import Any
 
 import click
+
+from rubexp.cli._common import Progress, call_api
 
 __all__ = ["command"]
 
@@ -24,27 +25,12 @@ def _read_settings_file(path: str) -> dict[str, Any]:
     return data
 
 
-class _Progress:
-    """A progress bar on a terminal (stderr); nothing at all in pipes and logs."""
+class _Progress(Progress):
+    """Progress of the runs of a batch (done/total, the last run's status)."""
 
-    def __init__(self, enabled: bool) -> None:
-        self.enabled = enabled
-        self.bar: Any = None
-
-    def __call__(self, n_done: int, n_total: int, outcome: Any) -> None:
-        if not self.enabled or n_total == 0:
-            return
-        if self.bar is None:
-            self.bar = click.progressbar(length=n_total, label="batch", file=sys.stderr,
-                                         show_pos=True, item_show_func=lambda s: s)
-            self.bar.__enter__()
-        if outcome is not None:
-            self.bar.update(1, f"{outcome.run} {outcome.status}")
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(None, None, None)
-            self.bar = None
+    def __call__(self, n_done: int, n_total: int, outcome: Any = None) -> None:
+        item = None if outcome is None else f"{outcome.run} {outcome.status}"
+        super().__call__(n_done, n_total, item if item is not None else "")
 
 
 @click.command("batch")
@@ -84,30 +70,27 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     from rubexp.pipeline.executors import as_spec, check_dask_available
     from rubexp.pipeline.pipeline_file import load_pipeline, run_pipeline
 
-    progress = _Progress(enabled=not quiet and sys.stderr.isatty())
     try:
         spec = as_spec(serial=serial, jobs=jobs, scheduler=scheduler, dask_local=dask_local)
-        if spec.kind == "dask":
-            check_dask_available()
-        settings = None if settings_file is None else _read_settings_file(settings_file)
-        only_t = tuple(only) if only else None
-        if root.is_file():
-            pipeline = load_pipeline(root)
-            result = run_pipeline(pipeline, executor=spec, force=force, out_dir=out_dir,
-                                  settings=settings, only=only_t, report=report,
-                                  progress=progress)
-        else:
-            result = run_batch(root, out_dir=out_dir, settings=settings, only=only_t,
-                               force=force, report=bool(report), executor=spec,
-                               progress=progress)
     except RubexpError as exc:
-        progress.close()
-        click.echo(f"Error: {exc}", err=True)
-        ctx.exit(2)
-    progress.close()
+        raise click.UsageError(str(exc)) from None
+    if spec.kind == "dask":
+        call_api(check_dask_available)
+    settings = None if settings_file is None else call_api(_read_settings_file, settings_file)
+    only_t = tuple(only) if only else None
+    with _Progress("batch", enabled=None if not quiet else False) as progress:
+        if root.is_file():
+            pipeline = call_api(load_pipeline, root)
+            result = call_api(run_pipeline, pipeline, executor=spec, force=force,
+                              out_dir=out_dir, settings=settings, only=only_t, report=report,
+                              progress=progress)
+        else:
+            result = call_api(run_batch, root, out_dir=out_dir, settings=settings, only=only_t,
+                              force=force, report=bool(report), executor=spec,
+                              progress=progress)
     if not result.outcomes:
-        click.echo(f"Error: no run directories (rig.toml + records/) under {root}", err=True)
-        ctx.exit(2)
+        raise click.BadParameter(f"{root}: no run directories (rig.toml + records/) under it",
+                                 param_hint="ROOT")
     if not quiet:
         click.echo(result.table())
     ctx.exit(result.exit_code)

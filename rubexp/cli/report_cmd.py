@@ -1,4 +1,4 @@
-"""``rubexp report RUN_DIR``: theory-vs-experiment figures and summary (over make_report)."""
+"""``rubexp report RUN_DIR``: theory-vs-experiment figures and summary (over report_run)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,15 @@ from pathlib import Path
 
 import click
 
-from rubexp.cli._common import call_api, exit_if_failed
+from rubexp.cli._common import Progress, call_api, fail
 
-_FIGURES = ("whirl", "runout", "cascade", "orbits", "theory")
+__all__ = ["command"]
+
+
+def _figure_names() -> str:
+    from rubexp.report.figures import FIGURES
+
+    return ", ".join(FIGURES)
 
 
 @click.command("report")
@@ -18,41 +24,56 @@ _FIGURES = ("whirl", "runout", "cascade", "orbits", "theory")
               default=None, help="Results folder (default RUN_DIR/results); the report goes "
                                  "to its report/ subfolder.")
 @click.option("--figure", "figures", multiple=True,
-              help="Figure(s) to draw: " + ", ".join(_FIGURES) + " (repeat or comma-separate; "
-                   "default all). Only the products they need are computed.")
+              help="Figure(s) to draw (repeat or comma-separate; default all): whirl, runout, "
+                   "cascade, orbits, theory. Only their outputs are ever computed.")
 @click.option("--records", "records", multiple=True,
               help="Record(s) for the orbit figure (default: one per regime found).")
-@click.option("--dpi", type=float, default=150.0, show_default=True, help="PNG resolution.")
+@click.option("--dpi", type=click.FloatRange(min=10, max=1200), default=150.0,
+              show_default=True, help="PNG resolution.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
             records: tuple[str, ...], dpi: float, quiet: bool) -> None:
     """Write the report of RUN_DIR: whirl, runout, cascade, orbits, theory and summary.html.
 
-    Exit code 0 when everything was processed, 1 when some records (or the run) failed,
-    2 on a usage error.
+    Drawn from the run's results; when they are missing or stale the run is processed
+    first, with the settings recorded in its provenance (the defaults when there is none).
+    Exit code 0 when everything was processed, 1 when an input failed, 2 on a usage error.
     """
-    from rubexp.report.summary import make_report
+    from rubexp.pipeline.report_run import report_run
+    from rubexp.report.figures import resolve_figures
 
     if not run_dir.is_dir():
-        raise click.UsageError(f"{run_dir}: not a run directory")
-    if dpi <= 0:
-        raise click.UsageError(f"--dpi {dpi}: must be > 0")
-    result = call_api(make_report, run_dir, out_dir=out_dir, figures=figures or None,
-                      records=records or None, dpi=dpi)
-    exit_if_failed(result)
+        raise click.BadParameter(f"{run_dir}: not a directory", param_hint="RUN_DIR")
+    from rubexp._validate import RubexpError
+
+    try:
+        names = resolve_figures(figures or None)
+    except RubexpError as exc:
+        raise click.BadParameter(f"{exc.problem} (expected one of {_figure_names()})",
+                                 param_hint="--figure") from None
+    with Progress("records", enabled=None if not quiet else False) as bar:
+        done = call_api(report_run, run_dir, out_dir=out_dir,
+                        figures=names if figures else None, records=records or None,
+                        dpi=dpi, progress=bar)
+    res, rep = done.results, done.report
+    if rep.status == "failed":
+        fail(rep.message)
+    if done.processed_note and not quiet:
+        click.echo(f"note: {done.processed_note}", err=True)
     if not quiet:
-        click.echo(f"{result.run_dir}: report in {result.report_dir} ({result.message})")
-        for name, (png, _pdf) in result.figures.items():
+        click.echo(f"{res.run_dir}: report in {rep.report_dir} ({rep.message})")
+        for name, (png, _pdf) in rep.figures.items():
             click.echo(f"  {name}: {Path(png).name} + pdf")
-        if result.transitions_csv:
+        if rep.transitions_csv:
             import pandas as pd
 
-            t = pd.read_csv(result.transitions_csv)
+            t = pd.read_csv(rep.transitions_csv)
             click.echo(t[["quantity", "predicted_hz", "measured_hz"]].to_string(
                 index=False, float_format=lambda v: f"{v:.2f}"))
-        for note in result.notes:
+        for note in rep.notes:
             click.echo(f"  note: {note}")
-    if result.n_failed:
-        click.echo(f"{result.n_failed} input(s) failed in the processing (see provenance.json)",
-                   err=True)
-    sys.exit(0 if result.n_failed == 0 else 1)
+        for src, msg in res.warnings:
+            click.echo(f"warning: {src}: {msg}", err=True)
+    for src, msg in res.failures:
+        click.echo(f"failed: {msg}" if src in msg else f"failed: {src}: {msg}", err=True)
+    sys.exit(0 if res.ok else 1)

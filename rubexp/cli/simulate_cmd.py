@@ -3,10 +3,11 @@
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 import click
+
+from rubexp.cli._common import call_api
 
 _SPEEDS_HELP = "Rotor speeds in Hz as START:STOP:STEP (STOP included), e.g. 2:20:0.5."
 
@@ -76,26 +77,22 @@ def command(rig: str, out_dir: str, speeds: str, sweep: str, ramp: bool, duratio
         speeds_hz = sweeps.speed_range(start, stop, step) if not ramp else (start, stop)
     except RubexpError as exc:
         raise click.BadParameter(str(exc), param_hint="--speeds") from None
-    try:
-        the_rig = load_rig(rig)
-        trig: dict[str, Any] = sweeps.paper_triggers(the_rig) if paper_triggers else {
-            "backward_trigger_hz": None, "coast_down_from": "continue"}
-        if trigger_hz is not None:
-            trig["backward_trigger_hz"] = trigger_hz
-        if down_from is not None:
-            trig["coast_down_from"] = down_from
+    the_rig = call_api(load_rig, rig)
+    trig: dict[str, Any] = sweeps.paper_triggers(the_rig) if paper_triggers else {
+        "backward_trigger_hz": None, "coast_down_from": "continue"}
+    if trigger_hz is not None:
+        trig["backward_trigger_hz"] = trigger_hz
+    if down_from is not None:
+        trig["coast_down_from"] = down_from
 
-        def progress(done: int, total: int, name: str) -> None:
-            if not quiet:
-                click.echo(f"[{done}/{total}] {name}", err=True)
+    def progress(done: int, total: int, name: str) -> None:
+        if not quiet:
+            click.echo(f"[{done}/{total}] {name}", err=True)
 
-        path = sweeps.simulate_run(
-            the_rig, out_dir, speeds_hz=speeds_hz, sweep=sweep, ramp=ramp,
-            duration_s=duration_s, min_revolutions=min_revolutions, settle_s=settle_s,
-            sample_rate_hz=sample_rate_hz,
-            noise=noise, seed=seed, baseline=not no_baseline, format=fmt,
-            eccentricity_phase_rad=ecc_phase, overwrite=overwrite, progress=progress, **trig)
-    except RubexpError as exc:
-        click.echo(f"rubexp simulate: error: {exc}", err=True)
-        sys.exit(1)
+    path = call_api(
+        sweeps.simulate_run, the_rig, out_dir, speeds_hz=speeds_hz, sweep=sweep, ramp=ramp,
+        duration_s=duration_s, min_revolutions=min_revolutions, settle_s=settle_s,
+        sample_rate_hz=sample_rate_hz, noise=noise, seed=seed, baseline=not no_baseline,
+        format=fmt, eccentricity_phase_rad=ecc_phase, overwrite=overwrite, progress=progress,
+        **trig)
     click.echo(str(path))

@@ -9,11 +9,16 @@ Every computation is logged in ``Context.computed`` so tests and benchmarks can 
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from rubexp._validate import RubexpError
+
+if TYPE_CHECKING:
+    from rubexp.pipeline.settings import ProcessSettings
+    from rubexp.record import Record
+    from rubexp.rig import Rig
 
 __all__ = ["Product", "Context", "product", "PRODUCTS", "closure"]
 
@@ -68,34 +73,65 @@ def closure(names: Iterable[str]) -> set[str]:
 class Context:
     """Values of products at one level, with the parent level's products reachable.
 
+    The inputs are typed attributes, looked up through the enclosing levels: ``rig`` and
+    ``settings`` (run), ``baseline`` (run: the stator-free records), ``raw_record`` (record:
+    as read) and ``bounds`` (window: the ``(i0, i1)`` sample range in the record).
+
     Parameters
     ----------
     level : {"run", "record", "window"}
-    inputs : dict
-        Plain inputs at this level (e.g. ``rig``, ``settings``; ``raw_record``; ``bounds``),
-        readable by any product of this level.
     parent : Context, optional
         The enclosing level (window -> record -> run).
+    rig, settings, baseline, raw_record, bounds : optional
+        The inputs this level adds.
     """
 
-    def __init__(self, level: Level, inputs: dict[str, Any],
-                 parent: Context | None = None) -> None:
+    def __init__(self, level: Level, parent: Context | None = None, *,
+                 rig: Rig | None = None, settings: ProcessSettings | None = None,
+                 baseline: Sequence[Record] | None = None, raw_record: Record | None = None,
+                 bounds: tuple[int, int] | None = None) -> None:
         self.level = level
-        self.inputs = inputs
         self.parent = parent
+        self._inputs: dict[str, Any] = {
+            k: v for k, v in (("rig", rig), ("settings", settings), ("baseline", baseline),
+                              ("raw_record", raw_record), ("bounds", bounds)) if v is not None}
         self._values: dict[str, Any] = {}
         self._current: list[Product] = []
         #: names of products computed in this context and below, in order (shared log)
         self.computed: list[str] = parent.computed if parent is not None else []
 
-    def input(self, key: str) -> Any:
-        """A plain input of this level or an enclosing one."""
+    def _input(self, key: str) -> Any:
         ctx: Context | None = self
         while ctx is not None:
-            if key in ctx.inputs:
-                return ctx.inputs[key]
+            if key in ctx._inputs:
+                return ctx._inputs[key]
             ctx = ctx.parent
-        raise KeyError(key)
+        raise RuntimeError(f"no {key!r} in a {self.level} context or above it")
+
+    @property
+    def rig(self) -> Rig:
+        """The run's rig."""
+        return self._input("rig")  # type: ignore[no-any-return]
+
+    @property
+    def settings(self) -> ProcessSettings:
+        """The processing settings."""
+        return self._input("settings")  # type: ignore[no-any-return]
+
+    @property
+    def baseline(self) -> Sequence[Record]:
+        """The run's stator-free records."""
+        return self._input("baseline")  # type: ignore[no-any-return]
+
+    @property
+    def raw_record(self) -> Record:
+        """The record as read (record level)."""
+        return self._input("raw_record")  # type: ignore[no-any-return]
+
+    @property
+    def bounds(self) -> tuple[int, int]:
+        """The window's sample range ``(i0, i1)`` in its record (window level)."""
+        return self._input("bounds")  # type: ignore[no-any-return]
 
     def __getitem__(self, name: str) -> Any:
         if self._current:
@@ -126,4 +162,5 @@ class Context:
         return self._get(name)
 
     def has_value(self, name: str) -> bool:
+        """Whether product ``name`` has been computed in this context."""
         return name in self._values

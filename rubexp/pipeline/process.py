@@ -1,154 +1,132 @@
 """Processing of one run directory: records -> speed, whirl, runout, regime (+ provenance).
 
-``process_run`` is the Python API behind ``rubexp process RUN_DIR``. It reads the run lazily,
-asks the product graph only for what the requested outputs need, reuses per-record products
-already computed for unchanged inputs, and writes ``results.csv``, ``results.h5`` and
-``provenance.json`` atomically. A bad record is reported and skipped; the others are processed.
+:func:`process_run` is the Python API behind ``rubexp process RUN_DIR``. It fingerprints
+everything it will read (rig, records, baseline, settings, version), returns the results
+already on disk when they are whole and fresh, and otherwise reads the run lazily, asks the
+product graph only for what the requested outputs need, reuses per-record products cached
+for unchanged records, and writes the results set as one unit (:class:`~rubexp.results.
+ResultsWriter`). A bad record is reported and skipped; the others are processed.
 """
 
 from __future__ import annotations
 
-import hashlib
-import math
-import pickle
 import time
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+import traceback
+from collections.abc import Callable, Iterable, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
 import rubexp
 from rubexp._validate import RubexpError, SettingsError, check_option
-from rubexp.io._common import atomic_path
 from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
+from rubexp.pipeline.cache import cache_path, load_cache, save_cache
+from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
 from rubexp.pipeline.graph import Context
-from rubexp.pipeline.outputs import read_json, results_frame, write_json, write_results
 from rubexp.pipeline.products import OUTPUT_PRODUCTS
 from rubexp.pipeline.settings import OUTPUTS, ProcessSettings
+from rubexp.results import (
+    ResultsError,
+    ResultsWriter,
+    RunResults,
+    check_results,
+    read_json,
+    read_results,
+    results_dir,
+)
 
-__all__ = ["RunResult", "process_run", "run_fingerprint", "is_up_to_date", "resolve_outputs"]
+__all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Progress"]
 
-Status = Literal["processed", "skipped", "failed"]
-_CACHE_VERSION = 1
-
-
-@dataclass(frozen=True)
-class RunResult:
-    """Small, picklable summary of processing one run."""
-
-    run_dir: str
-    out_dir: str
-    status: Status
-    n_records: int = 0
-    n_failed: int = 0
-    failures: tuple[tuple[str, str], ...] = ()
-    warnings: tuple[tuple[str, str], ...] = ()
-    message: str = ""
-    results_csv: str | None = None
-    input_hash: str = ""
-    settings_hash: str = ""
-    elapsed_s: float = 0.0
-    computed: tuple[str, ...] = field(default=(), compare=False)
-
-    @property
-    def ok(self) -> bool:
-        """True when nothing failed."""
-        return self.status != "failed" and self.n_failed == 0
+#: ``progress(n_done, n_total, record_name)``, called after each record.
+Progress = Callable[[int, int, str], None]
 
 
 def resolve_outputs(only: Iterable[str] | str | None) -> tuple[str, ...]:
-    """The outputs to produce (all when ``only`` is None), validated."""
+    """The outputs to produce (all when ``only`` is None), validated, in pipeline order.
+
+    Raises
+    ------
+    SettingsError
+        For an unknown output, or an empty selection (nothing to compute).
+    """
     if only is None:
         return OUTPUTS
     names = [only] if isinstance(only, str) else list(only)
-    flat = [n.strip() for item in names for n in item.split(",") if n.strip()]
+    flat = [n.strip() for item in names for n in str(item).split(",") if n.strip()]
+    if not flat:
+        raise SettingsError("no output named", field="only",
+                            expected="one or more of " + ", ".join(OUTPUTS))
     for n in flat:
         check_option(n, OUTPUTS, "only", error=SettingsError)
     return tuple(o for o in OUTPUTS if o in flat)
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+def _record_outputs(outputs: tuple[str, ...]) -> tuple[str, ...]:
+    return tuple(o for o in outputs if o != "eccentricity")
 
 
-def _input_files(run_dir: Path) -> list[Path]:
-    files = [run_dir / "rig.toml"]
-    for sub in ("records", "baseline"):
-        d = run_dir / sub
-        if d.is_dir():
-            files.extend(sorted(p for p in d.iterdir() if p.is_file()
-                                and not p.name.startswith(".")))
-    return [p for p in files if p.exists()]
-
-
-def _hash_inputs(run_dir: Path) -> tuple[dict[str, str], str]:
-    per = {str(p.relative_to(run_dir)): _sha256(p) for p in _input_files(run_dir)}
-    total = hashlib.sha256("\n".join(f"{k} {v}" for k, v in sorted(per.items())).encode())
-    return per, total.hexdigest()
-
-
-def run_fingerprint(run_dir: str | Path, settings: ProcessSettings | None = None,
-                    only: Iterable[str] | str | None = None) -> tuple[str, str]:
-    """(input_hash, settings_hash) of a run: hashes of the files, no processing."""
-    settings = settings or ProcessSettings()
-    return _hash_inputs(Path(run_dir))[1], settings.settings_hash()
-
-
-def _default_out(run_dir: Path, out_dir: str | Path | None) -> Path:
-    return Path(out_dir) if out_dir is not None else run_dir / "results"
+def freshness(out: Path, fp: RunFingerprint, outputs: tuple[str, ...]) -> str | None:
+    """Why the results in ``out`` are not fresh for this fingerprint and these outputs, or
+    None when they can be used as they are."""
+    prov = read_json(out / "provenance.json")
+    if prov is None:
+        return "no results yet"
+    damaged = check_results(out)
+    if damaged is not None:
+        return f"results damaged or incomplete ({damaged})"
+    if prov.get("fingerprint") != fp.run:
+        return f"inputs changed ({what_changed(prov.get('fingerprint_parts', {}), fp.parts())})"
+    missing = [o for o in outputs if o not in prov.get("outputs", [])]
+    if missing:
+        return f"outputs not computed before: {', '.join(missing)}"
+    return None
 
 
 def is_up_to_date(run_dir: str | Path, out_dir: str | Path | None = None,
                   settings: ProcessSettings | None = None,
                   only: Iterable[str] | str | None = None) -> bool:
-    """Whether the run's provenance shows the same inputs, settings and products."""
-    run_dir = Path(run_dir)
+    """Whether the run's results are whole and fresh for these settings and outputs."""
+    from rubexp.rig import load_rig
+
     settings = settings or ProcessSettings()
-    out = _default_out(run_dir, out_dir)
-    if read_json(out / "provenance.json") is None:
-        return False  # no need to hash the inputs
-    return _matches(out, run_fingerprint(run_dir, settings)[0], settings.settings_hash(), only)
-
-
-def _matches(out: Path, input_hash: str, settings_hash: str,
-             only: Iterable[str] | str | None) -> bool:
-    prov = read_json(out / "provenance.json")
-    if prov is None:
+    try:
+        rig = load_rig(run_dir)
+    except RubexpError:
         return False
-    return (prov.get("input_hash") == input_hash
-            and prov.get("settings_hash") == settings_hash
-            and prov.get("rubexp_version") == rubexp.__version__
-            and set(resolve_outputs(only)) <= set(prov.get("outputs", []))
-            and (out / "results.csv").exists())
+    fp = fingerprint_run(run_dir, rig, settings.settings_hash())
+    return freshness(results_dir(run_dir, out_dir), fp, resolve_outputs(only)) is None
 
 
-def _record_rows(rctx: Context, rec: Any, name: str, outputs: tuple[str, ...]
+def _internal(exc: BaseException) -> str:
+    where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
+    at = f" (at {Path(where.filename).name}:{where.lineno})" if where else ""
+    return f"internal error {type(exc).__name__}: {exc}{at}"
+
+
+def _record_rows(rctx: Context, name: str, outputs: tuple[str, ...]
                  ) -> tuple[list[dict[str, Any]], dict[str, dict[str, np.ndarray]]]:
-    wanted = [p for o in outputs if o != "eccentricity" for p in OUTPUT_PRODUCTS[o]]
+    wanted = [p for o in _record_outputs(outputs) for p in OUTPUT_PRODUCTS[o]]
     rows: list[dict[str, Any]] = []
     arrays: dict[str, dict[str, np.ndarray]] = {}
     if not wanted:
         return rows, arrays
+    rec = rctx.raw_record
     windows = rctx.get("windows")
     fs = rec.sample_rate_hz
+    prepared = rctx.get("record")
     for k, (i0, i1) in enumerate(windows.bounds):
-        wctx = Context("window", {"bounds": (i0, i1)}, parent=rctx)
+        wctx = Context("window", rctx, bounds=(i0, i1))
         row: dict[str, Any] = {
             "record": name, "window": k, "t_start_s": i0 / fs, "t_end_s": i1 / fs,
             "nominal_speed_hz": (rec.nominal_speed_hz if rec.nominal_speed_hz is not None
-                                 else math.nan),
+                                 else float("nan")),
             "sweep_direction": str(rec.extra.get("sweep_direction", "")),
             "flag_ramp": windows.ramp,
-            "flag_lowpass_applied": any("lowpass" in s for s in rctx.get("record").provenance),
+            "flag_lowpass_applied": getattr(prepared.backend, "sos", None) is not None,
         }
-        for p in wanted:
+        for p in dict.fromkeys(wanted):
             value = wctx.get(p)
             if p == "spectra":
                 arrays[f"{name}/window_{k}"] = value
@@ -158,7 +136,7 @@ def _record_rows(rctx: Context, rec: Any, name: str, outputs: tuple[str, ...]
             row["flag_low_confidence"] = bool(row["confidence"] < 0.7)
         rows.append(row)
     # quality of the channels the products read (found while converting them: no extra I/O)
-    flags = [f for fl in getattr(rctx.get("record").backend, "flags", {}).values() for f in fl]
+    flags = [f for fl in getattr(prepared.backend, "flags", {}).values() for f in fl]
     for row in rows:
         row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
         row["flag_flat"] = any(f.kind == "flat" for f in flags)
@@ -168,142 +146,6 @@ def _record_rows(rctx: Context, rec: Any, name: str, outputs: tuple[str, ...]
             row["confidence"] = min(row["confidence"], 0.5)
             row["flag_low_confidence"] = True
     return rows, arrays
-
-
-def process_run(
-    run_dir: str | Path,
-    *,
-    out_dir: str | Path | None = None,
-    settings: ProcessSettings | Mapping[str, Any] | None = None,
-    only: Iterable[str] | str | None = None,
-    force: bool = False,
-    report: bool | None = None,
-) -> RunResult:
-    """Process one run directory.
-
-    Parameters
-    ----------
-    run_dir : str or Path
-        A run directory (``rig.toml``, ``records/``, optional ``baseline/``).
-    out_dir : str or Path, optional
-        Where results go (default ``RUN_DIR/results``).
-    settings : ProcessSettings or mapping, optional
-        Processing settings (defaults when omitted).
-    only : str or iterable of str, optional
-        Outputs to produce, among :data:`rubexp.pipeline.settings.OUTPUTS`; the product graph
-        computes nothing else. Default: all.
-    force : bool
-        Redo even when the provenance shows the same inputs and settings.
-    report : bool, optional
-        Also write the report (``results/report/``); default False.
-
-    Returns
-    -------
-    RunResult
-        The summary; ``status`` is ``"failed"`` only when the run as a whole could not be
-        processed (its records' failures are counted in ``n_failed``).
-
-    Raises
-    ------
-    RubexpError
-        For bad arguments (unknown output, bad settings).
-    """
-    t0 = time.perf_counter()
-    run_path = Path(run_dir)
-    if not isinstance(settings, ProcessSettings):
-        settings = ProcessSettings.from_dict(settings or {})
-    outputs = resolve_outputs(only)
-    out = _default_out(run_path, out_dir)
-    settings_hash = settings.settings_hash()
-    try:
-        per_file, input_hash = _hash_inputs(run_path)
-        # inputs hashed once: the same hashes decide the skip and go into the provenance
-        if not force and _matches(out, input_hash, settings_hash, outputs):
-            prov = read_json(out / "provenance.json") or {}
-            return RunResult(str(run_path), str(out), "skipped",
-                             n_records=int(prov.get("n_records", 0)),
-                             n_failed=int(prov.get("n_failed", 0)),
-                             failures=tuple(tuple(x) for x in prov.get("failures", [])),
-                             message="up to date", results_csv=str(out / "results.csv"),
-                             input_hash=input_hash, settings_hash=settings_hash,
-                             elapsed_s=time.perf_counter() - t0)
-        from rubexp.io import read_run
-
-        run = read_run(run_path)
-    except RubexpError as exc:
-        return RunResult(str(run_path), str(out), "failed", message=str(exc),
-                         settings_hash=settings_hash, elapsed_s=time.perf_counter() - t0)
-
-    run_ctx = Context("run", {"rig": run.rig, "settings": settings,
-                              "baseline": list(run.baseline)})
-    failures: list[tuple[str, str]] = [(str(p), str(e)) for p, e in run.failures]
-    rows: list[dict[str, Any]] = []
-    arrays: dict[str, dict[str, np.ndarray]] = {}
-    cache_dir = out / "cache"
-    for rec in run.records:
-        name = Path(rec.source).name
-        rel = str(Path(rec.source).resolve().relative_to(run_path.resolve()))
-        key = per_file.get(rel, "")
-        cache_file = cache_dir / f"{Path(name).stem}.pkl"
-        cached = None if force else _load_cache(cache_file, key, settings_hash, outputs)
-        if cached is not None:
-            rows.extend(cached[0])
-            arrays.update(cached[1])
-            continue
-        rctx = Context("record", {"raw_record": rec}, parent=run_ctx)
-        try:
-            r_rows, r_arrays = _record_rows(rctx, rec, name, outputs)
-        except RubexpError as exc:
-            failures.append((rec.source, str(exc)))
-            continue
-        except Exception as exc:  # noqa: BLE001 - one bad record never stops the run
-            failures.append((rec.source, f"{type(exc).__name__}: {exc}"))
-            continue
-        rows.extend(r_rows)
-        arrays.update(r_arrays)
-        _save_cache(cache_file, key, settings_hash, outputs, r_rows, r_arrays)
-
-    run_attrs: dict[str, Any] = {"rig": run.rig.name}
-    warnings: list[tuple[str, str]] = []
-    if "eccentricity" in outputs:
-        ecc = run_ctx.get("eccentricity")
-        failures.extend(ecc.failures)
-        warnings.extend(ecc.warnings)
-        run_attrs["eccentricity"] = _ecc_dict(ecc)
-    df = results_frame(rows)
-    write_results(out, df, arrays, run_attrs)
-    n_failed = len(failures)
-    prov = {
-        "rubexp_version": rubexp.__version__,
-        "settings": settings.to_dict(),
-        "settings_hash": settings_hash,
-        "outputs": list(outputs),
-        "products": sorted(set(run_ctx.computed)),
-        "inputs": per_file,
-        "input_hash": input_hash,
-        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-        "n_records": len(run.records) + len(run.failures),
-        "n_failed": n_failed,
-        "failures": failures,
-        "warnings": warnings,
-        "rig": run.rig.name,
-        **run_attrs,
-    }
-    write_json(out / "provenance.json", prov)
-    result = RunResult(str(run_path), str(out), "processed", n_records=prov["n_records"],
-                       n_failed=n_failed, failures=tuple(failures), warnings=tuple(warnings),
-                       message=f"{len(rows)} rows, {n_failed} failed",
-                       results_csv=str(out / "results.csv"), input_hash=input_hash,
-                       settings_hash=settings_hash, elapsed_s=time.perf_counter() - t0,
-                       computed=tuple(run_ctx.computed))
-    if report:
-        import dataclasses
-
-        from rubexp.report.summary import make_report
-
-        make_report(run_path, out_dir=out, processed=result)
-        result = dataclasses.replace(result, elapsed_s=time.perf_counter() - t0)
-    return result
 
 
 def _ecc_dict(ecc: Any) -> dict[str, Any]:
@@ -321,32 +163,216 @@ def _ecc_dict(ecc: Any) -> dict[str, Any]:
             "residual_rms_mm": fit.residual_rms_m * 1e3,
             "n_points": fit.n_points,
             "speeds_hz": list(ecc.speeds_hz),
+            "vectors_mm": [[v.real * 1e3, v.imag * 1e3] for v in ecc.vectors_m],
         })
     return d
 
 
-def _load_cache(path: Path, key: str, settings_hash: str, outputs: tuple[str, ...]
-                ) -> tuple[list[dict[str, Any]], dict[str, dict[str, np.ndarray]]] | None:
-    if not key or not path.exists():
-        return None
+def _transitions(table: Any, outputs: tuple[str, ...], source: str
+                 ) -> tuple[dict[str, Any] | None, list[tuple[str, str]]]:
+    if "regime" not in outputs or table.empty:
+        return None, []
+    from rubexp.analysis.transitions import measured_transitions
+
     try:
-        with open(path, "rb") as f:
-            c = pickle.load(f)  # noqa: S301 - our own cache file
-    except Exception:  # noqa: BLE001 - a broken cache is recomputed
-        return None
-    want = {o for o in outputs if o != "eccentricity"}
-    if (c.get("version") != _CACHE_VERSION or c.get("key") != key
-            or c.get("settings_hash") != settings_hash or not want <= set(c.get("outputs", ()))
-            or c.get("rubexp_version") != rubexp.__version__):
-        return None
-    return c["rows"], c["arrays"]
+        return measured_transitions(table, source=source).to_dict(), []
+    except RubexpError as exc:
+        return None, [(source, f"measured transitions: {exc}")]
 
 
-def _save_cache(path: Path, key: str, settings_hash: str, outputs: tuple[str, ...],
-                rows: list[dict[str, Any]], arrays: dict[str, dict[str, np.ndarray]]) -> None:
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        pickle.dump({"version": _CACHE_VERSION, "rubexp_version": rubexp.__version__,
-                     "key": key, "settings_hash": settings_hash,
-                     "outputs": [o for o in outputs if o != "eccentricity"], "rows": rows,
-                     "arrays": arrays}, f, protocol=pickle.HIGHEST_PROTOCOL)
+def process_run(
+    run_dir: str | Path,
+    *,
+    out_dir: str | Path | None = None,
+    settings: ProcessSettings | Mapping[str, Any] | None = None,
+    only: Iterable[str] | str | None = None,
+    force: bool = False,
+    report: bool | None = None,
+    progress: Progress | None = None,
+) -> RunResults:
+    """Process one run directory.
 
+    Parameters
+    ----------
+    run_dir : str or Path
+        A run directory (``rig.toml``, ``records/``, optional ``baseline/``).
+    out_dir : str or Path, optional
+        Where results go (default ``RUN_DIR/results``).
+    settings : ProcessSettings or mapping, optional
+        Processing settings (defaults when omitted; ``rubexp settings`` lists them).
+    only : str or iterable of str, optional
+        Outputs to produce, among :data:`rubexp.pipeline.settings.OUTPUTS`; the product graph
+        computes nothing else. Default: all.
+    force : bool
+        Redo everything, even what is fresh (no cache, no skip).
+    report : bool, optional
+        Also write the report (``results/report/``); default False. A report whose files
+        are missing, damaged or older than the results is drawn again.
+    progress : callable, optional
+        ``progress(n_done, n_total, record_name)`` after each record.
+
+    Returns
+    -------
+    RunResults
+        ``status`` is ``"skipped"`` when the results on disk were fresh (read back),
+        ``"failed"`` when the run as a whole could not be processed (``message`` says why;
+        nothing was written), else ``"processed"``; failed records are in ``failures``.
+
+    Raises
+    ------
+    RubexpError
+        For bad arguments (unknown or no output, bad settings).
+
+    Examples
+    --------
+    >>> import rubexp, tempfile, pathlib
+    >>> run = rubexp.simulate_run("choi1994-case1", pathlib.Path(tempfile.mkdtemp()) / "run",
+    ...                           speeds_hz=[5.0, 12.0], sweep="up", baseline=False)
+    >>> res = rubexp.process_run(run, only=["whirl", "regime"])
+    >>> res.status, res.n_failed, len(res.table)
+    ('processed', 0, 2)
+    >>> rubexp.process_run(run, only="whirl").status    # fresh: read back, nothing computed
+    'skipped'
+    """
+    t0 = time.perf_counter()
+    run_path = Path(run_dir)
+    if not isinstance(settings, ProcessSettings):
+        settings = ProcessSettings.from_dict(settings or {})
+    outputs = resolve_outputs(only)
+    out = results_dir(run_path, out_dir)
+    settings_hash = settings.settings_hash()
+
+    def failed(message: str) -> RunResults:
+        return RunResults(str(run_path), str(out), "failed", message=message,
+                          provenance={"settings": settings.to_dict(),
+                                      "settings_hash": settings_hash},
+                          elapsed_s=time.perf_counter() - t0)
+
+    from rubexp.io import read_run
+    from rubexp.rig import load_rig
+
+    if not run_path.is_dir():
+        return failed(f"{run_path}: no such run directory (expected a folder with rig.toml "
+                      "and records/)")
+    try:
+        rig = load_rig(run_path)
+    except RubexpError as exc:
+        return failed(str(exc))
+    fp = fingerprint_run(run_path, rig, settings_hash)
+    stale = "forced" if force else freshness(out, fp, outputs)
+    if stale is None:
+        try:
+            res = read_results(out).replace(status="skipped", message="up to date")
+        except ResultsError as exc:  # changed between the check and the read
+            stale = str(exc)
+        else:
+            if report:
+                res = _report(res, outputs, force=False)
+            return res.replace(elapsed_s=time.perf_counter() - t0)
+    try:
+        run = read_run(run_path)
+    except RubexpError as exc:
+        return failed(str(exc))
+    if not run.records and not run.failures:
+        return failed(f"{run_path / 'records'}: no records (expected one record file per "
+                      "acquisition: .h5, .csv + .toml or .mat)")
+
+    run_ctx = Context("run", rig=run.rig, settings=settings, baseline=list(run.baseline))
+    failures: list[tuple[str, str]] = [(str(p), str(e)) for p, e in run.failures]
+    warnings: list[tuple[str, str]] = []
+    rec_outputs = _record_outputs(outputs)
+    cache_dir = out / "cache"
+    n_cached = 0
+    with ResultsWriter(out) as writer:
+        for k, rec in enumerate(run.records):
+            src = Path(rec.source)
+            name, key = src.name, f"{src.parent.name}/{src.name}"
+            rec_fp = fp.record(key)
+            entry = None if force or not rec_outputs else load_cache(
+                cache_path(cache_dir, key), rec_fp, rec_outputs, name)
+            if entry is not None:
+                writer.add_windows(*entry)
+                n_cached += 1
+            else:
+                rctx = Context("record", run_ctx, raw_record=rec)
+                try:
+                    rows, arrays = _record_rows(rctx, name, outputs)
+                except RubexpError as exc:
+                    failures.append((rec.source, str(exc)))
+                    rows = []
+                except Exception as exc:  # noqa: BLE001 - one bad record never stops the run
+                    failures.append((rec.source, _internal(exc)))
+                    rows = []
+                else:
+                    writer.add_windows(rows, arrays)
+                    if rec_outputs:
+                        _save_cache_quietly(cache_path(cache_dir, key), rec_fp, rec_outputs,
+                                            rows, arrays, warnings)
+            if progress is not None:
+                progress(k + 1, len(run.records), name)
+
+        run_level: dict[str, Any] = {"rig": run.rig.name}
+        if "eccentricity" in outputs:
+            ecc = run_ctx.get("eccentricity")
+            failures.extend(ecc.failures)
+            warnings.extend(ecc.warnings)
+            run_level["eccentricity"] = _ecc_dict(ecc)
+        from rubexp.results import results_frame
+
+        trans, trans_warn = _transitions(results_frame(writer.rows), outputs,
+                                         str(out / "results.csv"))
+        warnings.extend(trans_warn)
+        if trans is not None:
+            run_level["transitions"] = trans
+        prov = {
+            "rubexp_version": rubexp.__version__,
+            "run_dir": str(run_path),
+            "settings": settings.to_dict(),
+            "settings_hash": settings_hash,
+            "outputs": list(outputs),
+            "products": sorted(set(run_ctx.computed)),
+            "inputs": dict(fp.files),
+            "fingerprint": fp.run,
+            "fingerprint_parts": fp.parts(),
+            "input_hash": fp.run,
+            "rig": run.rig.name,
+            "rig_parameters": run.rig.to_dict(),
+            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+            "n_records": len(run.records) + sum(
+                1 for p, _ in run.failures if Path(p).parent.name == "records"),
+            "n_failed": len(failures),
+            "n_cached": n_cached,
+            "failures": failures,
+            "warnings": warnings,
+            "reason": stale,
+            "eccentricity": run_level.get("eccentricity"),
+        }
+        res = writer.commit(
+            run_dir=run_path, run_level=run_level, provenance=prov, status="processed",
+            failures=tuple(failures), warnings=tuple(warnings),
+            message=f"{len(writer.rows)} rows, {len(failures)} failed"
+                    + (f", {n_cached} from cache" if n_cached else ""),
+            computed=tuple(run_ctx.computed), n_cached=n_cached)
+    if report:
+        res = _report(res, outputs, force=force)
+    return res.replace(elapsed_s=time.perf_counter() - t0)
+
+
+def _save_cache_quietly(path: Path, fingerprint: str, outputs: tuple[str, ...],
+                        rows: list[dict[str, Any]], arrays: dict[str, dict[str, np.ndarray]],
+                        warnings: list[tuple[str, str]]) -> None:
+    """The cache only saves time: a failure to write it is a warning, not an error."""
+    try:
+        save_cache(path, fingerprint, outputs, rows, arrays)
+    except OSError as exc:
+        if not any(w[0] == str(path.parent) for w in warnings):
+            warnings.append((str(path.parent), f"cache not written: {exc.strerror or exc}"))
+
+
+def _report(res: RunResults, outputs: tuple[str, ...], *, force: bool) -> RunResults:
+    """Draw the report of ``res`` unless a whole, fresh one is there already."""
+    from rubexp.report.summary import make_report, report_staleness
+
+    if force or report_staleness(res) is not None:
+        make_report(res)
+    return res

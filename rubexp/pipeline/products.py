@@ -1,10 +1,10 @@
 """The products of rubexp's processing, registered in the graph of :mod:`rubexp.pipeline.graph`.
 
-Levels and inputs:
+Levels and their typed inputs (:class:`~rubexp.pipeline.graph.Context` attributes):
 
-* run: inputs ``rig`` (Rig), ``settings`` (ProcessSettings), ``baseline`` (list of Record);
-* record: input ``raw_record`` (Record as read);
-* window: input ``bounds`` ((i0, i1) sample range in the record).
+* run: ``ctx.rig`` (Rig), ``ctx.settings`` (ProcessSettings), ``ctx.baseline`` (Records);
+* record: ``ctx.raw_record`` (Record as read);
+* window: ``ctx.bounds`` ((i0, i1) sample range in the record).
 
 Orbits are complex, in the spin frame (positive frequency = forward whirl), SI, mean removed.
 """
@@ -20,7 +20,9 @@ import numpy as np
 from rubexp._validate import RecordError
 from rubexp.analysis.classify import classify_regime
 from rubexp.analysis.features import contact_fraction, impulsiveness, orbit_runout, rub_features
+from rubexp.analysis.whirl import choose_whirl, harmonic_amplitudes_mm
 from rubexp.pipeline.graph import Context, product
+from rubexp.pipeline.settings import ProcessSettings
 
 __all__ = ["Windows", "OUTPUT_PRODUCTS"]
 
@@ -41,7 +43,7 @@ def _record(ctx: Context) -> Any:
     """The record after ingestion: matching digital low-pass where needed (provenance kept)."""
     from rubexp.io.ingest import prepare
 
-    return prepare(ctx.input("raw_record"), ctx.input("rig"))
+    return prepare(ctx.raw_record, ctx.rig)
 
 
 @product("rotor_orbit", "record", needs=("record",))
@@ -50,7 +52,7 @@ def _rotor_orbit(ctx: Context) -> np.ndarray:
     from rubexp.io.ingest import spin_frame
 
     rec = ctx["record"]
-    z = spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.input("rig").spin)
+    z = spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.rig.spin)
     return z - z.mean()
 
 
@@ -60,7 +62,7 @@ def _gear(ctx: Context) -> Any:
     from rubexp.signal.speed import gear_speed
 
     rec = ctx["record"]
-    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=ctx.input("rig").gear_teeth,
+    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=ctx.rig.gear_teeth,
                       expected_speed_hz=rec.nominal_speed_hz or None)
 
 
@@ -97,7 +99,7 @@ def _stator_acc(ctx: Context) -> np.ndarray | None:
     rec = ctx["record"]
     if not (rec.has("acc_x") and rec.has("acc_y")):
         return None
-    return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.input("rig").spin)
+    return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.rig.spin)
 
 
 @product("stator_orbit", "record", needs=("record", "stator_acc", "speed", "windows"))
@@ -113,10 +115,10 @@ def _stator_orbit(ctx: Context) -> np.ndarray | None:
     if acc is None:
         return None
     rec = ctx["record"]
-    st = ctx.input("settings")
+    st = ctx.settings
     speed = ctx["speed"].speed_hz
     if not ctx["windows"].ramp:
-        return _integrate(acc, speed, rec.sample_rate_hz, st, ctx.input("rig").lowpass_hz)
+        return _integrate(acc, speed, rec.sample_rate_hz, st, ctx.rig.lowpass_hz)
     n = acc.shape[0]
     fs = rec.sample_rate_hz
     block = max(int(round(st.window_step_s * fs)), 1)
@@ -129,13 +131,12 @@ def _stator_orbit(ctx: Context) -> np.ndarray | None:
         hp = max(st.highpass_fraction * lowest, 0.2)
         pad = int(round(max(0.5 * st.window_s, 3.0 / hp) * fs))
         j0, j1 = max(0, b0 - pad), min(n, b1 + pad)
-        z = _integrate(acc[j0:j1], speed[j0:j1], rec.sample_rate_hz, st,
-                       ctx.input("rig").lowpass_hz)
+        z = _integrate(acc[j0:j1], speed[j0:j1], rec.sample_rate_hz, st, ctx.rig.lowpass_hz)
         out[b0:b1] = z[b0 - j0: b1 - j0]
     return out - out.mean()
 
 
-def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: Any,
+def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: ProcessSettings,
                lowpass_hz: float) -> np.ndarray:
     from rubexp.signal.integrate_lines import double_integrate_lines
 
@@ -168,7 +169,7 @@ class Windows:
 def _windows(ctx: Context) -> Windows:
     """One window for a steady record (after settling); sliding windows for a ramp."""
     rec = ctx["record"]
-    st = ctx.input("settings")
+    st = ctx.settings
     fs = rec.sample_rate_hz
     n = rec.n_samples
     i0 = min(int(round(st.settle_s * fs)), n - 1)
@@ -200,10 +201,10 @@ def _slice(ctx: Context, z: np.ndarray | None, *, trim_edges: bool = False
     record's first and last ``edge_trim_fraction`` are left out (integration settling)."""
     if z is None:
         return None
-    i0, i1 = ctx.input("bounds")
+    i0, i1 = ctx.bounds
     if trim_edges:
         n = z.shape[0]
-        e = int(ctx.input("settings").edge_trim_fraction * n)
+        e = int(ctx.settings.edge_trim_fraction * n)
         lo, hi = max(i0, e), min(i1, n - e)
         if hi - lo >= 0.5 * (i1 - i0):
             i0, i1 = lo, hi
@@ -215,7 +216,7 @@ def _slice(ctx: Context, z: np.ndarray | None, *, trim_edges: bool = False
 def _speed_summary(ctx: Context) -> dict[str, Any]:
     """Mean speed over the window and the gear's report."""
     sp = ctx["speed"]
-    i0, i1 = ctx.input("bounds")
+    i0, i1 = ctx.bounds
     g = sp.gear
     return {
         "speed_hz": float(np.mean(sp.speed_hz[i0:i1])),
@@ -235,7 +236,7 @@ def _spectrum(ctx: Context, z: np.ndarray | None) -> Any:
     if zz is None:
         return None
     return full_spectrum(zz, ctx["record"].sample_rate_hz,
-                         window=ctx.input("settings").spectrum_window)
+                         window=ctx.settings.spectrum_window)
 
 
 @product("rotor_spectrum", "window", needs=("record", "rotor_orbit"))
@@ -261,40 +262,17 @@ def _whirl(ctx: Context) -> dict[str, Any]:
     """Dominant whirl (signed), its directivity, the 1X and the X/3, X/2, 2X, 3X lines."""
     spec = ctx["rotor_spectrum"]
     speed = ctx["speed_summary"]["speed_hz"]
-    st = ctx.input("settings")
-    peak = spec.dominant(f_min_hz=st.min_whirl_hz)
-    # the 1X line with its window main lobe (+-3 bins) and a 3 % speed tolerance
-    half = 3 * spec.bin_hz + 0.03 * speed
-    sync_band = (speed - half, speed + half)
-    if speed > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
-        # the unbalance response dominates: is there a whirl across the clearance beside it?
-        other = spec.dominant(f_min_hz=st.min_whirl_hz, exclude=[sync_band])
-        clearance_m = ctx.input("rig").clearance_m
-        if other.amplitude >= st.whirl_min_clearance_fraction * clearance_m:
-            peak = other
+    st = ctx.settings
+    peak = choose_whirl(spec, speed, ctx.rig.clearance_m, min_whirl_hz=st.min_whirl_hz,
+                        min_clearance_fraction=st.whirl_min_clearance_fraction).peak
     row = {
         "whirl_hz": float(peak.whirl_hz),
         "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
         "directivity": float(peak.directivity),
         "whirl_ratio": float(peak.whirl_hz / speed) if speed > 0 else math.nan,
     }
-    # the 1X and the sub- and super-synchronous families (X/3, X/2, 2X, 3X), forward and
-    # backward, read off the spectrum in one evaluation
-    nyq = 0.5 * ctx["record"].sample_rate_hz
-    orders = [(label, o) for label, o in _ORDERS if speed > 0 and o * speed < nyq]
-    freqs = np.array([s * o * speed for _, o in orders for s in (1.0, -1.0)])
-    amps = np.abs(np.atleast_1d(spec.line(freqs))) * 1e3 if freqs.size else np.zeros(0)
-    for label, _ in _ORDERS:
-        row[f"x{label}_forward_mm"] = row[f"x{label}_backward_mm"] = math.nan
-    for k, (label, _) in enumerate(orders):
-        row[f"x{label}_forward_mm"] = float(amps[2 * k])
-        row[f"x{label}_backward_mm"] = float(amps[2 * k + 1])
+    row.update(harmonic_amplitudes_mm(spec, speed, ctx["record"].sample_rate_hz))
     return row
-
-
-#: Harmonic orders reported beside the 1X: label in the column name, order of the speed.
-_ORDERS: tuple[tuple[str, float], ...] = (
-    ("1", 1.0), ("1_3", 1 / 3), ("1_2", 0.5), ("2", 2.0), ("3", 3.0))
 
 
 @product("runout", "window", needs=("rotor_orbit", "stator_orbit", "relative_orbit"))
@@ -314,8 +292,8 @@ def _runout(ctx: Context) -> dict[str, Any]:
          needs=("whirl", "runout", "speed_summary", "relative_orbit", "stator_acc"))
 def _features(ctx: Context) -> Any:
     """The classifier's features for this window."""
-    rig = ctx.input("rig")
-    st = ctx.input("settings")
+    rig = ctx.rig
+    st = ctx.settings
     w, ro, sp = ctx["whirl"], ctx["runout"], ctx["speed_summary"]
     zr = _slice(ctx, ctx["relative_orbit"], trim_edges=True)
     acc = _slice(ctx, ctx["stator_acc"])
@@ -347,10 +325,10 @@ def _regime(ctx: Context) -> dict[str, Any]:
 def _spectra(ctx: Context) -> dict[str, np.ndarray]:
     """Arrays for results.h5: full spectra and orbits of rotor, stator, relative."""
     out: dict[str, np.ndarray] = {}
-    f_keep = 1.5 * ctx.input("rig").lowpass_hz  # nothing survives the low-pass above this
+    f_keep = 1.5 * ctx.rig.lowpass_hz  # nothing survives the low-pass above this
     fs = ctx["record"].sample_rate_hz
     # orbits are kept at >= 8 samples per cycle of the low-pass edge (plenty for plots)
-    q = max(1, int(fs // (8 * ctx.input("rig").lowpass_hz)))
+    q = max(1, int(fs // (8 * ctx.rig.lowpass_hz)))
     for key in ("rotor", "stator", "relative"):
         spec = ctx[f"{key}_spectrum"]
         if spec is not None:
@@ -383,13 +361,22 @@ def _eccentricity(ctx: Context) -> EccentricityResult:
     """Rotor eccentricity from stator-free baseline records (Jeffcott fit), else rig.toml."""
     from rubexp._validate import RubexpError
     from rubexp.analysis.eccentricity import fit_jeffcott
-    from rubexp.analysis.phase import baseline_vectors
+    from rubexp.analysis.phase import align_baseline_vectors
 
-    rig = ctx.input("rig")
-    st = ctx.input("settings")
-    baseline = ctx.input("baseline")
+    rig = ctx.rig
+    st = ctx.settings
+    baseline = ctx.baseline
+    failures: list[tuple[str, str]] = []
+    warnings: list[tuple[str, str]] = []
     if st.use_baseline_eccentricity and len(baseline) >= 4:
-        speeds, vecs, failures, warnings = baseline_vectors(baseline, rig, ctx)
+        points = []
+        for rec in baseline:
+            try:
+                points.append(baseline_point(Context("record", ctx, raw_record=rec)))
+            except RubexpError as exc:
+                failures.append((rec.source, str(exc)))
+        speeds, vecs, left_out = align_baseline_vectors(points, rig.gear_teeth)
+        warnings.extend(left_out)
         if len(speeds) >= 4:
             try:
                 fit = fit_jeffcott(np.asarray(speeds), np.asarray(vecs))
@@ -401,8 +388,33 @@ def _eccentricity(ctx: Context) -> EccentricityResult:
         else:
             warnings.append(("baseline", f"only {len(speeds)} usable baseline records: "
                              "eccentricity not fitted"))
-    else:
-        failures, warnings = [], []
     src = "rig" if rig.eccentricity_m is not None else "none"
     return EccentricityResult(rig.eccentricity_m, src, None, failures=tuple(failures),
                               warnings=tuple(warnings))
+
+
+def baseline_point(rctx: Context) -> Any:
+    """The 1X vector of one stator-free record (a record context), low-pass corrected.
+
+    Raises
+    ------
+    RubexpError
+        When the record cannot be read, or its gear gives no shaft angle.
+    """
+    from rubexp._validate import RecordError
+    from rubexp.analysis.phase import BaselinePoint, synchronous_vector_corrected
+    from rubexp.io.ingest import DEFAULT_LOWPASS_ORDER
+
+    rec = rctx.raw_record
+    speed = rctx.get("speed")
+    z = rctx.get("rotor_orbit")
+    if speed.source != "gear":
+        raise RecordError("gear unusable: no shaft angle for the 1X vector", source=rec.source,
+                          field="channels/gear")
+    g = speed.gear
+    rig = rctx.rig
+    f1 = float(np.mean(speed.speed_hz))
+    v = synchronous_vector_corrected(z, np.asarray(g.shaft_angle_rad), f1, rig.lowpass_hz,
+                                     rig.lowpass_order or DEFAULT_LOWPASS_ORDER)
+    return BaselinePoint(rec.source, f1, v, np.asarray(g.pulse_times_s),
+                         bool(getattr(g, "absolute_phase", False)))

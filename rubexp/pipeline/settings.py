@@ -11,58 +11,47 @@ from pathlib import Path
 from typing import Any
 
 from rubexp._validate import SettingsError, check_number, check_option, validate_type
+from rubexp.results import OUTPUTS
 
-__all__ = ["ProcessSettings", "OUTPUTS"]
+__all__ = ["ProcessSettings", "OUTPUTS", "describe_settings"]
 
-#: Outputs that ``--only`` may name; each asks the product graph for what it needs.
-OUTPUTS: tuple[str, ...] = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra")
+
+def _setting(default: Any, unit: str, doc: str) -> Any:
+    return dataclasses.field(default=default, metadata={"unit": unit, "doc": doc})
 
 
 @dataclass(frozen=True)
 class ProcessSettings:
-    """Settings of :func:`rubexp.pipeline.process.process_run`.
+    """Settings of :func:`rubexp.pipeline.process.process_run` (``rubexp settings`` lists
+    them with their defaults, units and meaning: :func:`describe_settings`).
 
-    Parameters
-    ----------
-    spectrum_window : {"hann", "blackmanharris", "flattop", "boxcar"}
-        Window of the full spectra (amplitude-corrected).
-    settle_s : float
-        Start of each steady record skipped as a transient.
-    window_s, window_step_s : float
-        Window length and step for records whose speed changes (ramps).
-    ramp_threshold : float
-        Relative speed change across a record above which it is analysed in windows.
-    highpass_fraction : float
-        Integration high-pass as a fraction of the lowest shaft speed in the record.
-    min_whirl_hz : float
-        Lowest |frequency| searched for the dominant whirl line.
-    contact_margin : float
-        Relative orbit radius above ``(1 - contact_margin) C`` counts as contact (the margin
-        covers the measurement scatter of the relative radius: noise, slow-roll runout and
-        integration error, about +-3 % of C in steady rub and +-8 % while slipping).
-    edge_trim_fraction : float
-        Share of the record at each end left out of the stator-based quantities (stator and
-        relative runout, contact), where double integration settles.
-    whirl_min_clearance_fraction : float
-        The whirl is the strongest line of the rotor's full spectrum, except that when that is
-        the 1X, a non-synchronous line of at least this fraction of C is the whirl (a whirl
-        across the clearance: near the coupled resonance the unbalance response can dwarf a
-        rolling whirl, while a free rotor's decaying transients stay well below C).
-    use_baseline_eccentricity : bool
-        Fit the eccentricity from ``baseline/`` records when present.
+    Every field carries its unit and meaning in its metadata; see :func:`describe_settings`.
     """
 
-    spectrum_window: str = "hann"
-    settle_s: float = 0.0
-    window_s: float = 2.0
-    window_step_s: float = 1.0
-    ramp_threshold: float = 0.05
-    highpass_fraction: float = 0.4
-    min_whirl_hz: float = 0.5
-    contact_margin: float = 0.15
-    edge_trim_fraction: float = 0.1
-    whirl_min_clearance_fraction: float = 0.2
-    use_baseline_eccentricity: bool = True
+    spectrum_window: str = _setting(
+        "hann", "", "window of the full spectra (hann, blackmanharris, flattop, boxcar); "
+        "amplitude-corrected")
+    settle_s: float = _setting(0.0, "s", "start of each steady record skipped as a transient")
+    window_s: float = _setting(2.0, "s", "window length for records whose speed changes "
+                               "(ramps)")
+    window_step_s: float = _setting(1.0, "s", "window step for ramps")
+    ramp_threshold: float = _setting(
+        0.05, "", "relative speed change across a record above which it is analysed in "
+        "windows")
+    highpass_fraction: float = _setting(
+        0.4, "", "integration high-pass as a fraction of the lowest shaft speed in the record")
+    min_whirl_hz: float = _setting(0.5, "Hz", "lowest |frequency| searched for the whirl line")
+    contact_margin: float = _setting(
+        0.15, "", "relative orbit radius above (1 - contact_margin) C counts as contact (the "
+        "scatter of the measured relative radius: noise, slow-roll, integration error)")
+    edge_trim_fraction: float = _setting(
+        0.1, "", "share of the record at each end left out of the stator-based quantities "
+        "(stator and relative runout, contact), where double integration settles")
+    whirl_min_clearance_fraction: float = _setting(
+        0.2, "", "beside a dominant 1X, a non-synchronous line of at least this fraction of C "
+        "is the whirl (a whirl across the clearance)")
+    use_baseline_eccentricity: bool = _setting(
+        True, "", "fit the eccentricity from baseline/ records when present")
 
     def __post_init__(self) -> None:
         check_option(self.spectrum_window, ("hann", "blackmanharris", "flattop", "boxcar"),
@@ -112,3 +101,12 @@ class ProcessSettings:
     def replace(self, **changes: Any) -> ProcessSettings:
         """A copy with ``changes`` (validated)."""
         return dataclasses.replace(self, **changes)
+
+
+def describe_settings() -> list[dict[str, Any]]:
+    """Every processing setting: ``name``, ``default``, ``unit``, ``type`` and ``meaning``."""
+    out = []
+    for f in dataclasses.fields(ProcessSettings):
+        out.append({"name": f.name, "default": f.default, "unit": f.metadata.get("unit", ""),
+                    "type": type(f.default).__name__, "meaning": f.metadata.get("doc", "")})
+    return out

@@ -7,7 +7,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -51,16 +51,16 @@ class WindowArrays:
         return f"{self.record}/window_{self.window}"
 
 
-def read_window_arrays(h5_path: str | Path, results: pd.DataFrame,
+def read_window_arrays(store: Mapping[str, Mapping[str, np.ndarray]], results: pd.DataFrame,
                        windows: Sequence[tuple[str, int]] | None = None,
                        prefixes: Sequence[str] = ("rotor", "stator", "relative"),
                        kinds: Sequence[str] = ("spectrum", "orbit")) -> list[WindowArrays]:
-    """Read per-window arrays of ``results.h5`` for the rows of ``results`` (in table order).
+    """The per-window arrays of a run's results for the rows of ``results`` (in table order).
 
     Parameters
     ----------
-    h5_path : path
-        The run's ``results.h5``.
+    store : mapping
+        ``RunResults.arrays``: ``"<record>/window_<k>"`` -> named arrays.
     results : DataFrame
         The results table (``record``, ``window``, ``speed_hz``, ``regime``).
     windows : sequence of (record, window), optional
@@ -71,33 +71,26 @@ def read_window_arrays(h5_path: str | Path, results: pd.DataFrame,
     Raises
     ------
     RubexpError
-        When the file is missing or is not a results file.
+        When the results hold no per-window arrays (processed without ``spectra``).
     """
-    import h5py
-
-    path = Path(h5_path)
-    if not path.is_file():
-        raise RubexpError("missing (run the processing with the spectra output)",
-                          source=str(path), field="results.h5")
+    if len(store) == 0:
+        raise RubexpError("no per-window arrays (process with the spectra output)",
+                          field="results.h5")
     wanted = None if windows is None else {(str(r), int(w)) for r, w in windows}
     out: list[WindowArrays] = []
-    with h5py.File(path, "r") as f:
-        if "records" not in f:
-            raise RubexpError("no per-window arrays (process with the spectra output)",
-                              source=str(path), field="records")
-        grp = f["records"]
-        for _, row in results.iterrows():
-            rec, k = str(row["record"]), int(row["window"])
-            if wanted is not None and (rec, k) not in wanted:
-                continue
-            name = f"{rec}/window_{k}"
-            if name not in grp:
-                continue
-            g = grp[name]
-            arrays = {key: np.asarray(g[key]) for key in g
-                      if key.split("_")[0] in prefixes and key.split("_")[1] in kinds}
-            out.append(WindowArrays(rec, k, float(row["speed_hz"]), str(row.get("regime", "")),
-                                    arrays))
+    for _, row in results.iterrows():
+        rec, k = str(row["record"]), int(row["window"])
+        if wanted is not None and (rec, k) not in wanted:
+            continue
+        name = f"{rec}/window_{k}"
+        if name not in store:
+            continue
+        named = store[name]
+        arrays = {key: np.asarray(v) for key, v in named.items()
+                  if "_" in key and key.split("_")[0] in prefixes
+                  and key.split("_")[1] in kinds}
+        out.append(WindowArrays(rec, k, float(row["speed_hz"]), str(row.get("regime", "")),
+                                arrays))
     return out
 
 
@@ -124,7 +117,7 @@ def choose_orbit_windows(results: pd.DataFrame, records: Sequence[str] | None = 
         for name in records:
             sel = df[(df["record"].astype(str) == name) | (stems == Path(name).stem)]
             if sel.empty:
-                raise RubexpError("not in the results", source="--records", field=str(name),
+                raise RubexpError(f"{name!r} is not in the results", field="records",
                                   expected="one of " + ", ".join(
                                       sorted(set(df["record"].astype(str)))[:10]))
             best = sel.sort_values("_conf", ascending=False, kind="stable").iloc[0]

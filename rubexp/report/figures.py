@@ -17,15 +17,15 @@ figure from a :class:`ReportInputs`.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
 from rubexp._validate import RubexpError, check_option
 from rubexp.report.fig_common import FigureData, new_figure, report_style
+from rubexp.results import OUTPUTS
 from rubexp.rig import Rig
 
 __all__ = ["FIGURES", "FIGURE_NEEDS", "ReportInputs", "outputs_for", "resolve_figures",
@@ -41,8 +41,6 @@ FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
 }
 #: Figure names, in report order.
 FIGURES: tuple[str, ...] = tuple(FIGURE_NEEDS)
-#: Output order of the pipeline (kept here to order the union).
-_OUTPUT_ORDER = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra")
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,9 +52,9 @@ class ReportInputs:
     rig : Rig
         The run's rig (its eccentricity replaced by the run's fitted one when there is one).
     results : DataFrame
-        ``results.csv``.
-    results_h5 : Path or None
-        ``results.h5`` (per-window spectra and orbits).
+        The results table.
+    arrays : mapping
+        Per-window spectra and orbits (``RunResults.arrays``).
     eccentricity_m : float or None
         The eccentricity used for theory (baseline fit, else the rig's).
     records : tuple of str
@@ -65,7 +63,7 @@ class ReportInputs:
 
     rig: Rig
     results: pd.DataFrame
-    results_h5: Path | None = None
+    arrays: Mapping[str, Mapping[str, np.ndarray]] = field(default_factory=dict)
     eccentricity_m: float | None = None
     records: tuple[str, ...] = field(default_factory=tuple)
 
@@ -86,7 +84,7 @@ def resolve_figures(figures: Iterable[str] | str | None) -> tuple[str, ...]:
 def outputs_for(figures: Iterable[str] | str | None) -> tuple[str, ...]:
     """Union of the processing outputs the figures need, in pipeline order."""
     need = {o for f in resolve_figures(figures) for o in FIGURE_NEEDS[f]}
-    return tuple(o for o in _OUTPUT_ORDER if o in need)
+    return tuple(o for o in OUTPUTS if o in need)
 
 
 def plot_theory(rig: Rig) -> FigureData:
@@ -141,14 +139,14 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
         read_window_arrays,
     )
 
-    if inputs.results_h5 is None:
-        raise RubexpError("no results.h5 for the spectra figures", field=name)
+    if not inputs.arrays:
+        raise RubexpError("no per-window arrays for the spectra figures", field=name)
     if name == "cascade":
-        windows = read_window_arrays(inputs.results_h5, inputs.results, prefixes=("rotor",),
+        windows = read_window_arrays(inputs.arrays, inputs.results, prefixes=("rotor",),
                                      kinds=("spectrum",))
         return plot_cascade(windows, inputs.rig)
     chosen = choose_orbit_windows(inputs.results, inputs.records or None)
-    windows = read_window_arrays(inputs.results_h5, inputs.results, chosen, kinds=("orbit",))
+    windows = read_window_arrays(inputs.arrays, inputs.results, chosen, kinds=("orbit",))
     order = {w: i for i, w in enumerate(chosen)}
     windows.sort(key=lambda w: order.get((w.record, w.window), 0))
     return plot_orbits(windows, inputs.rig)

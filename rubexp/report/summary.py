@@ -1,15 +1,18 @@
-"""The theory-vs-experiment report of one run: figures, transition table and ``summary.html``.
+"""The theory-vs-experiment report of one run, drawn from its :class:`~rubexp.results.RunResults`.
 
-:func:`make_report` asks the processing only for the outputs the chosen figures need
-(incremental: it reuses results already computed), draws each figure in PNG and PDF, compares
-the measured regime transitions with the theory's and writes a self-contained one-page
-``summary.html`` (figures embedded as PNG), all under ``<results>/report/``.
+:func:`make_report` reads nothing but the results object (it never processes): it draws each
+figure in PNG and PDF, compares the measured regime transitions with the theory's and writes a
+self-contained ``summary.html`` (figures embedded as PNG, warnings and failures listed), all
+under ``<results>/report/``, and last ``manifest.json`` with the size and hash of every file
+and the inputs each figure was drawn from. :func:`report_staleness` says whether a report on
+disk is whole and drawn from these results; a report cut short by a kill is redrawn.
 """
 
 from __future__ import annotations
 
 import base64
 import dataclasses
+import hashlib
 import html
 import json
 import math
@@ -20,13 +23,17 @@ from typing import Any, Literal
 
 import pandas as pd
 
-from rubexp._validate import RubexpError
+import rubexp
 from rubexp.report.fig_common import FigureData, save_figure
-from rubexp.report.figures import ReportInputs, draw_figure, outputs_for, resolve_figures
+from rubexp.report.figures import FIGURE_NEEDS, ReportInputs, draw_figure, resolve_figures
+from rubexp.results import RunResults, file_digest, read_json, write_json
 from rubexp.rig import Rig
 
-__all__ = ["ReportResult", "make_report", "render_summary_html", "TABLE_COLUMNS"]
+__all__ = ["ReportResult", "make_report", "report_staleness", "render_summary_html",
+           "TABLE_COLUMNS", "REPORT_DIR", "MANIFEST"]
 
+REPORT_DIR = "report"
+MANIFEST = "manifest.json"
 #: Columns of the results table shown in the summary (those present).
 TABLE_COLUMNS: tuple[str, ...] = (
     "record", "window", "sweep_direction", "speed_hz", "whirl_hz", "regime", "confidence",
@@ -40,18 +47,14 @@ class ReportResult:
 
     Attributes
     ----------
-    run_dir, report_dir : str
-        The run and the report folder (``<results>/report``).
+    report_dir : str
+        The report folder (``<results>/report``).
     status : {"written", "failed"}
-        ``failed`` when the run could not be processed at all (``message`` says why).
+        ``failed`` when there were no results to draw (``message`` says why).
     figures : dict
-        ``{name: (png path, pdf path)}``.
+        ``{name: (png path, pdf path)}`` of the figures drawn now.
     summary_html, transitions_csv : str or None
         The summary page and the measured-vs-predicted transition table.
-    computed : tuple of str
-        Products the processing computed for this report (empty when it reused results).
-    n_failed : int
-        Records that failed in the processing.
     message : str
     notes : tuple of str
         What figures left out and why.
@@ -59,78 +62,115 @@ class ReportResult:
         ``{name: FigureData}`` when ``keep_figures=True`` (else empty).
     """
 
-    run_dir: str
     report_dir: str
     status: Literal["written", "failed"]
     figures: dict[str, tuple[str, str]] = field(default_factory=dict)
     summary_html: str | None = None
     transitions_csv: str | None = None
-    computed: tuple[str, ...] = ()
-    n_failed: int = 0
     message: str = ""
     notes: tuple[str, ...] = ()
     figure_data: dict[str, FigureData] = field(default_factory=dict, compare=False, repr=False)
 
 
-def _read_results(out: Path) -> tuple[pd.DataFrame | None, dict[str, Any]]:
-    from rubexp.pipeline.outputs import read_json
+def run_rig(results: RunResults) -> Rig:
+    """The rig the results were made with (from their provenance)."""
+    from rubexp.rig import _rig_from_tables
 
-    csv = out / "results.csv"
-    text_cols = {"record": str, "regime": str, "sweep_direction": str, "reasons": str}
-    df = pd.read_csv(csv, dtype=text_cols) if csv.is_file() else None
-    if df is not None and "regime" in df.columns:
-        df["regime"] = df["regime"].fillna("").astype(str)
-    if df is not None and "sweep_direction" in df.columns:
-        df["sweep_direction"] = df["sweep_direction"].fillna("").astype(str)
-    return df, read_json(out / "provenance.json") or {}
+    params = results.provenance.get("rig_parameters")
+    if not isinstance(params, Mapping):
+        from rubexp.results import ResultsError
+
+        raise ResultsError("no rig in the provenance", source=results.out_dir,
+                           field="provenance.json")
+    return _rig_from_tables(dict(params), f"{results.out_dir}/provenance.json")
 
 
-def _eccentricity(prov: Mapping[str, Any], rig: Rig) -> tuple[float | None, str]:
-    ecc = prov.get("eccentricity")
-    if isinstance(ecc, Mapping) and ecc.get("eccentricity_mm") is not None:
-        value = float(ecc["eccentricity_mm"]) * 1e-3
-        if math.isfinite(value) and value >= 0:
-            return value, str(ecc.get("source", "results"))
+def _theory_rig(results: RunResults, rig: Rig) -> tuple[Rig, float | None, str]:
+    ecc = results.eccentricity or {}
+    value = ecc.get("eccentricity_mm")
+    if isinstance(value, (int, float)) and math.isfinite(value) and value >= 0:
+        return (dataclasses.replace(rig, eccentricity_m=float(value) * 1e-3),
+                float(value) * 1e-3, str(ecc.get("source", "results")))
     if rig.eccentricity_m is not None:
-        return rig.eccentricity_m, "rig"
-    return None, "none"
+        return rig, rig.eccentricity_m, "rig"
+    return rig, None, "none"
+
+
+def _results_id(results: RunResults) -> str:
+    """What a figure drawn from these results depends on: their fingerprint and files."""
+    prov = results.provenance
+    blob = json.dumps({"fingerprint": prov.get("fingerprint"), "files": prov.get("files")},
+                      sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
+    """The inputs of figure ``name``: the rig alone for ``theory``, else the results."""
+    base = {"figure": name, "dpi": dpi, "version": rubexp.__version__}
+    if name == "theory":
+        base["rig"] = rig.to_dict()
+    else:
+        base["results"] = _results_id(results)
+    return hashlib.sha256(json.dumps(base, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _drawable(results: RunResults) -> tuple[str, ...]:
+    have = set(results.outputs)
+    return tuple(n for n in resolve_figures(None) if set(FIGURE_NEEDS[n]) <= have)
+
+
+def report_staleness(results: RunResults, figures: Iterable[str] | str | None = None,
+                     *, dpi: float = 150.0) -> str | None:
+    """Why the report on disk is not whole and drawn from ``results``, or None when it is."""
+    report_dir = Path(results.out_dir) / REPORT_DIR
+    man = read_json(report_dir / MANIFEST)
+    if man is None:
+        return "no report yet"
+    try:
+        rig = run_rig(results)
+    except rubexp.RubexpError as exc:
+        return str(exc)
+    names = _drawable(results) if figures is None else resolve_figures(figures)
+    have = man.get("figures", {})
+    for name in names:
+        entry = have.get(name)
+        if not isinstance(entry, Mapping) or entry.get("key") != _figure_key(
+                name, results, rig, dpi):
+            return f"figure {name} not drawn from these results"
+    if man.get("results_id") != _results_id(results):
+        return "summary not drawn from these results"
+    for rel, want in man.get("files", {}).items():
+        p = report_dir / rel
+        if not p.is_file() or file_digest(p) != want:
+            return f"{rel} missing or changed"
+    return None
 
 
 def make_report(
-    run_dir: str | Path,
-    out_dir: str | Path | None = None,
+    results: RunResults,
     figures: Iterable[str] | str | None = None,
     *,
-    settings: Any = None,
     records: Sequence[str] | None = None,
     dpi: float = 150.0,
     keep_figures: bool = False,
-    processed: Any = None,
 ) -> ReportResult:
-    """Write the report of a run directory under ``<out_dir>/report/``.
+    """Write the report of ``results`` under ``<results>/report/``.
 
     Parameters
     ----------
-    run_dir : str or Path
-        The run directory.
-    out_dir : str or Path, optional
-        The results folder (default ``RUN_DIR/results``); the report goes to its ``report/``.
+    results : RunResults
+        From :func:`rubexp.process_run` or :func:`rubexp.read_results`.
     figures : str or iterable of str, optional
         Figures to draw among ``whirl``, ``runout``, ``cascade``, ``orbits``, ``theory``
-        (default all). Only their processing outputs are computed.
-    settings : ProcessSettings or mapping, optional
-        Processing settings, passed to :func:`rubexp.pipeline.process.process_run`.
+        (default: all that the results' outputs allow). Figures already on disk and drawn
+        from the same inputs are kept, not drawn again; the summary shows every fresh one.
     records : sequence of str, optional
         Records for the orbit figure (default one per regime found).
     dpi : float
         PNG resolution.
     keep_figures : bool
-        Return the drawn :class:`FigureData` in ``figure_data`` (for checks).
-    processed : RunResult, optional
-        The result of a :func:`~rubexp.pipeline.process.process_run` that has just written
-        every output to ``out_dir`` (how ``process_run(report=True)`` calls this): the report
-        then draws from it without asking the processing again (no second hashing of the
-        inputs, and the run's own settings stay in force).
+        Return the drawn :class:`FigureData` in ``figure_data`` (for checks); every asked
+        figure is then drawn.
 
     Returns
     -------
@@ -139,82 +179,91 @@ def make_report(
     Raises
     ------
     RubexpError
-        For an unknown figure name, bad settings or an unknown record name.
+        For an unknown figure name or record name.
     """
-    from rubexp.pipeline.process import process_run
-    from rubexp.rig import load_rig
-
-    run_path = Path(run_dir)
-    out = Path(out_dir) if out_dir is not None else run_path / "results"
-    report_dir = out / "report"
-    names = resolve_figures(figures)
-    outputs = outputs_for(names)
-    computed: tuple[str, ...] = ()
-    n_failed = 0
-    if outputs and processed is not None:
-        computed, n_failed = tuple(processed.computed), processed.n_failed
-    elif outputs:
-        res = process_run(run_path, out_dir=out, settings=settings, only=outputs)
-        if res.status == "failed":
-            return ReportResult(str(run_path), str(report_dir), "failed",
-                                message=res.message, n_failed=res.n_failed)
-        computed, n_failed = tuple(res.computed), res.n_failed
-    try:
-        rig = load_rig(run_path)
-    except RubexpError as exc:
-        return ReportResult(str(run_path), str(report_dir), "failed", message=str(exc))
-    results, prov = _read_results(out)
-    ecc_m, ecc_source = _eccentricity(prov, rig)
-    theory_rig = rig if ecc_m is None else dataclasses.replace(rig, eccentricity_m=ecc_m)
-    inputs = ReportInputs(theory_rig, results if results is not None else pd.DataFrame(),
-                          out / "results.h5" if (out / "results.h5").is_file() else None,
-                          ecc_m, tuple(records or ()))
+    report_dir = Path(results.out_dir) / REPORT_DIR
+    if results.status == "failed":
+        return ReportResult(str(report_dir), "failed", message=results.message)
+    rig = run_rig(results)
+    theory_rig, ecc_m, ecc_source = _theory_rig(results, rig)
+    asked = _drawable(results) if figures is None else resolve_figures(figures)
+    notes: list[str] = []
+    have = set(results.outputs)
+    for name in asked:
+        missing = [o for o in FIGURE_NEEDS[name] if o not in have]
+        if missing:
+            notes.append(f"{name}: not drawn, the results lack {', '.join(missing)}")
+    table = results.table
+    inputs = ReportInputs(theory_rig, table, results.arrays, ecc_m, tuple(records or ()))
+    man = read_json(report_dir / MANIFEST) or {}
+    old_figs: dict[str, Any] = dict(man.get("figures", {})) if isinstance(
+        man.get("figures"), Mapping) else {}
+    fig_entries: dict[str, Any] = {}
     paths: dict[str, tuple[str, str]] = {}
     kept: dict[str, FigureData] = {}
-    notes: list[str] = []
-    pngs: dict[str, bytes] = {}
-    for name in names:
-        if name != "theory" and (results is None or results.empty):
-            notes.append(f"{name}: no results to draw")
-            continue
-        data = draw_figure(name, inputs)
-        png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
-        paths[name] = (str(png), str(pdf))
-        pngs[name] = png.read_bytes()
-        notes.extend(f"{name}: {n}" for n in data.notes)
-        if keep_figures:
-            kept[name] = data
-        else:
-            data.figure.clear()
-    table, trans_csv = _transition_table(theory_rig, results, report_dir)
-    page = render_summary_html(rig, results, table, pngs, prov, ecc_m, ecc_source, notes)
+    for name in resolve_figures(None):
+        key = _figure_key(name, results, rig, dpi)
+        drawable = set(FIGURE_NEEDS[name]) <= have
+        old = old_figs.get(name)
+        fresh = (isinstance(old, Mapping) and old.get("key") == key and all(
+            (report_dir / f"{name}.{ext}").is_file()
+            and file_digest(report_dir / f"{name}.{ext}") == old.get(ext)
+            for ext in ("png", "pdf")))
+        redo = keep_figures or not fresh or (name == "orbits" and bool(records))
+        if name in asked and drawable and redo:
+            if name != "theory" and table.empty:
+                notes.append(f"{name}: no results to draw")
+                continue
+            data = draw_figure(name, inputs)
+            png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
+            paths[name] = (str(png), str(pdf))
+            notes.extend(f"{name}: {n}" for n in data.notes)
+            fig_entries[name] = {"key": key, "png": file_digest(png), "pdf": file_digest(pdf)}
+            if keep_figures:
+                kept[name] = data
+            else:
+                data.figure.clear()
+        elif fresh and drawable:
+            fig_entries[name] = old
+    trans_table, trans_csv = _transition_table(theory_rig, results, report_dir)
+    pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
+            if n in fig_entries}
+    page = render_summary_html(rig, results, trans_table, pngs, ecc_m, ecc_source, notes)
     from rubexp.io._common import atomic_path
 
     summary = report_dir / "summary.html"
     with atomic_path(summary) as tmp:
         tmp.write_text(page, encoding="utf-8")
-    return ReportResult(str(run_path), str(report_dir), "written", paths, str(summary),
-                        trans_csv, computed, n_failed,
-                        f"{len(paths)} figure(s), summary.html", tuple(notes), kept)
+    files = {f"{n}.{ext}": fig_entries[n][ext] for n in fig_entries for ext in ("png", "pdf")}
+    files["summary.html"] = file_digest(summary)
+    for extra in ("transitions.csv", "transitions.json"):
+        if (report_dir / extra).is_file() and trans_csv is not None:
+            files[extra] = file_digest(report_dir / extra)
+    write_json(report_dir / MANIFEST, {"rubexp_version": rubexp.__version__,
+                                       "results_id": _results_id(results),
+                                       "figures": fig_entries, "files": files})
+    return ReportResult(str(report_dir), "written", paths, str(summary), trans_csv,
+                        f"{len(paths)} figure(s) drawn, {len(fig_entries)} in the summary",
+                        tuple(notes), kept)
 
 
-def _transition_table(rig: Rig, results: pd.DataFrame | None, report_dir: Path
+def _transition_table(rig: Rig, results: RunResults, report_dir: Path
                       ) -> tuple[pd.DataFrame | None, str | None]:
     """Measured against predicted transitions; written as transitions.csv and .json."""
     from rubexp import theory
-    from rubexp.analysis.transitions import measured_transitions, transition_table
+    from rubexp.analysis.transitions import transition_table
     from rubexp.io._common import atomic_path
 
-    if results is None or "regime" not in results.columns or not (results["regime"] != "").any():
+    measured = results.transitions
+    if measured is None:
         return None, None
     predicted = theory.transitions(rig).to_dict()
-    measured = measured_transitions(results, source=str(report_dir.parent / "results.csv"))
     table = transition_table(measured, predicted)
     path = report_dir / "transitions.csv"
     with atomic_path(path) as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
     with atomic_path(report_dir / "transitions.json") as tmp:
-        tmp.write_text(json.dumps({"measured": measured.to_dict(), "predicted": predicted},
+        tmp.write_text(json.dumps({"measured": measured, "predicted": predicted},
                                   indent=2, default=str) + "\n")
     return table, str(path)
 
@@ -256,25 +305,39 @@ def _rig_rows(rig: Rig) -> pd.DataFrame:
 _CSS = ("body{font-family:sans-serif;max-width:1100px;margin:1em auto;font-size:13px}"
         "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #999;"
         "padding:2px 6px;text-align:right}th{background:#eee}img{max-width:100%}"
-        "figure{margin:1em 0}")
+        "figure{margin:1em 0}.warn{background:#fff3cd;border:1px solid #d39e00;"
+        "padding:.4em .8em}.fail{background:#f8d7da;border:1px solid #b02a37;"
+        "padding:.4em .8em}")
 
 
-def render_summary_html(rig: Rig, results: pd.DataFrame | None,
-                        transitions: pd.DataFrame | None, pngs: Mapping[str, bytes],
-                        provenance: Mapping[str, Any], eccentricity_m: float | None,
+def _pairs(items: Sequence[Sequence[Any]]) -> str:
+    return "<ul>" + "".join(
+        f"<li><code>{html.escape(str(a))}</code>: {html.escape(str(b))}</li>"
+        for a, b in items) + "</ul>"
+
+
+def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame | None,
+                        pngs: Mapping[str, bytes], eccentricity_m: float | None,
                         eccentricity_source: str, notes: Sequence[str] = ()) -> str:
     """The self-contained summary page (figures embedded as base64 PNG)."""
+    prov = results.provenance
     name = html.escape(rig.name)
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>rubexp report - "
              f"{name}</title><style>{_CSS}</style></head><body>",
              f"<h1>Rotor/stator rub: theory against experiment - {name}</h1>"]
     ecc = ("unknown" if eccentricity_m is None
            else f"{eccentricity_m * 1e3:.4g} mm ({html.escape(eccentricity_source)})")
-    parts.append(f"<p>rubexp {_fmt(provenance.get('rubexp_version'))}, settings hash "
-                 f"<code>{_fmt(provenance.get('settings_hash'))}</code>, input hash "
-                 f"<code>{_fmt(provenance.get('input_hash'))}</code>, processed "
-                 f"{_fmt(provenance.get('created_utc'))}. Eccentricity used for theory: "
+    parts.append(f"<p>rubexp {_fmt(prov.get('rubexp_version'))}, settings hash "
+                 f"<code>{_fmt(prov.get('settings_hash'))}</code>, fingerprint "
+                 f"<code>{_fmt(prov.get('fingerprint'))}</code>, processed "
+                 f"{_fmt(prov.get('created_utc'))}. Eccentricity used for theory: "
                  f"{ecc}.</p>")
+    if results.failures:
+        parts.append(f"<div class='fail'><b>{len(results.failures)} input(s) failed</b> "
+                     "and are not in the results:" + _pairs(results.failures) + "</div>")
+    if results.warnings:
+        parts.append(f"<div class='warn'><b>{len(results.warnings)} warning(s)</b>:"
+                     + _pairs(results.warnings) + "</div>")
     parts.append("<h2>Regime transitions: measured against predicted</h2>")
     if transitions is None:
         parts.append("<p>No classified windows: no measured transitions.</p>")
@@ -293,14 +356,11 @@ def render_summary_html(rig: Rig, results: pd.DataFrame | None,
         parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
     parts.append("<h2>Rig</h2>" + _html_table(_rig_rows(rig)))
     parts.append("<h2>Results</h2>")
-    if results is None or results.empty:
+    table = results.table
+    if table.empty:
         parts.append("<p>No results.</p>")
     else:
-        cols = [c for c in TABLE_COLUMNS if c in results.columns]
-        parts.append(_html_table(results[cols]))
-    failures = provenance.get("failures") or []
-    if failures:
-        parts.append("<h2>Failed inputs</h2><ul>" + "".join(
-            f"<li>{html.escape(' '.join(map(str, f)))}</li>" for f in failures) + "</ul>")
+        cols = [c for c in TABLE_COLUMNS if c in table.columns]
+        parts.append(_html_table(table[cols]))
     parts.append("</body></html>")
     return "\n".join(parts)

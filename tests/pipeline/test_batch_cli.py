@@ -39,7 +39,7 @@ def test_bad_settings_file_names_file_and_key(tmp_path: Path) -> None:
     bad = tmp_path / "s.toml"
     bad.write_text("settle_z = 1.0\n")
     res = _invoke(str(tmp_path / "c"), "--serial", "--settings", str(bad))
-    assert res.exit_code == 2
+    assert res.exit_code == 1  # a bad input file (not a bad command-line value)
     assert "settle_z" in res.output and "unknown key" in res.output
 
 
@@ -48,15 +48,16 @@ def test_bad_pipeline_file_names_file_and_key(tmp_path: Path) -> None:
     pipe = tmp_path / "p.toml"
     pipe.write_text('name = "p"\nruns = ["c"]\nreprot = true\n')
     res = _invoke(str(pipe), "--serial")
-    assert res.exit_code == 2
+    assert res.exit_code == 1  # a bad input file
     assert str(pipe) in res.output and "reprot: unknown key" in res.output
 
 
-def test_missing_dask_is_a_usage_error(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_missing_dask_is_an_environment_failure(tmp_path: Path,
+                                                 monkeypatch: pytest.MonkeyPatch) -> None:
     make_campaign(tmp_path, n_runs=1)
     monkeypatch.setitem(sys.modules, "distributed", None)
     res = _invoke(str(tmp_path), "--dask-local")
-    assert res.exit_code == 2 and "pip install rubexp[dask]" in res.output
+    assert res.exit_code == 1 and "pip install rubexp[dask]" in res.output
 
 
 def test_failed_records_exit_1_with_table_and_no_progress_in_a_pipe(tmp_path: Path) -> None:

@@ -44,7 +44,7 @@ def test_undeclared_read_is_refused() -> None:
         return ctx["_test_a"] + 2
 
     try:
-        ctx = Context("run", {})
+        ctx = Context("run")
         assert ctx.get("_test_c") == 3
         assert ctx.computed == ["_test_a", "_test_c"]
         with pytest.raises(RuntimeError, match="does not declare"):

@@ -14,9 +14,9 @@ import pytest
 from click.testing import CliRunner
 
 from rubexp.cli import main
-from rubexp.pipeline.outputs import RESULT_COLUMNS
 from rubexp.pipeline.process import is_up_to_date, process_run
 from rubexp.pipeline.settings import ProcessSettings
+from rubexp.results import RESULT_COLUMNS
 
 
 @pytest.fixture
@@ -45,10 +45,13 @@ def test_full_run_writes_contract_outputs(run_dir: Path) -> None:
     assert df[["speed_hz", "whirl_hz", "rotor_runout_mm", "stator_runout_mm",
                "relative_runout_mm", "confidence"]].notna().all().all()
     prov = json.loads((out / "provenance.json").read_text())
-    for key in ("rubexp_version", "settings", "settings_hash", "inputs", "input_hash",
-                "products", "created_utc"):
+    for key in ("rubexp_version", "settings", "settings_hash", "inputs", "fingerprint",
+                "fingerprint_parts", "products", "created_utc", "files"):
         assert key in prov
-    assert set(prov["inputs"]) == set(before)  # every input file hashed
+    # every record and baseline file hashed; the rig by its parsed values
+    assert set(prov["inputs"]) == set(before) - {"rig.toml"}
+    assert set(prov["fingerprint_parts"]) == {"rig", "baseline", "settings", "version",
+                                              "records"}
     with h5py.File(out / "results.h5") as f:
         assert f.attrs["rubexp_format"] == "results"
         assert set(f["table"].keys()) >= set(RESULT_COLUMNS)

@@ -163,7 +163,7 @@ def test_choose_orbit_windows() -> None:
     assert choose_orbit_windows(df, ["r2"]) == [("r2.h5", 0)]
     from rubexp._validate import RubexpError
 
-    with pytest.raises(RubexpError, match="--records.*nope"):
+    with pytest.raises(RubexpError, match="records.*nope"):
         choose_orbit_windows(df, ["nope"])
 
 

@@ -34,11 +34,18 @@ def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def full_report(small_run: Path, tmp_path_factory: pytest.TempPathFactory):
-    from rubexp.report.summary import make_report
+def full_results(small_run: Path, tmp_path_factory: pytest.TempPathFactory):
+    from rubexp.pipeline.process import process_run
 
     out = tmp_path_factory.mktemp("full") / "results"
-    return make_report(small_run, out_dir=out, dpi=40, keep_figures=True)
+    return process_run(small_run, out_dir=out)
+
+
+@pytest.fixture(scope="session")
+def full_report(full_results):
+    from rubexp.report.summary import make_report
+
+    return make_report(full_results, dpi=40, keep_figures=True)
 
 
 def test_every_figure_is_written_in_png_and_pdf(full_report) -> None:
@@ -51,11 +58,13 @@ def test_every_figure_is_written_in_png_and_pdf(full_report) -> None:
 
 
 def test_plotted_data_equals_the_results(full_report) -> None:
+    from rubexp.results import read_results
+
     out = Path(full_report.report_dir).parent
-    df = pd.read_csv(out / "results.csv")
+    df = read_results(out).table
     whirl = full_report.figure_data["whirl"]
     ok = np.isfinite(df["speed_hz"]) & np.isfinite(df["whirl_hz"])
-    # the figure plots the CSV values as read back: exact equality
+    # the figure plots the results table as the loader reads it back: exact equality
     np.testing.assert_array_equal(whirl.measured["speed_hz"], df.loc[ok, "speed_hz"])
     np.testing.assert_array_equal(whirl.measured["whirl_hz"], df.loc[ok, "whirl_hz"])
     np.testing.assert_array_equal(whirl.measured["regime"], df.loc[ok, "regime"])
@@ -81,17 +90,17 @@ def test_plotted_data_equals_the_results(full_report) -> None:
     assert len({k.split("/")[0] for k in orbits.measured}) == len(regimes)
 
 
-def test_theory_lines_use_the_runs_eccentricity(full_report) -> None:
+def test_theory_lines_use_the_runs_eccentricity(full_report, full_results) -> None:
     out = Path(full_report.report_dir).parent
     prov = json.loads((out / "provenance.json").read_text())
     e = prov["eccentricity"]["eccentricity_mm"] * 1e-3
-    rig = load_rig(full_report.run_dir)
+    rig = load_rig(full_results.run_dir)
     free = full_report.figure_data["runout"].theory["rotor_free"]
     np.testing.assert_allclose(free[:, 1], np.abs(theory.jeffcott_response(
         rig, free[:, 0], eccentricity_m=e)) * 1e3, rtol=1e-12)
 
 
-def test_summary_page(full_report) -> None:
+def test_summary_page(full_report, full_results) -> None:
     page = Path(full_report.summary_html).read_text()
     assert "choi1994-case1" in page
     assert page.count("data:image/png;base64,") == 5
@@ -100,21 +109,23 @@ def test_summary_page(full_report) -> None:
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["settings_hash"] in page
     t = pd.read_csv(full_report.transitions_csv).set_index("key")
-    pred = theory.transitions(load_rig(full_report.run_dir)).to_dict()
+    pred = theory.transitions(load_rig(full_results.run_dir)).to_dict()
     assert t.loc["w_rs_plus_hz", "predicted_hz"] == pytest.approx(pred["w_rs_plus_hz"])
     assert t.loc["backward_rolling_from_hz", "predicted_hz"] == pytest.approx(
         pred["backward_rolling_from_hz"])
 
 
 def test_whirl_figure_computes_only_the_whirl_products(small_run: Path, tmp_path: Path) -> None:
-    from rubexp.report.summary import make_report
+    from rubexp.pipeline.report_run import report_run
 
     run = tmp_path / "run"
     shutil.copytree(small_run, run, ignore=shutil.ignore_patterns("results"))
-    r = make_report(run, figures=["whirl"], dpi=40)
+    done = report_run(run, figures=["whirl"], dpi=40)
+    r = done.report
     assert set(r.figures) == {"whirl"}
+    assert "processed with the default settings" in done.processed_note
     prov = json.loads((run / "results" / "provenance.json").read_text())
-    for products in (set(r.computed), set(prov["products"])):
+    for products in (set(done.results.computed), set(prov["products"])):
         assert "whirl" in products
         assert "eccentricity" not in products and "spectra" not in products
         assert not any("spectrum" in p and p != "rotor_spectrum" for p in products)

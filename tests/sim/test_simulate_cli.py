@@ -81,7 +81,8 @@ def test_mat_format(tmp_path: Path) -> None:
      (["--speeds", "9:5:1"], 2, "below start"),
      (["--sweep", "sideways"], 2, "sideways"),
      (["--seed", "-1"], 2, "--seed"),
-     (["--speeds", "18:20:1", "--sample-rate", "3000"], 1, "samples per gear tooth")],
+     (["--speeds", "18:20:1", "--sample-rate", "3000"], 2,
+      "--sample-rate: 3000.0 Hz gives 2.50 samples per gear tooth")],
 )
 def test_bad_options(tmp_path: Path, args: list[str], code: int, message: str) -> None:
     res = CliRunner().invoke(main, ["simulate", "choi1994-case1", str(tmp_path / "x"),

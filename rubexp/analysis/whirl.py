@@ -1,0 +1,79 @@
+"""Which line of an orbit's full spectrum is the whirl, and the harmonic family beside it.
+
+Pure functions of spectra (:class:`rubexp.signal.spectrum.FullSpectrum`) and scalars.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm"]
+
+#: Harmonic orders reported beside the 1X: label used in column names, order of the speed.
+HARMONIC_ORDERS: tuple[tuple[str, float], ...] = (
+    ("1", 1.0), ("1_3", 1 / 3), ("1_2", 0.5), ("2", 2.0), ("3", 3.0))
+
+
+@dataclass(frozen=True)
+class WhirlChoice:
+    """The whirl line chosen, and why."""
+
+    peak: Any  # WhirlPeak
+    reason: str
+
+
+def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz: float,
+                 min_clearance_fraction: float) -> WhirlChoice:
+    """The whirl of a rotor orbit: its strongest line, unless that is the 1X and a
+    non-synchronous line spans at least ``min_clearance_fraction`` of the clearance.
+
+    Parameters
+    ----------
+    spec : FullSpectrum
+        The rotor orbit's full spectrum (spin frame).
+    speed_hz : float
+        Mean shaft speed (Hz).
+    clearance_m : float
+        Radial clearance ``C``.
+    min_whirl_hz : float
+        Lowest absolute frequency searched.
+    min_clearance_fraction : float
+        Amplitude, as a fraction of ``C``, from which a line beside a dominant 1X is the whirl
+        (near the coupled resonance the unbalance response can dwarf a rolling whirl).
+    """
+    peak = spec.dominant(f_min_hz=min_whirl_hz)
+    # the 1X line with its window main lobe (+-3 bins) and a 3 % speed tolerance
+    half = 3 * spec.bin_hz + 0.03 * speed_hz
+    sync_band = (speed_hz - half, speed_hz + half)
+    if speed_hz > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
+        other = spec.dominant(f_min_hz=min_whirl_hz, exclude=[sync_band])
+        if other.amplitude >= min_clearance_fraction * clearance_m:
+            return WhirlChoice(other, "non-synchronous line across the clearance beside the 1X")
+        return WhirlChoice(peak, "1X dominant")
+    return WhirlChoice(peak, "strongest line")
+
+
+def harmonic_amplitudes_mm(spec: Any, speed_hz: float, sample_rate_hz: float
+                           ) -> dict[str, float]:
+    """Forward and backward amplitudes (mm) of the 1X, X/3, X/2, 2X and 3X lines.
+
+    Columns ``x<label>_forward_mm`` and ``x<label>_backward_mm``; NaN above Nyquist or
+    without a speed. All lines come from one evaluation of the spectrum.
+    """
+    nyq = 0.5 * sample_rate_hz
+    row: dict[str, float] = {}
+    for label, _ in HARMONIC_ORDERS:
+        row[f"x{label}_forward_mm"] = row[f"x{label}_backward_mm"] = math.nan
+    orders = [(label, o) for label, o in HARMONIC_ORDERS if speed_hz > 0 and o * speed_hz < nyq]
+    if not orders:
+        return row
+    freqs = np.array([s * o * speed_hz for _, o in orders for s in (1.0, -1.0)])
+    amps = np.abs(np.atleast_1d(spec.line(freqs))) * 1e3
+    for k, (label, _) in enumerate(orders):
+        row[f"x{label}_forward_mm"] = float(amps[2 * k])
+        row[f"x{label}_backward_mm"] = float(amps[2 * k + 1])
+    return row
