@@ -239,6 +239,18 @@ def full_spectrum(z: ArrayLike, sample_rate_hz: float, *, window: str = DEFAULT_
     ------
     RubexpError
         On a bad rate, window, ``nfft``, non-1-D or non-finite input.
+
+    Examples
+    --------
+    A backward circular whirl of radius 0.5 mm at 30 Hz gives one backward line of 0.5 mm:
+
+    >>> import numpy as np
+    >>> from rubexp.signal.spectrum import full_spectrum
+    >>> t = np.arange(5000) / 5000.0
+    >>> z = 0.5e-3 * np.exp(-2j * np.pi * 30.0 * t)
+    >>> peak = full_spectrum(z, 5000.0).dominant()
+    >>> round(peak.whirl_hz, 6), round(peak.amplitude * 1e3, 6), round(peak.directivity, 6)
+    (-30.0, 0.5, -1.0)
     """
     fs = check_number(sample_rate_hz, "sample_rate_hz", positive=True)
     arr = as_signal(z, "z", min_samples=4).astype(np.complex128)
