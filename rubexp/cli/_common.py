@@ -111,27 +111,29 @@ class RubexpGroup(click.Group):
 
 
 class Progress:
-    """``done/total`` progress on stderr when it is a terminal; nothing in pipes and logs."""
+    """``label [done/total] item`` on one line of stderr, redrawn in place, when stderr is a
+    terminal (or ``enabled=True``); nothing at all in pipes and logs."""
 
     def __init__(self, label: str, enabled: bool | None = None) -> None:
         self.label = label
         self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.bar: Any = None
+        self._width = 0
 
     def __call__(self, n_done: int, n_total: int, item: Any = None) -> None:
         if not self.enabled or n_total == 0:
             return
-        if self.bar is None:
-            self.bar = click.progressbar(length=n_total, label=self.label, file=sys.stderr,
-                                         show_pos=True, item_show_func=lambda s: s)
-            self.bar.__enter__()
-        if item is not None and n_done > 0:
-            self.bar.update(n_done - self.bar.pos, str(item))
+        text = f"{self.label} [{n_done}/{n_total}]" + (f" {item}" if item else "")
+        text = text[:119]
+        pad = max(0, self._width - len(text))
+        sys.stderr.write("\r" + text + " " * pad)
+        sys.stderr.flush()
+        self._width = len(text)
 
     def close(self) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(None, None, None)
-            self.bar = None
+        if self._width:
+            sys.stderr.write("\r" + " " * self._width + "\r")
+            sys.stderr.flush()
+            self._width = 0
 
     def __enter__(self) -> Progress:
         return self

@@ -32,6 +32,8 @@ class RunOutcome:
         Records in the run, and records that could not be processed.
     failures : tuple of (str, str)
         ``(file, message)`` for each failed record.
+    warnings : tuple of (str, str)
+        ``(source, message)``: what the run's processing warned about.
     results_csv : str or None
         The run's ``results.csv``.
     input_hash, settings_hash : str
@@ -50,6 +52,7 @@ class RunOutcome:
     failures: tuple[tuple[str, str], ...] = ()
     results_csv: str | None = None
     input_hash: str = ""
+    warnings: tuple[tuple[str, str], ...] = ()
     settings_hash: str = ""
     elapsed_s: float = 0.0
 
@@ -80,6 +83,7 @@ def outcome_from_result(run: str, run_dir: str, result: Any, elapsed_s: float) -
         input_hash=str(getattr(result, "input_hash", "") or ""),
         settings_hash=str(getattr(result, "settings_hash", "") or ""),
         elapsed_s=float(getattr(result, "elapsed_s", elapsed_s) or elapsed_s),
+        warnings=tuple((str(f), str(m)) for f, m in getattr(result, "warnings", ()) or ()),
     )
 
 
@@ -148,6 +152,9 @@ class BatchResult:
                 f"{len(self.skipped)} skipped, {len(self.failed)} failed")
         if self.n_failed_records:
             text += f" ({self.n_failed_records} records failed)"
+        n_warn = sum(len(o.warnings) for o in self.outcomes)
+        if n_warn:
+            text += f", {n_warn} warning(s)"
         text += f" on {self.executor} in {self.elapsed_s:.1f} s"
         if self.interrupted:
             text += "; INTERRUPTED (rerun to resume)"
@@ -170,6 +177,8 @@ class BatchResult:
         for o, row in zip(self.outcomes, rows, strict=True):
             lines.append(fmt(row))
             lines.extend(f"    {_failure_line(o.run_dir, f, m)}" for f, m in o.failures)
+            lines.extend(f"    warning: {_failure_line(o.run_dir, f, m)}"
+                         for f, m in o.warnings)
         lines.append("")
         lines.append(self.summary_line())
         lines.extend(self.notes)

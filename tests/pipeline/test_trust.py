@@ -100,7 +100,6 @@ def test_baseline_and_record_edits_are_part_of_the_fingerprint(run_dir: Path) ->
     shutil.copytree(run_dir, csv_run, ignore=shutil.ignore_patterns("results", "records"))
     (csv_run / "records").mkdir()
     from rubexp import io
-
     from rubexp.record import Record
 
     h5 = io.read(sorted((run_dir / "records").glob("*.h5"))[0])
