@@ -3,6 +3,11 @@
 A :class:`Rig` is immutable and validates itself on construction, so an edit through
 :func:`dataclasses.replace` is validated again and a bad one is refused. SI units inside;
 ``rig.toml`` holds the layout fixed by the record format (``mm`` and ``Hz``).
+
+Every number is checked against :data:`RIG_LIMITS`, physical ranges wide enough for any
+laboratory or industrial rotor rig (the reason for each bound is given beside it there); a
+value outside is refused with a message naming the ``rig.toml`` key, in the key's units, when
+the rig was read from a file, and the :class:`Rig` field otherwise.
 """
 
 from __future__ import annotations
@@ -13,41 +18,135 @@ import tomllib
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from rubexp._validate import RigError, check_number, check_option, validate_type
 
-__all__ = ["Rig", "BUNDLED_RIGS", "load_rig", "bundled_rig", "rig_to_toml"]
+__all__ = ["Rig", "BUNDLED_RIGS", "DEFAULT_LOWPASS_ORDER", "RIG_LIMITS", "Limit", "load_rig",
+           "bundled_rig", "rig_to_toml"]
 
 Spin = Literal["x_to_y", "y_to_x"]
 
 #: Bundled rig names (the paper's two cases), loadable with :func:`load_rig`.
 BUNDLED_RIGS: tuple[str, ...] = ("choi1994-case1", "choi1994-case2")
 
-# rig.toml schema: table -> {key: (required, kind)}; kind is "pos", "nonneg", "int", "str".
-_SCHEMA: dict[str, dict[str, tuple[bool, str]]] = {
+#: Butterworth order of the acquisition low-pass assumed when ``rig.toml`` states none
+#: (:attr:`Rig.effective_lowpass_order`): the common 4-pole anti-alias filter.
+DEFAULT_LOWPASS_ORDER = 4
+
+
+class Limit(NamedTuple):
+    """Accepted range of one :class:`Rig` field (SI, inclusive) and why it is there."""
+
+    low: float
+    high: float
+    why: str
+
+
+#: Accepted range of every numeric :class:`Rig` field (SI units, bounds inclusive), wide
+#: enough for any laboratory or industrial rotor rig:
+#:
+#: - masses: the modal mass of a 0.1 g micro-rotor up to a 1000 t turbine-generator train
+#:   (the heaviest built weigh a few hundred tonnes); a stator from a seal ring to a casing;
+#: - natural frequencies: a soft-mounted heavy machine (0.01 Hz) up to a MEMS spindle (100 kHz);
+#: - loss factors ``eta = 2 zeta``: 0 (the undamped idealisation, which the theory handles as
+#:   the limit of vanishing damping) up to 2, critical damping: above it a mode does not
+#:   oscillate, so it has no natural frequency and no receptance crossing; the most heavily
+#:   damped rotors (squeeze-film dampers) stay below zeta = 0.5;
+#: - clearance: 1 um (air bearings, precision spindles) to 100 mm (the air gap of the largest
+#:   generators);
+#: - contact radius: a 0.1 mm micro-shaft to the 10 m rim of the largest hydro-generator rotors;
+#: - eccentricity: 0 to 1 m (ISO 1940's coarsest balance grade, G4000, at 100 rpm is 0.4 m);
+#: - friction coefficient: 0 (lubricated) to 3 (dry metals reach about 1, rubber on rough
+#:   surfaces 2-3);
+#: - low-pass corner: 1 Hz (lower would remove the rotor's own 1X at any running speed) to
+#:   1 MHz (beyond any vibration acquisition);
+#: - low-pass order: 1 to 12: analog Butterworth anti-alias filters have 2-8 poles, a few up
+#:   to 12, and scipy's second-order-section design is clean to there (poles inside the unit
+#:   circle and finite filtered samples at any sample rate up to 1 MHz; order 1000 is not);
+#: - gear teeth: 1 (a keyphasor mark) to 10^4 (an encoder disc read as a tooth wheel).
+RIG_LIMITS: dict[str, Limit] = {
+    "rotor_mass_kg": Limit(1e-4, 1e6, "a 0.1 g micro-rotor to a 1000 t turbine train"),
+    "stator_mass_kg": Limit(1e-4, 1e6, "a 0.1 g seal ring to a 1000 t casing"),
+    "rotor_natural_frequency_hz": Limit(0.01, 1e5, "a soft-mounted machine to a MEMS spindle"),
+    "stator_natural_frequency_hz": Limit(0.01, 1e5, "a soft-mounted casing to a MEMS part"),
+    "rotor_loss_factor": Limit(0.0, 2.0, "eta = 2 zeta, undamped to critically damped"),
+    "stator_loss_factor": Limit(0.0, 2.0, "eta = 2 zeta, undamped to critically damped"),
+    "clearance_m": Limit(1e-6, 0.1, "an air bearing's 1 um to a generator's air gap"),
+    "contact_radius_m": Limit(1e-4, 10.0, "a micro-shaft to a hydro-generator rim"),
+    "eccentricity_m": Limit(0.0, 1.0, "beyond the coarsest balance grade of ISO 1940"),
+    "friction_coefficient": Limit(0.0, 3.0, "lubricated to rubber on rough surfaces"),
+    "lowpass_hz": Limit(1.0, 1e6, "an anti-alias corner of a vibration acquisition"),
+    "lowpass_order": Limit(1, 12, "an analog Butterworth anti-alias filter"),
+    "gear_teeth": Limit(1, 10000, "a keyphasor mark to an encoder disc"),
+}
+
+_FLOAT_FIELDS: tuple[str, ...] = (
+    "rotor_mass_kg", "rotor_natural_frequency_hz", "rotor_loss_factor", "contact_radius_m",
+    "stator_mass_kg", "stator_natural_frequency_hz", "stator_loss_factor", "clearance_m",
+    "lowpass_hz")
+_OPTIONAL_FLOAT_FIELDS: tuple[str, ...] = ("eccentricity_m", "friction_coefficient")
+_INT_FIELDS: tuple[str, ...] = ("gear_teeth",)
+_OPTIONAL_INT_FIELDS: tuple[str, ...] = ("lowpass_order",)
+
+
+class _Key(NamedTuple):
+    """One ``rig.toml`` key: required, kind ("num", "int" or "str"), Rig field, file units
+    per SI unit (1000 for a ``_mm`` key)."""
+
+    required: bool
+    kind: str
+    field: str
+    per_si: float = 1.0
+
+
+# rig.toml schema: table -> {key: _Key}
+_SCHEMA: dict[str, dict[str, _Key]] = {
     "rotor": {
-        "mass_kg": (True, "pos"),
-        "natural_frequency_hz": (True, "pos"),
-        "loss_factor": (True, "nonneg"),
-        "contact_radius_mm": (True, "pos"),
-        "eccentricity_mm": (False, "nonneg"),
+        "mass_kg": _Key(True, "num", "rotor_mass_kg"),
+        "natural_frequency_hz": _Key(True, "num", "rotor_natural_frequency_hz"),
+        "loss_factor": _Key(True, "num", "rotor_loss_factor"),
+        "contact_radius_mm": _Key(True, "num", "contact_radius_m", 1000.0),
+        "eccentricity_mm": _Key(False, "num", "eccentricity_m", 1000.0),
     },
     "stator": {
-        "mass_kg": (True, "pos"),
-        "natural_frequency_hz": (True, "pos"),
-        "loss_factor": (True, "nonneg"),
+        "mass_kg": _Key(True, "num", "stator_mass_kg"),
+        "natural_frequency_hz": _Key(True, "num", "stator_natural_frequency_hz"),
+        "loss_factor": _Key(True, "num", "stator_loss_factor"),
     },
-    "clearance": {"radial_mm": (True, "pos")},
-    "gear": {"teeth": (True, "int")},
+    "clearance": {"radial_mm": _Key(True, "num", "clearance_m", 1000.0)},
+    "gear": {"teeth": _Key(True, "int", "gear_teeth")},
     "acquisition": {
-        "lowpass_hz": (True, "pos"),
-        "spin": (True, "str"),
-        "lowpass_order": (False, "int"),
+        "lowpass_hz": _Key(True, "num", "lowpass_hz"),
+        "spin": _Key(True, "str", "spin"),
+        "lowpass_order": _Key(False, "int", "lowpass_order"),
     },
-    "contact": {"friction_coefficient": (False, "nonneg")},
+    "contact": {"friction_coefficient": _Key(False, "num", "friction_coefficient")},
 }
 _OPTIONAL_TABLES = {"contact"}
+#: Rig field -> the rig.toml key that sets it (for messages in the file's terms).
+_TOML_KEY_OF: dict[str, str] = {k.field: f"{table}.{key}" for table, keys in _SCHEMA.items()
+                                for key, k in keys.items()}
+
+
+def _check_field(field: str, value: Any, *, source: str | None, name: str | None = None,
+                 per_si: float = 1.0, shown: Any = None) -> float:
+    """Check one Rig field against its type and :data:`RIG_LIMITS`; messages name ``name``.
+
+    ``value`` is in SI; ``shown`` is what the user wrote (in units of ``per_si`` per SI unit),
+    used in the message together with the bounds converted to those units.
+    """
+    label = field if name is None else name
+    integer = field in _INT_FIELDS or field in _OPTIONAL_INT_FIELDS
+    shown = value if shown is None else shown
+    check_number(shown, label, source=source, error=RigError, integer=integer)
+    lim = RIG_LIMITS[field]
+    v = float(value)
+    if not lim.low <= v <= lim.high:
+        side = f">= {lim.low * per_si:g}" if v < lim.low else f"<= {lim.high * per_si:g}"
+        raise RigError(f"must be {side}, got {shown!r}", source=source, field=label,
+                       expected=f"{lim.low * per_si:g} to {lim.high * per_si:g}, {lim.why}")
+    return v
 
 
 @dataclass(frozen=True)
@@ -75,11 +174,17 @@ class Rig:
     lowpass_hz : float
         Analog low-pass already applied to the four vibration channels.
     lowpass_order : int or None
-        Order of that low-pass (Butterworth) when known.
+        Order of that low-pass (Butterworth) when known; :attr:`effective_lowpass_order` is
+        the order assumed (:data:`DEFAULT_LOWPASS_ORDER` when None).
     spin : {"x_to_y", "y_to_x"}
         Spin direction: rotor spin turns from the x probe towards the y probe, or the reverse.
     source : str or None
         Where the rig was read from (for error messages; not compared).
+
+    Raises
+    ------
+    RigError
+        When a value has the wrong type or lies outside its range in :data:`RIG_LIMITS`.
     """
 
     name: str
@@ -102,21 +207,18 @@ class Rig:
     def __post_init__(self) -> None:
         src = self.source
         validate_type(self.name, str, "name", source=src, error=RigError)
-        for f in ("rotor_mass_kg", "rotor_natural_frequency_hz", "contact_radius_m",
-                  "stator_mass_kg", "stator_natural_frequency_hz", "clearance_m",
-                  "lowpass_hz"):
-            check_number(getattr(self, f), f, source=src, error=RigError, positive=True)
-        for f in ("rotor_loss_factor", "stator_loss_factor"):
-            check_number(getattr(self, f), f, source=src, error=RigError, nonnegative=True)
-        for f in ("eccentricity_m", "friction_coefficient"):
+        for f in _FLOAT_FIELDS + _INT_FIELDS:
+            _check_field(f, getattr(self, f), source=src)
+        for f in _OPTIONAL_FLOAT_FIELDS + _OPTIONAL_INT_FIELDS:
             if getattr(self, f) is not None:
-                check_number(getattr(self, f), f, source=src, error=RigError, nonnegative=True)
-        check_number(self.gear_teeth, "gear_teeth", source=src, error=RigError, integer=True,
-                     minimum=1)
-        if self.lowpass_order is not None:
-            check_number(self.lowpass_order, "lowpass_order", source=src, error=RigError,
-                         integer=True, minimum=1)
+                _check_field(f, getattr(self, f), source=src)
         check_option(self.spin, ("x_to_y", "y_to_x"), "spin", source=src, error=RigError)
+
+    @property
+    def effective_lowpass_order(self) -> int:
+        """Butterworth order of the acquisition low-pass: ``lowpass_order``, else
+        :data:`DEFAULT_LOWPASS_ORDER` when the rig does not state it."""
+        return DEFAULT_LOWPASS_ORDER if self.lowpass_order is None else int(self.lowpass_order)
 
     # --- derived modal properties (SI) -------------------------------------------------
     @property
@@ -191,11 +293,11 @@ def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
         raise err(k, "unknown key", "one of name, " + ", ".join(f"[{t}]" for t in _SCHEMA))
     if "name" not in data:
         raise err("name", "missing key")
-    values: dict[str, dict[str, Any]] = {}
+    fields: dict[str, Any] = {
+        "name": validate_type(data["name"], str, "name", source=source, error=RigError)}
     for table, keys in _SCHEMA.items():
         if table not in data:
             if table in _OPTIONAL_TABLES:
-                values[table] = {}
                 continue
             raise err(f"[{table}]", "missing table")
         tab = data[table]
@@ -205,50 +307,39 @@ def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
             if key not in keys:
                 raise err(f"{table}.{key}", "unknown key",
                           "one of " + ", ".join(keys) + " (units are part of the key name)")
-        for key, (required, kind) in keys.items():
+        for key, spec in keys.items():
+            name = f"{table}.{key}"
             if key not in tab:
-                if required:
-                    raise err(f"{table}.{key}", "missing key")
+                if spec.required:
+                    raise err(name, "missing key")
                 continue
             v = tab[key]
-            field = f"{table}.{key}"
-            if kind == "str":
-                validate_type(v, str, field, source=source, error=RigError)
-            else:
-                check_number(v, field, source=source, error=RigError,
-                             positive=kind == "pos", nonnegative=kind == "nonneg",
-                             integer=kind == "int", minimum=1 if kind == "int" else None)
-        values[table] = tab
-    if values["acquisition"]["spin"] not in ("x_to_y", "y_to_x"):
-        raise err("acquisition.spin", f"invalid value {values['acquisition']['spin']!r}",
+            if spec.kind == "str":
+                fields[spec.field] = validate_type(v, str, name, source=source,
+                                                        error=RigError)
+                continue
+            # the value as the user wrote it, checked in the key's units (bounds converted)
+            validate_type(v, int if spec.kind == "int" else (int, float), name, source=source,
+                          error=RigError)
+            # mm -> m as x * 1e-3 (as rubexp always converted: the same floats as before)
+            si = v if spec.per_si == 1.0 else float(v) * (1.0 / spec.per_si)
+            _check_field(spec.field, si, source=source, name=name, per_si=spec.per_si,
+                         shown=v)
+            fields[spec.field] = int(v) if spec.kind == "int" else float(si)
+    if fields["spin"] not in ("x_to_y", "y_to_x"):
+        raise err("acquisition.spin", f"invalid value {fields['spin']!r}",
                   "'x_to_y' or 'y_to_x'")
-    r, s, a = values["rotor"], values["stator"], values["acquisition"]
-    ecc = r.get("eccentricity_mm")
-    return Rig(
-        name=validate_type(data["name"], str, "name", source=source, error=RigError),
-        rotor_mass_kg=float(r["mass_kg"]),
-        rotor_natural_frequency_hz=float(r["natural_frequency_hz"]),
-        rotor_loss_factor=float(r["loss_factor"]),
-        contact_radius_m=float(r["contact_radius_mm"]) * 1e-3,
-        stator_mass_kg=float(s["mass_kg"]),
-        stator_natural_frequency_hz=float(s["natural_frequency_hz"]),
-        stator_loss_factor=float(s["loss_factor"]),
-        clearance_m=float(values["clearance"]["radial_mm"]) * 1e-3,
-        eccentricity_m=None if ecc is None else float(ecc) * 1e-3,
-        friction_coefficient=(None if "friction_coefficient" not in values["contact"]
-                              else float(values["contact"]["friction_coefficient"])),
-        gear_teeth=int(values["gear"]["teeth"]),
-        lowpass_hz=float(a["lowpass_hz"]),
-        lowpass_order=None if "lowpass_order" not in a else int(a["lowpass_order"]),
-        spin=a["spin"],
-        source=source,
-    )
+    try:
+        return Rig(**fields, source=source)
+    except RigError as exc:  # pragma: no cover - every field was checked above, in file terms
+        key = _TOML_KEY_OF.get(exc.field or "", exc.field)
+        raise err(str(key), exc.problem, exc.expected) from exc
 
 
 def bundled_rig(name: str) -> Rig:
     """Load a bundled rig by name (see :data:`BUNDLED_RIGS`)."""
     check_option(name, BUNDLED_RIGS, "rig", error=RigError)
-    text = resources.files("rubexp.data").joinpath(f"{name}.toml").read_text()
+    text = resources.files("rubexp.data").joinpath(f"{name}.toml").read_text(encoding="utf-8")
     return _rig_from_tables(tomllib.loads(text), f"<bundled {name}>")
 
 
@@ -264,8 +355,10 @@ def load_rig(rig: str | Path | Rig) -> Rig:
     Raises
     ------
     RigError
-        When the file is missing, is not valid TOML, or breaks the schema; the message names
-        the file and the key.
+        When the file is missing, is not valid TOML, breaks the schema or holds a value
+        outside :data:`RIG_LIMITS`; the message names the file and the key as written in it
+        (``rig.toml: rotor.mass_kg: must be <= 1e+06, got 1e+300 (...)``), with the bounds in
+        the key's units.
     """
     if isinstance(rig, Rig):
         return rig
@@ -278,7 +371,8 @@ def load_rig(rig: str | Path | Rig) -> Rig:
         raise RigError("no such rig file or bundled rig", source=path,
                        expected="a rig.toml path or one of " + ", ".join(BUNDLED_RIGS))
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        # utf-8-sig: a byte-order mark left by some Windows editors is not part of the TOML
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise RigError(f"not valid TOML: {exc}", source=path) from exc
     return _rig_from_tables(data, str(path))
