@@ -32,12 +32,12 @@ _ROWS: tuple[tuple[str, str], ...] = (
     ("backward_rolling_to_hz", "run-up: backward rolling to (rotor Hz)"),
     ("backward_slipping_from_hz", "run-up: backward slipping from (rotor Hz)"),
     ("backward_slipping_whirl_hz", "slipping whirl (Hz)"),
+    ("slipping_whirl_friction_hz", "friction-limited slipping whirl, T/N = mu (Hz)"),
     ("omega_slip_hz", "Omega_slip: eccentricity breaks slip (rotor Hz)"),
     ("backward_slipping_to_hz", "run-up: backward slipping to (rotor Hz)"),
     ("rolling_down_to_hz", "coast-down: rolling holds down to (rotor Hz)"),
     ("forward_whirl_bands_hz", "forward synchronous full rub (rotor Hz)"),
     ("free_contact_band_hz", "free rotor reaches clearance (rotor Hz)"),
-    ("dry_whip_whirl_hz", "friction limit: dry-whip whirl (Hz)"),
     ("friction_backward_slipping_from_hz", "friction limit: slipping from (rotor Hz)"),
     ("friction_rolling_down_to_hz", "friction limit: coast-down rolling to (rotor Hz)"),
 )
@@ -85,13 +85,15 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
             figures_dir: str | None) -> None:
     """Predicted whirl frequencies and transition speeds of RIG (a rig.toml, a run directory or
     a bundled case: choi1994-case1, choi1994-case2)."""
-    from rubexp._validate import RubexpError
-    from rubexp.rig import load_rig
+    from rubexp._validate import RubexpError, check_number
+    from rubexp.rig import RIG_LIMITS, load_rig
     from rubexp.theory import transitions
 
     try:
         r = load_rig(rig)
         if friction_coefficient is not None:
+            lim = RIG_LIMITS["friction_coefficient"]
+            check_number(friction_coefficient, "--friction", minimum=lim.low, maximum=lim.high)
             r = r.replace(friction_coefficient=friction_coefficient)
         t = transitions(r, criterion)  # type: ignore[arg-type]
     except RubexpError as exc:
@@ -100,7 +102,8 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
     if as_json:
         click.echo(json.dumps(d, indent=2, allow_nan=False))
     else:
-        click.echo(f"rig: {r.name}   criterion: {criterion}")
+        mu = "none" if r.friction_coefficient is None else f"{r.friction_coefficient:g}"
+        click.echo(f"rig: {r.name}   criterion: {criterion}   friction coefficient: {mu}")
         click.echo(format_table(d, PAPER_VALUES.get(r.name, {})))
     if figures_dir is not None:
         from rubexp.report.theory_figures import save_theory_figures

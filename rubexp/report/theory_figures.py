@@ -59,6 +59,15 @@ def _axes(ax: Axes | None) -> tuple[Any, Any]:
     return ax.figure, ax
 
 
+def _kw(i: int, y: np.ndarray) -> dict[str, Any]:
+    """Line style of series ``i``; markers spaced along the line only when it has one to
+    draw (matplotlib's fractional ``markevery`` fails on a line without finite points)."""
+    kw = style.series(i).kwargs()
+    if np.count_nonzero(np.isfinite(y)) < 2:
+        kw["markevery"] = None
+    return kw
+
+
 def _whirl_grid(rig: Rig, n: int = 2001) -> np.ndarray:
     top = 2.5 * max(theory.crossing_frequencies(rig)[0], rig.stator_natural_frequency_hz,
                     rig.rotor_natural_frequency_hz)
@@ -74,7 +83,11 @@ def _clip_limits(ax: Axes, *ys: np.ndarray) -> None:
 
 def plot_forces(rig: Rig, ax: Axes | None = None, whirl_hz: np.ndarray | None = None
                 ) -> TheoryPlot:
-    """Normal and tangential force of steady full rub against signed whirl (paper Fig. 2)."""
+    """Normal and tangential force of steady full rub against signed whirl (paper Fig. 2).
+
+    Marks ``+-w_rs+`` and, when the rig has a friction coefficient, the friction-limited
+    slipping whirl (:func:`rubexp.theory.slipping_whirl_friction_hz`).
+    """
     fig, ax = _axes(ax)
     w = _whirl_grid(rig) if whirl_hz is None else np.asarray(whirl_hz, dtype=float)
     fr = theory.full_rub(rig, w)
@@ -82,14 +95,20 @@ def plot_forces(rig: Rig, ax: Axes | None = None, whirl_hz: np.ndarray | None = 
     for i, (key, y, label) in enumerate((
             ("normal_force", fr.normal_force_n, "normal force N"),
             ("tangential_force", fr.tangential_force_n, "tangential force T = mu N"))):
-        ax.plot(w, y, label=label, **style.series(i).kwargs())
+        ax.plot(w, y, label=label, **_kw(i, y))
         out.data[key] = (w, y)
     _clip_limits(ax, fr.normal_force_n, fr.tangential_force_n)
     ax.axhline(0.0, color="0.3", linewidth=0.7)
     plus, minus = theory.crossing_frequencies(rig)
     for s in (-1, 1):
-        ax.axvline(s * plus, color="0.4", linestyle=":", linewidth=0.8)
-    out.marks.update(w_rs_plus_hz=plus, w_rs_minus_hz=minus)
+        ax.axvline(s * plus, color="0.4", linestyle=":", linewidth=0.8,
+                   label="+-w_rs+" if s < 0 else None)
+    slip = (None if rig.friction_coefficient is None
+            else theory.slipping_whirl_friction_hz(rig))
+    if slip is not None:
+        ax.axvline(slip, color="0.2", linestyle="--", linewidth=0.9,
+                   label=f"T/N = mu = {rig.friction_coefficient:g}: w = {slip:.2f} Hz")
+    out.marks.update(w_rs_plus_hz=plus, w_rs_minus_hz=minus, slipping_whirl_friction_hz=slip)
     ax.set_xlabel("whirl speed w (Hz, negative = backward)")
     ax.set_ylabel("contact force on the stator (N)")
     style.title(ax, "Steady full rub: forces against whirl (e = 0)", rig.name)
@@ -107,7 +126,7 @@ def plot_runout(rig: Rig, ax: Axes | None = None, whirl_hz: np.ndarray | None = 
     for i, (key, y, label) in enumerate((
             ("rotor_runout", fr.rotor_runout_m * 1e3, "rotor runout r_r"),
             ("stator_runout", fr.stator_runout_m * 1e3, "stator runout r_s"))):
-        ax.plot(w, y, label=label, **style.series(i).kwargs())
+        ax.plot(w, y, label=label, **_kw(i, y))
         out.data[key] = (w, y)
     adm = np.where(fr.admissible, fr.rotor_runout_m * 1e3, np.nan)
     ax.plot(w, adm, color="black", linewidth=3.0, alpha=0.35, label="admissible (N > 0)")
@@ -133,7 +152,7 @@ def plot_stiffness(rig: Rig, ax: Axes | None = None, kind: str = "stiffness",
     out = TheoryPlot(fig, ax)
     for i, (key, y, label) in enumerate((("rotor", np.abs(d.rotor), "rotor"),
                                          ("stator", np.abs(d.stator), "stator"))):
-        ax.semilogy(w, y, label=label, **style.series(i).kwargs())
+        ax.semilogy(w, y, label=label, **_kw(i, y))
         out.data[key] = (w, y)
     plus, minus = theory.crossing_frequencies(rig)
     for name, f in (("w_rs+", plus), ("w_rs-", minus)):
@@ -168,7 +187,7 @@ def plot_eccentric_runout(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray
             ("runout_min", band.rotor_runout_min_m * 1e3, "min over phase"),
             ("runout_max", band.rotor_runout_max_m * 1e3, "max over phase"),
             ("runout_e0", e0, "e = 0"))):
-        ax.plot(s, y, label=label, **style.series(i).kwargs())
+        ax.plot(s, y, label=label, **_kw(i, y))
         out.data[key] = (s, y)
     ax.fill_between(s, band.rotor_runout_min_m * 1e3, band.rotor_runout_max_m * 1e3,
                     color="0.6", alpha=0.3, linewidth=0)
@@ -193,7 +212,7 @@ def plot_eccentric_force(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray 
     for i, (key, y, label) in enumerate((
             ("normal_force_min", band.normal_force_min_n, "min over phase"),
             ("normal_force_max", band.normal_force_max_n, "max over phase"))):
-        ax.plot(s, y, label=label, **style.series(i).kwargs())
+        ax.plot(s, y, label=label, **_kw(i, y))
         out.data[key] = (s, y)
     ax.axhline(0.0, color="0.3", linewidth=0.7)
     if o_slip is not None:

@@ -40,6 +40,7 @@ from rubexp.theory.steady import (
     full_rub,
     normal_force_bands_hz,
     rolling_whirl_hz,
+    slipping_whirl_friction_hz,
 )
 from rubexp.theory.stiffness import (
     DynamicStiffness,
@@ -80,6 +81,7 @@ __all__ = [
     "rolling_whirl_hz",
     "runout_band",
     "sliding_stability",
+    "slipping_whirl_friction_hz",
     "synchronous_full_rub",
     "transitions",
 ]

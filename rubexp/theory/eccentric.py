@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 from rubexp._validate import check_number
 from rubexp.rig import Rig
 from rubexp.theory.jeffcott import resolve_eccentricity
-from rubexp.theory.steady import full_rub, rolling_whirl_hz
+from rubexp.theory.steady import rolling_whirl_hz
 from rubexp.theory.stiffness import TWO_PI, crossing_frequencies, dynamic_stiffness
 
 __all__ = [
@@ -203,28 +203,42 @@ def omega_slip_hz(rig: Rig, *, eccentricity_m: float | None = None,
                   n_delta: int = 1440) -> float | None:
     """Rotor speed where eccentricity breaks backward slipping (paper's ``Omega_slip``).
 
-    The lowest rotor speed at which the minimum over ``delta`` of the normal force reaches 0
-    (or some phase loses its real solution) while slipping with the whirl locked at
-    ``-w_rs+`` (or ``whirl_hz``).
-
-    The search starts at ``Omega = C |w| / a``, the lowest speed at which slipping at that
-    whirl is kinematically possible (``V_rel >= 0``).
+    Slipping with the whirl locked at ``w`` (``-w_rs+`` unless ``whirl_hz`` is given) is
+    kinematically possible from ``Omega_start = C |w| / a`` (``V_rel >= 0``) up. It holds
+    while every phase ``delta`` of the unbalance has a real solution of Eq. 11-12 with
+    ``N > 0``; ``Omega_slip`` is the lowest speed from ``Omega_start`` up at which the
+    minimum over ``delta`` of ``N`` reaches 0 (or some phase loses its solution), so
+    backward slipping at ``w`` exists on ``[Omega_start, Omega_slip)``.
 
     Returns
     -------
     float or None
-        None when the slipping state has ``N <= 0`` already without eccentricity, when contact
-        is already broken where slipping would begin (no backward slipping at all), or when
-        contact holds up to ``max_speed_hz`` (default 20 x the whirl speed).
+        ``Omega_slip`` in Hz. ``Omega_start`` itself when the slipping state is already
+        broken there (the interval is empty: no backward slipping at ``w``). None when it holds
+        up to ``max_speed_hz`` (default 20 x the whirl speed).
+
+    Notes
+    -----
+    As damping vanishes, ``Omega_slip`` falls continuously to ``Omega_start`` and stays
+    there. At ``w = -w_rs+`` the real part of ``D_rs`` is zero, so ``|D_rs| = C_rs |w|`` and
+    the runout of Eq. 11, hence the ``N`` band over ``delta``, grows as ``1 / C_rs``, while
+    ``N`` without eccentricity, ``N_0 = C A (C_s - C_r) / (C_r + C_s)`` with
+    ``A = M_r w_rs+^2 - K_r``, depends on the damping ratio only. To first order in damping
+    the band reaches ``N = 0`` at ``U = M_r e Omega^2 = C w_rs+ |C_s - C_r|``, so
+    ``Omega_slip ~ sqrt(C w_rs+ |C_s - C_r| / (M_r e)) / 2 pi`` shrinks as the square root of
+    the damping (10.5 Hz for case 1, where the exact value is 10.40 Hz; the law is exact to
+    second order in the damping) until it meets ``Omega_start`` (case 1 at about 0.35 x its
+    damping): below, slipping is broken where it would begin. Without damping ``D_rs = 0``
+    there and Eq. 11 has no solution, which is the same limit, ``Omega_start``. That holds for
+    ``e = 0`` too, the one discontinuity: with a damping that admits the state (``N_0 > 0``)
+    nothing breaks slipping without eccentricity (None).
     """
     e = resolve_eccentricity(rig, eccentricity_m)
     w = -crossing_frequencies(rig)[0] if whirl_hz is None else float(whirl_hz)
-    if not float(full_rub(rig, w).normal_force_n) > 0:
-        return None
     start = rig.clearance_m * abs(w) / rig.contact_radius_m  # slipping needs a Omega >= C|w|
     top = max(20.0 * abs(w), 2 * start) if max_speed_hz is None else float(max_speed_hz)
     if _slip_margin(rig, start, w, e, n_delta) <= 0:
-        return None  # contact already broken where slipping would begin
+        return start  # broken (or no admissible state) where slipping would begin
     grid = np.linspace(start, top, 401)[1:]
     b = eccentric_band(rig, grid, np.full(grid.shape, w), 181, eccentricity_m=e)
     bad = ~b.all_phases_exist | ~(b.normal_force_min_n > 0)
@@ -236,6 +250,10 @@ def omega_slip_hz(rig: Rig, *, eccentricity_m: float | None = None,
     # refine on the coarse bracket with the fine phase grid (widen if the grids disagree)
     while _slip_margin(rig, lo, w, e, n_delta) <= 0 and lo > start:
         lo = max(start, lo - (hi - lo))
+    if _slip_margin(rig, lo, w, e, n_delta) <= 0:
+        return start
     while _slip_margin(rig, hi, w, e, n_delta) > 0 and hi < 4 * top:
         hi += hi - lo
+    if _slip_margin(rig, hi, w, e, n_delta) > 0:
+        return None
     return float(brentq(lambda s: _slip_margin(rig, s, w, e, n_delta), lo, hi, xtol=1e-6))

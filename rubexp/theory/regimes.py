@@ -8,7 +8,8 @@ Two criteria for "rolling holds / slip occurs" at the rolling whirl ``|w| = a Om
 
 Run-up: rolling from the low edge of the first rolling band; at its top, when it is a slip
 edge, the whirl jumps to backward slipping locked at ``-w_rs+`` (receptance criterion) or at
-the dry-whip whirl (friction criterion), until eccentricity breaks the contact at
+the friction-limited slipping whirl ``T / N = mu`` (friction criterion,
+:func:`~rubexp.theory.slipping_whirl_friction_hz`), until eccentricity breaks the contact at
 ``Omega_slip``. Coast-down (the paper's hysteresis): rolling from high speed holds down to the
 low edge of the top (unbounded) rolling band (``C w_rs- / a``), then slips.
 """
@@ -27,11 +28,11 @@ from rubexp.theory._poly import Band, positive_bands
 from rubexp.theory.eccentric import omega_slip_hz
 from rubexp.theory.jeffcott import free_contact_band_hz
 from rubexp.theory.steady import (
-    dry_whip_whirl_hz,
     force_polynomial,
     friction_limit_polynomial,
     full_rub,
     normal_force_bands_hz,
+    slipping_whirl_friction_hz,
 )
 from rubexp.theory.stiffness import (
     TWO_PI,
@@ -88,6 +89,15 @@ class Transitions:
     """Predicted transition speeds (Hz) of one rig; None where a quantity does not exist.
 
     ``to_dict()`` is the JSON object of ``rubexp theory --json``.
+
+    ``omega_slip_hz`` is :func:`~rubexp.theory.omega_slip_hz` at the slipping whirl when the
+    criterion predicts one (else None); when it is at or below the speed where slipping would
+    begin, eccentricity breaks slipping at once and ``backward_slipping_from_hz`` and
+    ``backward_slipping_to_hz`` are None (this is where vanishing damping leads: ``Omega_slip``
+    falls to ``C w_rs+ / a``). ``slipping_whirl_friction_hz`` is the friction-limited slipping
+    whirl
+    (:func:`~rubexp.theory.slipping_whirl_friction_hz`, signed, negative = backward) beside the
+    paper's ``-w_rs+``; None when it has no root or there is no friction coefficient.
     """
 
     rig_name: str
@@ -105,7 +115,7 @@ class Transitions:
     rolling_down_to_hz: float | None
     forward_whirl_bands_hz: list[Band]
     free_contact_band_hz: Band | None
-    dry_whip_whirl_hz: float | None
+    slipping_whirl_friction_hz: float | None
     friction_backward_slipping_from_hz: float | None
     friction_rolling_down_to_hz: float | None
     criteria_disagree: list[str] = field(default_factory=list)
@@ -117,12 +127,35 @@ class Transitions:
                   "forward_whirl_bands_hz"):
             d[k] = [_band_json(b) for b in getattr(self, k)]
         d["free_contact_band_hz"] = _band_json(self.free_contact_band_hz)
+        d["dry_whip_whirl_hz"] = self.slipping_whirl_friction_hz  # former key, same value
         return d
+
+    @property
+    def dry_whip_whirl_hz(self) -> float | None:
+        """Former name of :attr:`slipping_whirl_friction_hz`."""
+        return self.slipping_whirl_friction_hz
 
 
 def _is_slip_edge(rig: Rig, whirl_hz: float) -> bool:
-    """Whether rolling ends at ``whirl_hz`` because slip sets in (N still > 0 there)."""
-    return bool(full_rub(rig, whirl_hz).normal_force_n > 0)
+    """Whether rolling ends at ``whirl_hz`` because slip sets in (N still > 0 there).
+
+    Without damping the band of ``N > 0`` below ``w_rs+`` ends at ``w_rs+`` itself, where
+    ``N`` is 0/0 (``D_rs = 0``) and tends to ``+inf`` from below: taken as a slip edge with
+    ``N > 0`` (the paper's undamped picture: slipping locks at the top of that band). With
+    damping, ``N`` at ``w_rs+`` is ``C A (C_s - C_r) / (C_r + C_s)`` (``A = M_r w_rs+^2 -
+    K_r``), which only the ratio of the dampings decides, so the undamped value is a choice;
+    this one keeps the paper's case 1 (``C_s > C_r``) continuous.
+    """
+    if float(full_rub(rig, whirl_hz).normal_force_n) > 0:
+        return True
+    plus = crossing_frequencies(rig)[0]
+    if _undamped(rig) and abs(abs(whirl_hz) - plus) <= 1e-9 * plus:
+        return bool(full_rub(rig, plus * (1 - 1e-6)).normal_force_n > 0)
+    return False
+
+
+def _undamped(rig: Rig) -> bool:
+    return rig.rotor_damping_ns_m + rig.stator_damping_ns_m == 0
 
 
 def _forward_bands(rig: Rig, criterion: Criterion, mu: float | None) -> list[Band]:
@@ -178,8 +211,13 @@ def transitions(rig: Rig, criterion: Criterion = "receptance",
         out["from"] = lo0 * to_speed
         out["to"] = None if hi0 is None else hi0 * to_speed
         if hi0 is not None and _is_slip_edge(rig, hi0):
-            slip_w = -plus if crit == "receptance" else dry_whip_whirl_hz(rig, mu)
-            if slip_w is not None and full_rub(rig, slip_w).normal_force_n > 0:
+            if crit == "receptance":
+                # locked at -w_rs+: admissible where N > 0 there (without damping, at the top
+                # of the N > 0 band, as in the paper's undamped picture)
+                slip_w = -plus if _is_slip_edge(rig, plus) else None
+            else:  # N > 0 at the friction-limited whirl by construction (or in its limit)
+                slip_w = slipping_whirl_friction_hz(rig, mu)
+            if slip_w is not None:
                 out["slip_from"] = hi0 * to_speed
                 out["slip_whirl"] = slip_w
         top_lo, top_hi = roll[-1]
@@ -194,10 +232,11 @@ def transitions(rig: Rig, criterion: Criterion = "receptance",
     if rig.eccentricity_m is not None and main["slip_whirl"] is not None:
         o_slip = omega_slip_hz(rig, whirl_hz=main["slip_whirl"])
         slip_to = o_slip
-        if o_slip is not None and o_slip <= main["slip_from"]:
+        # omega_slip_hz returns the kinematic start C |w| / a (this same expression) when
+        # eccentricity breaks slipping where it would begin: then there is no slipping
+        start = rig.clearance_m * abs(main["slip_whirl"]) / rig.contact_radius_m
+        if o_slip is not None and o_slip <= max(main["slip_from"], start):
             main["slip_from"], slip_to = None, None
-    if criterion == "receptance" and rig.eccentricity_m is not None:
-        o_slip = omega_slip_hz(rig) if o_slip is None else o_slip
     notes: list[str] = []
     if fr_scheme is not None and criterion == "receptance":
         for key, label in (("slip_from", "backward slipping starts"),
@@ -224,7 +263,7 @@ def transitions(rig: Rig, criterion: Criterion = "receptance",
         rolling_down_to_hz=main["down_to"],
         forward_whirl_bands_hz=_forward_bands(rig, criterion, mu),
         free_contact_band_hz=free,
-        dry_whip_whirl_hz=None if mu is None else dry_whip_whirl_hz(rig, mu),
+        slipping_whirl_friction_hz=None if mu is None else slipping_whirl_friction_hz(rig, mu),
         friction_backward_slipping_from_hz=None if fr_scheme is None else fr_scheme["slip_from"],
         friction_rolling_down_to_hz=None if fr_scheme is None else fr_scheme["down_to"],
         criteria_disagree=notes,

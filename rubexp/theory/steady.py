@@ -33,7 +33,9 @@ __all__ = [
     "full_rub",
     "normal_force_bands_hz",
     "rolling_whirl_hz",
+    "slipping_whirl_friction_hz",
     "dry_whip_whirl_hz",
+    "slipping_whirl_polynomial",
     "force_polynomial",
     "friction_limit_polynomial",
     "resolve_friction",
@@ -100,18 +102,21 @@ def full_rub(rig: Rig, whirl_hz: np.ndarray | float) -> FullRub:
     d = dynamic_stiffness(rig, whirl_hz)
     c = rig.clearance_m
     dr, ds, drs = d.rotor, d.stator, d.combined
-    drs2 = drs.real**2 + drs.imag**2                    # |D_rs|^2, exact 0 at a resonance
-    q = -c * (dr * ds) * np.conj(drs)                   # N + iT = q / |D_rs|^2
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        normal = _ratio(q.real, drs2)
-        tangential = _ratio(q.imag, drs2)
-        mu = q.imag / q.real                            # = T / N where |D_rs| > 0
-        bad = ~np.isfinite(mu)
+    zero = drs == 0                                     # an undamped resonance, exactly
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        # N + iT = -C D_r D_s / D_rs by complex division (scaled: no underflow of |D_rs|^2
+        # for a vanishing damping); at D_rs = 0 the signs of -C D_r D_s conj(D_rs) / 0
+        f = -c * (dr * ds) / np.where(zero, 1.0, drs)
+        q = -c * (dr * ds) * np.conj(drs)
+        normal = np.where(zero, _ratio(q.real, np.zeros(q.shape)), f.real)
+        tangential = np.where(zero, _ratio(q.imag, np.zeros(q.shape)), f.imag)
+        mu = f.imag / f.real                            # = T / N where |D_rs| > 0
+        bad = zero | ~np.isfinite(mu)
         if np.any(bad):
             # N = 0 or an undamped resonance: mu = tan(arg(N + iT)) from the phases
             theta = np.angle(-dr) + np.angle(ds) - np.angle(drs)
             mu = np.where(bad, np.tan(theta), mu)
-        abs_rs = np.sqrt(drs2)
+        abs_rs = np.abs(drs)
         r_r = _ratio(c * np.abs(ds), abs_rs)
         r_s = _ratio(c * np.abs(dr), abs_rs)
     tau = np.angle(drs * np.conj(ds))
@@ -171,22 +176,85 @@ def resolve_friction(rig: Rig, friction_coefficient: float | None) -> float:
     return check_number(friction_coefficient, "friction_coefficient", nonnegative=True)
 
 
-def dry_whip_whirl_hz(rig: Rig, friction_coefficient: float | None = None) -> float | None:
-    """Backward whirl (signed Hz) where the needed ``|T/N|`` equals the friction coefficient.
+def slipping_whirl_polynomial(rig: Rig, friction_coefficient: float) -> np.ndarray:
+    """Real polynomial ``s(x) = Im P(x) + mu Re P(x)`` in ``x = -w`` (rad/s, ascending).
 
-    Black's friction limit: rolling at ``|w|`` below the coupled natural frequency needs a
-    friction ratio that grows without bound towards ``w_rs+``; slip (dry whip) sets in where
-    it reaches the Coulomb coefficient. Returns the root with ``N > 0`` closest below
-    ``w_rs+`` (else the closest one), negative; None when there is none.
+    With ``N + iT = -C P / |D_rs|^2``, ``Re P`` even and ``Im P`` odd in ``w``, the steady full
+    rub at the backward whirl ``w = -x`` has ``T / N - mu = s(x) / |Re P(x)|`` where
+    ``N > 0`` (``Re P(x) < 0``): its roots are where the needed ``T / N`` equals ``+mu``.
+    Unlike ``mu^2 (Re P)^2 - (Im P)^2`` it is not squared, so its roots stay simple (and
+    accurate) down to vanishing damping.
+    """
+    p = force_polynomial(rig)
+    return P.polyadd(p.imag, friction_coefficient * p.real)
+
+
+def slipping_whirl_friction_hz(rig: Rig, friction_coefficient: float | None = None
+                               ) -> float | None:
+    """The friction-limited slipping whirl (signed Hz, negative = backward).
+
+    Beyond the paper, which locks the slipping whirl at ``-w_rs+`` by its receptance
+    argument: with Coulomb friction (Black 1968, "dry whip") a whirl slipping backward over
+    the stator is driven by the friction force alone, and it settles where the steady full rub
+    of Eq. 4-7 needs exactly the friction available, ``T / N = mu``. It lies just inside
+    ``w_rs+`` (case 1: -18.23 Hz at mu = 0.3, beside w_rs+ = 19.50 Hz).
+
+    Parameters
+    ----------
+    rig : Rig
+    friction_coefficient : float, optional
+        The Coulomb coefficient ``mu``, e.g. a run's measured estimate; defaults to
+        ``rig.friction_coefficient``.
+
+    Returns
+    -------
+    float or None
+        The whirl ``w < 0`` in Hz; None when no whirl qualifies (no root, or ``mu = 0``:
+        nothing drives the whirl).
+
+    Raises
+    ------
+    RubexpError
+        When no coefficient is given and the rig has none.
+
+    Notes
+    -----
+    How the root is chosen. The whirls ``w = -x`` with ``T / N = +mu`` are the positive roots
+    of :func:`slipping_whirl_polynomial`. A root is the slipping whirl when
+
+    1. ``N > 0`` there (the rotor pushes on the stator);
+    2. the needed ``T / N`` rises through ``mu`` as ``|w|`` grows: a whirl a little slower
+       has friction to spare, which speeds it up, and a faster one lacks friction and slows
+       down, so the whirl locks at the root (at a root where ``T / N`` falls through ``mu``
+       the whirl is pushed away). These roots are the upper edges of the whirl bands where
+       rolling holds under Black's friction limit.
+
+    ``+mu`` and not ``-mu``: slipping backward, the rotor surface runs ahead of rolling
+    (``V_rel = a Omega + C w > 0``), so friction pushes the stator along the spin.
+    When several roots qualify, the slowest (smallest ``|w|``) is returned: the top of the
+    first band where rolling holds, where a run-up in backward rolling slips first, and the
+    whirl :func:`~rubexp.theory.transitions` uses for slipping under the friction criterion.
+
+    As damping vanishes the root tends to ``-w_rs+`` (``T / N`` grows without bound only
+    within the coupled resonance); a rig without damping (``T = 0`` at every other whirl)
+    returns that limit, ``-w_rs+``, when ``N > 0`` just below ``w_rs+``.
     """
     mu = resolve_friction(rig, friction_coefficient)
-    roots = real_positive_roots(friction_limit_polynomial(rig, mu)) / TWO_PI
-    if roots.size == 0:
-        return None
-    ok = roots[full_rub(rig, roots).normal_force_n > 0]
-    if ok.size == 0:
+    if mu == 0:
         return None
     plus = crossing_frequencies(rig)[0]
-    below = ok[ok <= plus]
-    pick = below.max() if below.size else ok[np.argmin(np.abs(ok - plus))]
-    return -float(pick)
+    if rig.rotor_damping_ns_m + rig.stator_damping_ns_m == 0:
+        below = float(full_rub(rig, -plus * (1 - 1e-6)).normal_force_n)
+        return -plus if below > 0 else None
+    poly = slipping_whirl_polynomial(rig, mu)
+    x = real_positive_roots(poly)
+    if x.size == 0:
+        return None
+    n_pos = -P.polyval(x, force_polynomial(rig).real) > 0        # N > 0
+    rising = P.polyval(x, P.polyder(poly)) > 0                   # T / N rising through mu
+    ok = x[n_pos & rising]
+    return None if ok.size == 0 else -float(ok.min()) / TWO_PI
+
+
+#: Former name of :func:`slipping_whirl_friction_hz` (kept so existing code keeps working).
+dry_whip_whirl_hz = slipping_whirl_friction_hz

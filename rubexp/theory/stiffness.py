@@ -58,8 +58,23 @@ def stiffness_polynomials(rig: Rig) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     return dr, ds, dr + ds
 
 
+#: A real part ``K - M w^2`` within this many ulps of ``K`` is zero to working precision:
+#: at ``w = 2 pi f`` for a natural or coupled frequency ``f`` the rounding of ``K``, ``w`` and
+#: ``M w^2`` leaves at most 3 ulps (measured over 20000 rigs spanning the accepted ranges).
+_RESONANCE_ULPS = 8.0
+
+
+def _snap(re: np.ndarray, k: float) -> np.ndarray:
+    """``re`` with values indistinguishable from 0 (relative to ``k``) set to exactly 0."""
+    return np.where(np.abs(re) <= _RESONANCE_ULPS * np.finfo(float).eps * k, 0.0, re)
+
+
 def dynamic_stiffness(rig: Rig, whirl_hz: np.ndarray | float) -> DynamicStiffness:
     """Dynamic stiffness ``D_j = K_j - M_j w^2 + i C_j w`` of rotor, stator and both (N/m).
+
+    A real part that is zero to working precision (the whirl at a natural frequency, or at
+    ``w_rs+`` for ``D_rs``) is returned as exactly 0, so a vanishing damping gives the limit of
+    the damped model (``D_rs = i C_rs w`` at ``w_rs+``), not rounding noise.
 
     Parameters
     ----------
@@ -72,9 +87,13 @@ def dynamic_stiffness(rig: Rig, whirl_hz: np.ndarray | float) -> DynamicStiffnes
     DynamicStiffness
     """
     w = _omega(whirl_hz)
-    dr = rig.rotor_stiffness_n_m - rig.rotor_mass_kg * w**2 + 1j * rig.rotor_damping_ns_m * w
-    ds = rig.stator_stiffness_n_m - rig.stator_mass_kg * w**2 + 1j * rig.stator_damping_ns_m * w
-    return DynamicStiffness(np.asarray(whirl_hz, dtype=float), dr, ds, dr + ds)
+    kr, ks = rig.rotor_stiffness_n_m, rig.stator_stiffness_n_m
+    re_r = _snap(kr - rig.rotor_mass_kg * w**2, kr)
+    re_s = _snap(ks - rig.stator_mass_kg * w**2, ks)
+    re_rs = _snap(re_r + re_s, kr + ks)
+    im_r, im_s = rig.rotor_damping_ns_m * w, rig.stator_damping_ns_m * w
+    dr, ds = re_r + 1j * im_r, re_s + 1j * im_s
+    return DynamicStiffness(np.asarray(whirl_hz, dtype=float), dr, ds, re_rs + 1j * (im_r + im_s))
 
 
 def _inverse(d: np.ndarray) -> np.ndarray:

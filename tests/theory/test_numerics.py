@@ -12,13 +12,13 @@ from rubexp._validate import RubexpError
 from rubexp.rig import load_rig
 from rubexp.theory import (
     crossing_frequencies,
-    dry_whip_whirl_hz,
     eccentric_band,
     eccentric_rub,
     full_rub,
     jeffcott_response,
     omega_slip_hz,
     receptance,
+    slipping_whirl_friction_hz,
     synchronous_full_rub,
     transitions,
 )
@@ -70,15 +70,16 @@ def test_whirl_zero_and_tiny_clearance() -> None:
     # static: rotor and stator springs in series pulling apart -> N = -C K_r K_s / (K_r + K_s)
     assert float(fr.normal_force_n) == pytest.approx(-CASE1.clearance_m * k_r * k_s / (k_r + k_s))
     assert float(fr.tangential_force_n) == 0.0
-    tiny = CASE1.replace(clearance_m=1e-15)
+    tiny = CASE1.replace(clearance_m=1e-6)  # the smallest clearance a rig may have (1 um)
     frt = full_rub(tiny, np.linspace(-50, 50, 101))
     base = full_rub(CASE1, np.linspace(-50, 50, 101))
     # everything is linear in C
-    np.testing.assert_allclose(frt.normal_force_n, base.normal_force_n * 1e-15 / 1.035e-3,
+    np.testing.assert_allclose(frt.normal_force_n, base.normal_force_n * 1e-6 / 1.035e-3,
                                rtol=1e-9)
     assert np.isfinite(frt.friction_ratio).all()
-    t = transitions(tiny)  # speeds scale with C: all tend to 0, none NaN
-    assert 0 < t.backward_rolling_from_hz < 1e-9
+    t = transitions(tiny)  # rolling speeds scale with C, none NaN
+    assert t.backward_rolling_from_hz == pytest.approx(
+        transitions(CASE1).backward_rolling_from_hz * 1e-6 / 1.035e-3, rel=1e-9)
 
 
 def test_huge_eccentricity_reports_no_solution() -> None:
@@ -89,7 +90,9 @@ def test_huge_eccentricity_reports_no_solution() -> None:
     band = eccentric_band(CASE1, [10.0], -19.5, eccentricity_m=1.0)
     assert not band.all_phases_exist[0]
     assert synchronous_full_rub(CASE1, 10.0, eccentricity_m=1.0).exists.sum() <= 2
-    assert omega_slip_hz(CASE1, eccentricity_m=1.0) is None  # broken where slip would begin
+    # broken where slip would begin: Omega_slip is that start, C w_rs+ / a (no slipping)
+    start = CASE1.clearance_m * crossing_frequencies(CASE1)[0] / CASE1.contact_radius_m
+    assert omega_slip_hz(CASE1, eccentricity_m=1.0) == start
 
 
 def test_zero_eccentricity_equals_e0_solution() -> None:
@@ -123,8 +126,8 @@ def test_missing_inputs_are_clear_errors() -> None:
     with pytest.raises(RubexpError, match="eccentricity"):
         jeffcott_response(bare, 5.0)
     with pytest.raises(RubexpError, match="friction"):
-        dry_whip_whirl_hz(bare)
+        slipping_whirl_friction_hz(bare)
     t = transitions(bare)  # still works: eccentricity- and friction-dependent keys are None
-    assert t.omega_slip_hz is None and t.dry_whip_whirl_hz is None
+    assert t.omega_slip_hz is None and t.slipping_whirl_friction_hz is None
     assert t.backward_slipping_from_hz == pytest.approx(transitions(CASE1).
                                                         backward_slipping_from_hz)

@@ -126,7 +126,8 @@ def test_regimes_hysteresis_case1() -> None:
 
 def test_friction_criterion_reported_and_differs() -> None:
     t = transitions(CASE1)
-    assert t.dry_whip_whirl_hz is not None and -t.w_rs_plus_hz < t.dry_whip_whirl_hz < 0
+    w = t.slipping_whirl_friction_hz
+    assert w is not None and -t.w_rs_plus_hz < w < 0
     # Black's limit sets slip in before the receptance crossing (|T/N| grows towards w_rs+)
     assert t.friction_backward_slipping_from_hz < t.backward_slipping_from_hz
     assert any("backward slipping" in s for s in t.criteria_disagree)
