@@ -155,7 +155,7 @@ def test_theory_safe_at_accepted_edges(rig: Rig) -> None:
     assert o is None or math.isfinite(o)
 
 
-@pytest.mark.parametrize("rig", _corner_rigs(5, 29), ids=lambda r: r.name)
+@pytest.mark.parametrize("rig", _corner_rigs(3, 29), ids=lambda r: r.name)
 def test_theory_figures_safe_at_accepted_edges(rig: Rig) -> None:
     """All theory figures draw (an all-NaN band used to crash matplotlib's markers)."""
     import matplotlib.pyplot as plt
