@@ -24,7 +24,8 @@ import click
 
 T = TypeVar("T")
 
-__all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed"]
+__all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed",
+           "rig_argument"]
 
 _UNIT_SUFFIXES = ("_hz", "_s", "_m", "_mm", "_kg")
 
@@ -66,6 +67,18 @@ def call_api(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
         if isinstance(exc, SettingsError) and exc.source in ("--set", "--only"):
             raise click.UsageError(str(exc)) from None
         fail(str(exc))
+
+
+def rig_argument(rig: str) -> Any:
+    """Load the RIG argument: a name that is neither a file, a folder nor a bundled rig is a
+    usage error (2); a rig file that is there but bad is a failed input (1)."""
+    from rubexp.rig import BUNDLED_RIGS, load_rig
+
+    if rig not in BUNDLED_RIGS and not Path(rig).exists():
+        raise click.BadParameter(f"{rig!r} is not a rig.toml, a run directory or a bundled rig "
+                                 f"(expected one of {', '.join(BUNDLED_RIGS)} or a path)",
+                                 param_hint="RIG")
+    return call_api(load_rig, rig)
 
 
 def exit_if_failed(result: Any) -> None:

@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import call_api
+from rubexp.cli._common import call_api, rig_argument
 
 _SPEEDS_HELP = "Rotor speeds in Hz as START:STOP:STEP (STOP included), e.g. 2:20:0.5."
 
@@ -69,7 +69,6 @@ def command(rig: str, out_dir: str, speeds: str, sweep: str, ramp: bool, duratio
     place) and baseline/ (stator-free records around the rotor's natural frequency).
     """
     from rubexp._validate import RubexpError
-    from rubexp.rig import load_rig
     from rubexp.sim import sweeps
 
     start, stop, step = _parse_speeds(speeds)
@@ -77,7 +76,7 @@ def command(rig: str, out_dir: str, speeds: str, sweep: str, ramp: bool, duratio
         speeds_hz = sweeps.speed_range(start, stop, step) if not ramp else (start, stop)
     except RubexpError as exc:
         raise click.BadParameter(str(exc), param_hint="--speeds") from None
-    the_rig = call_api(load_rig, rig)
+    the_rig = rig_argument(rig)
     trig: dict[str, Any] = sweeps.paper_triggers(the_rig) if paper_triggers else {
         "backward_trigger_hz": None, "coast_down_from": "continue"}
     if trigger_hz is not None:

@@ -8,6 +8,8 @@ from typing import Any
 
 import click
 
+from rubexp.cli._common import call_api, rig_argument
+
 __all__ = ["command", "PAPER_VALUES"]
 
 #: Values quoted by Choi (1994) for the bundled cases (Hz; None = "none" in the paper).
@@ -86,18 +88,18 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
     """Predicted whirl frequencies and transition speeds of RIG (a rig.toml, a run directory or
     a bundled case: choi1994-case1, choi1994-case2)."""
     from rubexp._validate import RubexpError, check_number
-    from rubexp.rig import RIG_LIMITS, load_rig
+    from rubexp.rig import RIG_LIMITS
     from rubexp.theory import transitions
 
-    try:
-        r = load_rig(rig)
-        if friction_coefficient is not None:
-            lim = RIG_LIMITS["friction_coefficient"]
+    r = rig_argument(rig)  # a bad rig file is a failed input (exit 1)
+    if friction_coefficient is not None:
+        lim = RIG_LIMITS["friction_coefficient"]
+        try:
             check_number(friction_coefficient, "--friction", minimum=lim.low, maximum=lim.high)
-            r = r.replace(friction_coefficient=friction_coefficient)
-        t = transitions(r, criterion)  # type: ignore[arg-type]
-    except RubexpError as exc:
-        raise click.UsageError(str(exc)) from exc
+        except RubexpError as exc:
+            raise click.UsageError(str(exc)) from None
+        r = r.replace(friction_coefficient=friction_coefficient)
+    t = call_api(transitions, r, criterion)
     d = t.to_dict()
     if as_json:
         click.echo(json.dumps(d, indent=2, allow_nan=False))

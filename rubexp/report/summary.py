@@ -89,8 +89,12 @@ def _theory_rig(results: RunResults, rig: Rig) -> tuple[Rig, float | None, str]:
     ecc = results.eccentricity or {}
     value = ecc.get("eccentricity_mm")
     if isinstance(value, (int, float)) and math.isfinite(value) and value >= 0:
-        return (dataclasses.replace(rig, eccentricity_m=float(value) * 1e-3),
-                float(value) * 1e-3, str(ecc.get("source", "results")))
+        try:
+            fitted = dataclasses.replace(rig, eccentricity_m=float(value) * 1e-3)
+        except rubexp.RubexpError:  # outside the physical range: not used for theory
+            pass
+        else:
+            return fitted, float(value) * 1e-3, str(ecc.get("source", "results"))
     if rig.eccentricity_m is not None:
         return rig, rig.eccentricity_m, "rig"
     return rig, None, "none"

@@ -46,11 +46,11 @@ def test_table_shows_values_and_paper_values() -> None:
     assert "criteria disagree" in res.output
 
 
-def test_bad_rig_is_usage_error(tmp_path: Path) -> None:
+def test_bad_rig_file_is_a_failed_input(tmp_path: Path) -> None:
     p = tmp_path / "rig.toml"
     p.write_text('name = "x"\n[rotor]\nmass_kg = -1\n')
     res = CliRunner().invoke(main, ["theory", str(p)])
-    assert res.exit_code == 2
+    assert res.exit_code == 1
     assert str(p) in res.output and "rotor.mass_kg" in res.output
     assert "Traceback" not in res.output
     res = CliRunner().invoke(main, ["theory", "choi1994-case9"])

@@ -184,5 +184,5 @@ def test_cli_theory_at_an_edge_and_beyond(tmp_path: Path) -> None:
                           ("mass_kg = 0.526", "mass_kg = 1e300", "rotor.mass_kg")):
         p.write_text(text.replace(old, new))
         res = CliRunner().invoke(main, ["theory", str(p)])
-        assert res.exit_code == 2 and key in res.output and "Traceback" not in res.output
+        assert res.exit_code == 1 and key in res.output and "Traceback" not in res.output
         assert res.exception is None or isinstance(res.exception, SystemExit)
