@@ -24,7 +24,8 @@ Spin = Literal["x_to_y", "y_to_x"]
 #: Bundled rig names (the paper's two cases), loadable with :func:`load_rig`.
 BUNDLED_RIGS: tuple[str, ...] = ("choi1994-case1", "choi1994-case2")
 
-# rig.toml schema: table -> {key: (required, kind)}; kind is "pos", "nonneg", "int", "str".
+# rig.toml schema: table -> {key: (required, kind)}; kind is "pos", "nonneg", "int" (>= 1),
+# "count" (whole, >= 0), "str".
 _SCHEMA: dict[str, dict[str, tuple[bool, str]]] = {
     "rotor": {
         "mass_kg": (True, "pos"),
@@ -39,7 +40,7 @@ _SCHEMA: dict[str, dict[str, tuple[bool, str]]] = {
         "loss_factor": (True, "nonneg"),
     },
     "clearance": {"radial_mm": (True, "pos")},
-    "gear": {"teeth": (True, "int")},
+    "gear": {"teeth": (True, "int"), "missing_teeth": (False, "count")},
     "acquisition": {
         "lowpass_hz": (True, "pos"),
         "spin": (True, "str"),
@@ -71,13 +72,19 @@ class Rig:
     friction_coefficient : float or None
         Coulomb friction coefficient at the contact when known.
     gear_teeth : int
-        Teeth on the speed gear (60 on the paper's rig).
+        Tooth positions on the speed gear, pitch ``360 / gear_teeth`` degrees (60 on the
+        paper's rig; 1 for a once-per-revolution keyphasor).
     lowpass_hz : float
         Analog low-pass already applied to the four vibration channels.
     lowpass_order : int or None
         Order of that low-pass (Butterworth) when known.
     spin : {"x_to_y", "y_to_x"}
         Spin direction: rotor spin turns from the x probe towards the y probe, or the reverse.
+    gear_missing_teeth : int
+        Consecutive tooth positions without a tooth (``[gear] missing_teeth``; 0 by default).
+        ``gear_teeth = 60, gear_missing_teeth = 2`` is the common "60-2" wheel; the gap is a
+        once-per-revolution mark. At least 3 teeth must remain, so that most intervals are
+        one pitch.
     source : str or None
         Where the rig was read from (for error messages; not compared).
     """
@@ -97,6 +104,7 @@ class Rig:
     lowpass_hz: float = 100.0
     lowpass_order: int | None = None
     spin: Spin = "x_to_y"
+    gear_missing_teeth: int = 0
     source: str | None = dataclasses.field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -113,6 +121,7 @@ class Rig:
                 check_number(getattr(self, f), f, source=src, error=RigError, nonnegative=True)
         check_number(self.gear_teeth, "gear_teeth", source=src, error=RigError, integer=True,
                      minimum=1)
+        _check_missing_teeth(self.gear_missing_teeth, self.gear_teeth, "gear_missing_teeth", src)
         if self.lowpass_order is not None:
             check_number(self.lowpass_order, "lowpass_order", source=src, error=RigError,
                          integer=True, minimum=1)
@@ -172,6 +181,8 @@ class Rig:
         }
         d["clearance"] = {"radial_mm": self.clearance_m * 1e3}
         d["gear"] = {"teeth": self.gear_teeth}
+        if self.gear_missing_teeth:
+            d["gear"]["missing_teeth"] = self.gear_missing_teeth
         acq: dict[str, Any] = {"lowpass_hz": self.lowpass_hz, "spin": self.spin}
         if self.lowpass_order is not None:
             acq["lowpass_order"] = self.lowpass_order
@@ -179,6 +190,16 @@ class Rig:
         if self.friction_coefficient is not None:
             d["contact"] = {"friction_coefficient": self.friction_coefficient}
         return d
+
+
+def _check_missing_teeth(missing: Any, teeth: int, field: str, source: str | None) -> None:
+    """``missing`` whole, >= 0, leaving at least 3 teeth (most intervals one pitch)."""
+    check_number(missing, field, source=source, error=RigError, integer=True, minimum=0)
+    if missing > 0 and missing > teeth - 3:
+        raise RigError(f"{missing} of {teeth} tooth positions without a tooth", source=source,
+                       field=field, expected=f"at most {max(teeth - 3, 0)}, leaving 3 teeth "
+                       "or more; a once-per-revolution keyphasor is teeth = 1 with no "
+                       "missing_teeth")
 
 
 def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
@@ -216,12 +237,16 @@ def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
                 validate_type(v, str, field, source=source, error=RigError)
             else:
                 check_number(v, field, source=source, error=RigError,
-                             positive=kind == "pos", nonnegative=kind == "nonneg",
-                             integer=kind == "int", minimum=1 if kind == "int" else None)
+                             positive=kind == "pos", nonnegative=kind in ("nonneg", "count"),
+                             integer=kind in ("int", "count"),
+                             minimum=1 if kind == "int" else None)
         values[table] = tab
     if values["acquisition"]["spin"] not in ("x_to_y", "y_to_x"):
         raise err("acquisition.spin", f"invalid value {values['acquisition']['spin']!r}",
                   "'x_to_y' or 'y_to_x'")
+    if "missing_teeth" in values["gear"]:
+        _check_missing_teeth(values["gear"]["missing_teeth"], int(values["gear"]["teeth"]),
+                             "gear.missing_teeth", source)
     r, s, a = values["rotor"], values["stator"], values["acquisition"]
     ecc = r.get("eccentricity_mm")
     return Rig(
@@ -238,6 +263,7 @@ def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
         friction_coefficient=(None if "friction_coefficient" not in values["contact"]
                               else float(values["contact"]["friction_coefficient"])),
         gear_teeth=int(values["gear"]["teeth"]),
+        gear_missing_teeth=int(values["gear"].get("missing_teeth", 0)),
         lowpass_hz=float(a["lowpass_hz"]),
         lowpass_order=None if "lowpass_order" not in a else int(a["lowpass_order"]),
         spin=a["spin"],

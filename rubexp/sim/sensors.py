@@ -398,7 +398,8 @@ def measure(
                                     settings.hardware_seed),
         amplitude_v=settings.gear_amplitude_v, shape=settings.gear_shape,
         duty=settings.gear_duty, edge=settings.gear_edge, jitter_s=lvl * settings.gear_jitter_s,
-        missing=settings.gear_missing_pulses, extra=settings.gear_extra_pulses, rng=rng)
+        missing=settings.gear_missing_pulses, extra=settings.gear_extra_pulses, rng=rng,
+        missing_teeth=rig.gear_missing_teeth)
     gear_v = pulses.volts
     if lvl * settings.gear_noise_v > 0:
         gear_v = gear_v + rng.normal(0.0, lvl * settings.gear_noise_v, gear_v.size)

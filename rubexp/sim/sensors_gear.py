@@ -5,6 +5,9 @@ The pickup (an eddy-current detector facing a toothed gear on the shaft) is not 
 Its signal is a pulse centred on each tooth passing the detector. What the model adds to a
 perfect gear, and what processing must cope with:
 
+- the wheel: ``teeth`` positions a pitch ``2 pi / teeth`` apart, of which the last
+  ``missing_teeth`` carry no tooth (a "60-2" wheel), so tooth 0, at shaft angle 0, is the
+  first tooth after the gap; ``teeth = 1`` is a keyphasor (one pulse per revolution);
 - tooth-spacing errors: fixed angular errors per tooth (the same gear in every record);
 - jitter: a random timing shift of each pulse (trigger noise), in seconds rms;
 - a missing pulse (a tooth the detector did not see) or an extra pulse (a short glitch half
@@ -36,7 +39,7 @@ class GearPulses:
     volts : ndarray
         Pickup output at the sample instants (before noise and ADC).
     n_teeth_passed : int
-        Tooth passes whose pulse centre lies inside the record.
+        Tooth passes whose pulse centre lies inside the record (real teeth only).
     missing_times_s, extra_times_s : ndarray
         Record times of the pulses removed and of the glitches added.
     """
@@ -97,6 +100,7 @@ def gear_signal(
     missing: int,
     extra: int,
     rng: np.random.Generator,
+    missing_teeth: int = 0,
 ) -> GearPulses:
     """The gear pickup's output at the sample instants.
 
@@ -107,7 +111,7 @@ def gear_signal(
     shaft_angle_rad, speed_hz : ndarray
         Shaft angle and speed at those instants.
     teeth : int
-        Teeth on the gear.
+        Tooth positions on the wheel (pitch ``2 pi / teeth``).
     errors_rad : ndarray, shape (teeth,)
         Tooth-spacing errors (see :func:`tooth_errors_rad`).
     amplitude_v : float
@@ -120,6 +124,9 @@ def gear_signal(
         Pulses to remove and glitches to add.
     rng : numpy Generator
         Source of the jitter and of where pulses go missing.
+    missing_teeth : int
+        Consecutive positions without a tooth (positions ``teeth - missing_teeth`` to
+        ``teeth - 1``): the wheel's gap, a once-per-revolution mark.
 
     Returns
     -------
@@ -136,10 +143,16 @@ def gear_signal(
         shift = shift + rng.normal(0.0, jitter_s * f_mean * teeth, passes.size)
     s = u - (k + shift[k - k0])
     volts = amplitude_v * pulse_shape(s, shape, duty, edge)
+    if not 0 <= missing_teeth < teeth:
+        raise ValueError(f"missing_teeth = {missing_teeth} with {teeth} teeth")
+    real = np.mod(passes, teeth) < teeth - missing_teeth  # passes of a real tooth
+    if missing_teeth:
+        volts[~real[k - k0]] = 0.0
 
     # tooth passes with their centre strictly inside the record, away from the ends
-    inside = passes[(passes > u[0] + 2) & (passes < u[-1] - 2)]
-    n_passed = int(np.count_nonzero((passes + shift >= u[0]) & (passes + shift <= u[-1])))
+    inside = passes[real & (passes > u[0] + 2) & (passes < u[-1] - 2)]
+    n_passed = int(np.count_nonzero(real & (passes + shift >= u[0])
+                                    & (passes + shift <= u[-1])))
     missing_times = np.zeros(0)
     extra_times = np.zeros(0)
     if (missing or extra) and inside.size < missing + extra:
