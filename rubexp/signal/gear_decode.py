@@ -156,16 +156,21 @@ def _remove_spurious(times: NDArray, per_rev: int, tol_rel: float, quant_s: floa
         bad = np.flatnonzero(taken)
         times = np.delete(times, bad)
         removed += bad.size
-    # a glitch at either end: an end interval shorter than half a pitch
-    for _ in range(2):
+    # either end: an interval shorter than half a pitch is a glitch (removed, counted); one
+    # that is not a whole number of pitches ends in a pulse the record cut (dropped)
+    for _ in range(4):
         if times.size < 4:
             break
         ref = pitch_reference(times, per_rev, quant_s)
-        dt = np.diff(times)
-        if dt[0] < 0.5 * ref[0]:
-            times, removed = times[1:], removed + 1
-        elif dt[-1] < 0.5 * ref[-1]:
-            times, removed = times[:-1], removed + 1
+        r = np.diff(times) / ref
+        tol = np.minimum(tol_rel + quant_s / ref, IRREGULAR_MAX)
+        if r[0] < 0.5 or r[-1] < 0.5:
+            times, removed = (times[1:], removed + 1) if r[0] < 0.5 else (times[:-1],
+                                                                           removed + 1)
+        elif not _near(r[:1], tol[:1])[0]:
+            times = times[1:]
+        elif not _near(r[-1:], tol[-1:])[0]:
+            times = times[:-1]
         else:
             break
     return times, removed
@@ -195,12 +200,12 @@ def _block_width(residues: NDArray, teeth: int) -> int:
 
 def decode_pulses(times: NDArray, teeth: int, missing_teeth: int, *, repair_tolerance: float,
                   quantisation_s: float, sampling_losses: bool = False) -> Decoded:
-    """Match rising-edge times to the wheel's tooth positions and repair them.
+    """Match pulse times to the wheel's tooth positions and repair them.
 
     Parameters
     ----------
     times : ndarray
-        Rising-edge times (s), ascending, at least 3.
+        Pulse times (s), ascending, at least 3.
     teeth, missing_teeth : int
         Tooth positions per revolution and consecutive positions without a tooth.
     repair_tolerance : float

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.ndimage import median_filter
 
 from rubexp.signal.gear_decode import IRREGULAR_MAX
 
@@ -23,9 +24,9 @@ def schmitt_pulses(x: NDArray, low: float, high: float, level: float, fs: float
     ``level`` on a symmetric pulse, and the interpolation biases of its two edges cancel
     (``level - 0.5`` sample on a rising step, ``0.5 - level`` on a falling one), so pulse
     times keep one reference whatever thresholds the sampling asks for. A pulse cut by the
-    record's start or end is left out. Widths tell two more cases apart (tolerance: one sample
-    for the two edges' quantisation plus 5 robust standard deviations of the widths, under
-    half a pitch): a pulse
+    record's start or end is left out. Widths, in local pitches, tell two more cases apart
+    (tolerance: one sample for the two edges' quantisation plus 5 robust standard deviations
+    of the widths, under half a pitch): a pulse
     a pitch wider than the median is two pulses merged (the gap between them fell between
     samples), timed from its two edges and the median half width; any other pulse wider than
     the median by more is corrupted (a glitch merged into it) and dropped, its tooth then
@@ -55,27 +56,35 @@ def schmitt_pulses(x: NDArray, low: float, high: float, level: float, fs: float
     if rise.size == 0:
         return np.zeros(0), 0
     below = np.flatnonzero(x < level)
-    j = below[np.searchsorted(below, rise) - 1]  # last sample below level before each rise
-    t_up = j + (level - x[j]) / (x[j + 1] - x[j])
     above = np.flatnonzero(x >= level)
-    m = above[np.searchsorted(above, fall) - 1]  # last sample at or above before each fall
+    jb = np.searchsorted(below, rise) - 1  # last sample below level before each rise
+    ma = np.searchsorted(above, fall) - 1  # last sample at or above before each fall
+    ok = (jb >= 0) & (ma >= 0)  # a rise already under way at the first sample is cut
+    if not ok.all():
+        rise, fall, jb, ma = rise[ok], fall[ok], jb[ok], ma[ok]
+        if rise.size == 0:
+            return np.zeros(0), 0
+    j, m = below[jb], above[ma]
+    t_up = j + (level - x[j]) / (x[j + 1] - x[j])
     t_down = m + (x[m] - level) / (x[m] - x[m + 1])
     width = t_down - t_up
     centre = 0.5 * (t_up + t_down)
-    if width.size < 3:
+    if width.size < 4:
         return centre / fs, 0
-    w_med = float(np.median(width))
-    pitch = float(np.median(np.diff(t_up)))
-    dev = width - w_med
-    # the two edges' quantisation, plus 5 robust standard deviations of the widths (noise on
-    # slow edges, tooth-to-tooth width differences), at least 2 % of a pitch; never half a
-    # pitch, beyond which a width no longer tells one pulse from two
-    sigma_w = 1.4826 * float(np.median(np.abs(dev)))
-    tol_w = min(1.0 + max(5 * sigma_w, 0.02 * pitch), IRREGULAR_MAX * pitch)
-    two = np.abs(dev - pitch) <= tol_w
-    bad = (dev > tol_w) & ~two
-    times = np.concatenate((centre[~two & ~bad], t_up[two] + 0.5 * w_med,
-                            t_down[two] - 0.5 * w_med))
+    # widths in pitches (a speed ramp changes both alike); the local pitch from the rises
+    step = np.diff(t_up)
+    pitch = median_filter(np.concatenate((step, step[-1:])), size=15, mode="nearest")
+    rel = width / pitch
+    dev = rel - float(np.median(rel))
+    # the two edges' quantisation (one sample), plus 5 robust standard deviations of the
+    # widths (noise on slow edges, tooth-to-tooth width differences), at least 2 % of a
+    # pitch; never half a pitch, beyond which a width no longer tells one pulse from two
+    sigma = 1.4826 * float(np.median(np.abs(dev)))
+    tol = np.minimum(1.0 / pitch + max(5 * sigma, 0.02), IRREGULAR_MAX)
+    two = np.abs(dev - 1) <= tol
+    bad = (dev > tol) & ~two
+    half = 0.5 * (width - pitch * dev)  # the usual half width, in samples
+    times = np.concatenate((centre[~two & ~bad], (t_up + half)[two], (t_down - half)[two]))
     return np.sort(times) / fs, int(np.count_nonzero(bad))
 
 

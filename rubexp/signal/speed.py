@@ -1,9 +1,10 @@
-"""Rotor speed and shaft angle from gear-tooth pulses, with the proximeter 1X as fallback.
+"""Rotor speed and shaft angle from gear-tooth pulses.
 
-Pulses are found with a Schmitt trigger (hysteresis) between robust signal levels; each
-rising edge is timed where the signal crosses the level half way between the thresholds, by
-linear interpolation between the two samples around it. The pulses are then matched to the
-wheel (:mod:`rubexp.signal.gear_decode`): each gets its tooth position, spurious pulses are
+Pulses are found with a Schmitt trigger (hysteresis) between robust signal levels and timed
+at their centre, half way between the rising and falling crossings of the level between the
+thresholds (linear interpolation between the samples around each crossing; see
+:mod:`rubexp.signal.gear_pulses`). The pulses are then matched to the wheel
+(:mod:`rubexp.signal.gear_decode`): each gets its tooth position, spurious pulses are
 removed, lost ones filled, and a wheel's gap of missing teeth is recognised as its geometry
 and used as a once-per-revolution mark. Speed is taken over one revolution, which cancels
 tooth-spacing errors exactly; the shaft angle uses each tooth's share of the revolution
@@ -11,34 +12,47 @@ estimated over the record (geometry compensation), so it is smooth even with an 
 
 Few samples per tooth
 ---------------------
-Any tooth rate below Nyquist (more than 2 samples per tooth) is decoded. What changes as the
-samples per tooth ``s`` fall:
+A tooth rate below Nyquist is decoded down to ``1 / 0.45 = 2.22`` samples per tooth ``s``
+(at the record's top speed). What changes as ``s`` falls:
 
 * edge timing: a step edge is timed to the middle of the sample interval holding it, so each
-  edge is within half a sample and each interval within one sample (relative ``1 / s``); the
+  edge is within half a sample and each interval within one sample, ``1 / s`` of a pitch; the
   interval tests allow for this on top of their relative tolerances, and the revolution speed
-  averages it over ``teeth x s`` samples;
-* thresholds: a pulse narrower than ``1 / s`` tooth above the upper threshold can fall between
-  two samples. When the default band would let that happen the thresholds are moved so that
-  at least ``1.1 / s`` of the samples lie above the upper one and below the lower one (each
-  pulse and each gap then holds a sample), the band never narrower than ``min_hysteresis``;
-  pulses that still fall between samples are filled and expected (``expected_losses``), not
-  evidence against the channel.
+  spreads it over ``teeth x s`` samples. Telling one pitch from two is decided half way, so
+  one sample must stay below 0.45 of a pitch (a 5 % margin for jitter and tooth errors):
+  below 2.22 samples per tooth a lost pulse and a late edge look alike, and the gear is
+  refused rather than miscounted (``implausible pulses: intervals not resolved``);
+* thresholds: a pulse above the upper threshold for less than one sample interval can fall
+  between two samples. When the default band would let that happen the thresholds are moved
+  so that at least ``1.1 / s`` of the samples lie above the upper one and below the lower one
+  (each pulse and each gap then holds a sample), the band never narrower than
+  ``min_hysteresis``; pulses that still fall between samples are filled and allowed
+  (``expected_losses``), and when more than ``max_repair_fraction`` would fall between them
+  (a pulse narrower than a sample) the gear is refused;
+* aliasing: below about 2.5 samples per tooth an aliased tooth rate ``fs - f`` gives nearly
+  the same samples as ``f``; only ``expected_speed_hz`` tells them apart.
 
-Measured with the simulator's gear chain (trapezoid pulses, duty 0.4, 2 us jitter, 20 mV
-noise on 5 V; ``tests/signal/test_speed.py``), 15 Hz, 60 teeth, over 2 s:
+Measured with the simulator's gear chain (:func:`rubexp.sim.sensors_gear.gear_signal`:
+pulses of duty 0.4, 2 us jitter, 20 mV noise on 5 V, 0.5 mrad tooth errors), 60 teeth,
+15 Hz rising 0.3 Hz/s over 2 s, random start angles, worst of four records
+(``tests/signal/test_speed.py`` asserts the bounds: edge error rms <= 1 / sqrt(12) sample,
+speed error <= 1 / (60 s), angle error rms <= 2 pi / 60 x 0.29 / s):
 
-=================  ===================  ======================  ====================
-samples per tooth  edge error rms       speed error, per rev    angle error rms
-=================  ===================  ======================  ====================
-8                  0.02 sample          < 1e-4                  0.3 mrad
-4.4                0.20 sample          < 5e-4                  3 mrad
-3.1                0.29 sample          < 1e-3                  5 mrad
-2.2                0.29 sample          < 2e-3                  8 mrad
-=================  ===================  ======================  ====================
+=================  ===========================  ===========================
+samples per tooth  trapezoid (edges 0.1 pitch)  sine
+                   edge rms / speed / angle     edge rms / speed / angle
+=================  ===========================  ===========================
+8                  0.10 / 7e-4 / 1.3 mrad       0.02 / 2e-4 / 0.2 mrad
+4.4                0.11 / 1.5e-3 / 2.5 mrad     0.03 / 4e-4 / 0.5 mrad
+3.1                0.16 / 2.9e-3 / 5.5 mrad     0.02 / 4e-4 / 0.6 mrad
+2.5                0.22 / 5.6e-3 / 7.3 mrad     0.08 / 1.9e-3 / 2.6 mrad
+2.35               0.24 / 6.1e-3 / 9.5 mrad     0.12 / 2.9e-3 / 4.8 mrad
+=================  ===========================  ===========================
 
-(the figures are asserted in the tests; below about 2.5 samples per tooth an aliased tooth rate
-``fs - f`` gives the same samples as ``f``, which only ``expected_speed_hz`` can tell apart).
+(edge error in samples rms, speed error the largest relative error of the per-revolution
+speed, angle error rms after removing a constant.) Square pulses of duty 0.4 (no edge to
+interpolate on) are decoded down to about 2.75 samples per tooth, where a pulse lasts 1.1
+sample intervals; below, pulses start to fall between samples.
 
 An unusable gear channel never raises: :class:`GearSpeed` says ``usable=False`` and why
 (``reason`` starts with ``flat``, ``too few pulses``, ``aliased``, ``low-passed``,

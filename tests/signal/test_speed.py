@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from gear_synth import gear_signal, sim_gear  # tests/signal is on sys.path (rootdir-less)
 
-from rubexp._validate import RubexpError
+from rubexp._validate import RecordError, RubexpError
 from rubexp.rig import load_rig
 from rubexp.signal.filters import lowpass_zero_phase
 from rubexp.signal.speed import gear_speed, shaft_angle_from_speed, speed_from_orbit
+from rubexp.signal.speed_estimate import estimate_speed, line_threshold, orbit_1x_line
 from rubexp.sim.sensors import SensorSettings, measure
 from rubexp.sim.sensors_gear import tooth_errors_rad
 
@@ -262,3 +263,106 @@ def test_repair_limits_are_settings():
     assert gear_speed(v, fs, max_scatter=0.1).usable
     with pytest.raises(RubexpError, match="repair_tolerance"):
         gear_speed(v, fs, repair_tolerance=0.5)
+
+
+# --- the speed fallback that never guesses ------------------------------------------------
+FS_ORBIT = 2000.0
+T_ORBIT = np.arange(4000) / FS_ORBIT  # 2 s: 0.5 Hz bins
+FLAT = gear_speed(np.full(T_ORBIT.size, 2.5), FS_ORBIT)
+
+
+def _noise(rng, rms_m, n=T_ORBIT.size):
+    return rms_m / np.sqrt(2) * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+
+
+def test_gear_first():
+    fs, t, v, true, theta, _ = sim_gear(10.0)
+    g = gear_speed(v, fs)
+    est = estimate_speed(g, None, fs, 15.0)
+    assert est.source == "gear" and est.confidence_cap == 1.0
+    np.testing.assert_array_equal(est.speed_hz, g.speed_hz)
+
+
+def test_flat_gear_clean_1x_uses_the_orbit():
+    """A 20 um forward 1X in 2 um rms noise: found within 5 % of the nominal (cap 1) and, with
+    no nominal, over the whole band (cap 0.5: not confirmed as the 1X); Jacobsen's estimator
+    on Hann is exact for a tone, so noise alone sets the error (far below 0.01 bin)."""
+    rng = np.random.default_rng(1)
+    z = 20e-6 * np.exp(2j * np.pi * 33.1 * T_ORBIT) + 5e-6 * np.exp(-2j * np.pi * 12.0 * T_ORBIT)
+    z = z + _noise(rng, 2e-6)
+    for nominal, cap in [(33.33, 1.0), (None, 0.5)]:
+        est = estimate_speed(FLAT, z, FS_ORBIT, nominal)
+        assert est.source == "orbit_1x" and est.confidence_cap == cap
+        assert est.mean_speed_hz == pytest.approx(33.1, abs=0.005)
+        assert est.speed_hz.shape == T_ORBIT.shape and est.line_to_floor > est.threshold
+        assert est.reason.startswith("gear unusable (flat")
+
+
+def test_noise_and_non_synchronous_lines_fall_back_to_the_nominal():
+    """The bearing-test case: flat gear, proximeters with noise and forward lines at 17.1,
+    22.5 and 28.9 Hz, stated 33.33 Hz. The old fallback (strongest forward line in 0.5-1.5 x
+    nominal) reported one of them; now nothing stands above the noise within 5 % of 33.33
+    Hz, so the nominal is used, with its confidence cap."""
+    rng = np.random.default_rng(2)
+    z = sum(a * np.exp(2j * np.pi * f * T_ORBIT)
+            for a, f in [(30e-6, 17.1), (20e-6, 22.5), (25e-6, 28.9)]) + _noise(rng, 2e-6)
+    old = speed_from_orbit(z, FS_ORBIT, 0.5 * 33.33, 1.5 * 33.33)
+    assert 17.0 < old < 29.0  # what the orbit-1X fallback used to report
+    est = estimate_speed(FLAT, z, FS_ORBIT, 33.33)
+    assert est.source == "nominal" and est.mean_speed_hz == 33.33
+    assert np.all(est.speed_hz == 33.33) and est.confidence_cap == 0.5
+    assert est.line_to_floor < est.threshold and "nominal" in est.reason
+
+
+def test_no_nominal_and_no_1x_fails_with_no_speed():
+    rng = np.random.default_rng(3)
+    with pytest.raises(RecordError, match=r"^no speed: gear unusable \(flat"):
+        estimate_speed(FLAT, _noise(rng, 2e-6), FS_ORBIT, None)
+    with pytest.raises(RecordError, match=r"^no speed: "):
+        estimate_speed(None, None, FS_ORBIT, None, n_samples=10)
+
+
+def test_nominal_above_nyquist_is_said_so():
+    est = estimate_speed(FLAT, _noise(np.random.default_rng(4), 2e-6), 50.0, 33.33)
+    assert est.source == "nominal" and "Nyquist" in est.reason
+
+
+def test_line_threshold_holds_its_false_alarm_probability():
+    """Noise alone: the ordered-statistic threshold is exact for independent exponential bins
+    (checked against a direct simulation of the median of 32 cells), and on full spectra of
+    white noise the false-alarm rate over a band of 13 bins is at most the one asked for
+    (neighbouring Hann bins are correlated, so slightly below): 400 records at 0.05, expect
+    <= 20 + 3 sigma (13)."""
+    rng = np.random.default_rng(5)
+    thr = line_threshold(32, 17, 0.05)
+    cells = rng.exponential(size=(20000, 33))
+    floor = np.sort(cells[:, 1:], axis=1)[:, 16]
+    assert np.mean(cells[:, 0] / floor > thr) == pytest.approx(0.05, abs=3 * np.sqrt(
+        0.05 * 0.95 / 20000))
+    hits = sum(orbit_1x_line(_noise(rng, 1.0, 2048), FS_ORBIT, 30.0, 36.0,
+                             false_alarm=0.05).detected for _ in range(400))
+    assert hits <= 20 + 3 * np.sqrt(400 * 0.05 * 0.95)
+
+
+def test_messages_speak_the_users_terms():
+    """The old speed_from_orbit said "f_hi_hz: must be <= 0.0005"; say what was searched and
+    why it cannot be."""
+    z = np.exp(2j * np.pi * 0.0002 * np.arange(100) / 0.001)
+    with pytest.raises(RubexpError) as info:
+        speed_from_orbit(z, 0.001, 16.7, 50.0)
+    msg = str(info.value)
+    assert "f_hi_hz" not in msg and "f_lo_hz" not in msg
+    assert "Nyquist" in msg and "1X" in msg
+
+
+def test_fast_run_up_keeps_every_pulse():
+    """3 -> 18 Hz in 4 s at 5 kHz: 27.8 down to 4.6 samples per tooth within one record, so
+    pulse widths in samples change sixfold; they are judged in local pitches. No repair, and
+    the speed within one sample per revolution at the top speed, 1 / (60 x 4.6)."""
+    fs, t, v, true, theta, p = sim_gear(5000.0 / 180.0, f0=3.0, ramp=3.75, dur=4.0, seed=7)
+    g = gear_speed(v, fs)
+    assert g.usable, g.reason
+    assert (g.n_missing_filled, g.n_spurious_removed) == (0, 0)
+    assert abs(g.n_pulses - p.n_teeth_passed) <= 1
+    inner = (t > g.pulse_times_s[0]) & (t < g.pulse_times_s[-1])
+    assert np.max(np.abs(g.speed_hz[inner] / true[inner] - 1)) < 1 / (60 * 4.6)

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from rubexp.rig import load_rig
+from rubexp._validate import RigError
+from rubexp.rig import load_rig, rig_to_toml
 from rubexp.sim.sensors import SensorSettings, measure
 from rubexp.sim.sensors_gear import gear_signal, tooth_errors_rad
 
@@ -154,3 +156,79 @@ def test_pulse_count_law(speed_hz: float, duration_s: float, angle0: float, miss
     revs = speed_hz * (t[-1] - t[0])
     assert abs(p.n_teeth_passed - 60 * revs) <= 1
     assert abs(n_edges - (p.n_teeth_passed - missing + extra)) <= 1
+
+
+def _rig_toml(tmp_path, gear_lines: str):
+    text = rig_to_toml(RIG).replace("[gear]\nteeth = 60", "[gear]\n" + gear_lines)
+    path = tmp_path / "rig.toml"
+    path.write_text(text)
+    return path
+
+
+def test_missing_tooth_wheel_from_the_rig(tmp_path, make_motion) -> None:
+    # [gear] teeth = 60, missing_teeth = 2: 58 pulses per revolution; positions 58 and 59
+    # empty, so the interval across the gap is 3 pitches once per revolution, and tooth 0
+    # (the first after the gap) is centred at shaft angle 0
+    rig = load_rig(_rig_toml(tmp_path, "teeth = 60\nmissing_teeth = 2"))
+    assert (rig.gear_teeth, rig.gear_missing_teeth) == (60, 2)
+    assert rig_to_toml(rig).count("missing_teeth = 2") == 1
+    rec = measure(make_motion(speed_hz=5.0, duration_s=1.0), rig, SensorSettings.ideal(),
+                  np.random.default_rng(0))
+    up = crossings(rec.time_s, gear_volts(rec), 2.5)
+    down = crossings(rec.time_s, gear_volts(rec), 2.5, rising=False)
+    down = down[down > up[0]][: up.size]
+    up = up[: down.size]
+    centre = 2 * np.pi * 5.0 * (up + down) / 2  # shaft angle at each pulse centre
+    pos = np.rint(centre * 60 / (2 * np.pi)).astype(int) % 60
+    assert set(pos) == set(range(58))
+    d = np.diff(up) * 300  # in pitches (300 teeth/s at 5 Hz)
+    assert np.sum(d > 1.5) == 4 and np.allclose(d[d > 1.5], 3.0, rtol=1e-3)  # 5 revolutions
+    assert rec.truth().attrs["gear_teeth_passed"] == pytest.approx(58 * 5, abs=1)
+
+
+def test_keyphasor_from_the_rig(tmp_path, make_motion) -> None:
+    rig = load_rig(_rig_toml(tmp_path, "teeth = 1"))
+    rec = measure(make_motion(speed_hz=7.0, duration_s=1.0, t0_s=0.3), rig,
+                  SensorSettings.ideal(), np.random.default_rng(0))
+    up = crossings(rec.time_s, gear_volts(rec), 2.5)
+    down = crossings(rec.time_s, gear_volts(rec), 2.5, rising=False)
+    down = down[down > up[0]][: up.size]
+    up = up[: down.size]
+    # one pulse per revolution, centred on shaft angle 0 (mod 2 pi); time origin of the motion
+    centre = 2 * np.pi * 7.0 * ((up + down) / 2 + 0.3)
+    # 1e-5 of a revolution: 0.007 sample at 5 kHz, the crossing interpolation's error
+    np.testing.assert_allclose(np.diff(up), 1 / 7.0, rtol=1e-5)
+    np.testing.assert_allclose(np.angle(np.exp(1j * centre)), 0.0, atol=1e-3)
+
+
+@pytest.mark.parametrize("lines,words", [
+    ("teeth = 60\nmissing_teeth = 58", "gear.missing_teeth: 58 of 60"),
+    ("teeth = 60\nmissing_teeth = -1", "gear.missing_teeth: must be >= 0"),
+    ("teeth = 60\nmissing_teeth = 1.5", "gear.missing_teeth"),
+    ("teeth = 1\nmissing_teeth = 1", "gear.missing_teeth: 1 of 1"),
+])
+def test_bad_missing_teeth_is_refused(tmp_path, lines: str, words: str) -> None:
+    with pytest.raises(RigError, match=re.escape(words)):
+        load_rig(_rig_toml(tmp_path, lines))
+
+
+def test_gear_chain_to_decoder_on_a_60_2_rig(tmp_path, make_motion) -> None:
+    """End to end through the sensor chain (default settings: noise, jitter, tooth errors,
+    4 kHz): two records starting at different shaft angles give the same decoded-minus-true
+    angle, so their 1X phases compare directly. Tolerance: half a sample of edge timing at
+    4.4 samples per tooth (2 pi / 60 x 0.5 / 4.4 = 0.012 rad)."""
+    from rubexp.signal.speed import gear_speed
+
+    rig = load_rig(_rig_toml(tmp_path, "teeth = 60\nmissing_teeth = 2"))
+    offsets = []
+    for seed, t0 in enumerate([0.0, 0.0123]):
+        m = make_motion(speed_hz=15.0, duration_s=1.0, sample_rate_hz=20000.0, t0_s=t0)
+        rec = measure(m, rig, SensorSettings(), np.random.default_rng(seed),
+                      sample_rate_hz=4000.0)
+        g = gear_speed(rec.si("gear"), 4000.0, rig.gear_teeth,
+                       missing_teeth=rig.gear_missing_teeth, expected_speed_hz=15.0)
+        assert g.usable and g.absolute_phase, g.reason
+        assert (g.n_missing_filled, g.n_spurious_removed) == (0, 0)
+        theta = 2 * np.pi * 15.0 * (rec.time_s + t0)
+        offsets.append(np.angle(np.mean(np.exp(1j * (g.shaft_angle_rad - theta)))))
+    assert abs(offsets[1] - offsets[0]) < 2 * np.pi / 60 * 0.5 / 4.4
