@@ -146,4 +146,4 @@ def expected_losses(x: NDArray, lo_t: float, hi_t: float, spt: NDArray) -> float
     samples (see :func:`sampling_losses`; with its 10 % margin, so an upper estimate)."""
     fa, fb = np.array([np.mean(x >= hi_t)]), np.array([np.mean(x <= lo_t)])
     s = np.asarray(spt, dtype=float)
-    return float(sum(sampling_losses(fa, fb, float(v), 1.1)[0] for v in s))
+    return float(np.sum(np.maximum(0.0, 1 - fa * s / 1.1) + np.maximum(0.0, 1 - fb * s / 1.1)))
