@@ -79,6 +79,7 @@ RIG_LIMITS: dict[str, Limit] = {
     "lowpass_hz": Limit(1.0, 1e6, "an anti-alias corner of a vibration acquisition"),
     "lowpass_order": Limit(1, 12, "an analog Butterworth anti-alias filter"),
     "gear_teeth": Limit(1, 10000, "a keyphasor mark to an encoder disc"),
+    "gear_missing_teeth": Limit(0, 9997, "a full wheel to a few teeth left (see Rig)"),
 }
 
 _FLOAT_FIELDS: tuple[str, ...] = (
@@ -86,7 +87,7 @@ _FLOAT_FIELDS: tuple[str, ...] = (
     "stator_mass_kg", "stator_natural_frequency_hz", "stator_loss_factor", "clearance_m",
     "lowpass_hz")
 _OPTIONAL_FLOAT_FIELDS: tuple[str, ...] = ("eccentricity_m", "friction_coefficient")
-_INT_FIELDS: tuple[str, ...] = ("gear_teeth",)
+_INT_FIELDS: tuple[str, ...] = ("gear_teeth", "gear_missing_teeth")
 _OPTIONAL_INT_FIELDS: tuple[str, ...] = ("lowpass_order",)
 
 
@@ -115,7 +116,8 @@ _SCHEMA: dict[str, dict[str, _Key]] = {
         "loss_factor": _Key(True, "num", "stator_loss_factor"),
     },
     "clearance": {"radial_mm": _Key(True, "num", "clearance_m", 1000.0)},
-    "gear": {"teeth": _Key(True, "int", "gear_teeth")},
+    "gear": {"teeth": _Key(True, "int", "gear_teeth"),
+             "missing_teeth": _Key(False, "int", "gear_missing_teeth")},
     "acquisition": {
         "lowpass_hz": _Key(True, "num", "lowpass_hz"),
         "spin": _Key(True, "str", "spin"),
@@ -170,7 +172,8 @@ class Rig:
     friction_coefficient : float or None
         Coulomb friction coefficient at the contact when known.
     gear_teeth : int
-        Teeth on the speed gear (60 on the paper's rig).
+        Tooth positions on the speed gear, pitch ``360 / gear_teeth`` degrees (60 on the
+        paper's rig; 1 for a once-per-revolution keyphasor).
     lowpass_hz : float
         Analog low-pass already applied to the four vibration channels.
     lowpass_order : int or None
@@ -178,6 +181,11 @@ class Rig:
         the order assumed (:data:`DEFAULT_LOWPASS_ORDER` when None).
     spin : {"x_to_y", "y_to_x"}
         Spin direction: rotor spin turns from the x probe towards the y probe, or the reverse.
+    gear_missing_teeth : int
+        Consecutive tooth positions without a tooth (``[gear] missing_teeth``; 0 by default).
+        ``gear_teeth = 60, gear_missing_teeth = 2`` is the common "60-2" wheel; the gap is a
+        once-per-revolution mark. At least 3 teeth must remain, so that most intervals are
+        one pitch.
     source : str or None
         Where the rig was read from (for error messages; not compared).
 
@@ -202,6 +210,7 @@ class Rig:
     lowpass_hz: float = 100.0
     lowpass_order: int | None = None
     spin: Spin = "x_to_y"
+    gear_missing_teeth: int = 0
     source: str | None = dataclasses.field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -213,6 +222,8 @@ class Rig:
             if getattr(self, f) is not None:
                 _check_field(f, getattr(self, f), source=src)
         check_option(self.spin, ("x_to_y", "y_to_x"), "spin", source=src, error=RigError)
+        _check_missing_teeth(self.gear_missing_teeth, self.gear_teeth, "gear_missing_teeth",
+                             src)
 
     @property
     def effective_lowpass_order(self) -> int:
@@ -274,6 +285,8 @@ class Rig:
         }
         d["clearance"] = {"radial_mm": self.clearance_m * 1e3}
         d["gear"] = {"teeth": self.gear_teeth}
+        if self.gear_missing_teeth:
+            d["gear"]["missing_teeth"] = self.gear_missing_teeth
         acq: dict[str, Any] = {"lowpass_hz": self.lowpass_hz, "spin": self.spin}
         if self.lowpass_order is not None:
             acq["lowpass_order"] = self.lowpass_order
@@ -281,6 +294,16 @@ class Rig:
         if self.friction_coefficient is not None:
             d["contact"] = {"friction_coefficient": self.friction_coefficient}
         return d
+
+
+def _check_missing_teeth(missing: Any, teeth: int, field: str, source: str | None) -> None:
+    """``missing`` whole, >= 0, leaving at least 3 teeth (most intervals one pitch)."""
+    check_number(missing, field, source=source, error=RigError, integer=True, minimum=0)
+    if missing > 0 and missing > teeth - 3:
+        raise RigError(f"{missing} of {teeth} tooth positions without a tooth", source=source,
+                       field=field, expected=f"at most {max(teeth - 3, 0)}, leaving 3 teeth "
+                       "or more; a once-per-revolution keyphasor is teeth = 1 with no "
+                       "missing_teeth")
 
 
 def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
@@ -329,6 +352,9 @@ def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
     if fields["spin"] not in ("x_to_y", "y_to_x"):
         raise err("acquisition.spin", f"invalid value {fields['spin']!r}",
                   "'x_to_y' or 'y_to_x'")
+    if "gear_missing_teeth" in fields:
+        _check_missing_teeth(fields["gear_missing_teeth"], int(fields["gear_teeth"]),
+                             "gear.missing_teeth", source)
     try:
         return Rig(**fields, source=source)
     except RigError as exc:  # pragma: no cover - every field was checked above, in file terms

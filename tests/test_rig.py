@@ -104,6 +104,7 @@ TOML_KEYS = {
     "stator.loss_factor": ("stator_loss_factor", 1.0),
     "clearance.radial_mm": ("clearance_m", 1e3),
     "gear.teeth": ("gear_teeth", 1.0),
+    "gear.missing_teeth": ("gear_missing_teeth", 1.0),
     "acquisition.lowpass_hz": ("lowpass_hz", 1.0),
     "acquisition.lowpass_order": ("lowpass_order", 1.0),
     "contact.friction_coefficient": ("friction_coefficient", 1.0),
@@ -137,7 +138,7 @@ def test_every_field_has_a_range_and_a_key() -> None:
         assert lim.low <= lim.high and lim.why
 
 
-@pytest.mark.parametrize("key", sorted(TOML_KEYS))
+@pytest.mark.parametrize("key", sorted(set(TOML_KEYS) - {"gear.missing_teeth"}))
 def test_range_edges_in_the_files_terms(tmp_path: Path, key: str) -> None:
     """At each bound (written in the key's units) a rig loads; just beyond, the error names
     the file and the key as written, with the bound in the key's units, never the internal
@@ -213,3 +214,12 @@ def test_effective_lowpass_order() -> None:
     assert rig.effective_lowpass_order == rig.lowpass_order == 4
     assert rig.replace(lowpass_order=8).effective_lowpass_order == 8
     assert rig.replace(lowpass_order=None).effective_lowpass_order == DEFAULT_LOWPASS_ORDER
+
+
+def test_missing_teeth_range_follows_the_teeth(tmp_path: Path) -> None:
+    """0 to teeth - 3 missing positions (3 teeth left); the message names the key."""
+    assert load_rig(_toml_with(tmp_path, "gear.missing_teeth", "57")).gear_missing_teeth == 57
+    for bad in ("58", "-1"):
+        with pytest.raises(RigError) as info:
+            load_rig(_toml_with(tmp_path, "gear.missing_teeth", bad))
+        assert info.value.field == "gear.missing_teeth"
