@@ -76,9 +76,23 @@ class Truth:
 
     Per-sample arrays (same length as the channels) include at least ``speed_hz``,
     ``whirl_hz`` (signed), ``regime`` (int codes into :data:`REGIMES`) and ``in_contact``;
-    a simulator may add ``normal_force_n``, ``tangential_force_n``, ``slip_velocity_m_s``,
-    ``rotor_x_m``, ``rotor_y_m``, ``stator_x_m``, ``stator_y_m``. ``attrs`` holds scalars
-    such as ``eccentricity_m``.
+    rubexp's simulator adds ``normal_force_n`` and ``tangential_force_n`` (always) and, with
+    its full detail, ``slip_velocity_m_s``, ``rotor_x_m``, ``rotor_y_m``, ``stator_x_m``,
+    ``stator_y_m``. ``attrs`` holds scalars such as ``eccentricity_m``.
+
+    Contact forces: the force the rotor puts on the stator at the contact (the stator's
+    excitation; the rotor feels its opposite), ``F = (N + i T) n`` with
+    ``n = (z_r - z_s) / |z_r - z_s|`` the unit vector along the relative position, from the
+    stator centre towards the rotor centre, and ``i n`` that vector turned a quarter turn in
+    the spin direction. ``normal_force_n`` is ``N >= 0`` (0 out of contact: the rotor pushes
+    the stator outwards along ``n``); ``tangential_force_n`` is ``T``, signed, positive when
+    the friction drags the stator in the spin direction (the sense of the rotor's rotation,
+    which is when the rotor's surface slides forward over the stator), ``|T| <= mu N``. Both
+    are scalars in the contact frame, so they do not depend on the probe axes or on the
+    rig's ``spin`` (in the probes' ``x + i y`` the force is ``(N + i T) n`` for ``x_to_y``
+    and ``(N - i T) n`` for ``y_to_x``, with ``n`` in probe axes). They are the theory's
+    ``normal_force_n`` / ``tangential_force_n`` (:func:`rubexp.theory.full_rub`) in steady
+    full rub.
     """
 
     arrays: Mapping[str, np.ndarray]

@@ -137,6 +137,22 @@ def _integrate(model: SimModel, y: np.ndarray, t0: float, t1: float, out_t: np.n
         model.method, y, t0, t1, out_t, model.params, model.knot_times_s,
         model.knot_speeds_hz, model.knot_revolutions, model.rtol, model.atol, h,
         model.max_step_s, model.divergence_m)
+    if status == 2 and model.params[k.P_STATOR] > 0.5 and np.isfinite(y_end[:6]).all():
+        # with a stator, a finite state beyond the limit is the rotor deep in the stator
+        from rubexp.sim.penetration import Penetration, check_penetration
+
+        c = float(model.params[k.P_CLEAR])
+        frac = math.hypot(y_end[0] - y_end[4], y_end[1] - y_end[5]) / c - 1.0
+        try:
+            check_penetration(Penetration(frac * c, frac, math.nan),
+                              contact_stiffness_n_m=float(model.params[k.P_KC]),
+                              clearance_m=c)
+        except SettingsError as exc:
+            raise SettingsError(
+                f"the solution diverged between t = {t0:.6g} s and {t1:.6g} s: {exc.problem}; "
+                "the stiffness is a lower bound (measured where the integration stopped)",
+                field=exc.field, expected=f"{exc.expected}, or a smaller step or tolerance"
+            ) from None
     if status != 0:
         problem = ("step size underflow" if status == 1 else
                    "the solution diverged (|z_r - z_s| beyond the divergence limit)")
@@ -218,7 +234,17 @@ def simulate_motion(
     Raises
     ------
     SettingsError
-        On bad arguments, an unknown friction coefficient, or a failed integration.
+        On bad arguments, an unknown friction coefficient, a failed integration, or a contact
+        that lets the rotor a whole clearance into the stator (field
+        ``contact_stiffness_n_m``, see :mod:`rubexp.sim.penetration`).
+
+    Warns
+    -----
+    PenetrationWarning
+        When the contact lets the rotor more than a few % of C into the stator
+        (:mod:`rubexp.sim.penetration`; the measures are in ``motion.attrs``
+        ``max_penetration_fraction_c`` and ``window_penetration_fraction_c``, stored with
+        each record's truth).
     """
     rig = load_rig(rig)
     validate_type(profile, SpeedProfile, "profile", error=SettingsError)
@@ -287,13 +313,28 @@ def simulate_motion(
         "integrator": sim.integrator.method, "rtol": sim.integrator.rtol,
         "n_steps": n_steps, "n_rejected_steps": n_rej, "stator_present": stator_present,
         "settle_s": settle, "label_window_s": label_window_s,
-        "max_penetration_m": max(0.0, float(np.max(np.abs(motion.rotor_m - motion.stator_m)))
-                                 - rig.clearance_m),
     }
+    attrs.update(_penetration(motion, rig, sim.contact.contact_stiffness_n_m,
+                              label_window_s))
     motion.attrs.update(attrs)
     final_angle = offset + 2 * math.pi * float(model.revolutions(np.array(duration)))
     final = SimState.from_vector(y, final_angle, state.time_s + settle + duration)
     return motion, final
+
+
+def _penetration(motion: Motion, rig: Rig, contact_stiffness_n_m: float, window_s: float
+                 ) -> dict[str, float]:
+    """``max_penetration_m``, ``max_penetration_fraction_c`` and
+    ``window_penetration_fraction_c`` of the output samples, refused or warned on by
+    :func:`rubexp.sim.penetration.check_penetration`."""
+    from rubexp.sim.penetration import check_penetration, measure_penetration
+
+    pen = measure_penetration(motion.rotor_m - motion.stator_m, motion.in_contact,
+                              rig.clearance_m, motion.sample_rate_hz, window_s)
+    check_penetration(pen, contact_stiffness_n_m=contact_stiffness_n_m,
+                      clearance_m=rig.clearance_m, stacklevel=4)
+    return {"max_penetration_m": pen.max_m, "max_penetration_fraction_c": pen.max_fraction,
+            "window_penetration_fraction_c": pen.sustained_fraction}
 
 
 def _assemble(rig: Rig, profile: SpeedProfile, model: SimModel, out_t: np.ndarray,

@@ -34,8 +34,6 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import signal as sps
-from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from rubexp._validate import SettingsError, check_number, check_option, validate_type
 from rubexp.record import REGIMES, Record, Truth
@@ -52,17 +50,22 @@ from rubexp.sim.sensors_analog import (
 )
 from rubexp.sim.sensors_gear import PULSE_SHAPES, gear_signal, tooth_errors_rad
 
-__all__ = ["SensorSettings", "measure", "G_M_S2", "DEFAULT_LOWPASS_ORDER", "TRUTH_DETAILS"]
+__all__ = ["SensorSettings", "measure", "G_M_S2", "DEFAULT_LOWPASS_ORDER", "TRUTH_DETAILS",
+           "FORCE_SIGNIFICANT_BITS", "round_significant"]
 
 #: Standard gravity, m/s^2 per g.
 G_M_S2 = 9.80665
 #: Butterworth order used when neither the settings nor the rig give one.
 DEFAULT_LOWPASS_ORDER = 4
-#: How much truth a record carries: the four required arrays, or also positions and forces.
+#: How much truth a record carries: labels and contact forces, or also positions and slip.
 TRUTH_DETAILS: tuple[str, ...] = ("compact", "full")
 
 #: Truth whirl frequencies are stored in steps of 1 / _WHIRL_QUANTUM Hz.
 _WHIRL_QUANTUM = 1024.0
+#: Significant bits kept of the truth contact forces (float32 has 24): a relative rounding
+#: of at most 2^-12 = 2.4e-4 on every sample, whatever the rig's force scale, far below what a
+#: force measured from 16-bit records resolves; the 11 zero low bits let the arrays compress.
+FORCE_SIGNIFICANT_BITS = 12
 
 _TUPLE_FIELDS = ("prox_offset_mm", "acc_offset_g", "mechanical_runout_mm",
                  "mechanical_runout_phase_rad", "electrical_runout_mm",
@@ -238,6 +241,8 @@ def _resample(t_src: np.ndarray, y: np.ndarray, t_dst: np.ndarray,
     """Band-limited values at the record instants: picked when aligned, else cubic spline."""
     if idx is not None:
         return y[idx]
+    from scipy.interpolate import CubicSpline  # scipy loads on first use: a light import
+
     return CubicSpline(t_src, y)(t_dst)
 
 
@@ -319,8 +324,11 @@ def measure(
         Root attributes of the record (``extra`` e.g. ``sweep_direction``, ``step_index``).
     truth_detail : {"compact", "full"}
         ``compact``: ``speed_hz``, ``whirl_hz`` (float32, the latter in steps of 2^-10 Hz),
-        ``regime`` (uint8), ``in_contact`` (bool); ``full`` adds true positions in probe axes
-        and contact forces (float32).
+        ``regime`` (uint8), ``in_contact`` (bool), and the contact force the rotor puts on
+        the stator, ``normal_force_n`` and ``tangential_force_n`` (float32 rounded to
+        :data:`FORCE_SIGNIFICANT_BITS` significant bits; sign convention and frame in
+        :class:`~rubexp.record.Truth`); ``full`` adds true positions in probe axes and the
+        slip velocity (float32).
     source : str
         Name given to the in-memory record.
 
@@ -329,8 +337,12 @@ def measure(
     Record
         Stored values are int16 ADC counts with ``scale``/``offset`` to mm, g and V; the
         record's :meth:`~Record.truth` holds the true labels sampled at the record instants
-        (nearest motion sample for ``regime``/``in_contact``, interpolated otherwise).
+        (nearest motion sample for ``regime``/``in_contact``, linear between motion samples
+        for the contact forces, which have corners where contact starts and ends, cubic
+        otherwise).
     """
+    from scipy import signal as sps
+
     order = _check_inputs(motion, rig, settings, sample_rate_hz, warmup_s, truth_detail)
     if stator_present is None:
         stator_present = bool(motion.attrs.get("stator_present", True))
@@ -389,6 +401,8 @@ def measure(
     if idx is not None:
         theta_rec, speed_rec = theta_m[idx], speed_m[idx]
     else:
+        from scipy.interpolate import CubicHermiteSpline
+
         theta_rec = CubicHermiteSpline(t_m, theta_m, 2 * math.pi * speed_m)(t_rec)
         speed_rec = np.interp(t_rec, t_m, speed_m)
     t_rel = t_rec - t_rec[0]
@@ -413,6 +427,25 @@ def measure(
         description=description, source=source, extra=extra)
 
 
+def round_significant(x: np.ndarray, bits: int) -> np.ndarray:
+    """``x`` as float32 rounded to ``bits`` significant bits (to nearest, ties away from 0).
+
+    Zeros stay zero and the relative change is at most ``2^-bits``; the dropped low
+    mantissa bits are zero, so a compressor (HDF5 shuffle + gzip) packs the array tightly.
+    """
+    if not 1 <= bits <= 24:
+        raise ValueError(f"bits must be 1..24, got {bits}")
+    f = np.ascontiguousarray(x, dtype=np.float32)
+    drop = 24 - bits
+    if drop == 0:
+        return f.copy()
+    u = f.view(np.uint32)
+    # adding half of the dropped range rounds the magnitude; a carry moves into the exponent
+    # (still exact: the next power of two); the sign bit is never touched for finite input
+    r = (u + np.uint32(1 << (drop - 1))) & np.uint32(~((1 << drop) - 1) & 0xFFFFFFFF)
+    return r.view(np.float32)
+
+
 def _truth(motion: Motion, rig: Rig, settings: SensorSettings, t_rec: np.ndarray,
            idx: np.ndarray | None, detail: str, order: int, pulses: Any,
            clipped: Mapping[str, int]) -> Truth:
@@ -421,6 +454,13 @@ def _truth(motion: Motion, rig: Rig, settings: SensorSettings, t_rec: np.ndarray
     def smooth(y: np.ndarray) -> np.ndarray:
         y = np.asarray(y, dtype=float)
         return _resample(t_m, y, t_rec, idx).astype(np.float32)
+
+    def force(y: np.ndarray) -> np.ndarray:
+        # linear between motion samples: a cubic would ring at the corners where contact
+        # starts and ends (a negative normal force out of contact)
+        y = np.asarray(y, dtype=float)
+        v = y[idx] if idx is not None else np.interp(t_rec, t_m, y)
+        return round_significant(v, FORCE_SIGNIFICANT_BITS)
 
     regime = np.asarray(_nearest(t_m, np.asarray(motion.regime), t_rec, idx))
     if regime.size and (regime.min() < 0 or regime.max() >= len(REGIMES)):
@@ -435,14 +475,14 @@ def _truth(motion: Motion, rig: Rig, settings: SensorSettings, t_rec: np.ndarray
         "regime": regime.astype(np.uint8),
         "in_contact": np.asarray(_nearest(t_m, np.asarray(motion.in_contact), t_rec, idx),
                                  dtype=bool),
+        "normal_force_n": force(motion.normal_force_n),
+        "tangential_force_n": force(motion.tangential_force_n),
     }
     if detail == "full":
         rotor = to_probe_frame(np.asarray(motion.rotor_m), rig.spin)
         stator = to_probe_frame(np.asarray(motion.stator_m), rig.spin)
         arrays.update(rotor_x_m=smooth(rotor.real), rotor_y_m=smooth(rotor.imag),
                       stator_x_m=smooth(stator.real), stator_y_m=smooth(stator.imag),
-                      normal_force_n=smooth(motion.normal_force_n),
-                      tangential_force_n=smooth(motion.tangential_force_n),
                       slip_velocity_m_s=smooth(motion.slip_velocity_m_s))
     attrs: dict[str, Any] = {k: v for k, v in motion.attrs.items()
                              if isinstance(v, (int, float, str, bool, np.number))}

@@ -10,7 +10,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy import signal as sps
 
 __all__ = [
     "to_probe_frame", "probe_angles_rad", "surface_runout", "lowpass_sos",
@@ -102,6 +101,8 @@ def lowpass_sos(cutoff_hz: float, order: int, sample_rate_hz: float) -> np.ndarr
     nyq = sample_rate_hz / 2
     if not cutoff_hz < nyq:
         raise ValueError(f"low-pass cutoff {cutoff_hz} Hz must be below Nyquist {nyq} Hz")
+    from scipy import signal as sps  # loaded on first use: importing rubexp.sim stays light
+
     return sps.butter(order, cutoff_hz, btype="low", output="sos", fs=sample_rate_hz)
 
 

@@ -26,10 +26,12 @@ class ContactSettings:
     ----------
     contact_stiffness_n_m : float
         Penalty stiffness ``k_c``. Penetration is ``N / k_c``: with 1e7 N/m it stays below
-        0.5 % of C in continuous contact on the paper's rigs (N <= ~20 N; measured <= 0.3 %)
-        and below 2.5 % of C at partial-rub impacts (N peaks ~200 N; measured <= 1.9 %); the
-        rolling whirl is ``-a Omega / (C + N / k_c)``, within 0.2 % of ``-a Omega / C``
-        up to 13 Hz on case 1.
+        0.5 % of C in continuous contact on the paper's rigs (N <= ~20 N; measured <= 0.45 %)
+        and below 2.5 % of C at partial-rub impacts (N peaks ~200 N; measured <= 1.9 %; 3.9 %
+        at one regime change of the case-2 sample); the rolling whirl is
+        ``-a Omega / (C + N / k_c)``, within 0.2 % of ``-a Omega / C`` up to 13 Hz on case 1.
+        A simulation warns beyond a few % of C and refuses a whole clearance
+        (:mod:`rubexp.sim.penetration`).
     contact_damping_ratio : float
         Damping of the contact mode, ``c_c = 2 zeta_c sqrt(k_c m_rs)`` with
         ``1/m_rs = 1/M_r + 1/M_s``; sets the energy lost per impact in partial rub.

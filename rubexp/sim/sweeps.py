@@ -35,12 +35,11 @@ when complete.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import shutil
 import uuid
+import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -48,203 +47,50 @@ import numpy as np
 
 from rubexp._validate import SettingsError, check_number, check_option
 from rubexp.rig import Rig, load_rig, rig_to_toml
+from rubexp.sim.budget import (
+    DEFAULT_DURATION_S,
+    DEFAULT_OUTPUT_RATE_HZ,
+    DEFAULT_SAMPLE_RATE_HZ,
+    RunSize,
+    check_run_budget,
+)
+from rubexp.sim.penetration import (
+    WARN_IMPACT_FRACTION,
+    WARN_PENETRATION_FRACTION,
+    Penetration,
+    PenetrationWarning,
+    stiffness_needed,
+)
+from rubexp.sim.plan import (
+    COAST_DOWN_FROM,
+    FILTER_WARMUP_S,
+    SWEEPS,
+    SpeedGrid,
+    StepPlan,
+    default_baseline_speeds,
+    paper_triggers,
+    plan_run,
+    record_duration_s,
+    speed_range,
+)
 from rubexp.sim.sensors import TRUTH_DETAILS, SensorSettings, measure
 
 __all__ = [
     "SWEEPS", "FORMATS", "COAST_DOWN_FROM", "FILTER_WARMUP_S",
-    "StepPlan", "speed_range", "paper_triggers", "default_baseline_speeds", "plan_run",
-    "simulate_run",
+    "StepPlan", "SpeedGrid", "speed_range", "paper_triggers", "default_baseline_speeds",
+    "plan_run", "simulate_run",
 ]
 
-#: Sweep directions of :func:`simulate_run`.
-SWEEPS: tuple[str, ...] = ("up", "down", "both")
 #: Record layouts by file extension.
 FORMATS: tuple[str, ...] = ("h5", "csv", "mat")
-#: How the coast-down starts: from the run-up's last state, or tapped into backward whirl.
-COAST_DOWN_FROM: tuple[str, ...] = ("continue", "backward_whirl")
-#: Motion fed to the analog low-pass before each record starts (its transient decays to
-#: ~1e-5 for a 100 Hz Butterworth of order up to 8).
-FILTER_WARMUP_S = 0.1
 #: Fraction of the settling time over which a step changes the speed.
 _SPEED_CHANGE_FRACTION = 0.4
-#: Baseline speeds as fractions of the rotor natural frequency.
-_BASELINE_FRACTIONS = (0.3, 0.45, 0.6, 0.7, 0.8, 0.87, 1.15, 1.2, 1.3, 1.45, 1.6)
 #: Samples per gear tooth the record rate must give at the top speed.
 _MIN_SAMPLES_PER_TOOTH = 3.0
 #: ... and at the top default baseline speed (gear decoders want about 4).
 _BASELINE_SAMPLES_PER_TOOTH = 4.0
 
 Progress = Callable[[int, int, str], None]
-
-
-@dataclass(frozen=True)
-class StepPlan:
-    """One record of a run, before it is simulated.
-
-    Attributes
-    ----------
-    folder : {"records", "baseline"}
-    filename_stem : str
-        File name without extension (acquisition order first).
-    direction : {"up", "down", "ramp"}
-        Stored as the record's ``sweep_direction``.
-    step_index : int
-        Position within its sweep direction (its ``step_index``).
-    start_hz, stop_hz : float
-        Speed at the start and the end of the recorded window (equal for a steady step).
-    previous_hz : float or None
-        Speed the settling starts from (None: the first step, started at rest at
-        ``start_hz``).
-    tap : bool
-        Tap the rotor into backward whirl (during settling, or on a ramp where it crosses
-        ``tap_hz``).
-    tap_hz : float or None
-        Speed of the tap on a ramp.
-    stator_present : bool
-    continues : bool
-        Start from the previous step's final state (False: at rest).
-    """
-
-    folder: str
-    filename_stem: str
-    direction: str
-    step_index: int
-    start_hz: float
-    stop_hz: float
-    previous_hz: float | None
-    tap: bool = False
-    tap_hz: float | None = None
-    stator_present: bool = True
-    continues: bool = True
-
-    @property
-    def nominal_speed_hz(self) -> float | None:
-        """The steady speed of a step; None for a ramp."""
-        return self.start_hz if self.direction != "ramp" else None
-
-
-def speed_range(start_hz: float, stop_hz: float, step_hz: float) -> tuple[float, ...]:
-    """Speeds ``start, start + step, ...`` up to ``stop`` inclusive (``START:STOP:STEP``).
-
-    ``stop`` is included when it lies on the grid to 1e-9 of a step; ``start > stop`` with a
-    positive step is refused (use ``sweep="down"`` for a coast-down).
-    """
-    a = check_number(start_hz, "speeds start", error=SettingsError, positive=True)
-    b = check_number(stop_hz, "speeds stop", error=SettingsError, positive=True)
-    s = check_number(step_hz, "speeds step", error=SettingsError, positive=True)
-    if b < a:
-        raise SettingsError(f"stop {b} Hz below start {a} Hz", field="speeds",
-                            expected="START <= STOP (the sweep direction is --sweep)")
-    n = int(math.floor((b - a) / s + 1e-9)) + 1
-    return tuple(round(a + k * s, 10) for k in range(n))
-
-
-def paper_triggers(rig: Rig) -> dict[str, Any]:
-    """Where Choi (1994) saw backward whirl start, as :func:`simulate_run` keywords.
-
-    Case 1: backward whirl from 4.1 Hz on the run-up, and the coast-down from backward rolling
-    at the top speed. Case 2: backward whirling from 7 Hz. Other rigs: no triggers.
-    """
-    if rig.name == "choi1994-case1":
-        return {"backward_trigger_hz": 4.1, "coast_down_from": "backward_whirl"}
-    if rig.name == "choi1994-case2":
-        return {"backward_trigger_hz": 7.0, "coast_down_from": "continue"}
-    return {"backward_trigger_hz": None, "coast_down_from": "continue"}
-
-
-def default_baseline_speeds(rig: Rig, max_speed_hz: float) -> tuple[float, ...]:
-    """Stator-free speeds around the rotor natural frequency ``f_n``: 0.3-1.6 ``f_n``.
-
-    Points on both sides of the resonance (not closer than 13 %, where runout would grow beyond
-    a few eccentricities), capped at ``max_speed_hz`` (:func:`simulate_run` passes the speed
-    that leaves 4 samples per gear tooth at the record rate).
-    """
-    fn = rig.rotor_natural_frequency_hz
-    speeds = tuple(round(fn * r, 2) for r in _BASELINE_FRACTIONS if fn * r <= max_speed_hz)
-    if len(speeds) < 4:
-        raise SettingsError(f"only {len(speeds)} baseline speeds up to {max_speed_hz:.3g} Hz "
-                            f"around f_n = {fn} Hz", field="baseline_speeds_hz",
-                            expected="a record rate high enough for 1.15 f_n, or explicit "
-                                     "baseline speeds")
-    return speeds
-
-
-def _stem(seq: int, label: str, speed_hz: float) -> str:
-    return f"{seq:03d}_{label}_{speed_hz:05.2f}hz"
-
-
-def plan_run(
-    rig: Rig,
-    *,
-    speeds_hz: Sequence[float],
-    sweep: str = "both",
-    ramp: bool = False,
-    backward_trigger_hz: float | None = None,
-    coast_down_from: str = "continue",
-    baseline: bool = True,
-    baseline_speeds_hz: Sequence[float] | None = None,
-    max_speed_hz: float = math.inf,
-) -> tuple[StepPlan, ...]:
-    """The records of a run, in acquisition order (pure: no simulation).
-
-    Parameters are those of :func:`simulate_run`; ``max_speed_hz`` caps the default baseline
-    speeds.
-
-    Returns
-    -------
-    tuple of StepPlan
-        Stator records first (up, then down), then the baseline.
-    """
-    check_option(sweep, SWEEPS, "sweep", error=SettingsError)
-    check_option(coast_down_from, COAST_DOWN_FROM, "coast_down_from", error=SettingsError)
-    speeds = sorted(check_number(f, f"speeds_hz[{i}]", error=SettingsError, positive=True)
-                    for i, f in enumerate(speeds_hz))
-    if not speeds:
-        raise SettingsError("no speeds", field="speeds_hz", expected="at least one speed")
-    if ramp and len(speeds) < 2:
-        raise SettingsError("a ramp needs two speeds", field="speeds_hz",
-                            expected="start and stop speeds")
-    trig = None if backward_trigger_hz is None else check_number(
-        backward_trigger_hz, "backward_trigger_hz", error=SettingsError, positive=True)
-    plans: list[StepPlan] = []
-    prev: float | None = None
-    lo, hi = speeds[0], speeds[-1]
-    if ramp:
-        if sweep in ("up", "both"):
-            tap = trig is not None and lo <= trig <= hi
-            plans.append(StepPlan("records", _stem(len(plans), "ramp_up", lo), "ramp", 0,
-                                  lo, hi, None, tap=tap, tap_hz=trig if tap else None))
-            prev = hi
-        if sweep in ("down", "both"):
-            tap = coast_down_from == "backward_whirl"
-            plans.append(StepPlan("records", _stem(len(plans), "ramp_down", hi), "ramp",
-                                  len(plans), hi, lo, prev, tap=tap,
-                                  tap_hz=hi if tap else None))
-    else:
-        if sweep in ("up", "both"):
-            tapped = False
-            for i, f in enumerate(speeds):
-                tap = trig is not None and not tapped and f >= trig
-                tapped = tapped or tap
-                plans.append(StepPlan("records", _stem(len(plans), "up", f), "up", i, f, f,
-                                      prev, tap=tap))
-                prev = f
-        if sweep in ("down", "both"):
-            for i, f in enumerate(reversed(speeds)):
-                tap = i == 0 and coast_down_from == "backward_whirl"
-                plans.append(StepPlan("records", _stem(len(plans), "down", f), "down", i, f,
-                                      f, prev, tap=tap))
-                prev = f
-    if baseline:
-        bl = (default_baseline_speeds(rig, max_speed_hz) if baseline_speeds_hz is None
-              else sorted(check_number(f, f"baseline_speeds_hz[{i}]", error=SettingsError,
-                                       positive=True) for i, f in enumerate(baseline_speeds_hz)))
-        prev = None
-        for i, f in enumerate(bl):
-            plans.append(StepPlan("baseline", _stem(i, "baseline", f), "up", i, f, f, prev,
-                                  stator_present=False, continues=i > 0))
-            prev = f
-    return tuple(plans)
 
 
 def _step_motion(plan: StepPlan, rig: Rig, state: Any, *, duration_s: float, settle_s: float,
@@ -306,10 +152,10 @@ def simulate_run(
     speeds_hz: Sequence[float],
     sweep: str = "both",
     ramp: bool = False,
-    duration_s: float = 2.0,
+    duration_s: float = DEFAULT_DURATION_S,
     min_revolutions: float = 9.0,
     settle_s: float = 1.0,
-    sample_rate_hz: float = 5000.0,
+    sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
     noise: float = 1.0,
     seed: int = 0,
     baseline: bool = True,
@@ -319,7 +165,7 @@ def simulate_run(
     backward_trigger_hz: float | None = None,
     coast_down_from: str = "continue",
     eccentricity_phase_rad: float = 0.0,
-    output_rate_hz: float = 10000.0,
+    output_rate_hz: float | None = None,
     sensor_settings: SensorSettings | None = None,
     truth_detail: str = "compact",
     friction_coefficient: float | None = None,
@@ -371,8 +217,9 @@ def simulate_run(
         Start the coast-down from the run-up's state, or tap into backward whirl first.
     eccentricity_phase_rad : float
         Phase of the unbalance on the shaft (the same rotor for all records).
-    output_rate_hz : float
-        Integrator output rate, where the analog low-pass acts (>= 8x its cutoff).
+    output_rate_hz : float, optional
+        Integrator output rate, where the analog low-pass acts: at least the record rate and
+        8x the rig's low-pass; default the larger of those and 10 kHz.
     sensor_settings : SensorSettings, optional
         The measurement chain (default ``SensorSettings(noise=noise)``; ``noise`` overrides
         its level).
@@ -396,7 +243,9 @@ def simulate_run(
     ------
     SettingsError
         Bad arguments, a non-empty ``out_dir``, or a failed simulation (nothing is left
-        behind: the directory is built beside ``out_dir`` and moved in when complete).
+        behind: the directory is built beside ``out_dir`` and moved in when complete). A run
+        too large for the memory available or the free disk space is refused before anything
+        is simulated, with ``field`` the argument to change (:mod:`rubexp.sim.budget`).
     RigError
         A bad rig.
     """
@@ -404,6 +253,7 @@ def simulate_run(
     out = Path(out_dir)
     check_option(format, FORMATS, "format", error=SettingsError)
     check_option(truth_detail, TRUTH_DETAILS, "truth_detail", error=SettingsError)
+    check_option(sweep, SWEEPS, "sweep", error=SettingsError)
     dur = check_number(duration_s, "duration_s", error=SettingsError, positive=True)
     min_revs = check_number(min_revolutions, "min_revolutions", error=SettingsError,
                             nonnegative=True)
@@ -412,14 +262,23 @@ def simulate_run(
                              nonnegative=True)
     fs = check_number(sample_rate_hz, "sample_rate_hz", error=SettingsError, positive=True)
     check_number(seed, "seed", error=SettingsError, integer=True, minimum=0)
-    check_number(output_rate_hz, "output_rate_hz", error=SettingsError, positive=True)
+    out_rate = _output_rate(rig, fs, output_rate_hz)
     settings = (SensorSettings() if sensor_settings is None else sensor_settings).replace(
         noise=check_number(noise, "noise", error=SettingsError, nonnegative=True))
+    speeds = _checked_speeds(speeds_hz)
+    bl_max_hz = fs / (_BASELINE_SAMPLES_PER_TOOTH * rig.gear_teeth)
+    bl_speeds: Sequence[float] = ()
+    if baseline:
+        bl_speeds = (default_baseline_speeds(rig, bl_max_hz) if baseline_speeds_hz is None
+                     else _checked_speeds(baseline_speeds_hz, "baseline_speeds_hz"))
+    # judged before anything is planned or allocated (a SpeedGrid of 10^8 speeds is 3 numbers)
+    check_run_budget(RunSize(speeds, 2 if sweep == "both" else 1, ramp, bl_speeds, dur,
+                             min_revs, fs, out_rate, format, truth_detail), out)
     gear_max_hz = fs / (_MIN_SAMPLES_PER_TOOTH * rig.gear_teeth)
-    plans = plan_run(rig, speeds_hz=speeds_hz, sweep=sweep, ramp=ramp,
+    plans = plan_run(rig, speeds_hz=speeds, sweep=sweep, ramp=ramp,
                      backward_trigger_hz=backward_trigger_hz, coast_down_from=coast_down_from,
-                     baseline=baseline, baseline_speeds_hz=baseline_speeds_hz,
-                     max_speed_hz=fs / (_BASELINE_SAMPLES_PER_TOOTH * rig.gear_teeth))
+                     baseline=baseline, baseline_speeds_hz=bl_speeds if baseline else None,
+                     max_speed_hz=bl_max_hz)
     top = max(max(p.start_hz, p.stop_hz) for p in plans)
     if top > gear_max_hz:
         raise SettingsError(
@@ -438,8 +297,7 @@ def simulate_run(
         (tmp / "rig.toml").write_text(rig_to_toml(rig), encoding="utf-8")
         _write_records(plans, rig, tmp, streams, settings=settings, duration_s=dur,
                        min_revolutions=min_revs, settle_s=settle, baseline_settle_s=bl_settle,
-                       sample_rate_hz=fs,
-                       output_rate_hz=output_rate_hz, format=format,
+                       sample_rate_hz=fs, output_rate_hz=out_rate, format=format,
                        eccentricity_phase_rad=eccentricity_phase_rad,
                        friction_coefficient=friction_coefficient, sim_settings=sim_settings,
                        truth_detail=truth_detail, seed=int(seed), progress=progress)
@@ -448,6 +306,30 @@ def simulate_run(
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return out
+
+
+def _output_rate(rig: Rig, sample_rate_hz: float, output_rate_hz: float | None) -> float:
+    """The integrator's output rate: the one given, checked, or the default."""
+    need = max(sample_rate_hz, 8 * rig.lowpass_hz)
+    if output_rate_hz is None:
+        return max(DEFAULT_OUTPUT_RATE_HZ, need)
+    rate = check_number(output_rate_hz, "output_rate_hz", error=SettingsError, positive=True)
+    if rate < need:
+        raise SettingsError(f"{rate} Hz", field="output_rate_hz",
+                            expected=f">= {need:.6g} Hz (the record rate {sample_rate_hz:.6g} "
+                                     f"Hz and 8x the {rig.lowpass_hz:.6g} Hz low-pass)")
+    return rate
+
+
+def _checked_speeds(speeds_hz: Sequence[float], name: str = "speeds_hz") -> Sequence[float]:
+    """A SpeedGrid as it is (valid by construction), else the speeds checked and sorted."""
+    if isinstance(speeds_hz, SpeedGrid):
+        return speeds_hz
+    speeds = tuple(sorted(check_number(f, f"{name}[{i}]", error=SettingsError, positive=True)
+                          for i, f in enumerate(speeds_hz)))
+    if not speeds and name == "speeds_hz":
+        raise SettingsError("no speeds", field=name, expected="at least one speed")
+    return speeds
 
 
 def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
@@ -461,15 +343,26 @@ def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
     from rubexp import io
 
     state: dict[str, Any] = {"records": None, "baseline": None}
+    worst = (Penetration(0.0, 0.0, 0.0), "", 0.0)
+    n_deep = 0
     for k, (plan, stream) in enumerate(zip(plans, streams, strict=True)):
-        dur = duration_s
-        if plan.direction != "ramp" and min_revolutions > 0:
-            dur = max(dur, math.ceil(min_revolutions / plan.start_hz * 10) / 10)
-        motion, state[plan.folder] = _step_motion(
-            plan, rig, state[plan.folder], duration_s=dur,
-            settle_s=settle_s if plan.stator_present else baseline_settle_s,
-            output_rate_hz=output_rate_hz, eccentricity_phase_rad=eccentricity_phase_rad,
-            friction_coefficient=friction_coefficient, sim_settings=sim_settings)
+        dur = record_duration_s(plan, duration_s, min_revolutions)
+        with warnings.catch_warnings():  # one warning for the run, below
+            warnings.simplefilter("ignore", PenetrationWarning)
+            motion, state[plan.folder] = _step_motion(
+                plan, rig, state[plan.folder], duration_s=dur,
+                settle_s=settle_s if plan.stator_present else baseline_settle_s,
+                output_rate_hz=output_rate_hz, eccentricity_phase_rad=eccentricity_phase_rad,
+                friction_coefficient=friction_coefficient, sim_settings=sim_settings)
+        pen = Penetration(float(motion.attrs["max_penetration_m"]),
+                          float(motion.attrs["max_penetration_fraction_c"]),
+                          float(motion.attrs["window_penetration_fraction_c"]))
+        deep = (pen.sustained_fraction > WARN_PENETRATION_FRACTION
+                or pen.max_fraction > WARN_IMPACT_FRACTION)
+        n_deep += deep
+        if deep and pen.max_fraction > worst[0].max_fraction:
+            worst = (pen, f"{plan.folder}/{plan.filename_stem}.{format}",
+                     float(motion.attrs["contact_stiffness_n_m"]))
         motion.attrs.update(seed=seed, record_stream=k, tapped=plan.tap)
         what = ("stator-free" if not plan.stator_present else "stator in place")
         speed = (f"{plan.start_hz:.2f} Hz" if plan.direction != "ramp"
@@ -493,6 +386,18 @@ def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
         io.write(record, root / plan.folder / name)
         if progress is not None:
             progress(k + 1, len(plans), f"{plan.folder}/{name}")
+    if n_deep:
+        p, name, contact_stiffness = worst
+        warnings.warn(f"simulate_run: in {n_deep} of {len(plans)} records the contact lets the "
+                      f"rotor more than {100 * WARN_PENETRATION_FRACTION:.0f} % of the "
+                      f"clearance into the stator sustained or {100 * WARN_IMPACT_FRACTION:.0f} "
+                      f"% at a peak (the deepest {100 * p.max_fraction:.3g} %, "
+                      f"{100 * p.sustained_fraction:.3g} % sustained, in {name}; every "
+                      "record's truth has max_ and window_penetration_fraction_c): the "
+                      "rigid-ring quantities (rolling whirl a Omega / C, Eq. 4-7) are off by "
+                      f"as much; contact_stiffness_n_m >= "
+                      f"{stiffness_needed(contact_stiffness, p):.2g} N/m avoids it",
+                      PenetrationWarning, stacklevel=3)
 
 
 def _trim(record: Any, n: int) -> Any:
