@@ -35,6 +35,7 @@ when complete.
 from __future__ import annotations
 
 import dataclasses
+import math
 import os
 import shutil
 import uuid
@@ -93,9 +94,21 @@ _BASELINE_SAMPLES_PER_TOOTH = 4.0
 Progress = Callable[[int, int, str], None]
 
 
+def _motion_tail_s(duration_s: float, sample_rate_hz: float, output_rate_hz: float) -> float:
+    """Motion to integrate beyond the record's end so that it holds ``round(duration_s *
+    sample_rate_hz)`` record samples (0 when it already does, e.g. 2 s at 4.8 kHz from
+    10 kHz; then the motion and so every random draw of the chain stay as they were)."""
+    n_want = int(round(duration_s * sample_rate_hz))
+    n_out = int(round((FILTER_WARMUP_S + duration_s) * output_rate_hz))
+    t_last = (n_out - 1) / output_rate_hz - FILTER_WARMUP_S
+    n_have = int(math.floor(t_last * sample_rate_hz * (1 + 1e-12))) + 1
+    return 0.0 if n_have >= n_want else (n_want - n_have + 1) / sample_rate_hz
+
+
 def _step_motion(plan: StepPlan, rig: Rig, state: Any, *, duration_s: float, settle_s: float,
                  output_rate_hz: float, eccentricity_phase_rad: float,
-                 friction_coefficient: float | None, sim_settings: Any) -> tuple[Any, Any]:
+                 friction_coefficient: float | None, sim_settings: Any,
+                 tail_s: float = 0.0) -> tuple[Any, Any]:
     """Integrate one planned record (settling + warm-up + record); the run clock's 0 is the
     end of settling, the record starts at :data:`FILTER_WARMUP_S`."""
     from rubexp.sim.dynamics import simulate_motion
@@ -120,7 +133,7 @@ def _step_motion(plan: StepPlan, rig: Rig, state: Any, *, duration_s: float, set
         if plan.tap:
             triggers.append(Trigger(time_s=-settle_s + change_s, backward_whirl=True))
     return simulate_motion(
-        rig, profile, warm + duration_s, output_rate_hz=output_rate_hz,
+        rig, profile, warm + duration_s + tail_s, output_rate_hz=output_rate_hz,
         eccentricity_phase_rad=eccentricity_phase_rad, stator_present=plan.stator_present,
         initial_state=state if plan.continues else None, triggers=tuple(triggers),
         settle_s=settle_s, friction_coefficient=friction_coefficient, settings=sim_settings)
@@ -353,7 +366,8 @@ def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
                 plan, rig, state[plan.folder], duration_s=dur,
                 settle_s=settle_s if plan.stator_present else baseline_settle_s,
                 output_rate_hz=output_rate_hz, eccentricity_phase_rad=eccentricity_phase_rad,
-                friction_coefficient=friction_coefficient, sim_settings=sim_settings)
+                friction_coefficient=friction_coefficient, sim_settings=sim_settings,
+                tail_s=_motion_tail_s(dur, sample_rate_hz, output_rate_hz))
         pen = Penetration(float(motion.attrs["max_penetration_m"]),
                           float(motion.attrs["max_penetration_fraction_c"]),
                           float(motion.attrs["window_penetration_fraction_c"]))
