@@ -257,3 +257,18 @@ def test_csv_format(tmp_path: Path) -> None:
     run = io.read_run(run_dir)
     assert len(run.records) == 1 and run.failures == ()
     assert run.records[0].nominal_speed_hz == 5.0
+
+
+@pytest.mark.parametrize(("duration_s", "rate_hz", "out_hz"), [
+    (0.35, 4001.0, 4001.0),      # the integrator at the record rate, 0.1 s warm-up not a whole
+    (0.31, 4001.0, 4001.0),      # number of samples: one sample short before
+    (0.3, 4000.0, 10000.0)])     # and the plain case
+def test_any_length_and_rate_gives_the_samples_asked_for(tmp_path: Path, duration_s: float,
+                                                         rate_hz: float, out_hz: float) -> None:
+    # round(duration x rate) samples: the motion is integrated one record sample further when
+    # its last instant would fall short (before: "record has N samples, N + 1 expected")
+    run = io.read_run(_tiny(tmp_path / "r", duration_s=duration_s, sample_rate_hz=rate_hz,
+                            output_rate_hz=out_hz))
+    (rec,) = run.records
+    assert rec.n_samples == round(duration_s * rate_hz)
+    assert rec.truth().arrays["speed_hz"].shape == (rec.n_samples,)
