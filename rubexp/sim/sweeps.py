@@ -29,7 +29,11 @@ How the run is made (what gives it its hysteresis):
 
 Every record gets its own random stream (``SeedSequence(seed).spawn``), so a run is
 reproducible from its seed. The directory is built beside ``OUT_DIR`` and moved into place
-when complete.
+when complete. Before anything is planned or simulated the run's size is judged against the
+memory available and the free disk space (:mod:`rubexp.sim.budget`); the plan itself is in
+:mod:`rubexp.sim.plan`. A contact that lets the rotor more than a few % of C into the stator
+gives one :class:`~rubexp.sim.penetration.PenetrationWarning` for the run (every record's truth
+says how deep); a whole clearance is refused (:mod:`rubexp.sim.penetration`).
 """
 
 from __future__ import annotations
@@ -197,7 +201,8 @@ def simulate_run(
         ``overwrite``.
     speeds_hz : sequence of float
         Rotor speeds of the stepped sweep (any order; sorted), or the ramp's start and stop
-        (lowest and highest).
+        (lowest and highest). A :class:`~rubexp.sim.plan.SpeedGrid` (:func:`speed_range`) is
+        judged without being built.
     sweep : {"up", "down", "both"}
         Run-up, coast-down, or run-up then coast-down (one continuous history).
     ramp : bool
