@@ -62,8 +62,14 @@ def _gear(ctx: Context) -> Any:
     from rubexp.signal.speed import gear_speed
 
     rec = ctx["record"]
-    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=ctx.rig.gear_teeth,
-                      expected_speed_hz=rec.nominal_speed_hz or None)
+    rig, st = ctx.rig, ctx.settings
+    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=rig.gear_teeth,
+                      missing_teeth=rig.gear_missing_teeth,
+                      expected_speed_hz=rec.nominal_speed_hz or None,
+                      repair_tolerance=st.gear_repair_tolerance,
+                      max_scatter=st.gear_max_scatter,
+                      max_repair_fraction=st.gear_max_repair_fraction,
+                      speed_tolerance=st.gear_speed_tolerance)
 
 
 @dataclass(frozen=True)
@@ -71,24 +77,33 @@ class Speed:
     """Rotor speed of a record: per-sample speed, its source, the gear's report."""
 
     speed_hz: np.ndarray
-    source: str  # "gear" or "orbit_1x"
+    source: str  # "gear", "orbit_1x" or "nominal"
     gear: Any
     reason: str
+    confidence_cap: float = 1.0
 
 
 @product("speed", "record", needs=("record", "gear", "rotor_orbit"))
 def _speed(ctx: Context) -> Speed:
-    """Speed from the gear; when the gear is unusable, the proximeters' 1X line."""
+    """Speed from the gear; else the orbit's 1X when it is really there; else the nominal.
+
+    Raises ``no speed: ...`` (the record fails) when none of them is available.
+    """
+    from rubexp.signal.speed_estimate import estimate_speed
+
     g = ctx["gear"]
     rec = ctx["record"]
-    if g.usable:
-        return Speed(np.asarray(g.speed_hz, dtype=float), "gear", g, "")
-    from rubexp.signal.speed import speed_from_orbit
-
-    nominal = rec.nominal_speed_hz
-    lo, hi = ((0.5 * nominal, 1.5 * nominal) if nominal else (0.5, 0.45 * rec.sample_rate_hz))
-    f = speed_from_orbit(ctx["rotor_orbit"], rec.sample_rate_hz, lo, hi)
-    return Speed(np.full(rec.n_samples, float(f)), "orbit_1x", g, str(g.reason))
+    st = ctx.settings
+    orbit = None if g.usable else ctx["rotor_orbit"]
+    try:
+        est = estimate_speed(g, orbit, rec.sample_rate_hz, rec.nominal_speed_hz or None,
+                             n_samples=rec.n_samples, false_alarm=st.speed_false_alarm,
+                             nominal_tolerance=st.speed_nominal_tolerance)
+    except RecordError as exc:
+        raise RecordError(exc.problem, source=rec.source, field="channels/gear",
+                          expected=exc.expected) from None
+    return Speed(np.asarray(est.speed_hz, dtype=float), est.source, g, est.reason,
+                 float(est.confidence_cap))
 
 
 @product("stator_acc", "record", needs=("record",))
@@ -226,6 +241,8 @@ def _speed_summary(ctx: Context) -> dict[str, Any]:
         "gear_spurious_removed": int(getattr(g, "n_spurious_removed", 0)),
         "flag_gear_unusable": sp.source != "gear",
         "gear_reason": sp.reason,
+        "gear_absolute_phase": bool(getattr(g, "absolute_phase", False)) and g.usable,
+        "speed_confidence_cap": sp.confidence_cap,
     }
 
 
@@ -308,12 +325,22 @@ def _features(ctx: Context) -> Any:
         clearance_m=rig.clearance_m, contact_radius_m=rig.contact_radius_m)
 
 
-@product("regime", "window", needs=("features",))
+@product("regime", "window", needs=("features", "speed_summary"))
 def _regime(ctx: Context) -> dict[str, Any]:
-    """Rub regime with its confidence, reasons and the features behind it."""
+    """Rub regime with its confidence, reasons and the features behind it.
+
+    The confidence is capped by what the speed rests on (a nominal speed is a set point, not
+    a measurement: see :data:`rubexp.signal.speed_estimate.CONFIDENCE_CAP`).
+    """
     f = ctx["features"]
     d = classify_regime(f)
-    row = {"regime": d.regime, "confidence": d.confidence, "reasons": "; ".join(d.reasons)}
+    cap = float(ctx["speed_summary"]["speed_confidence_cap"])
+    reasons = list(d.reasons)
+    if d.confidence > cap:
+        reasons.append(f"confidence capped at {cap:g}: speed from "
+                       f"{ctx['speed_summary']['speed_source']}")
+    row = {"regime": d.regime, "confidence": min(d.confidence, cap),
+           "reasons": "; ".join(reasons)}
     row.update({f"feature_{k}": v for k, v in f.to_dict().items()
                 if k not in ("speed_hz", "whirl_hz")})
     return row
@@ -416,5 +443,4 @@ def baseline_point(rctx: Context) -> Any:
     f1 = float(np.mean(speed.speed_hz))
     v = synchronous_vector_corrected(z, np.asarray(g.shaft_angle_rad), f1, rig.lowpass_hz,
                                      rig.lowpass_order or DEFAULT_LOWPASS_ORDER)
-    return BaselinePoint(rec.source, f1, v, np.asarray(g.pulse_times_s),
-                         bool(getattr(g, "absolute_phase", False)))
+    return BaselinePoint(rec.source, f1, v, np.asarray(g.pulse_times_s), bool(g.absolute_phase))

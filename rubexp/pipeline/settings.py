@@ -52,6 +52,21 @@ class ProcessSettings:
         "is the whirl (a whirl across the clearance)")
     use_baseline_eccentricity: bool = _setting(
         True, "", "fit the eccentricity from baseline/ records when present")
+    gear_repair_tolerance: float = _setting(
+        0.25, "", "relative tolerance on tooth-interval ratios when missing or extra gear "
+        "pulses are repaired")
+    gear_max_scatter: float = _setting(
+        0.05, "", "largest robust scatter of the tooth intervals (beyond what the sampling "
+        "itself gives) for the gear to be trusted")
+    gear_max_repair_fraction: float = _setting(
+        0.02, "", "largest share of gear pulses filled or removed for the gear to be trusted")
+    gear_speed_tolerance: float = _setting(
+        0.1, "", "relative agreement of the gear speed with the record's nominal speed")
+    speed_false_alarm: float = _setting(
+        1e-3, "", "probability that noise alone passes for the orbit's 1X line when the "
+        "gear is unusable (sets the detection threshold)")
+    speed_nominal_tolerance: float = _setting(
+        0.05, "", "how far the orbit's 1X may lie from the nominal speed to be taken as it")
 
     def __post_init__(self) -> None:
         check_option(self.spectrum_window, ("hann", "blackmanharris", "flattop", "boxcar"),
@@ -71,6 +86,18 @@ class ProcessSettings:
                      error=SettingsError, positive=True)
         validate_type(self.use_baseline_eccentricity, bool, "use_baseline_eccentricity",
                       error=SettingsError)
+        check_number(self.gear_repair_tolerance, "gear_repair_tolerance", error=SettingsError,
+                     positive=True, maximum=0.45)
+        check_number(self.gear_max_scatter, "gear_max_scatter", error=SettingsError,
+                     positive=True, maximum=1.0)
+        check_number(self.gear_max_repair_fraction, "gear_max_repair_fraction",
+                     error=SettingsError, nonnegative=True, maximum=1.0)
+        check_number(self.gear_speed_tolerance, "gear_speed_tolerance", error=SettingsError,
+                     positive=True, maximum=1.0)
+        check_number(self.speed_false_alarm, "speed_false_alarm", error=SettingsError,
+                     positive=True, maximum=0.5)
+        check_number(self.speed_nominal_tolerance, "speed_nominal_tolerance",
+                     error=SettingsError, positive=True, maximum=0.5)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str | Path | None = None
