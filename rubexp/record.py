@@ -3,8 +3,12 @@
 A record holds the rotor proximeters ``prox_x``/``prox_y``, the stator accelerometers
 ``acc_x``/``acc_y`` (absent in stator-free records) and the ``gear`` pickup. Opening a record
 reads its metadata only; samples are read from the backend when asked for and checked then
-(NaN/Inf, length). Records are immutable: operations return new records and append a line to
-their ``provenance``.
+(NaN/Inf, length, dtype). Records are immutable: operations return new records.
+
+Processing state is data: what rubexp did to a record is a tuple of :class:`ProcessingStep`
+(``Record.steps``, a name and typed parameters) and typed state fields such as
+``Record.lowpass_applied_hz``; decisions read those fields. ``Record.provenance`` is the human
+text generated from the steps, for reading only (never parsed back).
 """
 
 from __future__ import annotations
@@ -15,12 +19,13 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.constants import g as _G
 
-from rubexp._validate import RecordError, check_number, check_option
+from rubexp._validate import RecordError, RubexpError, check_number, check_option
 
 __all__ = [
     "CHANNELS", "VIBRATION_CHANNELS", "REGIMES", "UNITS_TO_SI", "ChannelInfo", "Truth",
-    "Backend", "MemoryBackend", "Record", "channel_kind",
+    "Backend", "MemoryBackend", "Record", "ProcessingStep", "channel_kind",
 ]
 
 #: Channel names fixed by the record format, in file order.
@@ -32,8 +37,8 @@ REGIMES: tuple[str, ...] = (
     "no_rub", "partial_rub", "forward_whirl", "backward_rolling", "backward_slipping",
 )
 
-_G = 9.80665
-#: Allowed units per channel kind and their factor to SI (m, m/s^2, V).
+#: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is the standard
+#: acceleration of gravity (scipy.constants.g, 9.80665 m/s^2 by definition).
 UNITS_TO_SI: dict[str, dict[str, float]] = {
     "displacement": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
     "acceleration": {"m/s^2": 1.0, "g": _G},
@@ -115,6 +120,79 @@ class MemoryBackend:
         return self.truth
 
 
+#: Python types a :class:`ProcessingStep` parameter may hold (and tuples of them).
+_PARAM_TYPES: tuple[type, ...] = (str, bool, int, float, type(None))
+
+
+def _clean_param(value: Any, name: str) -> Any:
+    if isinstance(value, (list, tuple)):
+        return tuple(_clean_param(v, name) for v in value)
+    if isinstance(value, np.generic):
+        value = value.item()
+    if not isinstance(value, _PARAM_TYPES):
+        raise RubexpError(f"got {type(value).__name__} {value!r}", field=name,
+                          expected="str, int, float, bool, None or a tuple of those")
+    return value
+
+
+def _param_text(value: Any) -> str:
+    if isinstance(value, tuple):
+        return "(" + ", ".join(_param_text(v) for v in value) + ")"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+@dataclass(frozen=True)
+class ProcessingStep:
+    """One processing step applied to a record, as data: a name and typed parameters.
+
+    Parameters
+    ----------
+    name : str
+        What was done, e.g. ``"si"`` or ``"lowpass"``.
+    params : Mapping[str, Any]
+        Its parameters: str, int, float, bool or None, or tuples of those (a list becomes a
+        tuple, a numpy scalar a Python one). Copied, so the step stays immutable in practice.
+
+    Notes
+    -----
+    ``str(step)`` (and :attr:`text`) is the human line of ``Record.provenance``:
+    ``"name: key = value; key = value"``. It is generated from the data and never parsed
+    back; code that needs to know what was done reads ``name`` and ``params`` (or the
+    record's typed state fields).
+    """
+
+    name: str
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise RubexpError(f"got {self.name!r}", field="ProcessingStep.name",
+                              expected="a non-empty str")
+        clean: dict[str, Any] = {}
+        for key, value in dict(self.params).items():
+            if not isinstance(key, str):
+                raise RubexpError(f"got key {key!r}", field=f"{self.name}.params",
+                                  expected="str keys")
+            clean[key] = _clean_param(value, f"{self.name}.{key}")
+        object.__setattr__(self, "params", clean)
+
+    def __hash__(self) -> int:
+        return hash((self.name, tuple(self.params.items())))
+
+    @property
+    def text(self) -> str:
+        """The human line: ``"name: key = value; ..."`` (``"name"`` without parameters)."""
+        if not self.params:
+            return self.name
+        return f"{self.name}: " + "; ".join(f"{k} = {_param_text(v)}"
+                                            for k, v in self.params.items())
+
+    def __str__(self) -> str:
+        return self.text
+
+
 @dataclass(frozen=True, eq=False)
 class Record:
     """One acquisition record.
@@ -138,8 +216,12 @@ class Record:
         Root attributes of the record format.
     format : str
         The layout it was read from (``hdf5``, ``csv``, ``mat``, ``memory``).
-    provenance : tuple of str
-        Processing steps applied, oldest first.
+    steps : tuple of ProcessingStep
+        Processing steps rubexp applied, oldest first (``provenance`` is their text).
+    lowpass_applied_hz, lowpass_applied_order : float and int, or None
+        The zero-phase Butterworth low-pass rubexp applied to the vibration channels (cut-off
+        and order of the single pass); None when rubexp did not low-pass this record (the
+        acquisition's own analog filter is not recorded here). Both or neither are set.
     extra : Mapping[str, Any]
         Optional root attributes beyond the format's (e.g. ``sweep_direction``), kept as read.
     """
@@ -154,7 +236,9 @@ class Record:
     start_time: str | None = None
     description: str | None = None
     format: str = "memory"
-    provenance: tuple[str, ...] = ()
+    steps: tuple[ProcessingStep, ...] = ()
+    lowpass_applied_hz: float | None = None
+    lowpass_applied_order: int | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -179,6 +263,25 @@ class Record:
         for name, info in self.channels.items():
             if name != info.name:
                 raise RecordError(f"channel info named {info.name!r}", source=src, field=name)
+        if not isinstance(self.steps, tuple) or not all(
+                isinstance(s, ProcessingStep) for s in self.steps):
+            raise RecordError(f"got {self.steps!r}", source=src, field="steps",
+                              expected="a tuple of ProcessingStep")
+        if (self.lowpass_applied_hz is None) != (self.lowpass_applied_order is None):
+            raise RecordError(f"lowpass_applied_hz = {self.lowpass_applied_hz!r} but "
+                              f"lowpass_applied_order = {self.lowpass_applied_order!r}",
+                              source=src, field="lowpass_applied_hz",
+                              expected="both set (a low-pass was applied) or both None")
+        if self.lowpass_applied_hz is not None:
+            check_number(self.lowpass_applied_hz, "lowpass_applied_hz", source=src,
+                         error=RecordError, positive=True)
+            check_number(self.lowpass_applied_order, "lowpass_applied_order", source=src,
+                         error=RecordError, integer=True, minimum=1)
+
+    @property
+    def provenance(self) -> tuple[str, ...]:
+        """The processing steps as human text, oldest first (generated from :attr:`steps`)."""
+        return tuple(s.text for s in self.steps)
 
     # --- samples -------------------------------------------------------------------------
     @property
@@ -210,6 +313,10 @@ class Record:
             raise RecordError(f"has shape {data.shape}", source=self.source,
                               field=f"channels/{name}",
                               expected=f"one dimension of {self.n_samples} samples")
+        if data.dtype.kind not in "biuf":
+            raise RecordError(f"has dtype {data.dtype}", source=self.source,
+                              field=f"channels/{name}",
+                              expected="a real dtype (float or integer counts)")
         return data
 
     def data(self, name: str, raw: np.ndarray | None = None) -> np.ndarray:
@@ -220,7 +327,8 @@ class Record:
         info = self.channels[name] if name in self.channels else None
         raw = self.raw(name) if raw is None else raw
         assert info is not None
-        out = raw.astype(np.float64) * info.scale + info.offset
+        with np.errstate(over="ignore", invalid="ignore"):  # overflow is reported below
+            out = raw.astype(np.float64) * info.scale + info.offset
         bad = ~np.isfinite(out)
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
@@ -236,12 +344,21 @@ class Record:
 
     def truth(self) -> Truth | None:
         """The simulator's truth stored beside the samples, if any."""
-        return self.backend.read_truth()
+        try:
+            return self.backend.read_truth()
+        except RecordError:
+            raise
+        except Exception as exc:  # a damaged truth: name the file, never a traceback
+            raise RecordError(f"cannot read the truth: {type(exc).__name__}: {exc}",
+                              source=self.source, field="truth") from exc
 
     # --- pure operations ---------------------------------------------------------------
-    def with_step(self, step: str, **changes: Any) -> Record:
-        """A new record with ``changes`` applied and ``step`` appended to the provenance."""
-        return dataclasses.replace(self, provenance=self.provenance + (step,), **changes)
+    def with_step(self, step: ProcessingStep, **changes: Any) -> Record:
+        """A new record with ``changes`` applied (fields) and ``step`` appended to the steps."""
+        if not isinstance(step, ProcessingStep):
+            raise RubexpError(f"got {type(step).__name__}", field="step",
+                              expected="a ProcessingStep")
+        return dataclasses.replace(self, steps=self.steps + (step,), **changes)
 
     @classmethod
     def from_arrays(

@@ -98,7 +98,11 @@ def _true_orbits(run_dir: Path) -> dict[str, dict[str, np.ndarray]]:
     order = rig.lowpass_order or DEFAULT_LOWPASS_ORDER
     out = {}
     for rec in run.records:
-        a = rec.truth().arrays
+        truth = rec.truth()
+        if truth is None:
+            raise SettingsError("has no simulator truth", source=rec.source, field="truth",
+                                expected="a simulated run")
+        a = truth.arrays
         rotor = spin_frame(a["rotor_x_m"], a["rotor_y_m"], rig.spin)
         stator = spin_frame(a["stator_x_m"], a["stator_y_m"], rig.spin)
         fs = rec.sample_rate_hz

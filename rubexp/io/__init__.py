@@ -16,20 +16,10 @@ flags.
 
 from __future__ import annotations
 
-from typing import Any
-
 from rubexp.io.ingest import prepare, spin_frame
 from rubexp.io.quality import QualityFlag, validate
 from rubexp.io.registry import detect, read, register_reader, registered, write
+from rubexp.io.run import Run, read_run, record_files
 
 __all__ = ["read", "write", "register_reader", "registered", "detect", "read_run", "Run",
-           "prepare", "spin_frame", "validate", "QualityFlag"]
-
-
-def __getattr__(name: str) -> Any:
-    # rubexp.run imports rubexp.io: resolve Run/read_run on first use to avoid a cycle
-    if name in ("Run", "read_run"):
-        from rubexp import run
-
-        return getattr(run, name)
-    raise AttributeError(f"module 'rubexp.io' has no attribute {name!r}")
+           "record_files", "prepare", "spin_frame", "validate", "QualityFlag"]

@@ -1,4 +1,4 @@
-"""What every reader and writer shares: metadata validation, value conversion, atomic writes.
+"""What every reader and writer shares: metadata validation, value conversion, file checks.
 
 Each reader gathers the root attributes and per-channel metadata of its layout into plain
 Python values and hands them to :func:`build_record`, so all layouts are checked by the same
@@ -7,11 +7,9 @@ rules and give the same errors (``<file>: <field>: <problem> (expected ...)``).
 
 from __future__ import annotations
 
-import contextlib
 import datetime as _dt
 import os
-import uuid
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rubexp._validate import RecordError, check_number
+from rubexp.atomic import atomic_path  # an alias kept for old imports: use rubexp.atomic
 from rubexp.record import CHANNELS, UNITS_TO_SI, Backend, ChannelInfo, Record, channel_kind
 
 __all__ = [
@@ -82,12 +81,31 @@ def to_python(value: Any) -> Any:
 
 
 def check_file(path: Path) -> None:
-    """Refuse a missing, unreadable or empty file with a RecordError naming it."""
+    """Refuse a missing, unreadable or empty file with a RecordError naming it.
+
+    A symbolic link is followed (its target may lie outside the run directory); a link whose
+    target is missing, or a loop of links, is refused naming the link.
+    """
+    if path.is_symlink() and not path.exists():
+        try:
+            target = os.readlink(path)
+        except OSError:  # pragma: no cover - the link vanished meanwhile
+            target = "?"
+        raise RecordError(f"broken symbolic link: its target {target!r} does not exist (or "
+                          "the links loop)", source=path, field="file",
+                          expected="a link to an existing record file")
     if not path.exists():
         raise RecordError("no such file", source=path, field="file")
     if not path.is_file():
         raise RecordError("not a regular file", source=path, field="file")
-    if path.stat().st_size == 0:
+    try:
+        size = path.stat().st_size
+        with open(path, "rb"):
+            pass
+    except OSError as exc:
+        raise RecordError(f"cannot open: {exc.strerror or exc}", source=path, field="file",
+                          expected="a readable file") from exc
+    if size == 0:
         raise RecordError("empty file (0 bytes)", source=path, field="file",
                           expected="a record in one of the layouts of the record format")
 
@@ -254,22 +272,3 @@ def record_root_attrs(record: Record) -> dict[str, Any]:
                               source=record.source, field=f"extra/{k}")
         attrs[k] = to_python(v)
     return attrs
-
-
-@contextlib.contextmanager
-def atomic_path(path: Path) -> Iterator[Path]:
-    """Yield a temporary path in ``path``'s folder; on success move it onto ``path``.
-
-    The temporary file is removed when the block raises, so a failed write never leaves a
-    half-written record under the final name (``os.replace`` is atomic on one file system).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_path = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
-    try:
-        yield tmp_path
-        os.replace(tmp_path, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            tmp_path.unlink()
-        raise

@@ -9,6 +9,10 @@ per-sample truth arrays in ``<stem>.truth.csv``. Any other root key or table is 
 
 Opening reads the ``.toml``, the header row and the ``time_s`` column (the CSV's only source of
 length and sample rate), and checks the time steps; channel columns are parsed when read.
+Both files may start with a UTF-8 byte-order mark; header names may be quoted and have spaces
+around them (``time_s, prox_x, ...``). Columns other than ``time_s`` and the channels are
+ignored; a missing channel column is named together with the header's unknown columns (a
+renamed column is usually the cause).
 Time rule: every ``time_s[k]`` must lie within a quarter step of ``time_s[0] + k / fs`` with
 ``fs`` the ``.toml``'s ``sample_rate_hz``. This tolerates times printed with few decimals and
 catches a dropped or repeated sample, a jittered clock and a sample rate that disagrees with
@@ -17,6 +21,8 @@ the time column by more than a quarter step over the record.
 
 from __future__ import annotations
 
+import csv as _csv
+import datetime as _dt
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,9 +56,11 @@ def truth_path(path: Path) -> Path:
 
 
 def _header(path: Path) -> list[str]:
-    with open(path, encoding="utf-8", errors="replace") as f:
+    """The header row's names: BOM, quotes and spaces around each name removed."""
+    with open(path, encoding="utf-8", errors="replace", newline="") as f:
         line = f.readline()
-    return [c.strip() for c in line.strip().lstrip("\ufeff").split(",")]
+    row = next(_csv.reader([line.lstrip("\ufeff")]), [])
+    return [c.strip().strip("\ufeff") for c in row]
 
 
 def sniff(path: Path) -> bool:
@@ -71,20 +79,32 @@ def _load_toml(path: Path) -> dict[str, Any]:
         raise RecordError("missing metadata file", source=side, field="file",
                           expected=f"a .toml of the same stem beside {Path(path).name}")
     try:
-        return tomllib.loads(side.read_text(encoding="utf-8"))
+        return tomllib.loads(side.read_text(encoding="utf-8-sig"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise RecordError(f"not valid TOML: {exc}", source=side, field="file") from exc
+    except OSError as exc:
+        raise RecordError(f"cannot read: {exc.strerror or exc}", source=side,
+                          field="file") from exc
 
 
 def _read_column(path: Path, name: str) -> np.ndarray:
+    """Column ``name`` of the CSV (found by its position in the cleaned header)."""
+    cols = _header(path)
+    if name not in cols:
+        raise RecordError("no such column in the header", source=path, field=name,
+                          expected=f"a column {name!r}")
     try:
-        col = pd.read_csv(path, usecols=[name], skipinitialspace=True)[name]
-    except (ValueError, pd.errors.ParserError, UnicodeDecodeError) as exc:
+        col = pd.read_csv(path, usecols=[cols.index(name)], skipinitialspace=True,
+                          encoding="utf-8").iloc[:, 0]
+    except (ValueError, pd.errors.ParserError, UnicodeDecodeError, IndexError) as exc:
         raise RecordError(f"cannot parse column: {exc}", source=path, field=name) from exc
+    if col.size == 0:
+        return np.zeros(0)
     if not pd.api.types.is_numeric_dtype(col.dtype):
         num = pd.to_numeric(col, errors="coerce")
-        bad = int(np.flatnonzero(num.isna() & col.notna())[0])
-        raise RecordError(f"non-numeric value {col.iloc[bad]!r} at line {bad + 2}",
+        bad_rows = np.flatnonzero((num.isna() & col.notna()).to_numpy())
+        first = int(bad_rows[0]) if bad_rows.size else 0
+        raise RecordError(f"non-numeric value {col.iloc[first]!r} at line {first + 2}",
                           source=path, field=name, expected="numbers")
     return col.to_numpy()
 
@@ -158,18 +178,54 @@ class CSVBackend:
         return Truth(arrays=arrays, attrs={k: v for k, v in meta.items() if k != "regimes"})
 
 
-def read(path: Path) -> Record:
-    """Open a CSV record (its ``.toml``, header and time column); channels on demand."""
-    path = Path(path)
-    meta = _load_toml(path)
-    side = sidecar_path(path)
-    cols = _header(path)
+def _dtypes(meta: dict[str, Any], side: Path) -> dict[str, np.dtype]:
+    """The ``[dtype]`` table, validated: channel -> a real numpy dtype."""
+    out: dict[str, np.dtype] = {}
+    for c, v in meta.get("dtype", {}).items():
+        if c not in CHANNELS:
+            raise RecordError("unknown channel", source=side, field=f"dtype.{c}",
+                              expected="one of " + ", ".join(CHANNELS))
+        try:
+            if not isinstance(v, str):
+                raise TypeError(type(v).__name__)
+            dt = np.dtype(v)
+        except TypeError as exc:
+            raise RecordError(f"{v!r} is not a dtype", source=side, field=f"dtype.{c}",
+                              expected="a numpy dtype name such as 'int16' or "
+                              "'float64'") from exc
+        if dt.kind not in "biuf":
+            raise RecordError(f"{v!r} is not a real dtype", source=side, field=f"dtype.{c}",
+                              expected="a float, integer or bool dtype")
+        out[c] = dt
+    return out
+
+
+def _check_columns(path: Path, cols: list[str], meta: dict[str, Any]) -> None:
     if "time_s" not in cols:
         raise RecordError(f"no time_s column in the header {cols!r}", source=path,
                           field="time_s", expected="a header row with time_s and the channels")
     if len(set(cols)) != len(cols):
         dup = next(c for c in cols if cols.count(c) > 1)
-        raise RecordError("column appears twice", source=path, field=dup)
+        raise RecordError("column appears twice in the header", source=path, field=dup)
+    stator = meta.get("stator_present")
+    required = ["prox_x", "prox_y", "gear"] + (["acc_x", "acc_y"] if stator is not False
+                                               else [])
+    missing = [c for c in required if c not in cols]
+    if missing:
+        unknown = [c for c in cols if c not in CHANNELS and c != "time_s"]
+        hint = (f"; the header's unknown columns: {', '.join(map(repr, unknown))}" if unknown
+                else "")
+        raise RecordError(f"missing column(s) {', '.join(missing)} in the header{hint}",
+                          source=path, field=f"channels/{missing[0]}",
+                          expected="a header row naming time_s and the channels "
+                          + ", ".join(required))
+
+
+def read(path: Path) -> Record:
+    """Open a CSV record (its ``.toml``, header and time column); channels on demand."""
+    path = Path(path)
+    meta = _load_toml(path)
+    side = sidecar_path(path)
     for tab in ("units", "scale", "offset", "dtype"):
         if tab in meta and not isinstance(meta[tab], dict):
             raise RecordError(f"is a {type(meta[tab]).__name__}", source=side, field=tab,
@@ -178,20 +234,23 @@ def read(path: Path) -> Record:
     if units is None:
         raise RecordError("missing table", source=side, field="units",
                           expected="a [units] table, e.g. prox_x = \"mm\"")
+    dtypes = _dtypes(meta, side)
+    cols = _header(path)
+    _check_columns(path, cols, meta)
     time_s = _read_column(path, "time_s").astype(np.float64)
     n = int(time_s.shape[0])
-    attrs = {k: v for k, v in meta.items() if k not in _TABLES}
+    attrs = {k: (v.isoformat() if isinstance(v, (_dt.datetime, _dt.date, _dt.time)) else v)
+             for k, v in meta.items() if k not in _TABLES}
     metas = {}
     for c in cols:
         if c not in CHANNELS:  # time_s and any other column: not channel data
             continue
-        metas[c] = ChannelMeta((n,), np.dtype(meta.get("dtype", {}).get(c, "float64")),
-                               units.get(c), meta.get("scale", {}).get(c),
-                               meta.get("offset", {}).get(c))
+        metas[c] = ChannelMeta((n,), dtypes.get(c, np.dtype("float64")), units.get(c),
+                               meta.get("scale", {}).get(c), meta.get("offset", {}).get(c))
     # metadata errors of the .toml name the .toml; column errors name the .csv
     try:
         rec = build_record(path, "csv", attrs, metas, CSVBackend(
-            str(path), tuple(sorted(meta.get("dtype", {}).items()))))
+            str(path), tuple(sorted((c, str(d)) for c, d in dtypes.items()))))
     except RecordError as exc:
         if exc.field in ("sample_rate_hz", "stator_present", "nominal_speed_hz",
                          "start_time", "description", "rubexp_format", "format_version") or (

@@ -5,6 +5,12 @@ only the path (h5py objects do not pickle) and re-opens the file for each channe
 A truncated file is caught at opening: either HDF5 refuses it, or a channel's stored chunks
 end beyond the end of the file or are missing.
 
+A record reads only bytes of its own file (so that its hash covers everything it holds): a
+``/channels`` that is a soft or external link, links under it, datasets whose samples are
+stored in external raw files (``Dataset.external``) and virtual datasets are refused at
+opening, and the same holds for ``/truth`` when it is read. Datasets compressed with a filter
+this HDF5 library lacks are refused at opening too.
+
 ``/truth`` (written by the simulator, ignored as record data): one dataset per per-sample
 array, the scalars as attributes, and the attribute ``regimes`` naming the regime codes.
 """
@@ -23,7 +29,8 @@ from rubexp._validate import RecordError
 from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
 
-__all__ = ["HDF5Backend", "sniff", "read", "write", "read_truth_group", "write_truth_group"]
+__all__ = ["HDF5Backend", "sniff", "read", "write", "read_truth_group", "write_truth_group",
+           "check_link", "check_dataset", "check_tree", "read_attrs"]
 
 _SIGNATURE = b"\x89HDF\r\n\x1a\n"
 #: Samples per chunk along time (64 Ki samples: 128 KiB of int16, 512 KiB of float64).
@@ -47,7 +54,8 @@ def _open(path: Path) -> h5py.File:
 
 def _check_storage(ds: h5py.Dataset, file_size: int, path: Path, fld: str) -> None:
     """Refuse a dataset whose stored bytes lie beyond the end of the file or are missing."""
-    n = int(ds.shape[0]) if ds.shape else 0
+    shape = tuple(ds.shape or ())
+    n = math.prod(shape) if shape else 0
     if ds.chunks is None:
         offset = ds.id.get_offset()
         if offset is None:  # compact (in the header) or never written
@@ -62,7 +70,8 @@ def _check_storage(ds: h5py.Dataset, file_size: int, path: Path, fld: str) -> No
                               expected="a complete HDF5 file")
         return
     n_chunks = ds.id.get_num_chunks()
-    expected = math.ceil(n / ds.chunks[0]) if n else 0
+    expected = math.prod(math.ceil(d / c) for d, c in zip(shape, ds.chunks, strict=True)) \
+        if n else 0
     if n_chunks < expected:
         raise RecordError(f"only {n_chunks} of {expected} chunks stored (truncated or "
                           "incomplete file)", source=path, field=fld,
@@ -76,10 +85,73 @@ def _check_storage(ds: h5py.Dataset, file_size: int, path: Path, fld: str) -> No
                               expected="a complete HDF5 file")
 
 
-def read_truth_group(group: h5py.Group) -> Truth:
+_OWN_BYTES = "data stored in this file (no links, external or virtual storage)"
+
+
+def check_link(group: h5py.Group, name: str, path: Path, fld: str) -> None:
+    """Refuse ``group[name]`` when it is a soft or external link (a record reads itself only)."""
+    link = group.get(name, getlink=True)
+    if isinstance(link, h5py.ExternalLink):
+        raise RecordError(f"is an external link to {link.filename!r}:{link.path}", source=path,
+                          field=fld, expected=_OWN_BYTES)
+    if isinstance(link, h5py.SoftLink):
+        raise RecordError(f"is a soft link to {link.path!r}", source=path, field=fld,
+                          expected=_OWN_BYTES)
+
+
+def check_dataset(ds: h5py.Dataset, path: Path, fld: str) -> None:
+    """Refuse a dataset stored outside the file, virtual, null, or behind a missing filter."""
+    if ds.is_virtual:
+        raise RecordError("is a virtual dataset (its samples live in other datasets or files)",
+                          source=path, field=fld, expected=_OWN_BYTES)
+    if ds.external:
+        files = ", ".join(repr(e[0]) for e in ds.external)
+        raise RecordError(f"stores its samples in external file(s) {files}", source=path,
+                          field=fld, expected=_OWN_BYTES)
+    if ds.shape is None:
+        raise RecordError("is an empty (null) dataset", source=path, field=fld,
+                          expected="a vector of samples")
+    plist = ds.id.get_create_plist()
+    for i in range(plist.get_nfilters()):
+        code, _, _, fname = plist.get_filter(i)
+        if not h5py.h5z.filter_avail(code):
+            raise RecordError(f"is compressed with filter {code} "
+                              f"({to_python(fname) or 'unnamed'}), which this HDF5 library "
+                              "lacks", source=path, field=fld,
+                              expected="gzip, szip, shuffle, fletcher32 or no filter")
+
+
+def check_tree(group: h5py.Group, path: Path, prefix: str) -> None:
+    """:func:`check_link` and :func:`check_dataset` on every member of ``group``, recursively."""
+    for name in group:
+        fld = f"{prefix}/{name}"
+        check_link(group, name, path, fld)
+        obj = group[name]
+        if isinstance(obj, h5py.Dataset):
+            check_dataset(obj, path, fld)
+        elif isinstance(obj, h5py.Group):
+            check_tree(obj, path, fld)
+
+
+def read_attrs(obj: h5py.HLObject, path: Path, prefix: str = "") -> dict[str, Any]:
+    """An object's attributes as Python values; an unreadable one is named."""
+    out: dict[str, Any] = {}
+    for key in obj.attrs:
+        try:
+            out[key] = to_python(obj.attrs[key])
+        except (OSError, TypeError, ValueError, KeyError, RuntimeError) as exc:
+            raise RecordError(f"cannot read the attribute: {exc}", source=path,
+                              field=f"{prefix}{key}",
+                              expected="a number, a string or a bool") from exc
+    return out
+
+
+def read_truth_group(group: h5py.Group, path: str | Path = "<hdf5>") -> Truth:
     """The :class:`Truth` stored in an HDF5 group (datasets and attributes)."""
+    check_tree(group, Path(path), "truth")
     arrays = {k: np.asarray(v[()]) for k, v in group.items() if isinstance(v, h5py.Dataset)}
-    attrs = {k: to_python(v) for k, v in group.attrs.items() if k != "regimes"}
+    attrs = {k: v for k, v in read_attrs(group, Path(path), "truth.").items()
+             if k != "regimes"}
     names = group.attrs.get("regimes")
     if names is not None and "regime" in arrays:
         arrays["regime"] = _recode_regimes(arrays["regime"], [str(to_python(n)) for n in
@@ -119,7 +191,14 @@ class HDF5Backend:
 
     def read_truth(self) -> Truth | None:
         with _open(Path(self.path)) as f:
-            return read_truth_group(f["truth"]) if "truth" in f else None
+            if "truth" not in f:
+                return None
+            check_link(f, "truth", Path(self.path), "truth")
+            return read_truth_group(f["truth"], self.path)
+
+
+#: What h5py raises on a damaged file's structure (object headers, B-trees, heaps).
+_H5_ERRORS = (OSError, KeyError, RuntimeError, ValueError, TypeError)
 
 
 def read(path: Path) -> Record:
@@ -127,20 +206,36 @@ def read(path: Path) -> Record:
     path = Path(path)
     size = path.stat().st_size
     with _open(path) as f:
-        attrs = {k: to_python(v) for k, v in f.attrs.items()}
-        if "channels" not in f or not isinstance(f["channels"], h5py.Group):
-            raise RecordError("missing group", source=path, field="channels",
-                              expected="a group /channels holding the channel datasets")
-        metas: dict[str, ChannelMeta] = {}
-        for name, ds in f["channels"].items():
-            fld = f"channels/{name}"
-            if not isinstance(ds, h5py.Dataset):
-                raise RecordError("is a group", source=path, field=fld,
-                                  expected="a dataset")
-            if name in CHANNELS and ds.ndim == 1:
-                _check_storage(ds, size, path, fld)
-            metas[name] = ChannelMeta(tuple(ds.shape), ds.dtype, ds.attrs.get("units"),
-                                      ds.attrs.get("scale"), ds.attrs.get("offset"))
+        try:
+            attrs = read_attrs(f, path)
+            if "channels" not in f:
+                raise RecordError("missing group", source=path, field="channels",
+                                  expected="a group /channels holding the channel datasets")
+            check_link(f, "channels", path, "channels")
+            grp = f["channels"]
+            if not isinstance(grp, h5py.Group):
+                raise RecordError("is not a group", source=path, field="channels",
+                                  expected="a group /channels holding the channel datasets")
+            metas: dict[str, ChannelMeta] = {}
+            for name in grp:
+                fld = f"channels/{name}"
+                check_link(grp, name, path, fld)
+                ds = grp[name]
+                if not isinstance(ds, h5py.Dataset):
+                    raise RecordError("is a group", source=path, field=fld,
+                                      expected="a dataset")
+                check_dataset(ds, path, fld)
+                if name in CHANNELS and ds.ndim == 1:
+                    _check_storage(ds, size, path, fld)
+                ch = read_attrs(ds, path, f"{fld}.")
+                metas[name] = ChannelMeta(tuple(ds.shape), ds.dtype, ch.get("units"),
+                                          ch.get("scale"), ch.get("offset"))
+        except RecordError:
+            raise
+        except _H5_ERRORS as exc:
+            raise RecordError(f"cannot read the HDF5 structure (corrupt file?): {exc}",
+                              source=path, field="file",
+                              expected="a complete HDF5 file") from exc
     return build_record(path, "hdf5", attrs, metas, HDF5Backend(str(path)))
 
 

@@ -13,9 +13,16 @@ Butterworth low-pass at ``lowpass_hz`` of order ``rig.lowpass_order`` (4 when un
 ``sosfiltfilt``, so its magnitude is ``|H|^2``: -6 dB at ``lowpass_hz``, flat below (order 4:
 attenuation below 1e-4 at 0.3 ``lowpass_hz``), no phase shift. Otherwise the band between
 ``lowpass_hz`` and Nyquist is under 10 % of ``lowpass_hz`` wide and already at the analog
-filter's edge, and nothing is done. Either way the decision is written to ``provenance``; a
-record whose provenance already holds a low-pass step is not filtered twice. The gear channel
-is never filtered: its 60 pulses per revolution lie far above the low-pass.
+filter's edge, and nothing is done. The filter is designed by
+:func:`rubexp.signal.filters.butterworth_sos`; when float64 cannot represent it for this
+record (``lowpass_hz`` a vanishing fraction of ``sample_rate_hz``, or ``lowpass_order`` beyond
+:data:`~rubexp.signal.filters.MAX_ORDER`) :func:`prepare` refuses the record with a
+:class:`RecordError` naming both settings, instead of failing later on the samples.
+
+Either way the decision is a ``lowpass`` :class:`~rubexp.record.ProcessingStep`, and a filtered
+record carries ``lowpass_applied_hz`` / ``lowpass_applied_order``: a record that already has
+them is not filtered twice (and one low-passed otherwise than the rig asks is refused). The
+gear channel is never filtered: its 60 pulses per revolution lie far above the low-pass.
 """
 
 from __future__ import annotations
@@ -27,12 +34,20 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal as sps
 
-from rubexp._validate import RecordError, RigError, check_option
-from rubexp.record import VIBRATION_CHANNELS, ChannelInfo, Record, Truth, channel_kind
+from rubexp._validate import RecordError, RigError, RubexpError, check_option
+from rubexp.record import (
+    VIBRATION_CHANNELS,
+    ChannelInfo,
+    ProcessingStep,
+    Record,
+    Truth,
+    channel_kind,
+)
 from rubexp.rig import Rig
+from rubexp.signal.filters import MAX_ORDER, FilterDesignError, butterworth_sos
 
-__all__ = ["spin_frame", "prepare", "lowpass_needed", "LOWPASS_MARGIN", "DEFAULT_LOWPASS_ORDER",
-           "PreparedBackend", "SI_UNITS"]
+__all__ = ["spin_frame", "prepare", "lowpass_needed", "lowpass_sos", "LOWPASS_MARGIN",
+           "DEFAULT_LOWPASS_ORDER", "PreparedBackend", "SI_UNITS"]
 
 #: Nyquist must exceed the low-pass corner by this factor for ingestion to filter.
 LOWPASS_MARGIN = 1.1
@@ -40,7 +55,8 @@ LOWPASS_MARGIN = 1.1
 DEFAULT_LOWPASS_ORDER = 4
 #: SI unit of each channel kind.
 SI_UNITS: dict[str, str] = {"displacement": "m", "acceleration": "m/s^2", "voltage": "V"}
-_STEP_PREFIX = "lowpass"
+#: What the low-pass is, for the provenance.
+LOWPASS_DESIGN = "zero-phase Butterworth (sosfiltfilt)"
 
 
 def spin_frame(x: ArrayLike, y: ArrayLike, spin: Literal["x_to_y", "y_to_x"]) -> NDArray:
@@ -114,6 +130,43 @@ class PreparedBackend:
         return self.record.truth()
 
 
+def _rig_name(rig: Rig) -> str:
+    return f"rig.toml {rig.source}" if rig.source else f"rig {rig.name!r}"
+
+
+def lowpass_sos(record: Record, rig: Rig) -> NDArray:
+    """The matching digital low-pass of ``record`` under ``rig`` as second-order sections.
+
+    Raises
+    ------
+    RecordError
+        Of ``record``, when the filter cannot be designed or would be numerically unstable
+        for its ``sample_rate_hz`` with the rig's ``lowpass_hz`` and ``lowpass_order``; the
+        message names the three and what would work.
+    """
+    fs = record.sample_rate_hz
+    order = rig.lowpass_order or DEFAULT_LOWPASS_ORDER
+    where = _rig_name(rig)
+    try:
+        return butterworth_sos(fs, rig.lowpass_hz, order, "lowpass")
+    except FilterDesignError as exc:
+        ratio = rig.lowpass_hz / fs
+        need = ("" if exc.min_ratio is None else
+                f"lowpass_hz / sample_rate_hz >= {exc.min_ratio:.2g} for lowpass_order "
+                f"{order}: check this record's sample_rate_hz and lowpass_hz in rig.toml")
+        raise RecordError(
+            f"{fs:g} Hz cannot carry the matching digital low-pass at lowpass_hz = "
+            f"{rig.lowpass_hz:g} Hz of lowpass_order {order} ({where}): lowpass_hz / "
+            f"sample_rate_hz = {ratio:.3g}, and {exc.reason}", source=record.source,
+            field="sample_rate_hz", expected=need or None) from exc
+    except RubexpError as exc:  # the order (rate and cut-off are valid by now)
+        raise RecordError(
+            f"{order} cannot be designed as the matching digital low-pass of this record "
+            f"({where}; sample_rate_hz = {fs:g} Hz): {exc.problem}", source=record.source,
+            field="lowpass_order",
+            expected=f"a Butterworth order from 1 to {MAX_ORDER} in rig.toml") from exc
+
+
 def prepare(record: Record, rig: Rig) -> Record:
     """The record in SI with the acquisition's low-pass on its vibration channels.
 
@@ -128,30 +181,52 @@ def prepare(record: Record, rig: Rig) -> Record:
     -------
     Record
         A new record whose channels are in SI (scale 1, offset 0); samples are computed when
-        read. ``provenance`` gains a ``si`` step and a ``lowpass`` step saying whether and how
-        the vibration channels were filtered. The gear channel is passed through unchanged.
+        read. Its ``steps`` gain an ``si`` step and a ``lowpass`` step (``applied`` true or
+        false, with the cut-off, order, channels and the reason), and when it was filtered
+        ``lowpass_applied_hz`` / ``lowpass_applied_order`` are set. The gear channel is
+        passed through unchanged.
+
+    Raises
+    ------
+    RecordError
+        When the matching low-pass cannot be designed for this record (see
+        :func:`lowpass_sos`), or the record was already low-passed by rubexp at another
+        cut-off or order than the rig's.
     """
     if not isinstance(rig, Rig):
         raise RigError(f"got {type(rig).__name__}", field="rig", expected="a Rig")
     infos = {n: ChannelInfo(n, SI_UNITS[channel_kind(n)]) for n in record.channels}
-    already = any(p.startswith(_STEP_PREFIX) for p in record.provenance)
     fs = record.sample_rate_hz
     order = rig.lowpass_order or DEFAULT_LOWPASS_ORDER
     sos = None
     vib = tuple(n for n in VIBRATION_CHANNELS if n in record.channels)
-    if already:
-        step = "lowpass: not applied again (the record is already low-passed)"
+    state: dict[str, Any] = {}
+    common = {"cutoff_hz": float(rig.lowpass_hz), "order": order, "sample_rate_hz": fs}
+    if record.lowpass_applied_hz is not None:
+        done = (record.lowpass_applied_hz, record.lowpass_applied_order)
+        if done != (rig.lowpass_hz, order):
+            raise RecordError(
+                f"already low-passed by rubexp at {done[0]:g} Hz of order {done[1]}, but "
+                f"{_rig_name(rig)} asks for lowpass_hz = {rig.lowpass_hz:g} Hz of order "
+                f"{order}", source=record.source, field="lowpass_applied_hz",
+                expected="the record as read (prepare it once, with its own rig)")
+        step = ProcessingStep("lowpass", {"applied": False, **common,
+                                          "reason": "already low-passed by rubexp"})
     elif lowpass_needed(fs, rig.lowpass_hz):
-        sos = sps.butter(order, rig.lowpass_hz, btype="lowpass", output="sos", fs=fs)
-        step = (f"lowpass: zero-phase Butterworth order {order} at {rig.lowpass_hz:g} Hz "
-                f"(sosfiltfilt) on {', '.join(vib)}; fs/2 = {fs / 2:g} Hz > "
-                f"{LOWPASS_MARGIN:g} x {rig.lowpass_hz:g} Hz; gear not filtered")
+        sos = lowpass_sos(record, rig)
+        step = ProcessingStep("lowpass", {
+            "applied": True, "design": LOWPASS_DESIGN, **common, "channels": vib,
+            "reason": f"fs/2 = {fs / 2:g} Hz > {LOWPASS_MARGIN:g} x lowpass_hz",
+            "gear": "not filtered"})
+        state = {"lowpass_applied_hz": float(rig.lowpass_hz), "lowpass_applied_order": order}
     else:
-        step = (f"lowpass: not applied (fs/2 = {fs / 2:g} Hz <= {LOWPASS_MARGIN:g} x "
-                f"lowpass_hz = {rig.lowpass_hz:g} Hz: nothing above the acquisition's filter)")
-    units = ", ".join(f"{n} {i.units}*{i.scale:g}+{i.offset:g}" for n, i in
-                      record.channels.items())
-    si_step = f"si: stored*scale+offset to SI ({units})"
+        step = ProcessingStep("lowpass", {
+            "applied": False, **common,
+            "reason": (f"fs/2 = {fs / 2:g} Hz <= {LOWPASS_MARGIN:g} x lowpass_hz: nothing "
+                       "above the acquisition's filter")})
+    si_step = ProcessingStep("si", {
+        "rule": "stored * scale + offset, to m, m/s^2, V",
+        **{n: f"{i.units} * {i.scale:g} + {i.offset:g}" for n, i in record.channels.items()}})
     backend = PreparedBackend(record, sos, vib if sos is not None else ())
     out = record.with_step(si_step, channels=infos, backend=backend)
-    return out.with_step(step)
+    return out.with_step(step, **state)

@@ -2,12 +2,15 @@
 
 MATLAB stores arrays column-major, so an ``n x 1`` vector appears to HDF5 as ``(1, n)``; the
 class is the dataset attribute ``MATLAB_class`` (chars as uint16 codes, logicals as uint8,
-structs as groups). The variables are those of :mod:`rubexp.io.mat`.
+structs as groups). The variables are those of :mod:`rubexp.io.mat`. As for HDF5 records
+(:mod:`rubexp.io.hdf5`), links, external and virtual storage are refused: a record reads only
+its own file.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -17,6 +20,7 @@ import numpy as np
 
 from rubexp._validate import RecordError
 from rubexp.io._common import atomic_path, record_root_attrs, to_python
+from rubexp.io.hdf5 import _H5_ERRORS, _check_storage, check_dataset, check_link, check_tree
 from rubexp.io.mat import assemble, mat_version, truth_from_dict
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
 
@@ -40,11 +44,11 @@ def _value(obj: h5py.HLObject) -> Any:
     cls = _class(obj)
     if isinstance(obj, h5py.Group):
         return {k: _value(v) for k, v in obj.items()}
-    if obj.attrs.get("MATLAB_empty", 0):
+    if np.any(obj.attrs.get("MATLAB_empty", 0)):
         return "" if cls == "char" else np.zeros(0)
     data = np.asarray(obj[()])
     if cls == "char":
-        return "".join(chr(c) for c in data.T.ravel())
+        return "".join(chr(int(c)) for c in data.T.ravel())
     if cls == "logical":
         data = data.astype(bool)
     flat = data.T.ravel()
@@ -73,25 +77,67 @@ class Mat73Backend:
 
     def read_truth(self) -> Truth | None:
         with _open(Path(self.path)) as f:
-            return truth_from_dict(_value(f["truth"])) if "truth" in f else None
+            if "truth" not in f:
+                return None
+            check_link(f, "truth", Path(self.path), "truth")
+            if isinstance(f["truth"], h5py.Group):
+                check_tree(f["truth"], Path(self.path), "truth")
+            return truth_from_dict(_value(f["truth"]))
+
+
+def _shape(obj: h5py.HLObject) -> tuple[int, ...]:
+    return tuple(reversed(obj.shape)) if isinstance(obj, h5py.Dataset) and obj.shape else ()
+
+
+def _directory(f: h5py.File, path: Path, size: int
+               ) -> tuple[dict[str, tuple[tuple[int, ...], str]], dict[str, Any]]:
+    """Variable name -> (MATLAB shape, class), and the small metadata variables' values."""
+    directory: dict[str, tuple[tuple[int, ...], str]] = {}
+    values: dict[str, Any] = {}
+    for name in f:
+        if name.startswith("#"):
+            continue
+        try:
+            check_link(f, name, path, name)
+            obj = f[name]
+            cls = _class(obj)
+            directory[name] = (_shape(obj), cls)
+            if name == "truth":
+                continue
+            if isinstance(obj, h5py.Dataset):
+                check_dataset(obj, path, name)
+            if name in CHANNELS:
+                if isinstance(obj, h5py.Dataset):
+                    _check_storage(obj, size, path, f"channels/{name}")
+                continue
+            if isinstance(obj, h5py.Group):
+                check_tree(obj, path, name)
+                values[name] = _value(obj)
+            elif math.prod(obj.shape) <= _SMALL:
+                values[name] = _value(obj)
+        except RecordError:
+            raise
+        except (*_H5_ERRORS, OverflowError) as exc:
+            raise RecordError(f"cannot read the variable: {type(exc).__name__}: {exc}",
+                              source=path, field=name,
+                              expected="a MATLAB variable of a numeric, char, logical "
+                              "or struct class") from exc
+    return directory, values
 
 
 def read(path: Path) -> Record:
     """Open a MAT v7.3 record: variable directory and metadata now, samples on demand."""
     path = Path(path)
+    size = path.stat().st_size
     with _open(path) as f:
-        directory: dict[str, tuple[tuple[int, ...], str]] = {}
-        values: dict[str, Any] = {}
-        for name, obj in f.items():
-            if name.startswith("#"):
-                continue
-            cls = _class(obj)
-            shape = tuple(reversed(obj.shape)) if isinstance(obj, h5py.Dataset) else ()
-            directory[name] = (shape, cls)
-            if name in CHANNELS or name == "truth":
-                continue
-            if isinstance(obj, h5py.Group) or int(np.prod(obj.shape)) <= _SMALL:
-                values[name] = _value(obj)
+        try:
+            directory, values = _directory(f, path, size)
+        except RecordError:
+            raise
+        except (*_H5_ERRORS, OverflowError) as exc:
+            raise RecordError(f"cannot read the MAT v7.3 structure (corrupt file?): "
+                              f"{type(exc).__name__}: {exc}", source=path, field="file",
+                              expected="a complete MAT v7.3 file") from exc
     return assemble(path, "mat73", directory, values, Mat73Backend(str(path)))
 
 

@@ -98,7 +98,8 @@ def channel_flags(record: Record, name: str, raw: NDArray) -> list[QualityFlag]:
     src, fld = record.source, f"channels/{name}"
     fs = record.sample_rate_hz
     info = record.channels[name]
-    phys = raw.astype(np.float64) * info.scale + info.offset
+    with np.errstate(over="ignore", invalid="ignore"):  # overflow is flagged as non-finite
+        phys = raw.astype(np.float64) * info.scale + info.offset
     flags: list[QualityFlag] = []
     bad = ~np.isfinite(phys)
     if bad.any():

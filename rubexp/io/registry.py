@@ -22,11 +22,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from rubexp._validate import RecordError, SettingsError
+from rubexp._validate import RecordError, RubexpError, SettingsError
 from rubexp.io._common import check_file
 from rubexp.record import Record
 
-__all__ = ["Layout", "register_reader", "registered", "detect", "read", "write", "layout"]
+__all__ = ["Layout", "register_reader", "registered", "detect", "read", "write", "layout",
+           "UNEXPECTED"]
+
+#: Start of the message of a reader failure that no reader check anticipated (the last line of
+#: defence in :func:`read`: the file is still named, but the reader deserves a precise check).
+UNEXPECTED = "unexpected failure of the reader"
 
 Sniff = Callable[[Path], bool]
 Reader = Callable[[Path], Record]
@@ -181,14 +186,23 @@ def read(path: str | Path, *, format: str | None = None) -> Record:
     path = Path(path)
     check_file(path)
     if format is not None:
-        return layout(format).read(path)
-    lay = detect(path)
-    if lay is None:
-        exts = sorted({e for lay_ in _LAYOUTS.values() for e in lay_.extensions})
-        raise RecordError("unknown record layout (neither the extension nor the content "
-                          "matches a reader)", source=path, field="file",
-                          expected="one of " + ", ".join(exts))
-    return lay.read(path)
+        lay = layout(format)
+    else:
+        found = detect(path)
+        if found is None:
+            exts = sorted({e for lay_ in _LAYOUTS.values() for e in lay_.extensions})
+            raise RecordError("unknown record layout (neither the extension nor the content "
+                              "matches a reader)", source=path, field="file",
+                              expected="one of " + ", ".join(exts))
+        lay = found
+    try:
+        return lay.read(path)
+    except RubexpError:
+        raise
+    except Exception as exc:  # one bad file must never stop a run: name it, keep the cause
+        raise RecordError(f"{UNEXPECTED} ({lay.name}): {type(exc).__name__}: {exc}",
+                          source=path, field="file",
+                          expected=f"a valid {lay.name} record") from exc
 
 
 def write(record: Record, path: str | Path, *, format: str | None = None) -> Path:

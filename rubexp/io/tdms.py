@@ -90,11 +90,19 @@ def read(path: Path) -> Record:
     metas: dict[str, ChannelMeta] = {}
     for ch in groups["channels"].channels():
         props = ch.properties
-        metas[ch.name] = ChannelMeta((len(ch),), np.dtype(ch.dtype),
-                                     props.get("units", props.get("unit_string")),
-                                     props.get("scale"), props.get("offset"))
-        if "sample_rate_hz" not in attrs and props.get("wf_increment"):
-            attrs["sample_rate_hz"] = 1.0 / float(props["wf_increment"])
+        try:
+            dtype = np.dtype(ch.dtype) if ch.dtype is not None else np.dtype("O")
+            metas[ch.name] = ChannelMeta((len(ch),), dtype,
+                                         props.get("units", props.get("unit_string")),
+                                         props.get("scale"), props.get("offset"))
+            increment = props.get("wf_increment")
+            if "sample_rate_hz" not in attrs and increment:
+                attrs["sample_rate_hz"] = 1.0 / float(increment)
+        except (TypeError, ValueError, OverflowError, ZeroDivisionError) as exc:
+            raise RecordError(f"cannot read the channel's properties: {exc}", source=path,
+                              field=f"channels/{ch.name}",
+                              expected="a numeric channel with units (and wf_increment "
+                              "when sample_rate_hz is absent)") from exc
     return build_record(path, "tdms", attrs, metas, TDMSBackend(str(path)))
 
 

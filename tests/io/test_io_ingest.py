@@ -6,6 +6,7 @@ import pickle
 
 import numpy as np
 import pytest
+import scipy.constants
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from io_samples import counts_record
@@ -81,7 +82,7 @@ def test_prepare_lowpass_matches_butterworth_squared() -> None:
         w = np.tan(np.pi * f / fs) / np.tan(np.pi * rig.lowpass_hz / fs)
         return 1.0 / (1.0 + w ** (2 * order))
 
-    to_si = {"prox_x": 2e-3, "prox_y": 1e-6, "acc_x": 9.80665, "acc_y": 1.0}
+    to_si = {"prox_x": 2e-3, "prox_y": 1e-6, "acc_x": scipy.constants.g, "acc_y": 1.0}
     for c, k in to_si.items():
         x = out.si(c)[mid]
         # amplitude estimates on whole periods are exact to ~1e-6 here
@@ -93,9 +94,14 @@ def test_prepare_lowpass_matches_butterworth_squared() -> None:
     # prox_x has offset 0.5 mm: stored*scale+offset, then mm -> m (the tones average to 0
     # over the whole periods of the middle slice; 1e-9 m is far below their 2e-3 m amplitude)
     assert out.si("prox_x")[mid].mean() == pytest.approx(0.5e-3, abs=1e-9)
-    assert any(p.startswith("lowpass: zero-phase Butterworth order 4 at 100 Hz")
-               for p in out.provenance)
-    assert any(p.startswith("si:") for p in out.provenance)
+    # the state is data: the fields and the steps say what was done, the text follows them
+    assert (out.lowpass_applied_hz, out.lowpass_applied_order) == (rig.lowpass_hz, order)
+    assert [s.name for s in out.steps] == ["si", "lowpass"]
+    lp = out.steps[-1].params
+    assert lp["applied"] is True and lp["cutoff_hz"] == 100.0 and lp["order"] == 4
+    assert lp["channels"] == ("prox_x", "prox_y", "acc_x", "acc_y")  # never the gear
+    assert out.provenance == tuple(str(s) for s in out.steps)
+    assert out.provenance[-1].startswith("lowpass: applied = True; design = zero-phase")
     # zero phase: the 20 Hz tone keeps its phase
     t = np.arange(n) / fs
     ref = np.exp(-2j * np.pi * 20.0 * t[mid])
@@ -111,7 +117,8 @@ def test_prepare_skips_filter_when_nyquist_is_at_the_lowpass() -> None:
     out = prepare(rec, rig)
     for c in CHANNELS:
         np.testing.assert_array_equal(out.si(c), rec.si(c))
-    assert any("lowpass: not applied" in p for p in out.provenance)
+    assert out.lowpass_applied_hz is None and out.lowpass_applied_order is None
+    assert out.steps[-1].name == "lowpass" and out.steps[-1].params["applied"] is False
 
 
 def test_prepare_never_filters_twice_and_pickles() -> None:
@@ -120,10 +127,13 @@ def test_prepare_never_filters_twice_and_pickles() -> None:
     once = prepare(rec, rig)
     twice = prepare(once, rig)
     np.testing.assert_array_equal(twice.si("acc_x"), once.si("acc_x"))
-    assert "not applied again" in twice.provenance[-1]
+    assert twice.steps[-1].params["applied"] is False
+    assert twice.steps[-1].params["reason"] == "already low-passed by rubexp"
+    assert (twice.lowpass_applied_hz, twice.lowpass_applied_order) == (100.0, 4)
     back = pickle.loads(pickle.dumps(once))
     np.testing.assert_array_equal(back.si("acc_x"), once.si("acc_x"))
-    assert rec.provenance == ()  # the input record is unchanged
+    assert rec.provenance == () and rec.steps == ()  # the input record is unchanged
+    assert rec.lowpass_applied_hz is None
 
 
 def test_prepare_short_record_is_a_clear_error() -> None:

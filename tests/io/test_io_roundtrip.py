@@ -8,6 +8,7 @@ root attributes, extra attributes and truth.
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 from pathlib import Path
 
@@ -115,7 +116,7 @@ def test_write_is_atomic_on_failure(tmp_path: Path) -> None:
         def read_truth(self) -> None:
             return None
 
-    bad = good.with_step("broken", backend=Broken())
+    bad = dataclasses.replace(good, backend=Broken())
     with pytest.raises(io.registry.RecordError, match="gear"):
         io.write(bad, path)
     assert path.read_bytes() == before

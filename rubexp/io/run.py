@@ -10,7 +10,10 @@ are still processed. What it looks at in ``records/`` and ``baseline/``:
   is a failure (a CSV record missing its data);
 * ``<stem>.truth.csv`` (the simulator's truth beside a CSV record), hidden files, temporary
   files of an interrupted write and folders are skipped; anything else (a README, a plot) is
-  ignored.
+  ignored;
+* a symbolic link is followed wherever its target is (also outside the run directory); the
+  record keeps the link's path as its ``source``. A link whose target is missing (or a loop
+  of links) and whose name has a record extension is a failure, named as a broken link.
 
 Records are sorted by ``nominal_speed_hz``; records without it come after, by file name.
 """
@@ -65,12 +68,24 @@ def _sort_key(rec: Record) -> tuple[int, float, str]:
     return (0, speed, rec.source) if speed is not None else (1, 0.0, rec.source)
 
 
+def _is_broken_link(p: Path) -> bool:
+    return p.is_symlink() and not p.exists()
+
+
 def record_files(folder: Path) -> list[Path]:
     """The files of ``folder`` that :func:`read_run` treats as records (see the module)."""
+    try:
+        entries = sorted(Path(folder).iterdir())
+    except OSError as exc:
+        raise RecordError(f"cannot list the folder: {exc.strerror or exc}", source=folder,
+                          field="folder", expected="a readable folder of records") from exc
     out = []
-    for p in sorted(Path(folder).iterdir()):
+    for p in entries:
         name = p.name
-        if not p.is_file() or name.startswith(".") or name.endswith((".tmp", ".truth.csv")):
+        if name.startswith(".") or name.endswith((".tmp", ".truth.csv")):
+            continue
+        broken = _is_broken_link(p)  # listed by its name: reading it names the broken link
+        if not broken and not p.is_file():
             continue
         if p.suffix.lower() == ".toml":
             if not p.with_suffix(".csv").is_file() and not p.with_suffix(".CSV").is_file():
@@ -86,10 +101,10 @@ def _open_folder(folder: Path) -> tuple[list[Record], list[tuple[Path, RecordErr
     failures: list[tuple[Path, RecordError]] = []
     for p in record_files(folder):
         try:
-            if p.suffix.lower() == ".toml":
+            if p.suffix.lower() == ".toml" and not _is_broken_link(p):
                 raise RecordError("metadata file without its .csv", source=p, field="file",
                                   expected=f"{p.with_suffix('.csv').name} beside it")
-            records.append(read(p))
+            records.append(read(p))  # a broken link: check_file names it
         except RecordError as exc:
             failures.append((p, exc))
     records.sort(key=_sort_key)
