@@ -38,7 +38,7 @@ REGIMES: tuple[str, ...] = (
 )
 
 #: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is the standard
-#: acceleration of gravity (scipy.constants.g, 9.80665 m/s^2 by definition).
+#: acceleration of gravity (scipy.constants.g, exact by definition).
 UNITS_TO_SI: dict[str, dict[str, float]] = {
     "displacement": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
     "acceleration": {"m/s^2": 1.0, "g": _G},

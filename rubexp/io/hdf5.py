@@ -222,7 +222,9 @@ def read(path: Path) -> Record:
                 check_link(grp, name, path, fld)
                 ds = grp[name]
                 if not isinstance(ds, h5py.Dataset):
-                    raise RecordError("is a group", source=path, field=fld,
+                    kind = "a group" if isinstance(ds, h5py.Group) else \
+                        f"an HDF5 {type(ds).__name__}"
+                    raise RecordError(f"is {kind}", source=path, field=fld,
                                       expected="a dataset")
                 check_dataset(ds, path, fld)
                 if name in CHANNELS and ds.ndim == 1:

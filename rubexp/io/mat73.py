@@ -100,6 +100,9 @@ def _directory(f: h5py.File, path: Path, size: int
         try:
             check_link(f, name, path, name)
             obj = f[name]
+            if not isinstance(obj, (h5py.Dataset, h5py.Group)):
+                raise RecordError(f"is an HDF5 {type(obj).__name__}", source=path, field=name,
+                                  expected="a MATLAB variable (an HDF5 dataset or group)")
             cls = _class(obj)
             directory[name] = (_shape(obj), cls)
             if name == "truth":

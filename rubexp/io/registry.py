@@ -181,7 +181,9 @@ def read(path: str | Path, *, format: str | None = None) -> Record:
     ------
     RecordError
         When the file is missing, empty, of no known layout, or breaks the layout; the
-        message names the file and the field.
+        message names the file and the field. A failure inside a reader that none of its
+        checks anticipated is still a RecordError naming the file (its message starts with
+        :data:`UNEXPECTED` and keeps the cause), so one bad file never stops a run.
     """
     path = Path(path)
     check_file(path)

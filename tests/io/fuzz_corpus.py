@@ -256,6 +256,9 @@ def _hdf5_mutations(outside: Path) -> dict[str, Callable[[Path, np.random.Genera
             f.__delitem__("channels"), f.create_dataset("channels", data=np.zeros(3)))),
         "channel_is_group": lambda p, rng: _h5_edit(p, lambda f: (
             f.__delitem__("channels/acc_y"), f.create_group("channels/acc_y"))),
+        "channel_is_named_datatype": lambda p, rng: _h5_edit(p, lambda f: (
+            f.__delitem__("channels/acc_x"), f["channels"].__setitem__("acc_x",
+                                                                       np.dtype("f8")))),
         "no_channels": lambda p, rng: _h5_edit(p, lambda f: f.__delitem__("channels")),
         "unknown_channel": lambda p, rng: _h5_edit(p, lambda f: f["channels"].create_dataset(
             "prox_z", data=np.zeros(600))),
@@ -586,6 +589,11 @@ def _mat73_mutations(outside: Path) -> dict[str, Callable[[Path, np.random.Gener
         "channel_char": replace(None, lambda n, rng: np.full((1, n), 65, np.uint16), "char"),
         "channel_struct": edit(lambda f, rng: (f.__delitem__("prox_y"),
                                                f.create_group("prox_y"))),
+        "named_datatype": edit(lambda f, rng: (f.__delitem__("gear"),
+                                               f.__setitem__("gear", np.dtype("f8")))),
+        "metadata_named_datatype": edit(lambda f, rng: (
+            f.__delitem__("nominal_speed_hz"), f.__setitem__("nominal_speed_hz",
+                                                             np.dtype("f8")))),
         "channel_other_length": replace(None, lambda n, rng: rng.standard_normal((1, n - 3))),
         "channel_nan_burst": replace("acc_y", lambda n, rng: np.where(
             np.arange(n) % 50 == 0, np.nan, 0.0).reshape(1, n)),

@@ -81,3 +81,59 @@ def test_empty_run_without_baseline(run_dir: Path) -> None:
     (run_dir / "baseline").rmdir()
     run = io.read_run(run_dir)
     assert run.records == () and run.baseline == () and run.failures == ()
+
+
+# --- symbolic links --------------------------------------------------------------------------
+def test_symlinked_records_inside_and_outside_the_run(tmp_path: Path, run_dir: Path) -> None:
+    """A link to an existing record (here outside the run) reads normally, by its own name."""
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    target = io.write(counts_record(nominal_speed_hz=7.0), elsewhere / "far.h5")
+    io.write(float_record(nominal_speed_hz=8.0), elsewhere / "far.csv")
+    (run_dir / "records" / "linked.h5").symlink_to(target)
+    (run_dir / "records" / "linked.csv").symlink_to(elsewhere / "far.csv")
+    (run_dir / "records" / "linked.toml").symlink_to(elsewhere / "far.toml")
+    run = io.read_run(run_dir)
+    assert run.failures == ()
+    assert [Path(r.source).name for r in run.records] == ["linked.h5", "linked.csv"]
+    np.testing.assert_array_equal(run.records[0].raw("gear"), io.read(target).raw("gear"))
+
+
+def test_broken_symlink_is_a_named_failure(tmp_path: Path, run_dir: Path) -> None:
+    rec_dir = run_dir / "records"
+    io.write(counts_record(nominal_speed_hz=7.0), rec_dir / "good.h5")
+    (rec_dir / "gone.h5").symlink_to(tmp_path / "deleted.h5")
+    (rec_dir / "gone.csv").symlink_to(tmp_path / "deleted.csv")
+    (rec_dir / "loop.mat").symlink_to(rec_dir / "loop.mat")
+    (rec_dir / "notes.txt").symlink_to(tmp_path / "deleted.txt")  # not a record: ignored
+    run = io.read_run(run_dir)
+    assert [Path(r.source).name for r in run.records] == ["good.h5"]
+    got = {p.name: e for p, e in run.failures}
+    assert set(got) == {"gone.h5", "gone.csv", "loop.mat"}
+    for name, exc in got.items():
+        assert exc.source == str(rec_dir / name) and exc.field == "file"
+        assert "broken symbolic link" in str(exc)
+    assert "deleted.h5" in str(got["gone.h5"])
+
+
+# --- the module lives in rubexp.io (no io <-> run import loop) -------------------------------
+def test_run_names_resolve_to_one_module() -> None:
+    import rubexp
+    import rubexp.io.run as run_mod
+
+    assert rubexp.Run is io.Run is run_mod.Run
+    assert rubexp.read_run is io.read_run is run_mod.read_run
+    assert io.record_files is run_mod.record_files
+    assert not hasattr(io, "__getattr__")  # no lazy resolution left
+    assert not (Path(rubexp.__file__).parent / "run.py").exists()
+
+
+def test_io_run_imports_alone() -> None:
+    """A fresh interpreter imports rubexp.io.run first without a cycle."""
+    import subprocess
+    import sys
+
+    code = "import rubexp.io.run as m, rubexp.io as io; assert m.Run is io.Run; print('ok')"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "ok"
