@@ -109,6 +109,29 @@ def _read_column(path: Path, name: str) -> np.ndarray:
     return col.to_numpy()
 
 
+def _check_row_widths(path: Path, n_cols: int, n_rows: int) -> None:
+    """Refuse a row with more or fewer cells than the header.
+
+    Parsing single columns does not see a row's width, so the cells are counted: the data
+    rows hold ``n_rows * (n_cols - 1)`` commas when every row is as wide as the header (one
+    pass over the bytes); only when they do not is the first odd row looked for.
+    """
+    data = path.read_bytes()
+    start = data.find(b"\n") + 1
+    if start == 0 or data.count(b",", start) == n_rows * (n_cols - 1):
+        return
+    with open(path, encoding="utf-8", errors="replace", newline="") as f:
+        next(f)
+        for i, line in enumerate(f, start=2):
+            if not line.strip():
+                continue
+            width = len(next(_csv.reader([line]), []))
+            if width != n_cols:
+                raise RecordError(f"line {i} has {width} cells but the header {n_cols}",
+                                  source=path, field="rows",
+                                  expected="one cell per header column on every row")
+
+
 def _check_time(path: Path, time_s: np.ndarray, fs: float) -> None:
     n = time_s.shape[0]
     if not np.isfinite(time_s).all():
@@ -239,6 +262,7 @@ def read(path: Path) -> Record:
     _check_columns(path, cols, meta)
     time_s = _read_column(path, "time_s").astype(np.float64)
     n = int(time_s.shape[0])
+    _check_row_widths(path, len(cols), n)
     attrs = {k: (v.isoformat() if isinstance(v, (_dt.datetime, _dt.date, _dt.time)) else v)
              for k, v in meta.items() if k not in _TABLES}
     metas = {}

@@ -9,7 +9,8 @@ A record reads only bytes of its own file (so that its hash covers everything it
 ``/channels`` that is a soft or external link, links under it, datasets whose samples are
 stored in external raw files (``Dataset.external``) and virtual datasets are refused at
 opening, and the same holds for ``/truth`` when it is read. Datasets compressed with a filter
-this HDF5 library lacks are refused at opening too.
+this HDF5 library lacks are refused at opening too, and so is a file whose global heap (where
+variable-length strings live) is damaged, before HDF5 reads it (see :mod:`rubexp.io._h5heap`).
 
 ``/truth`` (written by the simulator, ignored as record data): one dataset per per-sample
 array, the scalars as attributes, and the attribute ``regimes`` naming the regime codes.
@@ -27,6 +28,7 @@ import numpy as np
 
 from rubexp._validate import RecordError
 from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
+from rubexp.io._h5heap import check_global_heaps
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
 
 __all__ = ["HDF5Backend", "sniff", "read", "write", "read_truth_group", "write_truth_group",
@@ -101,7 +103,7 @@ def check_link(group: h5py.Group, name: str, path: Path, fld: str) -> None:
 
 def check_dataset(ds: h5py.Dataset, path: Path, fld: str) -> None:
     """Refuse a dataset stored outside the file, virtual, null, or behind a missing filter."""
-    if ds.is_virtual:
+    if getattr(ds, "is_virtual", False):  # (absent when HDF5 lacks virtual datasets)
         raise RecordError("is a virtual dataset (its samples live in other datasets or files)",
                           source=path, field=fld, expected=_OWN_BYTES)
     if ds.external:
@@ -205,6 +207,7 @@ def read(path: Path) -> Record:
     """Open an HDF5 record: validated metadata, samples on demand."""
     path = Path(path)
     size = path.stat().st_size
+    check_global_heaps(path)  # before HDF5 reads a string: it can loop on a damaged heap
     with _open(path) as f:
         try:
             attrs = read_attrs(f, path)

@@ -20,6 +20,7 @@ import numpy as np
 
 from rubexp._validate import RecordError
 from rubexp.io._common import atomic_path, record_root_attrs, to_python
+from rubexp.io._h5heap import check_global_heaps
 from rubexp.io.hdf5 import _H5_ERRORS, _check_storage, check_dataset, check_link, check_tree
 from rubexp.io.mat import assemble, mat_version, truth_from_dict
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
@@ -132,6 +133,7 @@ def read(path: Path) -> Record:
     """Open a MAT v7.3 record: variable directory and metadata now, samples on demand."""
     path = Path(path)
     size = path.stat().st_size
+    check_global_heaps(path)  # before HDF5 reads a string: it can loop on a damaged heap
     with _open(path) as f:
         try:
             directory, values = _directory(f, path, size)

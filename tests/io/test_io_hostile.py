@@ -239,3 +239,53 @@ def test_hdf5_null_dataset(tmp_path: Path) -> None:
     with pytest.raises(RecordError, match="null") as info:
         io.read(path)
     assert_names(info.value, path, "channels/prox_y")
+
+
+@pytest.mark.parametrize(("edit", "line"), [
+    (lambda r: r + ",1,2", 7),  # two cells too many (single-column parsing ignored them)
+    (lambda r: ",".join(r.split(",")[:3]), 7),  # cells missing
+])
+def test_rows_of_the_wrong_width(tmp_path: Path, edit, line: int) -> None:  # noqa: ANN001
+    path = _csv(tmp_path)
+    lines = path.read_text().splitlines()
+    lines[line - 1] = edit(lines[line - 1])
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(RecordError, match=f"line {line} has") as info:
+        io.read(path)
+    assert_names(info.value, path, "rows")
+
+
+def test_blank_lines_and_crlf_are_fine(tmp_path: Path) -> None:
+    rec = float_record(n=300)
+    path = io.write(rec, tmp_path / "r.csv")
+    text = path.read_text().replace("\n", "\r\n") + "\r\n\r\n"
+    path.write_bytes(text.encode())
+    np.testing.assert_array_equal(io.read(path).raw("acc_y"), rec.raw("acc_y"))
+
+
+def test_damaged_global_heap_is_refused_before_hdf5_reads_it(tmp_path: Path) -> None:
+    """One flipped bit in a string's heap object size made HDF5 2.0 loop forever reading the
+    attribute; the heap is walked first (by rubexp, with loops that end) and refused."""
+    path = io.write(counts_record(truth=False), tmp_path / "r.h5")
+    data = bytearray(path.read_bytes())
+    heap = data.find(b"GCOL\x01\x00\x00\x00")
+    assert heap > 0
+    # the first heap object's size field: 16 bytes of collection header, then index (2),
+    # reference count (2), reserved (4), size (8)
+    size_at = heap + 16 + 8
+    size = int.from_bytes(data[size_at:size_at + 8], "little")
+    # 3 more bytes: the next object header falls inside string data (as the bit flip that
+    # hung HDF5 did: its heap walk then reads garbage sizes)
+    data[size_at:size_at + 8] = (size + 3).to_bytes(8, "little")
+    path.write_bytes(bytes(data))
+    with pytest.raises(RecordError, match="damaged global heap") as info:
+        io.read(path)
+    assert_names(info.value, path, "file")
+    # undamaged files, also after h5py rewrote and deleted strings in place, pass
+    good = io.write(counts_record(truth=True), tmp_path / "g.h5")
+    with h5py.File(good, "r+") as f:
+        for k in ("description", "start_time"):
+            del f.attrs[k]
+        f.attrs["note"] = "x" * 300
+        f["channels/gear"].attrs["units"] = "V"
+    assert io.read(good).description is None
