@@ -32,7 +32,8 @@ import numpy as np
 import pandas as pd
 
 from rubexp._validate import RecordError
-from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
+from rubexp.atomic import atomic_path
+from rubexp.io._common import ChannelMeta, build_record, record_root_attrs, to_python
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
 from rubexp.rig import dumps_toml
 

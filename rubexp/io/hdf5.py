@@ -27,7 +27,8 @@ import h5py
 import numpy as np
 
 from rubexp._validate import RecordError
-from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
+from rubexp.atomic import atomic_path
+from rubexp.io._common import ChannelMeta, build_record, record_root_attrs, to_python
 from rubexp.io._h5heap import check_global_heaps
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
 

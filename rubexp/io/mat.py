@@ -27,7 +27,8 @@ import numpy as np
 import scipy.io
 
 from rubexp._validate import RecordError
-from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
+from rubexp.atomic import atomic_path
+from rubexp.io._common import ChannelMeta, build_record, record_root_attrs, to_python
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
 
 __all__ = ["MatBackend", "sniff", "read", "write", "mat_version", "assemble", "truth_from_dict"]

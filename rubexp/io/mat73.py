@@ -19,7 +19,8 @@ import h5py
 import numpy as np
 
 from rubexp._validate import RecordError
-from rubexp.io._common import atomic_path, record_root_attrs, to_python
+from rubexp.atomic import atomic_path
+from rubexp.io._common import record_root_attrs, to_python
 from rubexp.io._h5heap import check_global_heaps
 from rubexp.io.hdf5 import _H5_ERRORS, _check_storage, check_dataset, check_link, check_tree
 from rubexp.io.mat import assemble, mat_version, truth_from_dict

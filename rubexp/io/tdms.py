@@ -22,7 +22,8 @@ from typing import Any
 import numpy as np
 
 from rubexp._validate import RecordError
-from rubexp.io._common import ChannelMeta, atomic_path, build_record, record_root_attrs, to_python
+from rubexp.atomic import atomic_path
+from rubexp.io._common import ChannelMeta, build_record, record_root_attrs, to_python
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
 
 __all__ = ["TDMSBackend", "sniff", "read", "write"]
