@@ -37,7 +37,7 @@ import numpy as np
 import pandas as pd
 
 from rubexp._validate import RubexpError
-from rubexp.io._common import atomic_path
+from rubexp.atomic import atomic_path
 
 __all__ = [
     "OUTPUTS", "RESULT_COLUMNS", "RESULTS_CSV", "RESULTS_H5", "RUN_JSON", "PROVENANCE_JSON",

@@ -91,11 +91,11 @@ def _through_lowpass(z: np.ndarray, fs_hz: float, lowpass_hz: float, order: int)
 def _true_orbits(run_dir: Path) -> dict[str, dict[str, np.ndarray]]:
     """Per record: the true rotor and stator orbits (spin frame), raw and low-passed."""
     from rubexp.io import read_run
-    from rubexp.io.ingest import DEFAULT_LOWPASS_ORDER, spin_frame
+    from rubexp.io.ingest import spin_frame
 
     run = read_run(run_dir)
     rig = run.rig
-    order = rig.lowpass_order or DEFAULT_LOWPASS_ORDER
+    order = rig.effective_lowpass_order
     out = {}
     for rec in run.records:
         truth = rec.truth()

@@ -54,6 +54,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.constants
 
 from rubexp._validate import SettingsError, check_number
 from rubexp.rig import Rig, rig_to_toml
@@ -340,7 +341,7 @@ def sensor_ranges(rig: Rig, plan: SweepPlan) -> dict[str, float]:
     """
     disp_mm = 6 * rig.clearance_m * 1e3 + 2.0
     w = 2 * math.pi * max(rig.contact_radius_m / rig.clearance_m, 1.0) * max(plan.speeds_hz)
-    acc_g = max(20.0, 2 * w**2 * 5 * rig.clearance_m / 9.80665)
+    acc_g = max(20.0, 2 * w**2 * 5 * rig.clearance_m / scipy.constants.g)
 
     def down125(x: float) -> float:
         mag = 10.0 ** math.floor(math.log10(x))

@@ -17,11 +17,10 @@ from typing import Any
 import numpy as np
 
 from rubexp._validate import RecordError, check_number
-from rubexp.atomic import atomic_path  # an alias kept for old imports: use rubexp.atomic
 from rubexp.record import CHANNELS, UNITS_TO_SI, Backend, ChannelInfo, Record, channel_kind
 
 __all__ = [
-    "ROOT_KEYS", "ChannelMeta", "atomic_path", "build_record", "to_python", "check_file",
+    "ROOT_KEYS", "ChannelMeta", "build_record", "to_python", "check_file",
     "record_root_attrs",
 ]
 

@@ -9,7 +9,7 @@ channels carry the acquisition's low-pass. The acquisition's analog low-pass at
 sampled much faster than that (a simulated one, or one acquired without the filter) still
 holds content between ``lowpass_hz`` and Nyquist. Rule: when
 ``sample_rate_hz / 2 > LOWPASS_MARGIN * lowpass_hz`` the vibration channels get a zero-phase
-Butterworth low-pass at ``lowpass_hz`` of order ``rig.lowpass_order`` (4 when unknown),
+Butterworth low-pass at ``lowpass_hz`` of order ``rig.effective_lowpass_order`` (4 when unknown),
 ``sosfiltfilt``, so its magnitude is ``|H|^2``: -6 dB at ``lowpass_hz``, flat below (order 4:
 attenuation below 1e-4 at 0.3 ``lowpass_hz``), no phase shift. Otherwise the band between
 ``lowpass_hz`` and Nyquist is under 10 % of ``lowpass_hz`` wide and already at the analog
@@ -47,12 +47,10 @@ from rubexp.rig import Rig
 from rubexp.signal.filters import MAX_ORDER, FilterDesignError, butterworth_sos
 
 __all__ = ["spin_frame", "prepare", "lowpass_needed", "lowpass_sos", "LOWPASS_MARGIN",
-           "DEFAULT_LOWPASS_ORDER", "PreparedBackend", "SI_UNITS"]
+           "PreparedBackend", "SI_UNITS"]
 
 #: Nyquist must exceed the low-pass corner by this factor for ingestion to filter.
 LOWPASS_MARGIN = 1.1
-#: Butterworth order used when the rig does not state its low-pass order.
-DEFAULT_LOWPASS_ORDER = 4
 #: SI unit of each channel kind.
 SI_UNITS: dict[str, str] = {"displacement": "m", "acceleration": "m/s^2", "voltage": "V"}
 #: What the low-pass is, for the provenance.
@@ -145,7 +143,7 @@ def lowpass_sos(record: Record, rig: Rig) -> NDArray:
         message names the three and what would work.
     """
     fs = record.sample_rate_hz
-    order = rig.lowpass_order or DEFAULT_LOWPASS_ORDER
+    order = rig.effective_lowpass_order
     where = _rig_name(rig)
     try:
         return butterworth_sos(fs, rig.lowpass_hz, order, "lowpass")
@@ -197,7 +195,7 @@ def prepare(record: Record, rig: Rig) -> Record:
         raise RigError(f"got {type(rig).__name__}", field="rig", expected="a Rig")
     infos = {n: ChannelInfo(n, SI_UNITS[channel_kind(n)]) for n in record.channels}
     fs = record.sample_rate_hz
-    order = rig.lowpass_order or DEFAULT_LOWPASS_ORDER
+    order = rig.effective_lowpass_order
     sos = None
     vib = tuple(n for n in VIBRATION_CHANNELS if n in record.channels)
     state: dict[str, Any] = {}

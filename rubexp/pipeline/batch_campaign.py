@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
 import pandas as pd
 
 from rubexp._validate import RubexpError
+from rubexp.atomic import atomic_write_text
 from rubexp.pipeline.batch_result import RunOutcome
 from rubexp.rig import load_rig
 
-__all__ = ["CAMPAIGN_CSV", "build_campaign", "write_campaign", "atomic_write_text"]
+__all__ = ["CAMPAIGN_CSV", "build_campaign", "write_campaign"]
 
 #: File name of the campaign table, written in the batch root (or its ``out`` directory).
 CAMPAIGN_CSV = "campaign.csv"
@@ -77,26 +76,6 @@ def build_campaign(outcomes: Iterable[RunOutcome]) -> tuple[pd.DataFrame, tuple[
     lead = [c for c in _LEADING if c in table.columns]
     table = table[lead + [c for c in table.columns if c not in lead]]
     return table, tuple(notes)
-
-
-def atomic_write_text(path: str | Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename.
-
-    A reader (or a batch killed half-way) sees the old file or the new one, never a part.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
 
 
 def write_campaign(table: pd.DataFrame, path: str | Path) -> Path:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from rubexp.io._common import atomic_path
+from rubexp.atomic import atomic_path
 from rubexp.pipeline.fingerprint import CACHE_VERSION
 
 __all__ = ["CacheEntry", "cache_path", "load_cache", "save_cache"]

@@ -124,7 +124,7 @@ def _record_rows(rctx: Context, name: str, outputs: tuple[str, ...]
                                  else float("nan")),
             "sweep_direction": str(rec.extra.get("sweep_direction", "")),
             "flag_ramp": windows.ramp,
-            "flag_lowpass_applied": getattr(prepared.backend, "sos", None) is not None,
+            "flag_lowpass_applied": prepared.lowpass_applied_hz is not None,
         }
         for p in dict.fromkeys(wanted):
             value = wctx.get(p)

@@ -430,7 +430,6 @@ def baseline_point(rctx: Context) -> Any:
     """
     from rubexp._validate import RecordError
     from rubexp.analysis.phase import BaselinePoint, synchronous_vector_corrected
-    from rubexp.io.ingest import DEFAULT_LOWPASS_ORDER
 
     rec = rctx.raw_record
     speed = rctx.get("speed")
@@ -442,5 +441,5 @@ def baseline_point(rctx: Context) -> Any:
     rig = rctx.rig
     f1 = float(np.mean(speed.speed_hz))
     v = synchronous_vector_corrected(z, np.asarray(g.shaft_angle_rad), f1, rig.lowpass_hz,
-                                     rig.lowpass_order or DEFAULT_LOWPASS_ORDER)
+                                     rig.effective_lowpass_order)
     return BaselinePoint(rec.source, f1, v, np.asarray(g.pulse_times_s), bool(g.absolute_phase))

@@ -117,7 +117,7 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width_in: float = 7.0,
 def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
                 ) -> tuple[Path, Path]:
     """Save ``name.png`` and ``name.pdf`` in ``out_dir`` atomically; return their paths."""
-    from rubexp.io._common import atomic_path
+    from rubexp.atomic import atomic_path
     from rubexp.report.style import FIGURE_FORMATS
 
     out = Path(out_dir)

@@ -233,7 +233,7 @@ def make_report(
     pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
             if n in fig_entries}
     page = render_summary_html(rig, results, trans_table, pngs, ecc_m, ecc_source, notes)
-    from rubexp.io._common import atomic_path
+    from rubexp.atomic import atomic_path
 
     summary = report_dir / "summary.html"
     with atomic_path(summary) as tmp:
@@ -256,7 +256,7 @@ def _transition_table(rig: Rig, results: RunResults, report_dir: Path
     """Measured against predicted transitions; written as transitions.csv and .json."""
     from rubexp import theory
     from rubexp.analysis.transitions import transition_table
-    from rubexp.io._common import atomic_path
+    from rubexp.atomic import atomic_path
 
     measured = results.transitions
     if measured is None:

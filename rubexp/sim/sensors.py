@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import scipy.constants
 
 from rubexp._validate import SettingsError, check_number, check_option, validate_type
 from rubexp.record import REGIMES, Record, Truth
@@ -50,13 +51,11 @@ from rubexp.sim.sensors_analog import (
 )
 from rubexp.sim.sensors_gear import PULSE_SHAPES, gear_signal, tooth_errors_rad
 
-__all__ = ["SensorSettings", "measure", "G_M_S2", "DEFAULT_LOWPASS_ORDER", "TRUTH_DETAILS",
+__all__ = ["SensorSettings", "measure", "G_M_S2", "TRUTH_DETAILS",
            "FORCE_SIGNIFICANT_BITS", "round_significant"]
 
-#: Standard gravity, m/s^2 per g.
-G_M_S2 = 9.80665
-#: Butterworth order used when neither the settings nor the rig give one.
-DEFAULT_LOWPASS_ORDER = 4
+#: Standard gravity, m/s^2 per g (scipy.constants.g).
+G_M_S2 = scipy.constants.g
 #: How much truth a record carries: labels and contact forces, or also positions and slip.
 TRUTH_DETAILS: tuple[str, ...] = ("compact", "full")
 
@@ -208,12 +207,11 @@ class SensorSettings:
                 for k, v in dataclasses.asdict(self).items()}
 
     def resolved_lowpass_order(self, rig: Rig) -> int:
-        """The Butterworth order used for ``rig``: the settings', the rig's, else 4."""
+        """The Butterworth order used for ``rig``: the settings', else the rig's
+        (:attr:`rubexp.rig.Rig.effective_lowpass_order`)."""
         if self.lowpass_order is not None:
             return int(self.lowpass_order)
-        if rig.lowpass_order is not None:
-            return int(rig.lowpass_order)
-        return DEFAULT_LOWPASS_ORDER
+        return rig.effective_lowpass_order
 
 
 def _record_instants(motion: Motion, sample_rate_hz: float,

@@ -54,10 +54,10 @@ def test_failed_write_keeps_old_content_and_no_tmp(tmp_path: Path) -> None:
 
 def test_io_writers_use_the_public_helper(tmp_path: Path,
                                           monkeypatch: pytest.MonkeyPatch) -> None:
-    """Every layout's writer goes through rubexp.atomic (synced); the old import still works."""
-    from rubexp.io._common import atomic_path as old_name
+    """Every layout's writer goes through rubexp.atomic (synced), the one public helper."""
+    import rubexp.io._common as common
 
-    assert old_name is atomic.atomic_path
+    assert not hasattr(common, "atomic_path")
     calls = _spy(monkeypatch)
     rec = counts_record(n=300)
     for name, fmt in (("r.h5", None), ("r.csv", None), ("r.mat", None), ("s.mat", "mat73"),

@@ -103,8 +103,12 @@ def test_io_designs_no_filter_of_its_own() -> None:
 # --- prepare: refused in the user's terms --------------------------------------------------
 @pytest.mark.parametrize(("fs_hz", "lowpass_hz"), [(1e12, 100.0), (2000.0, 1e-6)])
 def test_prepare_names_rate_and_lowpass(fs_hz: float, lowpass_hz: float) -> None:
-    rig = dataclasses.replace(load_rig("choi1994-case1"), lowpass_hz=lowpass_hz,
-                              source="/runs/a/rig.toml")
+    try:
+        rig = dataclasses.replace(load_rig("choi1994-case1"), lowpass_hz=lowpass_hz,
+                                  source="/runs/a/rig.toml")
+    except RigError as exc:  # below the physical range of an acquisition low-pass: the rig
+        assert "lowpass_hz" in str(exc)  # refuses it before any record is read
+        return
     rec = _record(fs_hz)
     with pytest.raises(RecordError) as info:
         io.prepare(rec, rig)  # at once, not later on the samples

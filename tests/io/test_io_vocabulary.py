@@ -11,7 +11,7 @@ from rubexp.record import UNITS_TO_SI
 
 #: Files that still hold the literal and are owned by another change of this round (the
 #: simulator's sensor chain); remove the entry when it reads scipy.constants.g too.
-_PENDING = {"sim/sensors.py"}
+_PENDING: set[str] = set()
 
 
 def test_g_is_scipys() -> None:
