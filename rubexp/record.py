@@ -22,6 +22,7 @@ import numpy as np
 from scipy.constants import g as _G
 
 from rubexp._validate import RecordError, RubexpError, check_number, check_option
+from rubexp.vocabulary import REGIMES
 
 __all__ = [
     "CHANNELS", "VIBRATION_CHANNELS", "REGIMES", "UNITS_TO_SI", "ChannelInfo", "Truth",
@@ -32,10 +33,6 @@ __all__ = [
 CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y", "gear")
 #: The four channels behind the acquisition's analog low-pass.
 VIBRATION_CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y")
-#: Rub regimes, in code order (``Truth`` stores a regime per sample as an index into this).
-REGIMES: tuple[str, ...] = (
-    "no_rub", "partial_rub", "forward_whirl", "backward_rolling", "backward_slipping",
-)
 
 #: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is the standard
 #: acceleration of gravity (scipy.constants.g, exact by definition).

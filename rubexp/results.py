@@ -38,6 +38,7 @@ import pandas as pd
 
 from rubexp._validate import RubexpError
 from rubexp.atomic import atomic_path
+from rubexp.vocabulary import OUTPUTS
 
 __all__ = [
     "OUTPUTS", "RESULT_COLUMNS", "RESULTS_CSV", "RESULTS_H5", "RUN_JSON", "PROVENANCE_JSON",
@@ -46,8 +47,6 @@ __all__ = [
     "write_json", "read_json",
 ]
 
-#: The outputs processing can make (``--only``); each asks the product graph for what it needs.
-OUTPUTS: tuple[str, ...] = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra")
 #: The contract columns of the results table, in order (more columns follow them).
 RESULT_COLUMNS: tuple[str, ...] = (
     "record", "window", "t_start_s", "t_end_s", "speed_hz", "whirl_hz", "regime",

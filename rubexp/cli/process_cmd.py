@@ -10,6 +10,7 @@ from typing import Any
 import click
 
 from rubexp.cli._common import Progress, call_api, exit_if_failed
+from rubexp.vocabulary import OUTPUTS
 
 __all__ = ["command", "parse_set", "print_summary"]
 
@@ -45,8 +46,8 @@ def _list_settings(ctx: click.Context, _param: Any, value: bool) -> None:
 @click.option("--out", "out_dir", type=click.Path(file_okay=False, path_type=Path),
               default=None, help="Output folder (default RUN_DIR/results).")
 @click.option("--only", multiple=True,
-              help="Outputs to compute: speed, whirl, runout, regime, eccentricity, spectra "
-                   "(comma-separated or repeated). Nothing else is computed.")
+              help="Outputs to compute: " + ", ".join(OUTPUTS)
+                   + " (comma-separated or repeated). Nothing else is computed.")
 @click.option("--force", is_flag=True, help="Redo even when inputs and settings are unchanged.")
 @click.option("--no-report", is_flag=True, help="Do not write the report figures.")
 @click.option("--set", "set_", multiple=True, metavar="KEY=VALUE",

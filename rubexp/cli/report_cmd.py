@@ -8,13 +8,12 @@ from pathlib import Path
 import click
 
 from rubexp.cli._common import Progress, call_api, fail
+from rubexp.vocabulary import FIGURES
 
 __all__ = ["command"]
 
 
 def _figure_names() -> str:
-    from rubexp.report.figures import FIGURES
-
     return ", ".join(FIGURES)
 
 
@@ -24,8 +23,8 @@ def _figure_names() -> str:
               default=None, help="Results folder (default RUN_DIR/results); the report goes "
                                  "to its report/ subfolder.")
 @click.option("--figure", "figures", multiple=True,
-              help="Figure(s) to draw (repeat or comma-separate; default all): whirl, runout, "
-                   "cascade, orbits, theory. Only their outputs are ever computed.")
+              help="Figure(s) to draw (repeat or comma-separate; default all): "
+                   + ", ".join(FIGURES) + ". Only their outputs are ever computed.")
 @click.option("--records", "records", multiple=True,
               help="Record(s) for the orbit figure (default: one per regime found).")
 @click.option("--dpi", type=click.FloatRange(min=10, max=1200), default=150.0,

@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from rubexp._validate import SettingsError, check_number, check_option, validate_type
-from rubexp.results import OUTPUTS
+from rubexp.vocabulary import OUTPUTS
 
 __all__ = ["ProcessSettings", "OUTPUTS", "describe_settings"]
 

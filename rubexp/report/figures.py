@@ -25,8 +25,8 @@ import pandas as pd
 
 from rubexp._validate import RubexpError, check_option
 from rubexp.report.fig_common import FigureData, new_figure, report_style
-from rubexp.results import OUTPUTS
 from rubexp.rig import Rig
+from rubexp.vocabulary import FIGURES, OUTPUTS
 
 __all__ = ["FIGURES", "FIGURE_NEEDS", "ReportInputs", "outputs_for", "resolve_figures",
            "draw_figure", "plot_theory"]
@@ -39,8 +39,7 @@ FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
     "orbits": ("spectra",),
     "theory": (),
 }
-#: Figure names, in report order.
-FIGURES: tuple[str, ...] = tuple(FIGURE_NEEDS)
+assert tuple(FIGURE_NEEDS) == FIGURES, "FIGURE_NEEDS must name every figure, in order"
 
 
 @dataclass(frozen=True, eq=False)

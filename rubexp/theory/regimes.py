@@ -40,14 +40,15 @@ from rubexp.theory.stiffness import (
     receptance_difference_polynomial,
 )
 from rubexp.theory.synchronous import synchronous_full_rub
+from rubexp.vocabulary import REGIMES
 
 __all__ = ["Transitions", "transitions", "regimes_at", "rolling_bands_hz", "REGIME_NAMES",
            "CRITERIA"]
 
 Criterion = Literal["receptance", "friction"]
 CRITERIA: tuple[str, ...] = ("receptance", "friction")
-REGIME_NAMES: tuple[str, ...] = ("no_rub", "partial_rub", "forward_whirl", "backward_rolling",
-                                 "backward_slipping")
+#: The regime names (one source: :data:`rubexp.vocabulary.REGIMES`).
+REGIME_NAMES: tuple[str, ...] = REGIMES
 
 
 def _to_hz(bands: list[Band], factor: float) -> list[Band]:

@@ -142,6 +142,20 @@ def _write_bad_records(records: Path, good: Path) -> dict[str, str]:
         if "truth" in f:
             del f["truth"]
     bad["too_short.h5"] = "too short"
+    # issue 9 point 7: each of these ended the whole run with a traceback
+    (records / "header_only.csv").write_text("time_s,prox_x,prox_y,acc_x,acc_y,gear\n")
+    (records / "header_only.toml").write_text(
+        'sample_rate_hz = 4000.0\nstator_present = true\n[units]\nprox_x = "mm"\n'
+        'prox_y = "mm"\nacc_x = "g"\nacc_y = "g"\ngear = "V"\n')
+    bad["header_only.csv"] = "header_only.csv"
+    (records / "bogus_dtype.csv").write_text(
+        "time_s,prox_x,prox_y,acc_x,acc_y,gear\n0,0,0,0,0,0\n0.00025,0,0,0,0,0\n")
+    (records / "bogus_dtype.toml").write_text(
+        'sample_rate_hz = 4000.0\nstator_present = true\n[units]\nprox_x = "mm"\n'
+        'prox_y = "mm"\nacc_x = "g"\nacc_y = "g"\ngear = "V"\n[dtype]\nprox_x = 7\n')
+    bad["bogus_dtype.csv"] = "bogus_dtype"
+    (records / "broken_link.h5").symlink_to(records.parent / "no_such_target.h5")
+    bad["broken_link.h5"] = "broken_link.h5"
     return bad
 
 
@@ -156,10 +170,17 @@ def test_bad_records_are_reported_and_skipped(run_dir: Path) -> None:
     msgs = {Path(src).name: msg for src, msg in res.failures}
     assert set(msgs) == set(bad)
     for name, needle in bad.items():
-        assert name in msgs[name] and needle in msgs[name], msgs[name]
+        assert Path(name).stem in msgs[name] and needle in msgs[name], msgs[name]
     df = pd.read_csv(run_dir / "results" / "results.csv")
     assert sorted(df["record"]) == good_files  # every good record processed
     assert _tree_hashes(run_dir) == before  # bad inputs are not touched either
+    # a record linked from outside the run directory is read like any other
+    outside = run_dir.parent / "elsewhere.h5"
+    shutil.copy(records / good_files[0], outside)
+    (records / "zz_linked.h5").symlink_to(outside)
+    res = process_run(run_dir)
+    assert res.status == "processed" and res.n_failed == len(bad)
+    assert "zz_linked.h5" in set(res.table["record"])
     # the CLI says so with exit code 1 and one line per failure
     r = CliRunner().invoke(main, ["process", str(run_dir), "--no-report", "-q", "--force"])
     assert r.exit_code == 1
