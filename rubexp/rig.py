@@ -385,6 +385,17 @@ def load_rig(rig: str | Path | Rig) -> Rig:
         outside :data:`RIG_LIMITS`; the message names the file and the key as written in it
         (``rig.toml: rotor.mass_kg: must be <= 1e+06, got 1e+300 (...)``), with the bounds in
         the key's units.
+
+    Examples
+    --------
+    >>> from rubexp import load_rig
+    >>> rig = load_rig("choi1994-case1")          # or "run_dir/rig.toml", or "run_dir"
+    >>> rig.clearance_m, rig.rotor_natural_frequency_hz, rig.gear_teeth
+    (0.001035, 11.7, 60)
+    >>> rig.replace(clearance_m=-1.0)
+    Traceback (most recent call last):
+    ...
+    rubexp._validate.RigError: <bundled choi1994-case1>: clearance_m: must be >= 1e-06, got -1.0 ...
     """
     if isinstance(rig, Rig):
         return rig

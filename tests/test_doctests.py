@@ -9,6 +9,9 @@ import pytest
 
 #: (module, object) whose docstring examples are part of the documentation
 DOCUMENTED = [
+    ("rubexp.rig", "load_rig"),
+    ("rubexp.theory.regimes", "transitions"),
+    ("rubexp.io.registry", "read"),
     ("rubexp.signal.spectrum", "full_spectrum"),
     ("rubexp.pipeline.process", "process_run"),
     ("rubexp.results", "read_results"),

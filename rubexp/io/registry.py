@@ -184,6 +184,26 @@ def read(path: str | Path, *, format: str | None = None) -> Record:
         message names the file and the field. A failure inside a reader that none of its
         checks anticipated is still a RecordError naming the file (its message starts with
         :data:`UNEXPECTED` and keeps the cause), so one bad file never stops a run.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from rubexp import io
+    >>> from rubexp.record import Record
+    >>> n = 1000
+    >>> rec = Record.from_arrays({"prox_x": np.zeros(n), "prox_y": np.zeros(n),
+    ...                           "gear": np.zeros(n)}, {"prox_x": "mm", "prox_y": "mm",
+    ...                           "gear": "V"}, 2000.0, stator_present=False)
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "r.h5"
+    >>> _ = io.write(rec, path)
+    >>> back = io.read(path)                 # metadata only: no samples read yet
+    >>> back.format, back.sample_rate_hz, back.n_samples, back.channels["prox_x"].units
+    ('hdf5', 2000.0, 1000, 'mm')
+    >>> io.read(path.with_name("missing.h5"))
+    Traceback (most recent call last):
+    ...
+    rubexp._validate.RecordError: .../missing.h5: file: no such file
     """
     path = Path(path)
     check_file(path)

@@ -193,6 +193,15 @@ def transitions(rig: Rig, criterion: Criterion = "receptance",
     Returns
     -------
     Transitions
+
+    Examples
+    --------
+    >>> import rubexp
+    >>> t = rubexp.theory.transitions(rubexp.load_rig("choi1994-case1")).to_dict()
+    >>> round(t["w_rs_plus_hz"], 2), round(t["backward_rolling_from_hz"], 2)   # paper: 19.5, 3.86
+    (19.5, 3.78)
+    >>> round(t["slipping_whirl_friction_hz"], 2)      # T/N = mu = 0.3, backward
+    -18.23
     """
     check_option(criterion, CRITERIA, "criterion")
     mu = friction_coefficient if friction_coefficient is not None else rig.friction_coefficient
