@@ -374,5 +374,5 @@ def _report(res: RunResults, outputs: tuple[str, ...], *, force: bool) -> RunRes
     from rubexp.report.summary import make_report, report_staleness
 
     if force or report_staleness(res) is not None:
-        make_report(res)
+        make_report(res, redraw=force)
     return res

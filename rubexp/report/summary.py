@@ -157,6 +157,7 @@ def make_report(
     records: Sequence[str] | None = None,
     dpi: float = 150.0,
     keep_figures: bool = False,
+    redraw: bool = False,
 ) -> ReportResult:
     """Write the report of ``results`` under ``<results>/report/``.
 
@@ -175,6 +176,8 @@ def make_report(
     keep_figures : bool
         Return the drawn :class:`FigureData` in ``figure_data`` (for checks); every asked
         figure is then drawn.
+    redraw : bool
+        Draw every asked figure even when a fresh one is on disk (``--force``).
 
     Returns
     -------
@@ -213,7 +216,7 @@ def make_report(
             (report_dir / f"{name}.{ext}").is_file()
             and file_digest(report_dir / f"{name}.{ext}") == old.get(ext)
             for ext in ("png", "pdf")))
-        redo = keep_figures or not fresh or (name == "orbits" and bool(records))
+        redo = keep_figures or redraw or not fresh or (name == "orbits" and bool(records))
         if name in asked and drawable and redo:
             if name != "theory" and table.empty:
                 notes.append(f"{name}: no results to draw")
