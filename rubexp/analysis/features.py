@@ -7,7 +7,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["RubFeatures", "orbit_runout", "contact_fraction", "impulsiveness", "rub_features"]
+__all__ = ["RubFeatures", "orbit_runout", "contact_mask", "contact_fraction", "impulsiveness",
+           "rub_features"]
 
 
 def orbit_runout(z: np.ndarray, *, quantile: float = 0.99) -> tuple[float, float]:
@@ -32,10 +33,16 @@ def orbit_runout(z: np.ndarray, *, quantile: float = 0.99) -> tuple[float, float
     return zero_peak, p2p
 
 
+def contact_mask(z_rel: np.ndarray, clearance_m: float, margin: float) -> np.ndarray:
+    """Per sample, whether the relative orbit (mean removed) is at the clearance: its radius
+    reaches ``(1 - margin) C``."""
+    zc = np.asarray(z_rel) - np.mean(z_rel)
+    return np.asarray(np.abs(zc) >= (1.0 - margin) * clearance_m)
+
+
 def contact_fraction(z_rel: np.ndarray, clearance_m: float, margin: float) -> float:
     """Fraction of samples whose relative radius reaches ``(1 - margin) C``."""
-    zc = np.asarray(z_rel) - np.mean(z_rel)
-    return float(np.mean(np.abs(zc) >= (1.0 - margin) * clearance_m))
+    return float(np.mean(contact_mask(z_rel, clearance_m, margin)))
 
 
 def impulsiveness(acc: np.ndarray) -> float:
