@@ -1,21 +1,23 @@
-"""Rub regime from features, with the reasons and a confidence (rule based, transparent).
+"""Rub regime from the contact kinematics, with the reasons and a confidence that means something.
 
-The rules follow the physics of the paper:
+The rules are the paper's definitions, each tested against the window's own uncertainty
+(:mod:`rubexp.analysis.kinematics`), with no constant tuned on any data:
 
-1. **no_rub**: the relative orbit stays inside the clearance (contact fraction below
-   ``no_contact_fraction``).
-2. **Full annular rub** (contact fraction above ``full_contact_fraction``):
-   * whirl forward and near +1X: **forward_whirl**;
-   * whirl backward at the rolling whirl ``-a Omega / C`` (``rolling_ratio`` above
-     ``rolling_min_ratio`` = 0.99; contact compliance makes a rolling whirl up to ~0.5 %
-     slower, while the slip of a slipping rotor is a few % of ``a Omega`` or more):
-     **backward_rolling**;
-   * whirl backward but slower than rolling (locked near the coupled natural frequency):
-     **backward_slipping**.
-3. Anything in between (intermittent contact, impacts): **partial_rub**.
+1. **no_rub**: the relative orbit never reaches the clearance (99th percentile of the
+   relative radius below the contact threshold);
+2. **partial_rub**: it reaches it, but not all the time (1st percentile below the threshold);
+3. **full annular rub** (at the contact 99 % of the time or more):
 
-The confidence is the smallest margin of the decisive features to their thresholds, mapped to
-(0.5, 1] by a logistic: a feature right at a threshold gives 0.5.
+   * whirl forward: **forward_whirl** (normally synchronous; a non-synchronous forward full
+     rub is said so in the reasons);
+   * whirl backward with no slip at the contact, ``|w| r = a Omega`` within ``K_SIGMA``
+     standard uncertainties, ``r`` the measured relative radius: **backward_rolling**;
+   * backward and slower than rolling by more than that: **backward_slipping**.
+
+The confidence is the smallest of the decisive tests' confidences, each
+``Phi(margin / sigma)``: 0.5 when a statistic sits on its decision boundary, above 0.99 when
+it lies more than 2.3 standard uncertainties away. A window without a measured stator (no
+accelerometers) cannot show the contact: it is reported ``no_rub`` at confidence 0.5.
 """
 
 from __future__ import annotations
@@ -24,75 +26,58 @@ import math
 from dataclasses import dataclass, field
 
 from rubexp.analysis.features import RubFeatures
+from rubexp.analysis.kinematics import K_SIGMA, phi
 
-__all__ = ["ClassifierThresholds", "RegimeDecision", "classify_regime"]
-
-
-@dataclass(frozen=True)
-class ClassifierThresholds:
-    """Decision thresholds (dimensionless), with the scale of each margin for the confidence."""
-
-    no_contact_fraction: float = 0.02
-    full_contact_fraction: float = 0.9
-    rolling_min_ratio: float = 0.99
-    forward_sync_tolerance: float = 0.15
-    margin_scale: float = 0.05
-    rolling_margin_scale: float = 0.005
+__all__ = ["RegimeDecision", "classify_regime"]
 
 
 @dataclass(frozen=True)
 class RegimeDecision:
-    """The regime of one record or window, why, and how sure."""
+    """The regime of one window, why, and how sure."""
 
     regime: str
     confidence: float
     reasons: tuple[str, ...] = field(default_factory=tuple)
 
 
-def _conf(*margins: float, scale: float) -> float:
-    m = min(margins) if margins else 0.0
-    if not math.isfinite(m):
-        return 0.5
-    return float(1.0 / (1.0 + math.exp(-abs(m) / scale)))
-
-
-def classify_regime(f: RubFeatures, th: ClassifierThresholds | None = None) -> RegimeDecision:
+def classify_regime(f: RubFeatures) -> RegimeDecision:
     """Decide the regime from :class:`RubFeatures` (see the module docstring for the rules)."""
-    th = th or ClassifierThresholds()
-    s = th.margin_scale
-    cf = f.contact_fraction
-    if not math.isfinite(cf):
-        return RegimeDecision("no_rub", 0.5, ("contact fraction unknown (no stator)",))
-    if cf < th.no_contact_fraction:
-        return RegimeDecision(
-            "no_rub", _conf(th.no_contact_fraction - cf, scale=s / 5),
-            (f"contact fraction {cf:.3f} < {th.no_contact_fraction}",
-             f"relative radius {f.relative_radius_ratio:.3f} C"))
-    if cf < th.full_contact_fraction:
-        return RegimeDecision(
-            "partial_rub",
-            _conf(cf - th.no_contact_fraction, th.full_contact_fraction - cf, scale=s),
-            (f"intermittent contact: fraction {cf:.3f}",
-             f"stator kurtosis {f.stator_impulsiveness:.2f}"))
-    full = cf - th.full_contact_fraction
+    if not f.contact_state:
+        return RegimeDecision("no_rub", 0.5, ("no stator measured: the contact is unknown",))
+    contact = (f"relative radius {f.contact_low_ratio:.3f}-{f.contact_high_ratio:.3f} C "
+               f"(1-99 %), contact from {f.contact_threshold_ratio:.3f} C "
+               f"(sample noise {f.noise_ratio:.3f} C)")
+    if f.contact_state == "none":
+        return RegimeDecision("no_rub", f.contact_confidence, ("never at the clearance", contact))
+    if f.contact_state == "partial":
+        return RegimeDecision("partial_rub", f.contact_confidence,
+                              (f"at the clearance {100 * f.contact_fraction:.1f} % of the time",
+                               contact))
+    dir_conf = phi(f.direction_z) if math.isfinite(f.direction_z) else 0.5
+    full = f"full contact ({100 * f.contact_fraction:.1f} %)"
+    turn = "forward" if f.whirl_hz > 0 else "backward"
+    direction = (f"{turn} whirl at {f.whirl_hz:.4g} Hz, directivity {f.directivity:+.3f} "
+                 f"({f.direction_z:.1f} sigma)")
     if f.whirl_hz > 0:
-        sync = th.forward_sync_tolerance - abs(f.whirl_ratio - 1.0)
-        if sync >= 0:
-            return RegimeDecision(
-                "forward_whirl", _conf(full, sync, scale=s),
-                (f"full contact ({cf:.3f})", f"forward whirl at {f.whirl_ratio:.3f} X"))
-        return RegimeDecision(
-            "partial_rub", _conf(-sync, scale=s),
-            (f"contact ({cf:.3f}) but forward whirl at {f.whirl_ratio:.3f} X, not synchronous",))
-    roll = f.rolling_ratio - th.rolling_min_ratio
-    if roll >= 0:
-        return RegimeDecision(
-            "backward_rolling",
-            min(_conf(full, scale=s), _conf(roll, scale=th.rolling_margin_scale)),
-            (f"full contact ({cf:.3f})",
-             f"backward whirl at {f.rolling_ratio:.3f} of -a Omega / C"))
-    return RegimeDecision(
-        "backward_slipping",
-        min(_conf(full, scale=s), _conf(-roll, scale=th.rolling_margin_scale)),
-        (f"full contact ({cf:.3f})",
-         f"backward whirl at {f.rolling_ratio:.3f} of -a Omega / C: slipping"))
+        sync = abs(f.whirl_hz - f.speed_hz)
+        sigma = max(f.whirl_sigma_hz, 1e-9)
+        note = ("synchronous" if sync <= K_SIGMA * sigma + 1e-9 * f.speed_hz else
+                f"not synchronous ({f.whirl_ratio:.3f} X)")
+        return RegimeDecision("forward_whirl", min(f.contact_confidence, dir_conf),
+                              (full, direction, note, contact))
+    z = f.slip / f.slip_sigma if f.slip_sigma > 0 else math.nan
+    slip = (f"slip {100 * f.slip:+.2f} % of a Omega +- {100 * f.slip_sigma:.2f} % "
+            f"(r = {f.relative_radius_ratio:.4f} C)")
+    if not math.isfinite(z):
+        return RegimeDecision("backward_slipping", 0.5, (full, direction, "slip unknown"))
+    if z <= K_SIGMA:
+        reasons = [full, direction, slip, "no slip at the contact"]
+        if z < -K_SIGMA:
+            reasons.append("whirl faster than rolling at the measured radius: check the "
+                           "contact radius, the clearance and the low-pass in rig.toml")
+        conf = phi(K_SIGMA - abs(z))
+        return RegimeDecision("backward_rolling", min(f.contact_confidence, dir_conf, conf),
+                              tuple(reasons))
+    return RegimeDecision("backward_slipping",
+                          min(f.contact_confidence, dir_conf, phi(z - K_SIGMA)),
+                          (full, direction, slip, "slipping"))

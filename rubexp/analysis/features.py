@@ -7,8 +7,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-__all__ = ["RubFeatures", "orbit_runout", "contact_mask", "contact_fraction", "impulsiveness",
-           "rub_features"]
+__all__ = ["RubFeatures", "orbit_runout", "contact_mask", "contact_fraction", "impulsiveness"]
 
 
 def orbit_runout(z: np.ndarray, *, quantile: float = 0.99) -> tuple[float, float]:
@@ -65,68 +64,68 @@ def impulsiveness(acc: np.ndarray) -> float:
 
 @dataclass(frozen=True)
 class RubFeatures:
-    """What the classifier looks at, for one record or window.
+    """What the classifier looks at, for one window (see :mod:`rubexp.analysis.kinematics`).
+
+    Ratios to the clearance ``C`` are dimensionless; NaN where a quantity does not apply
+    (no stator: no contact quantities; no backward whirl: no slip).
 
     Attributes
     ----------
     speed_hz : float
         Mean rotor speed.
     whirl_hz : float
-        Dominant whirl of the rotor orbit, signed (negative is backward).
+        The whirl (signed, negative backward): the strongest line of the relative orbit (the
+        motion across the clearance) when the stator is measured, else of the rotor orbit.
+    whirl_sigma_hz : float
+        Its standard uncertainty.
     whirl_ratio : float
         ``whirl_hz / speed_hz`` (+1 for synchronous forward whirl).
-    rolling_ratio : float
-        ``whirl_hz / (-a speed / C)``: 1 for backward rolling, below 1 while slipping.
     directivity : float
-        (F - B) / (F + B) of the dominant line.
+        ``(F - B) / (F + B)`` of the whirl line: +1 circular forward, -1 circular backward.
+    direction_z : float
+        ``|F - B|`` in standard uncertainties: how clearly the whirl turns one way.
     relative_radius_ratio : float
-        0-peak relative runout over C.
+        Coherent relative radius ``r / C`` (C plus the contact's compliance in full rub).
     contact_fraction : float
-        Fraction of samples with the relative radius at the clearance.
+        Share of samples at the contact threshold.
+    contact_threshold_ratio, contact_low_ratio, contact_high_ratio : float
+        The threshold and the 1st / 99th percentiles of the relative radius, over C.
+    noise_ratio : float
+        Standard uncertainty of one sample's relative radius, over C.
+    contact_state : {"none", "partial", "full", ""}
+        The contact judged from those.
+    contact_confidence : float
+    slip : float
+        ``1 - |whirl| r / (a Omega)`` of a backward whirl: 0 rolling, > 0 slipping.
+    slip_sigma : float
+        Its standard uncertainty.
+    rolling_ratio : float
+        ``|whirl| r / (a Omega) = 1 - slip``.
     stator_impulsiveness : float
         Kurtosis of the stator acceleration (NaN without a stator).
     stator_to_rotor : float
-        Stator runout over rotor runout (0 when the stator does not move).
+        Stator runout over rotor runout.
     """
 
     speed_hz: float
     whirl_hz: float
+    whirl_sigma_hz: float
     whirl_ratio: float
-    rolling_ratio: float
     directivity: float
+    direction_z: float
     relative_radius_ratio: float
     contact_fraction: float
+    contact_threshold_ratio: float
+    contact_low_ratio: float
+    contact_high_ratio: float
+    noise_ratio: float
+    contact_state: str
+    contact_confidence: float
+    slip: float
+    slip_sigma: float
+    rolling_ratio: float
     stator_impulsiveness: float
     stator_to_rotor: float
 
-    def to_dict(self) -> dict[str, float]:
+    def to_dict(self) -> dict[str, float | str]:
         return asdict(self)
-
-
-def rub_features(
-    *,
-    speed_hz: float,
-    whirl_hz: float,
-    directivity: float,
-    rotor_runout_m: float,
-    stator_runout_m: float,
-    relative_runout_m: float,
-    contact_frac: float,
-    stator_impulsiveness: float,
-    clearance_m: float,
-    contact_radius_m: float,
-) -> RubFeatures:
-    """Assemble :class:`RubFeatures` from the measured quantities."""
-    rolling_whirl = -contact_radius_m * speed_hz / clearance_m
-    return RubFeatures(
-        speed_hz=float(speed_hz),
-        whirl_hz=float(whirl_hz),
-        whirl_ratio=float(whirl_hz / speed_hz) if speed_hz > 0 else math.nan,
-        rolling_ratio=float(whirl_hz / rolling_whirl) if rolling_whirl != 0 else math.nan,
-        directivity=float(directivity),
-        relative_radius_ratio=float(relative_runout_m / clearance_m),
-        contact_fraction=float(contact_frac),
-        stator_impulsiveness=float(stator_impulsiveness),
-        stator_to_rotor=(float(stator_runout_m / rotor_runout_m)
-                         if rotor_runout_m > 0 else math.nan),
-    )

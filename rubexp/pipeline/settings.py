@@ -41,12 +41,19 @@ class ProcessSettings:
     highpass_fraction: float = _setting(
         0.4, "", "integration high-pass as a fraction of the lowest shaft speed in the record")
     min_whirl_hz: float = _setting(0.5, "Hz", "lowest |frequency| searched for the whirl line")
-    contact_margin: float = _setting(
-        0.15, "", "relative orbit radius above (1 - contact_margin) C counts as contact (the "
-        "scatter of the measured relative radius: noise, slow-roll, integration error)")
+    clearance_tolerance: float = _setting(
+        0.02, "", "relative tolerance of the rig's radial clearance C: the contact threshold "
+        "lies this far below C (and the measurement noise below that)")
+    contact_radius_tolerance: float = _setting(
+        0.005, "", "relative standard uncertainty of the rig's contact radius a, in the "
+        "rolling test |whirl| r = a Omega")
+    residual_highpass_fraction: float = _setting(
+        0.4, "", "high-pass of the stator integration's residual path (impacts, non-steady "
+        "motion, noise) as a fraction of the lowest shaft speed")
     edge_trim_fraction: float = _setting(
         0.1, "", "share of the record at each end left out of the stator-based quantities "
-        "(stator and relative runout, contact), where double integration settles")
+        "(stator and relative runout, contact), at least: the residual path's settling time "
+        "(3 periods of its high-pass) is left out too")
     whirl_min_clearance_fraction: float = _setting(
         0.2, "", "beside a dominant 1X, a non-synchronous line of at least this fraction of C "
         "is the whirl (a whirl across the clearance)")
@@ -78,8 +85,12 @@ class ProcessSettings:
         check_number(self.highpass_fraction, "highpass_fraction", error=SettingsError,
                      positive=True, maximum=0.9)
         check_number(self.min_whirl_hz, "min_whirl_hz", error=SettingsError, positive=True)
-        check_number(self.contact_margin, "contact_margin", error=SettingsError, positive=True,
-                     maximum=0.5)
+        check_number(self.clearance_tolerance, "clearance_tolerance", error=SettingsError,
+                     nonnegative=True, maximum=0.5)
+        check_number(self.contact_radius_tolerance, "contact_radius_tolerance",
+                     error=SettingsError, nonnegative=True, maximum=0.5)
+        check_number(self.residual_highpass_fraction, "residual_highpass_fraction",
+                     error=SettingsError, positive=True, maximum=2.0)
         check_number(self.edge_trim_fraction, "edge_trim_fraction", error=SettingsError,
                      nonnegative=True, maximum=0.3)
         check_number(self.whirl_min_clearance_fraction, "whirl_min_clearance_fraction",

@@ -31,7 +31,7 @@ from rubexp._validate import RubexpError, check_number, check_option
 
 __all__ = ["as_signal", "butterworth_sos", "min_cutoff_ratio", "FilterDesignError",
            "lowpass_zero_phase", "highpass_zero_phase", "bandpass_zero_phase", "MAX_ORDER",
-           "DESIGN_RTOL"]
+           "DESIGN_RTOL", "analog_lowpass_response", "zero_phase_lowpass_gain"]
 
 #: Highest Butterworth order designed (single pass). Acquisition anti-aliasing filters have
 #: up to about 10 poles; past a few tens the one gain that scipy puts in the first section
@@ -340,3 +340,14 @@ def analog_lowpass_response(frequency_hz: ArrayLike, cutoff_hz: float,
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
     _, h = _sps.freqs(b, a, worN=2 * np.pi * np.abs(f))
     return np.where(f < 0, np.conj(h), h)
+
+
+def zero_phase_lowpass_gain(frequency_hz: ArrayLike, sample_rate_hz: float, cutoff_hz: float,
+                            order: int = 4) -> NDArray[np.float64]:
+    """Magnitude response of :func:`lowpass_zero_phase` (forwards and backwards: ``|H|^2``)
+    of the same digital Butterworth design, at ``|frequency_hz|``."""
+    sos = butterworth_sos(sample_rate_hz, cutoff_hz, order, "lowpass")
+    f = np.abs(np.atleast_1d(np.asarray(frequency_hz, dtype=float)))
+    _, h = _sps.sosfreqz(sos, worN=np.minimum(f, 0.5 * float(sample_rate_hz)),
+                         fs=float(sample_rate_hz))
+    return np.asarray(np.abs(h) ** 2, dtype=float)

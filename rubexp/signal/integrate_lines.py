@@ -18,12 +18,23 @@ A record with impacts (partial rub) keeps its broadband part in the residual pat
 
 from __future__ import annotations
 
+from typing import Literal, NamedTuple, overload
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rubexp.signal.integrate import _check, double_integrate, integration_gain
 
-__all__ = ["fit_lines", "double_integrate_lines"]
+__all__ = ["fit_lines", "double_integrate_lines", "IntegrationParts"]
+
+
+class IntegrationParts(NamedTuple):
+    """The two paths of :func:`double_integrate_lines` (``lines + residual`` is the motion),
+    and the acceleration left after the lines were taken out (noise, impacts, transients)."""
+
+    lines: NDArray
+    residual: NDArray
+    acc_residual: NDArray
 
 
 def _design(t: NDArray, freqs: NDArray) -> NDArray[np.complex128]:
@@ -121,13 +132,37 @@ def fit_lines(x: ArrayLike, sample_rate_hz: float, *, f_min_hz: float,
     return f_arr, amps
 
 
+@overload
+def double_integrate_lines(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: float,
+                           lowpass_hz: float | None = ..., max_lines: int = ...,
+                           rel_threshold: float = ..., parts: Literal[False] = ...,
+                           residual_highpass_hz: float | None = ...) -> NDArray: ...
+
+
+@overload
+def double_integrate_lines(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: float,
+                           lowpass_hz: float | None = ..., max_lines: int = ...,
+                           rel_threshold: float = ..., parts: Literal[True],
+                           residual_highpass_hz: float | None = ...
+                           ) -> IntegrationParts: ...
+
+
 def double_integrate_lines(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: float,
                            lowpass_hz: float | None = None, max_lines: int = 8,
-                           rel_threshold: float = 0.02) -> NDArray:
+                           rel_threshold: float = 0.02, parts: bool = False,
+                           residual_highpass_hz: float | None = None
+                           ) -> NDArray | IntegrationParts:
     """Displacement from acceleration: exact lines + frequency-domain residual.
 
     Same contract as :func:`rubexp.signal.integrate.double_integrate` (SI in, zero-mean
     displacement out, content below ``highpass_hz / 2`` removed, the same band gain).
+
+    With ``parts=True`` the two paths are returned apart, an :class:`IntegrationParts` (the
+    sum of ``lines`` and ``residual`` is the displacement): the steady lines, integrated
+    exactly, and the integrated residual, which holds impacts, any non-periodic motion and the
+    integrated accelerometer noise (largest near its high-pass) and settles over three
+    periods of it at the ends.
+    ``residual_highpass_hz`` (default ``highpass_hz``) is the residual path's own high-pass.
     """
     arr, fs, hp, lp = _check(acc, sample_rate_hz, highpass_hz, lowpass_hz)
     x = arr - arr.mean()
@@ -147,5 +182,12 @@ def double_integrate_lines(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz
     else:
         disp_lines = np.zeros_like(x)
         resid = x
-    disp = disp_lines + double_integrate(resid, fs, highpass_hz=hp, lowpass_hz=lp)
+    hp_res = hp if residual_highpass_hz is None else float(residual_highpass_hz)
+    if lp is not None:
+        hp_res = min(hp_res, 0.5 * lp)
+    disp_resid = double_integrate(resid, fs, highpass_hz=hp_res, lowpass_hz=lp)
+    disp_lines = disp_lines - disp_lines.mean()
+    if parts:
+        return IntegrationParts(disp_lines, disp_resid - disp_resid.mean(), resid)
+    disp = disp_lines + disp_resid
     return disp - disp.mean()

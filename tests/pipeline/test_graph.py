@@ -9,10 +9,13 @@ from rubexp.pipeline.graph import PRODUCTS, Context, closure
 from rubexp.pipeline.products import OUTPUT_PRODUCTS
 
 
-def test_only_whirl_needs_no_integration_nor_eccentricity() -> None:
+def test_only_whirl_needs_the_relative_orbit_but_no_regime_nor_eccentricity() -> None:
+    """The whirl is the motion across the clearance: it needs the relative orbit (so the
+    stator integration), but no runouts, features, regime, spectra or eccentricity."""
     need = closure(OUTPUT_PRODUCTS["whirl"])
-    assert "whirl" in need and "rotor_spectrum" in need
-    for heavy in ("stator_orbit", "stator_acc", "relative_orbit", "eccentricity", "runout"):
+    assert "whirl" in need and "rotor_spectrum" in need and "relative_lines" in need
+    for heavy in ("eccentricity", "runout", "features", "regime", "spectra",
+                  "stator_spectrum", "relative_spectrum"):
         assert heavy not in need
 
 

@@ -68,8 +68,9 @@ def test_only_whirl_computes_nothing_else(run_dir: Path) -> None:
     assert res.n_failed == 0
     computed = set(res.computed)
     assert "rotor_spectrum" in computed and "whirl" in computed
-    for heavy in ("stator_acc", "stator_orbit", "relative_orbit", "eccentricity", "runout",
-                  "regime", "spectra"):
+    assert "relative_lines" in computed  # the whirl is the motion across the clearance
+    for heavy in ("eccentricity", "runout", "features", "regime", "spectra",
+                  "stator_spectrum", "relative_spectrum"):
         assert heavy not in computed, heavy
     df = pd.read_csv(run_dir / "results" / "results.csv")
     assert df["whirl_hz"].notna().all()
@@ -97,7 +98,7 @@ def test_incremental_skip_force_and_record_reuse(run_dir: Path) -> None:
     assert forced.status == "processed"
     assert forced.computed.count("rotor_orbit") > 2
     # a changed setting is a new fingerprint: processed again, nothing reused
-    changed = process_run(run_dir, settings=ProcessSettings(contact_margin=0.2))
+    changed = process_run(run_dir, settings=ProcessSettings(clearance_tolerance=0.05))
     assert changed.status == "processed"
     assert changed.computed.count("rotor_orbit") == forced.computed.count("rotor_orbit")
 
@@ -254,8 +255,8 @@ def test_clipped_record_is_flagged_and_not_trusted(run_dir: Path) -> None:
 def test_report_keeps_the_run_settings(run_dir: Path) -> None:
     """process_run(report=True) with non-default settings: the report draws from that run and
     does not reprocess it with the defaults (which would overwrite its results)."""
-    res = process_run(run_dir, settings=ProcessSettings(contact_margin=0.2), report=True)
+    res = process_run(run_dir, settings=ProcessSettings(clearance_tolerance=0.05), report=True)
     assert res.status == "processed"
     prov = json.loads((run_dir / "results" / "provenance.json").read_text())
-    assert prov["settings"]["contact_margin"] == 0.2
+    assert prov["settings"]["clearance_tolerance"] == 0.05
     assert (run_dir / "results" / "report" / "summary.html").is_file()

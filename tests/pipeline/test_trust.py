@@ -134,7 +134,7 @@ def test_loader_gives_the_same_object_back(run_dir: Path) -> None:
 
 def test_report_keeps_the_settings_results_were_made_with(run_dir: Path) -> None:
     runner = CliRunner()
-    res = runner.invoke(main, ["process", str(run_dir), "--set", "contact_margin=0.2",
+    res = runner.invoke(main, ["process", str(run_dir), "--set", "clearance_tolerance=0.05",
                                "--no-report", "-q"])
     assert res.exit_code == 0, res.output
     out = run_dir / "results"
@@ -142,7 +142,7 @@ def test_report_keeps_the_settings_results_were_made_with(run_dir: Path) -> None
     rep = runner.invoke(main, ["report", str(run_dir), "--figure", "whirl", "-q"])
     assert rep.exit_code == 0, rep.output
     back = read_results(run_dir)
-    assert back.settings["contact_margin"] == 0.2
+    assert back.settings["clearance_tolerance"] == 0.05
     assert (out / "results.h5").read_bytes() == h5  # not reprocessed, not shrunk
     assert (out / "report" / "whirl.png").is_file()
     # results missing: the report processes with the recorded settings, and says so
@@ -151,7 +151,7 @@ def test_report_keeps_the_settings_results_were_made_with(run_dir: Path) -> None
     rep = runner.invoke(main, ["report", str(run_dir), "--figure", "whirl"])
     assert rep.exit_code == 0, rep.output
     assert "processed with the settings recorded" in rep.output
-    assert read_results(run_dir).settings["contact_margin"] == 0.2
+    assert read_results(run_dir).settings["clearance_tolerance"] == 0.05
 
 
 def test_lowpass_flag_is_state_not_text(run_dir: Path) -> None:

@@ -1,0 +1,130 @@
+"""Record-level products: the prepared record, the rotor orbit, the gear, the speed, windows."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rubexp._validate import RecordError
+from rubexp.pipeline.graph import Context, product
+
+__all__ = ["Speed", "Windows", "MIN_REVOLUTIONS", "SHORT_REVOLUTIONS"]
+
+
+@product("record", "record")
+def _record(ctx: Context) -> Any:
+    """The record after ingestion: matching digital low-pass where needed (provenance kept)."""
+    from rubexp.io.ingest import prepare
+
+    return prepare(ctx.raw_record, ctx.rig)
+
+
+@product("rotor_orbit", "record", needs=("record",))
+def _rotor_orbit(ctx: Context) -> np.ndarray:
+    """Rotor orbit from the proximeters, spin frame, metres, mean removed."""
+    from rubexp.io.ingest import spin_frame
+
+    rec = ctx["record"]
+    z = spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.rig.spin)
+    return z - z.mean()
+
+
+@product("gear", "record", needs=("record",))
+def _gear(ctx: Context) -> Any:
+    """Gear pulses to instantaneous speed and shaft angle (with repair counts)."""
+    from rubexp.signal.speed import gear_speed
+
+    rec = ctx["record"]
+    rig, st = ctx.rig, ctx.settings
+    return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=rig.gear_teeth,
+                      missing_teeth=rig.gear_missing_teeth,
+                      expected_speed_hz=rec.nominal_speed_hz or None,
+                      repair_tolerance=st.gear_repair_tolerance,
+                      max_scatter=st.gear_max_scatter,
+                      max_repair_fraction=st.gear_max_repair_fraction,
+                      speed_tolerance=st.gear_speed_tolerance)
+
+
+@dataclass(frozen=True)
+class Speed:
+    """Rotor speed of a record: per-sample speed, its source, the gear's report."""
+
+    speed_hz: np.ndarray
+    source: str  # "gear", "orbit_1x" or "nominal"
+    gear: Any
+    reason: str
+    confidence_cap: float = 1.0
+
+
+@product("speed", "record", needs=("record", "gear", "rotor_orbit"))
+def _speed(ctx: Context) -> Speed:
+    """Speed from the gear; else the orbit's 1X when it is really there; else the nominal.
+
+    Raises ``no speed: ...`` (the record fails) when none of them is available.
+    """
+    from rubexp.signal.speed_estimate import estimate_speed
+
+    g = ctx["gear"]
+    rec = ctx["record"]
+    st = ctx.settings
+    orbit = None if g.usable else ctx["rotor_orbit"]
+    try:
+        est = estimate_speed(g, orbit, rec.sample_rate_hz, rec.nominal_speed_hz or None,
+                             n_samples=rec.n_samples, false_alarm=st.speed_false_alarm,
+                             nominal_tolerance=st.speed_nominal_tolerance)
+    except RecordError as exc:
+        raise RecordError(exc.problem, source=rec.source, field="channels/gear",
+                          expected=exc.expected) from None
+    return Speed(np.asarray(est.speed_hz, dtype=float), est.source, g, est.reason,
+                 float(est.confidence_cap))
+
+
+#: Fewest shaft revolutions a record (after settling) must hold to be analysed: two, so that
+#: the 1X and the whirl are resolved from each other (they are at least one speed apart).
+MIN_REVOLUTIONS = 2
+#: Below this many revolutions a window is flagged short (``flag_short_record``): its
+#: frequency resolution is coarser than the analysis was designed for, and its uncertainties
+#: (which follow the resolution) are wide.
+SHORT_REVOLUTIONS = 8
+
+
+@dataclass(frozen=True)
+class Windows:
+    """Sample ranges analysed in one record, whether the record is a ramp, and its length in
+    revolutions (after settling)."""
+
+    bounds: tuple[tuple[int, int], ...]
+    ramp: bool
+    revolutions: float = float("inf")
+
+
+@product("windows", "record", needs=("record", "speed"))
+def _windows(ctx: Context) -> Windows:
+    """One window for a steady record (after settling); sliding windows for a ramp."""
+    rec = ctx["record"]
+    st = ctx.settings
+    fs = rec.sample_rate_hz
+    n = rec.n_samples
+    i0 = min(int(round(st.settle_s * fs)), n - 1)
+    sp = ctx["speed"].speed_hz[i0:]
+    lo, hi = np.percentile(sp, [5, 95])
+    mid = max(0.5 * (lo + hi), 1e-9)
+    need_s = MIN_REVOLUTIONS / mid
+    revs = (n - i0) / fs * mid
+    if (n - i0) / fs < 0.98 * need_s:  # 2 % slack: a record of exactly 2 nominal turns passes
+        raise RecordError(f"too short for the analysis: {(n - i0) / fs:.3g} s analysed "
+                          f"({revs:.2g} revolutions)", source=rec.source, field="n_samples",
+                          expected=f"at least {MIN_REVOLUTIONS} revolutions "
+                                   f"({need_s:.3g} s at {mid:.3g} Hz) after settle_s")
+    is_ramp = bool((hi - lo) / mid > st.ramp_threshold) or rec.extra.get(
+        "sweep_direction") == "ramp"
+    if not is_ramp:
+        return Windows(((i0, n),), False, revs)
+    w = int(round(st.window_s * fs))
+    step = int(round(st.window_step_s * fs))
+    if w >= n - i0:
+        return Windows(((i0, n),), True, revs)
+    starts = range(i0, n - w + 1, step)
+    return Windows(tuple((s, s + w) for s in starts), True, w / fs * mid)

@@ -1,0 +1,261 @@
+"""Window-level products of the regime: the relative orbit's lines, the whirl, the contact,
+the features and the regime (the rules are in :mod:`rubexp.analysis.classify`).
+
+The whirl is the motion that spans the clearance: with a stator measured it is the strongest
+line of the *relative* orbit (corrected for the acquisition's low-pass), so a large common
+motion of rotor and stator (a ringing coupled mode) cannot pass for it; without one, the
+rotor's (:func:`rubexp.analysis.whirl.choose_whirl`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from rubexp.analysis.classify import classify_regime
+from rubexp.analysis.features import RubFeatures, impulsiveness
+from rubexp.analysis.kinematics import (
+    ContactState,
+    OrbitLines,
+    angular_rate,
+    contact_blocks,
+    corner_tolerance_term,
+    integrated_noise,
+    lowband_noise,
+    orbit_lines,
+    slip_estimate,
+    undo_acquisition,
+    white_floor,
+)
+from rubexp.analysis.whirl import choose_whirl, harmonic_amplitudes_mm
+from rubexp.pipeline.graph import Context, product
+from rubexp.pipeline.products.window import window_slice
+
+__all__: list[str] = []
+
+Gain = Callable[[np.ndarray], np.ndarray]
+Response = Callable[[np.ndarray], np.ndarray]
+
+
+@product("acquisition_response", "record", needs=("record",))
+def _acquisition_response(ctx: Context) -> Response:
+    """Complex response of the acquisition at signed ``f``: the rig's analog low-pass, times
+    the matching zero-phase digital low-pass (real, ``|H|^2``) when ingestion applied one."""
+    from rubexp.signal.filters import analog_lowpass_response, zero_phase_lowpass_gain
+
+    rec = ctx["record"]
+    rig = ctx.rig
+    fs = rec.sample_rate_hz
+    applied_hz, applied_order = rec.lowpass_applied_hz, rec.lowpass_applied_order
+
+    def response(f: np.ndarray) -> np.ndarray:
+        h = analog_lowpass_response(f, rig.lowpass_hz, rig.effective_lowpass_order)
+        if applied_hz is not None:
+            h = h * zero_phase_lowpass_gain(f, fs, applied_hz,
+                                            int(applied_order or rig.effective_lowpass_order))
+        return np.asarray(h, dtype=np.complex128)
+
+    return response
+
+
+@product("acquisition_gain", "record", needs=("acquisition_response",))
+def _acquisition_gain(ctx: Context) -> Gain:
+    """Magnitude of :func:`_acquisition_response` at ``|f|``."""
+    response = ctx["acquisition_response"]
+
+    def gain(f: np.ndarray) -> np.ndarray:
+        return np.asarray(np.abs(response(np.abs(f))), dtype=float)
+
+    return gain
+
+
+@product("relative_lines", "window",
+         needs=("record", "relative_orbit", "stretch", "acquisition_gain", "speed_summary"))
+def _relative_lines(ctx: Context) -> OrbitLines | None:
+    """The strongest lines of the relative orbit over the settled stretch, gain-corrected.
+
+    Searched from the stator integration's high-pass (below it the stator is not measured)
+    up to the low-pass's taper (1.25 ``lowpass_hz``).
+    """
+    z = window_slice(ctx, ctx["relative_orbit"], ctx["stretch"])
+    if z is None:
+        return None
+    st = ctx.settings
+    speed = ctx["speed_summary"]["speed_hz"]
+    f_min = max(st.min_whirl_hz, st.highpass_fraction * speed)
+    fs = ctx["record"].sample_rate_hz
+    return orbit_lines(z, fs, f_min_hz=f_min, f_max_hz=1.25 * ctx.rig.lowpass_hz,
+                       gain=ctx["acquisition_gain"])
+
+
+def _direction(lines: OrbitLines, k: int) -> tuple[float, float]:
+    """Directivity of line ``k`` and ``|F - B|`` in standard uncertainties."""
+    a = abs(complex(lines.amp_m[k]))
+    b, sb = lines.counter_line(k)
+    fwd, bwd = (a, abs(b)) if lines.freq_hz[k] > 0 else (abs(b), a)
+    total = fwd + bwd
+    sig = math.hypot(float(lines.sigma_amp_m[k]), sb)
+    return ((fwd - bwd) / total if total > 0 else 0.0,
+            abs(fwd - bwd) / sig if sig > 0 else math.inf)
+
+
+@product("whirl", "window", needs=("record", "rotor_spectrum", "speed_summary",
+                                   "relative_lines", "contact"))
+def _whirl(ctx: Context) -> dict[str, Any]:
+    """The whirl (signed) with its uncertainty and directivity; the 1X and the X/3, X/2, 2X
+    and 3X lines of the rotor.
+
+    From the relative orbit when the rotor reaches the clearance; when it never does (or no
+    stator is measured) from the rotor orbit, which the proximeters measure without the
+    stator integration's noise.
+    """
+    spec = ctx["rotor_spectrum"]
+    speed = ctx["speed_summary"]["speed_hz"]
+    st = ctx.settings
+    lines = ctx["relative_lines"]
+    contact = ctx["contact"]
+    if lines is not None and len(lines) and contact is not None and contact.state != "none":
+        k = lines.whirl_index()
+        whirl = float(lines.freq_hz[k])
+        directivity, dz = _direction(lines, k)
+        row = {"whirl_hz": whirl, "whirl_sigma_hz": lines.sigma_freq_hz(k),
+               "whirl_amplitude_mm": abs(complex(lines.amp_m[k])) * 1e3,
+               "directivity": directivity, "direction_z": dz, "whirl_source": "relative"}
+    else:
+        peak = choose_whirl(spec, speed, ctx.rig.clearance_m, min_whirl_hz=st.min_whirl_hz,
+                            min_clearance_fraction=st.whirl_min_clearance_fraction).peak
+        whirl = float(peak.whirl_hz)
+        row = {"whirl_hz": whirl, "whirl_sigma_hz": spec.bin_hz / math.sqrt(12.0),
+               "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
+               "directivity": float(peak.directivity), "direction_z": math.nan,
+               "whirl_source": "rotor"}
+    row["whirl_ratio"] = whirl / speed if speed > 0 else math.nan
+    row.update(harmonic_amplitudes_mm(spec, speed, ctx["record"].sample_rate_hz))
+    return row
+
+
+@product("contact", "window", needs=("record", "contact_orbit", "relative_lines",
+                                     "stator_parts", "stretch", "speed", "speed_summary",
+                                     "windows", "rotor_orbit"))
+def _contact(ctx: Context) -> ContactState | None:
+    """The relative orbit against the clearance, per sample and block by block.
+
+    The orbit is first freed of the acquisition's low-pass (its phase bends the orbit: see
+    :func:`rubexp.analysis.kinematics.undo_acquisition`). The per-sample uncertainty is the
+    white noise floor of the relative orbit's residual (above its lines, below the low-pass
+    corner) and the integrated accelerometer noise of the stator's residual path (the
+    smaller of its low-band estimate and the accelerometer's white floor carried through the
+    integration, :func:`rubexp.analysis.kinematics.lowband_noise`). Blocks are two shaft
+    revolutions or more (:func:`rubexp.analysis.kinematics.contact_blocks`).
+    """
+    stretch = ctx["stretch"]
+    z = ctx["contact_orbit"]
+    lines = ctx["relative_lines"]
+    if z is None or lines is None:
+        return None
+    rig = ctx.rig
+    fs = ctx["record"].sample_rate_hz
+    rho = np.abs(z)
+    top = float(np.max(np.abs(lines.freq_hz))) if len(lines) else 0.0
+    lp = rig.lowpass_hz
+    f_lo = min(max(1.2 * top, 0.5 * lp), 0.8 * lp)
+    white = white_floor(lines.residual, fs, f_lo, min(0.9 * lp, 0.45 * fs))
+    parts = ctx["stator_parts"]
+    # the residual path's high-pass where this window was integrated (a ramp is integrated
+    # block by block, each with its own: the lowest speed around the window)
+    i0, i1 = ctx.bounds
+    sp = ctx["speed"].speed_hz
+    hp = max(ctx.settings.residual_highpass_fraction * float(np.percentile(sp[i0:i1], 1)), 0.2)
+    if not ctx["windows"].ramp:
+        hp = max(ctx.settings.residual_highpass_fraction * float(np.percentile(sp, 1)), 0.2)
+    sl = slice(stretch.i0, stretch.i1)
+    rotor = ctx["rotor_orbit"][sl]
+    noise = min(lowband_noise(parts.residual[sl], fs, hp, lp, rotor=rotor),
+                integrated_noise(parts.acc_residual[sl], fs, hp, lp))
+    sigma = math.sqrt(white ** 2 + noise ** 2)
+    speed = max(ctx["speed_summary"]["speed_hz"], 1e-9)
+    return contact_blocks(rho, rig.clearance_m, sigma,
+                          clearance_tolerance=ctx.settings.clearance_tolerance,
+                          block_samples=int(2.0 * fs / speed))
+
+
+@product("contact_orbit", "window", needs=("record", "relative_orbit", "stretch",
+                                           "acquisition_response"))
+def _contact_orbit(ctx: Context) -> np.ndarray | None:
+    """The relative orbit over the settled stretch, freed of the acquisition's low-pass."""
+    z = window_slice(ctx, ctx["relative_orbit"], ctx["stretch"])
+    if z is None:
+        return None
+    z = undo_acquisition(z, ctx["record"].sample_rate_hz, ctx["acquisition_response"])
+    return z - z.mean()
+
+
+@product("features", "window",
+         needs=("record", "whirl", "runout", "speed_summary", "contact", "relative_lines",
+                "stator_acc", "contact_orbit"))
+def _features(ctx: Context) -> RubFeatures:
+    """The classifier's features for this window."""
+    rig = ctx.rig
+    st = ctx.settings
+    w, ro, sp = ctx["whirl"], ctx["runout"], ctx["speed_summary"]
+    c = ctx["contact"]
+    lines = ctx["relative_lines"]
+    acc = window_slice(ctx, ctx["stator_acc"])
+    C = rig.clearance_m
+    speed, whirl = sp["speed_hz"], w["whirl_hz"]
+    slip = sigma_slip = radius = math.nan
+    whirl_sigma = float(w["whirl_sigma_hz"])
+    if lines is not None and len(lines):
+        radius = lines.coherent_radius_m
+    if c is not None and c.state == "full" and ctx["contact_orbit"] is not None:
+        # in full contact the orbit stays at the bore: its mean angular rate and median radius
+        # are exact for any variation of the whirl (a chirp in a run-up, stick-slip)
+        ar = angular_rate(ctx["contact_orbit"], ctx["record"].sample_rate_hz, rig.lowpass_hz)
+        if math.isfinite(ar.whirl_hz) and ar.whirl_hz * whirl > 0:
+            whirl, whirl_sigma, radius = ar.whirl_hz, ar.sigma_hz, ar.radius_m
+            if whirl < 0:
+                est = slip_estimate(
+                    whirl, ar.sigma_hz, ar.radius_m, ar.sigma_radius_m, speed,
+                    rig.contact_radius_m, contact_radius_tolerance=st.contact_radius_tolerance,
+                    corner_term=corner_tolerance_term(whirl, rig.lowpass_hz,
+                                                      rig.effective_lowpass_order))
+                slip, sigma_slip = est.slip, est.sigma
+    nan = math.nan
+    return RubFeatures(
+        speed_hz=float(speed), whirl_hz=float(whirl), whirl_sigma_hz=whirl_sigma,
+        whirl_ratio=float(whirl / speed) if speed > 0 else nan, directivity=float(w["directivity"]),
+        direction_z=float(w["direction_z"]), relative_radius_ratio=radius / C,
+        contact_fraction=c.fraction if c else nan,
+        contact_threshold_ratio=c.threshold_m / C if c else nan,
+        contact_low_ratio=c.low_m / C if c else nan,
+        contact_high_ratio=c.high_m / C if c else nan,
+        noise_ratio=c.sigma_rho_m / C if c else nan,
+        contact_state=c.state if c else "", contact_confidence=c.confidence if c else nan,
+        slip=slip, slip_sigma=sigma_slip, rolling_ratio=1.0 - slip,
+        stator_impulsiveness=impulsiveness(acc) if acc is not None else nan,
+        stator_to_rotor=(ro["stator_runout_mm"] / ro["rotor_runout_mm"]
+                         if ro["rotor_runout_mm"] > 0 else nan))
+
+
+@product("regime", "window", needs=("features", "speed_summary"))
+def _regime(ctx: Context) -> dict[str, Any]:
+    """Rub regime with its confidence, reasons and the features behind it.
+
+    The confidence is capped by what the speed rests on (a nominal speed is a set point, not
+    a measurement: see :data:`rubexp.signal.speed_estimate.CONFIDENCE_CAP`).
+    """
+    f = ctx["features"]
+    d = classify_regime(f)
+    cap = float(ctx["speed_summary"]["speed_confidence_cap"])
+    reasons = list(d.reasons)
+    if d.confidence > cap:
+        reasons.append(f"confidence capped at {cap:g}: speed from "
+                       f"{ctx['speed_summary']['speed_source']}")
+    row: dict[str, Any] = {"regime": d.regime, "confidence": min(d.confidence, cap),
+                           "reasons": "; ".join(reasons)}
+    row.update({f"feature_{k}": v for k, v in f.to_dict().items()
+                if k not in ("speed_hz", "whirl_hz")})
+    return row

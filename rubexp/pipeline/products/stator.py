@@ -1,0 +1,127 @@
+"""Stator products: acceleration, its double integration (lines and residual), relative orbit.
+
+The stator displacement is the acceleration's steady lines integrated exactly (searched above
+half the high-pass at ``highpass_fraction`` of the lowest speed) plus the rest (impacts, any
+non-steady motion, and the accelerometer's noise) integrated in the frequency domain with its
+own high-pass at ``residual_highpass_fraction`` of the lowest speed. Integrated white
+acceleration noise has a displacement spectrum falling as ``f^-4``: nearly all of it lies
+within 1.5 times that high-pass, where :func:`rubexp.analysis.kinematics.lowband_noise`
+measures it. Raising the residual high-pass lowers that noise (as ``hp^-1.5``) but removes
+real non-steady motion below it (a beating coupled mode, say), so it stays at the lines'.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rubexp.pipeline.graph import Context, product
+from rubexp.pipeline.settings import ProcessSettings
+
+__all__ = ["StatorParts", "settling_samples"]
+
+
+@dataclass(frozen=True)
+class StatorParts:
+    """The stator's displacement in its two integration paths (their sum is the motion)."""
+
+    lines: np.ndarray
+    residual: np.ndarray
+    #: the residual path's high-pass (Hz) and samples it needs to settle at each record end
+    residual_highpass_hz: float
+    settling_samples: int
+    #: the acceleration left after its lines (m/s^2): noise, impacts, transients
+    acc_residual: np.ndarray
+
+    @property
+    def total(self) -> np.ndarray:
+        z = self.lines + self.residual
+        return z - z.mean()
+
+
+def _highpasses(speed_hz: np.ndarray, st: ProcessSettings) -> tuple[float, float]:
+    lowest = float(np.percentile(speed_hz, 1))
+    return (max(st.highpass_fraction * lowest, 0.2),
+            max(st.residual_highpass_fraction * lowest, 0.2))
+
+
+def settling_samples(sample_rate_hz: float, residual_highpass_hz: float) -> int:
+    """Samples at each end of an integrated stretch where the residual path settles
+    (3 periods of its high-pass)."""
+    return int(np.ceil(3.0 * sample_rate_hz / residual_highpass_hz))
+
+
+def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: ProcessSettings,
+               lowpass_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    from rubexp.signal.integrate_lines import double_integrate_lines
+
+    hp, hp_res = _highpasses(speed_hz, st)
+    p = double_integrate_lines(acc, fs, highpass_hz=hp, lowpass_hz=lowpass_hz,
+                               residual_highpass_hz=hp_res, parts=True)
+    return p.lines, p.residual, p.acc_residual, hp_res
+
+
+@product("stator_acc", "record", needs=("record",))
+def _stator_acc(ctx: Context) -> np.ndarray | None:
+    """Stator acceleration, spin frame, m/s^2 (None for stator-free records)."""
+    from rubexp.io.ingest import spin_frame
+
+    rec = ctx["record"]
+    if not (rec.has("acc_x") and rec.has("acc_y")):
+        return None
+    return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.rig.spin)
+
+
+@product("stator_parts", "record", needs=("record", "stator_acc", "speed", "windows"))
+def _stator_parts(ctx: Context) -> StatorParts | None:
+    """The stator's displacement, lines and residual apart (see the module notes).
+
+    A steady record is integrated whole. A ramp's lines are only steady over a window, so it
+    is integrated block by block: each block of ``window_step_s`` padded on either side by
+    the residual path's settling time (at least half a window), its high-passes set by the
+    lowest speed in that stretch, and only the block itself kept.
+    """
+    acc = ctx["stator_acc"]
+    if acc is None:
+        return None
+    rec = ctx["record"]
+    st = ctx.settings
+    fs = rec.sample_rate_hz
+    speed = ctx["speed"].speed_hz
+    lp = ctx.rig.lowpass_hz
+    if not ctx["windows"].ramp:
+        lines, resid, acc_res, hp_res = _integrate(acc, speed, fs, st, lp)
+        return StatorParts(lines, resid, hp_res, settling_samples(fs, hp_res), acc_res)
+    n = acc.shape[0]
+    block = max(int(round(st.window_step_s * fs)), 1)
+    lines = np.empty(n, dtype=complex)
+    resid = np.empty(n, dtype=complex)
+    acc_res = np.empty(n, dtype=complex)
+    hp_end = 0.0
+    for b0 in range(0, n, block):
+        b1 = min(b0 + block, n)
+        _, hp_res = _highpasses(speed[b0:b1], st)
+        pad = int(round(max(0.5 * st.window_s, 3.0 / hp_res) * fs))
+        j0, j1 = max(0, b0 - pad), min(n, b1 + pad)
+        zl, zr, ar, _ = _integrate(acc[j0:j1], speed[j0:j1], fs, st, lp)
+        lines[b0:b1] = zl[b0 - j0: b1 - j0]
+        resid[b0:b1] = zr[b0 - j0: b1 - j0]
+        acc_res[b0:b1] = ar[b0 - j0: b1 - j0]
+        hp_end = hp_res if b0 == 0 else min(hp_end, hp_res)
+    return StatorParts(lines - lines.mean(), resid - resid.mean(), hp_end,
+                       settling_samples(fs, hp_end), acc_res)
+
+
+@product("stator_orbit", "record", needs=("stator_parts",))
+def _stator_orbit(ctx: Context) -> np.ndarray | None:
+    """Stator displacement (spin frame, m, mean removed)."""
+    parts = ctx["stator_parts"]
+    return None if parts is None else parts.total
+
+
+@product("relative_orbit", "record", needs=("rotor_orbit", "stator_orbit"))
+def _relative_orbit(ctx: Context) -> np.ndarray | None:
+    """Rotor relative to stator (the clearance is measured on this orbit)."""
+    zs = ctx["stator_orbit"]
+    return None if zs is None else ctx["rotor_orbit"] - zs
