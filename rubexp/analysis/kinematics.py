@@ -59,6 +59,7 @@ FULL_CONTACT_FRACTION = 0.99
 #: Relative tolerance of an analog low-pass corner (component tolerance of a real filter).
 LOWPASS_CORNER_TOLERANCE = 0.02
 _GUARD_BINS = 3
+_Z99 = 2.326  # the standard normal's 99th percentile
 _FLOOR_BINS = 20
 
 Gain = Callable[[NDArray[np.float64]], NDArray[np.float64]]
@@ -413,7 +414,12 @@ def contact_state(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
     """Judge the contact from the per-sample relative radius (see the module notes)."""
     rho = np.asarray(rho_m, dtype=float)
     sig = max(float(sigma_rho_m), 1e-12 * clearance_m)
-    thr = clearance_m * (1.0 - clearance_tolerance) - K_SIGMA * sig
+    c_lo = clearance_m * (1.0 - clearance_tolerance)
+    thr = c_lo - K_SIGMA * sig
+    # noise lifts the 99th percentile by z99 sigma above the orbit's true largest radius: an
+    # orbit that touches the bore shows hi >= c_lo + z99 sigma, one that never does hi below
+    # its true top + z99 sigma; contact is claimed from c_lo + (z99 - K) sigma up
+    thr_top = c_lo + (_Z99 - K_SIGMA) * sig
     mask = rho >= thr
     frac = float(np.mean(mask)) if rho.size else math.nan
     lo, hi = (float(np.percentile(rho, 100 * (1 - FULL_CONTACT_FRACTION))),
@@ -421,11 +427,11 @@ def contact_state(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
         math.nan, math.nan)
     if lo >= thr:
         state, conf = "full", phi((lo - thr) / sig)
-    elif hi < thr:
-        state, conf = "none", phi((thr - hi) / sig)
+    elif hi < thr_top:
+        state, conf = "none", phi((thr_top - hi) / sig)
     else:
         state = "partial"
-        conf = min(phi((hi - thr) / sig), phi((thr - lo) / sig))
+        conf = min(phi((hi - thr_top) / sig), phi((thr - lo) / sig))
     return ContactState(frac, thr, sig, lo, hi, state, conf, mask)
 
 

@@ -73,14 +73,15 @@ def _acquisition_gain(ctx: Context) -> Gain:
 
 
 @product("relative_lines", "window",
-         needs=("record", "relative_orbit", "stretch", "acquisition_gain", "speed_summary"))
+         needs=("record", "relative_orbit", "stretch", "acquisition_gain", "speed_summary",
+                "stator_parts", "rotor_orbit", "windows"))
 def _relative_lines(ctx: Context) -> OrbitLines | None:
     """The strongest lines of the relative orbit over the settled stretch, gain-corrected.
 
     Searched from the stator integration's high-pass (below it the stator is not measured)
     up to the low-pass's taper (1.25 ``lowpass_hz``).
     """
-    z = window_slice(ctx, ctx["relative_orbit"], ctx["stretch"])
+    z = relative_stretch(ctx)
     if z is None:
         return None
     st = ctx.settings
@@ -164,29 +165,47 @@ def _contact(ctx: Context) -> ContactState | None:
     f_lo = min(max(1.2 * top, 0.5 * lp), 0.8 * lp)
     white = white_floor(lines.residual, fs, f_lo, min(0.9 * lp, 0.45 * fs))
     parts = ctx["stator_parts"]
-    # the residual path's high-pass where this window was integrated (a ramp is integrated
-    # block by block, each with its own: the lowest speed around the window)
-    i0, i1 = ctx.bounds
-    sp = ctx["speed"].speed_hz
-    hp = max(ctx.settings.residual_highpass_fraction * float(np.percentile(sp[i0:i1], 1)), 0.2)
-    if not ctx["windows"].ramp:
-        hp = max(ctx.settings.residual_highpass_fraction * float(np.percentile(sp, 1)), 0.2)
+    # the residual path's high-pass where this window was integrated: a steady record's own,
+    # a ramp's block by block at the lowest speed around the window
+    hp = parts.residual_highpass_hz
+    if ctx["windows"].ramp:
+        i0, i1 = ctx.bounds
+        hp = max(ctx.settings.residual_highpass_fraction
+                 * float(np.percentile(ctx["speed"].speed_hz[i0:i1], 1)), 0.2)
     sl = slice(stretch.i0, stretch.i1)
     rotor = ctx["rotor_orbit"][sl]
-    noise = min(lowband_noise(parts.residual[sl], fs, hp, lp, rotor=rotor),
-                integrated_noise(parts.acc_residual[sl], fs, hp, lp))
-    sigma = math.sqrt(white ** 2 + noise ** 2)
+    noise = 0.0 if not (stretch.settled or ctx["windows"].ramp) else min(
+        lowband_noise(parts.residual[sl], fs, hp, lp, rotor=rotor),
+        integrated_noise(parts.acc_residual[sl], fs, hp, lp))
+    sigma = math.hypot(white, noise)
     speed = max(ctx["speed_summary"]["speed_hz"], 1e-9)
     return contact_blocks(rho, rig.clearance_m, sigma,
                           clearance_tolerance=ctx.settings.clearance_tolerance,
                           block_samples=int(2.0 * fs / speed))
 
 
+def relative_stretch(ctx: Context) -> np.ndarray | None:
+    """The relative orbit over the window's stretch for the stator quantities.
+
+    Where the record is too short for the stator integration's residual path to settle, its
+    error would be as large as what it holds: the stator is then its steady lines alone
+    (integrated exactly, with no settling), and what is not a steady line is left out.
+    """
+    stretch = ctx["stretch"]
+    if stretch.settled or ctx["windows"].ramp:  # a ramp's lines are not steady over it
+        return window_slice(ctx, ctx["relative_orbit"], stretch)
+    parts = ctx["stator_parts"]
+    if parts is None:
+        return None
+    return window_slice(ctx, ctx["rotor_orbit"] - parts.lines, stretch)
+
+
 @product("contact_orbit", "window", needs=("record", "relative_orbit", "stretch",
-                                           "acquisition_response"))
+                                           "acquisition_response", "stator_parts",
+                                           "rotor_orbit", "windows"))
 def _contact_orbit(ctx: Context) -> np.ndarray | None:
     """The relative orbit over the settled stretch, freed of the acquisition's low-pass."""
-    z = window_slice(ctx, ctx["relative_orbit"], ctx["stretch"])
+    z = relative_stretch(ctx)
     if z is None:
         return None
     z = undo_acquisition(z, ctx["record"].sample_rate_hz, ctx["acquisition_response"])

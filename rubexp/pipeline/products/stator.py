@@ -28,11 +28,19 @@ class StatorParts:
 
     lines: np.ndarray
     residual: np.ndarray
-    #: the residual path's high-pass (Hz) and samples it needs to settle at each record end
+    #: the residual path's high-pass (Hz) and samples it needs to settle at the record's start
+    #: and end (a ramp's differ: its high-pass follows the speed)
     residual_highpass_hz: float
     settling_samples: int
     #: the acceleration left after its lines (m/s^2): noise, impacts, transients
     acc_residual: np.ndarray
+    settling_samples_end: int = -1
+
+    @property
+    def settling_end(self) -> int:
+        """Samples the residual path needs to settle at the record's end."""
+        return self.settling_samples if self.settling_samples_end < 0 else \
+            self.settling_samples_end
 
     @property
     def total(self) -> np.ndarray:
@@ -40,10 +48,20 @@ class StatorParts:
         return z - z.mean()
 
 
-def _highpasses(speed_hz: np.ndarray, st: ProcessSettings) -> tuple[float, float]:
+def _highpasses(speed_hz: np.ndarray, st: ProcessSettings, duration_s: float
+                ) -> tuple[float, float]:
+    """The lines' and the residual path's high-passes for a stretch of ``duration_s``.
+
+    The residual path settles in three periods of its high-pass at each end; a record too
+    short for that at ``residual_highpass_fraction`` of the speed gets the lowest high-pass
+    that settles within a quarter of it at each end (``12 / duration``), so half of every
+    record is usable: its steady lines are integrated exactly all the same, and only
+    non-steady stator motion below that high-pass is left out.
+    """
     lowest = float(np.percentile(speed_hz, 1))
-    return (max(st.highpass_fraction * lowest, 0.2),
-            max(st.residual_highpass_fraction * lowest, 0.2))
+    hp = max(st.highpass_fraction * lowest, 0.2)
+    hp_res = max(st.residual_highpass_fraction * lowest, 0.2, 12.0 / duration_s)
+    return hp, hp_res
 
 
 def settling_samples(sample_rate_hz: float, residual_highpass_hz: float) -> int:
@@ -56,7 +74,7 @@ def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: ProcessSett
                lowpass_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     from rubexp.signal.integrate_lines import double_integrate_lines
 
-    hp, hp_res = _highpasses(speed_hz, st)
+    hp, hp_res = _highpasses(speed_hz, st, acc.shape[0] / fs)
     p = double_integrate_lines(acc, fs, highpass_hz=hp, lowpass_hz=lowpass_hz,
                                residual_highpass_hz=hp_res, parts=True)
     return p.lines, p.residual, p.acc_residual, hp_res
@@ -98,10 +116,10 @@ def _stator_parts(ctx: Context) -> StatorParts | None:
     lines = np.empty(n, dtype=complex)
     resid = np.empty(n, dtype=complex)
     acc_res = np.empty(n, dtype=complex)
-    hp_end = 0.0
+    hp_end = hp_first = hp_last = 0.0
     for b0 in range(0, n, block):
         b1 = min(b0 + block, n)
-        _, hp_res = _highpasses(speed[b0:b1], st)
+        _, hp_res = _highpasses(speed[b0:b1], st, n / fs)
         pad = int(round(max(0.5 * st.window_s, 3.0 / hp_res) * fs))
         j0, j1 = max(0, b0 - pad), min(n, b1 + pad)
         zl, zr, ar, _ = _integrate(acc[j0:j1], speed[j0:j1], fs, st, lp)
@@ -109,8 +127,10 @@ def _stator_parts(ctx: Context) -> StatorParts | None:
         resid[b0:b1] = zr[b0 - j0: b1 - j0]
         acc_res[b0:b1] = ar[b0 - j0: b1 - j0]
         hp_end = hp_res if b0 == 0 else min(hp_end, hp_res)
+        hp_first = hp_res if b0 == 0 else hp_first
+        hp_last = hp_res
     return StatorParts(lines - lines.mean(), resid - resid.mean(), hp_end,
-                       settling_samples(fs, hp_end), acc_res)
+                       settling_samples(fs, hp_first), acc_res, settling_samples(fs, hp_last))
 
 
 @product("stator_orbit", "record", needs=("stator_parts",))

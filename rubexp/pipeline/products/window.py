@@ -40,10 +40,10 @@ def stator_stretch(ctx: Context) -> Stretch:
     i0, i1 = ctx.bounds
     parts = ctx["stator_parts"]
     n = ctx["record"].n_samples
-    e = int(ctx.settings.edge_trim_fraction * n)
+    e0 = e1 = int(ctx.settings.edge_trim_fraction * n)
     if parts is not None:
-        e = max(e, parts.settling_samples)
-    lo, hi = max(i0, e), min(i1, n - e)
+        e0, e1 = max(e0, parts.settling_samples), max(e1, parts.settling_end)
+    lo, hi = max(i0, e0), min(i1, n - e1)
     if hi - lo >= _KEEP_AT_LEAST * (i1 - i0):
         return Stretch(lo, hi, True)
     mid, half = (i0 + i1) // 2, int(0.5 * _KEEP_AT_LEAST * (i1 - i0))
