@@ -55,14 +55,17 @@ def classify_regime(f: RubFeatures) -> RegimeDecision:
                                contact))
     dir_conf = phi(f.direction_z) if math.isfinite(f.direction_z) else 0.5
     full = f"full contact ({100 * f.contact_fraction:.1f} %)"
-    turn = "forward" if f.whirl_hz > 0 else "backward"
-    direction = (f"{turn} whirl at {f.whirl_hz:.4g} Hz, directivity {f.directivity:+.3f} "
+    # in full contact the whirl is the orbit's mean angular rate (exact for a varying whirl)
+    whirl, sigma_w = ((f.rate_whirl_hz, f.rate_whirl_sigma_hz) if math.isfinite(f.rate_whirl_hz)
+                      else (f.whirl_hz, f.whirl_sigma_hz))
+    turn = "forward" if whirl > 0 else "backward"
+    direction = (f"{turn} whirl at {whirl:.4g} Hz, directivity {f.directivity:+.3f} "
                  f"({f.direction_z:.1f} sigma)")
-    if f.whirl_hz > 0:
-        sync = abs(f.whirl_hz - f.speed_hz)
-        sigma = max(f.whirl_sigma_hz, 1e-9)
+    if whirl > 0:
+        sync = abs(whirl - f.speed_hz)
+        sigma = max(sigma_w, 1e-9)
         note = ("synchronous" if sync <= K_SIGMA * sigma + 1e-9 * f.speed_hz else
-                f"not synchronous ({f.whirl_ratio:.3f} X)")
+                f"not synchronous ({whirl / f.speed_hz:.3f} X)")
         return RegimeDecision("forward_whirl", min(f.contact_confidence, dir_conf),
                               (full, direction, note, contact))
     z = f.slip / f.slip_sigma if f.slip_sigma > 0 else math.nan

@@ -80,6 +80,10 @@ class RubFeatures:
         Its standard uncertainty.
     whirl_ratio : float
         ``whirl_hz / speed_hz`` (+1 for synchronous forward whirl).
+    rate_whirl_hz, rate_whirl_sigma_hz : float
+        The relative orbit's mean angular rate and its uncertainty (the whirl of a full
+        contact, whatever its variation within the window; NaN when it turns the other way
+        than the whirl line).
     directivity : float
         ``(F - B) / (F + B)`` of the whirl line: +1 circular forward, -1 circular backward.
     direction_z : float
@@ -111,6 +115,8 @@ class RubFeatures:
     whirl_hz: float
     whirl_sigma_hz: float
     whirl_ratio: float
+    rate_whirl_hz: float
+    rate_whirl_sigma_hz: float
     directivity: float
     direction_z: float
     relative_radius_ratio: float

@@ -38,6 +38,7 @@ Confidences are ``Phi(margin / sigma)``: 0.5 at a decision boundary, near 1 far 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -49,7 +50,8 @@ __all__ = ["K_SIGMA", "FULL_CONTACT_FRACTION", "LOWPASS_CORNER_TOLERANCE", "Orbi
            "orbit_lines", "SlipEstimate", "slip_estimate", "ContactState", "contact_state",
            "phi", "white_floor", "lowband_noise", "corner_tolerance_term", "undo_acquisition",
            "contact_blocks", "integrated_noise",
-           "AngularRate", "angular_rate", "quiet_floor"]
+           "AngularRate", "angular_rate", "quiet_floor", "RadiusStats", "radius_stats",
+           "judge_contact", "noise_path_factor"]
 
 #: Standard uncertainties a statistic must lie beyond its physical value to reject it.
 K_SIGMA = 3.0
@@ -245,6 +247,18 @@ def integrated_noise(acc_residual: NDArray[np.complex128], sample_rate_hz: float
     return math.sqrt(2.0 * sig ** 2 / fs * float(np.sum(dens)) * df)
 
 
+def noise_path_factor(sample_rate_hz: float, highpass_hz: float, lowpass_hz: float) -> float:
+    """Rms displacement (m) per unit rms of white acceleration noise (m/s^2, per sample)
+    through the residual path's gain ``G(f) / (2 pi f)^2``."""
+    from rubexp.signal.integrate import integration_gain
+
+    fs = float(sample_rate_hz)
+    f = np.linspace(0.5 * highpass_hz, 1.25 * lowpass_hz, 4096)
+    df = float(f[1] - f[0])
+    dens = integration_gain(f, highpass_hz, lowpass_hz) ** 2 / (2 * np.pi * f) ** 4
+    return math.sqrt(2.0 / fs * float(np.sum(dens)) * df)
+
+
 def undo_acquisition(z: NDArray[np.complex128], sample_rate_hz: float,
                      response: Callable[[NDArray[np.float64]], NDArray[np.complex128]], *,
                      min_gain: float = 0.3) -> NDArray[np.complex128]:
@@ -435,38 +449,104 @@ def contact_state(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
     return ContactState(frac, thr, sig, lo, hi, state, conf, mask)
 
 
+@dataclass(frozen=True)
+class RadiusStats:
+    """What the contact judgement needs of a window's relative radius (m): its percentiles
+    0, 1, ..., 100, and the 1st and 99th percentiles of each block."""
+
+    quantiles_m: NDArray[np.float64]
+    block_low_m: NDArray[np.float64]
+    block_high_m: NDArray[np.float64]
+
+    @property
+    def low_m(self) -> float:
+        return float(np.interp(100 * (1 - FULL_CONTACT_FRACTION), np.arange(101),
+                               self.quantiles_m))
+
+    @property
+    def high_m(self) -> float:
+        return float(np.interp(100 * FULL_CONTACT_FRACTION, np.arange(101), self.quantiles_m))
+
+    @property
+    def median_m(self) -> float:
+        return float(self.quantiles_m[50])
+
+    def fraction_above(self, threshold_m: float) -> float:
+        """Share of samples at or above ``threshold_m`` (from the percentiles)."""
+        q = self.quantiles_m
+        if threshold_m <= q[0]:
+            return 1.0
+        if threshold_m > q[-1]:
+            return 0.0
+        return float(1.0 - np.interp(threshold_m, q, np.arange(101)) / 100.0)
+
+
+def radius_stats(rho_m: ArrayLike, block_samples: int) -> RadiusStats:
+    """The percentiles of the relative radius, whole and per block (at most 8 blocks of
+    ``block_samples`` or more)."""
+    rho = np.asarray(rho_m, dtype=float)
+    q = np.percentile(rho, np.arange(101)) if rho.size else np.full(101, math.nan)
+    k = int(min(8, max(1, rho.shape[0] // max(int(block_samples), 1))))
+    blocks = np.array_split(rho, k) if k > 1 else [rho]
+    lo = np.array([np.percentile(b, 100 * (1 - FULL_CONTACT_FRACTION)) for b in blocks])
+    hi = np.array([np.percentile(b, 100 * FULL_CONTACT_FRACTION) for b in blocks])
+    return RadiusStats(q, lo, hi)
+
+
+def _judge(low: float, high: float, clearance_m: float, sig: float,
+           clearance_tolerance: float) -> tuple[str, float, float]:
+    c_lo = clearance_m * (1.0 - clearance_tolerance)
+    thr = c_lo - K_SIGMA * sig
+    # noise lifts the 99th percentile by z99 sigma above the orbit's true largest radius: an
+    # orbit that touches the bore shows high >= c_lo + z99 sigma, one that never does high
+    # below its true top + z99 sigma; contact is claimed from c_lo + (z99 - K) sigma up
+    thr_top = c_lo + (_Z99 - K_SIGMA) * sig
+    if low >= thr:
+        return "full", phi((low - thr) / sig), thr
+    if high < thr_top:
+        return "none", phi((thr_top - high) / sig), thr
+    return "partial", min(phi((high - thr_top) / sig), phi((thr - low) / sig)), thr
+
+
+def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
+                  clearance_tolerance: float) -> ContactState:
+    """The contact of a window from its radius statistics, judged block by block.
+
+    Each block's contact is judged on its own; the window's state is the one most blocks show,
+    and the confidence is the smallest of that state's block confidences times the share of
+    blocks that agree: a window that is in contact for part of its length only (a beat
+    touching the bore) is reported as the state that prevails, with the confidence it
+    deserves. Before that, the noise model meets the data: nothing physical lifts the relative
+    radius far above its contact level (the compliance is a few % of C), so the 99th
+    percentile's excess over ``max(C, median)`` is measurement error, and errors are symmetric:
+    when the data spread wider than the model says, the data's spread is used - and the whole
+    decision trusted less, by how far the excess lies beyond the model's own reach.
+    """
+    model = max(float(sigma_rho_m), 1e-12 * clearance_m)
+    level = max(clearance_m, stats.median_m)
+    excess = stats.high_m - level
+    sig = max(model, excess / K_SIGMA)
+    consistent = phi(2 * K_SIGMA - excess / model)
+    state, conf, thr = _judge(stats.low_m, stats.high_m, clearance_m, sig, clearance_tolerance)
+    k = stats.block_low_m.size
+    if k > 1:
+        judged = [_judge(float(lo), float(hi), clearance_m, sig, clearance_tolerance)
+                  for lo, hi in zip(stats.block_low_m, stats.block_high_m, strict=True)]
+        counts: dict[str, int] = {}
+        for st, _, _ in judged:
+            counts[st] = counts.get(st, 0) + 1
+        order = {"full": 0, "partial": 1, "none": 2}
+        state = max(counts, key=lambda s: (counts[s], -order[s]))
+        conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
+    return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
+                        conf * consistent, np.zeros(0, dtype=bool))
+
+
 def contact_blocks(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
                    clearance_tolerance: float, block_samples: int) -> ContactState:
-    """:func:`contact_state` of the whole stretch, judged block by block.
-
-    The window is cut into blocks of ``block_samples`` (at most 8, at least 1); each block's
-    contact is judged on its own, the window's state is the one most blocks show, and the
-    confidence is the smallest of that state's block confidences times the share of blocks
-    that agree: a window that is in contact for part of its length only (a beat touching the
-    bore) is reported as the state that prevails, with the confidence it deserves.
-    """
+    """:func:`judge_contact` of the per-sample relative radius ``rho_m``, with the per-sample
+    contact mask at the threshold found."""
     rho = np.asarray(rho_m, dtype=float)
-    if rho.size:
-        # the noise model against the data: nothing physical lifts the relative radius far above
-        # its contact level (the compliance is a few % of C), so the upper tail's excess over
-        # max(C, median) is measurement error, and errors are symmetric: they reach as far
-        # below. When the data spread wider than the model says, trust the data.
-        level = max(clearance_m, float(np.median(rho)))
-        excess = float(np.percentile(rho, 100 * FULL_CONTACT_FRACTION)) - level
-        sigma_rho_m = max(float(sigma_rho_m), excess / K_SIGMA)
-    whole = contact_state(rho, clearance_m, sigma_rho_m, clearance_tolerance=clearance_tolerance)
-    n = rho.shape[0]
-    k = int(min(8, max(1, n // max(int(block_samples), 1))))
-    if k <= 1:
-        return whole
-    states = [contact_state(b, clearance_m, sigma_rho_m, clearance_tolerance=clearance_tolerance)
-              for b in np.array_split(rho, k)]
-    counts: dict[str, int] = {}
-    for s in states:
-        counts[s.state] = counts.get(s.state, 0) + 1
-    order = {"full": 0, "partial": 1, "none": 2}
-    state = max(counts, key=lambda s: (counts[s], -order[s]))
-    agree = counts[state] / k
-    conf = min(s.confidence for s in states if s.state == state) * agree
-    return ContactState(whole.fraction, whole.threshold_m, whole.sigma_rho_m, whole.low_m,
-                        whole.high_m, state, conf, whole.mask)
+    c = judge_contact(radius_stats(rho, block_samples), clearance_m, sigma_rho_m,
+                      clearance_tolerance=clearance_tolerance)
+    return dataclasses.replace(c, mask=rho >= c.threshold_m)

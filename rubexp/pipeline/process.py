@@ -129,9 +129,12 @@ def _record_rows(rctx: Context, name: str, outputs: tuple[str, ...]
         for p in dict.fromkeys(wanted):
             value = wctx.get(p)
             if p == "spectra":
-                arrays[f"{name}/window_{k}"] = value
+                arrays.setdefault(f"{name}/window_{k}", {}).update(value)
             else:
                 row.update(value)
+        if "regime" in wanted and wctx.get("contact") is not None:
+            # what the run's pass needs to judge the contact again (rubexp.pipeline.regime_pass)
+            arrays.setdefault(f"{name}/window_{k}", {}).update(wctx.get("contact").arrays())
         if "confidence" in row:
             row["flag_low_confidence"] = bool(row["confidence"] < 0.7)
         rows.append(row)
@@ -283,6 +286,7 @@ def process_run(
     rec_outputs = _record_outputs(outputs)
     cache_dir = out / "cache"
     n_cached = 0
+    contacts: dict[str, dict[str, np.ndarray]] = {}
     with ResultsWriter(out) as writer:
         for k, rec in enumerate(run.records):
             src = Path(rec.source)
@@ -291,6 +295,7 @@ def process_run(
             entry = None if force or not rec_outputs else load_cache(
                 cache_path(cache_dir, key), rec_fp, rec_outputs, name)
             if entry is not None:
+                _keep_contacts(entry[1], contacts)
                 writer.add_windows(*entry)
                 n_cached += 1
             else:
@@ -304,6 +309,7 @@ def process_run(
                     failures.append((rec.source, _internal(exc)))
                     rows = []
                 else:
+                    _keep_contacts(arrays, contacts)
                     writer.add_windows(rows, arrays)
                     if rec_outputs:
                         _save_cache_quietly(cache_path(cache_dir, key), rec_fp, rec_outputs,
@@ -312,6 +318,11 @@ def process_run(
                 progress(k + 1, len(run.records), name)
 
         run_level: dict[str, Any] = {"rig": run.rig.name}
+        if "regime" in outputs:
+            from rubexp.pipeline.regime_pass import reassess_regimes
+
+            floor = reassess_regimes(writer.rows, contacts, run.rig, settings)
+            run_level["accelerometer_noise_floor_m_s2"] = floor
         if "eccentricity" in outputs:
             ecc = run_ctx.get("eccentricity")
             failures.extend(ecc.failures)
@@ -356,6 +367,13 @@ def process_run(
     if report:
         res = _report(res, outputs, force=force)
     return res.replace(elapsed_s=time.perf_counter() - t0)
+
+
+def _keep_contacts(arrays: Mapping[str, Mapping[str, np.ndarray]],
+                   into: dict[str, dict[str, np.ndarray]]) -> None:
+    for key, named in arrays.items():
+        if "contact_noise" in named:
+            into[key] = {k: np.asarray(v) for k, v in named.items() if k.startswith("contact_")}
 
 
 def _save_cache_quietly(path: Path, fingerprint: str, outputs: tuple[str, ...],

@@ -9,8 +9,10 @@ rotor's (:func:`rubexp.analysis.whirl.choose_whirl`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -20,12 +22,14 @@ from rubexp.analysis.features import RubFeatures, impulsiveness
 from rubexp.analysis.kinematics import (
     ContactState,
     OrbitLines,
+    RadiusStats,
     angular_rate,
-    contact_blocks,
     corner_tolerance_term,
-    integrated_noise,
+    judge_contact,
     lowband_noise,
+    noise_path_factor,
     orbit_lines,
+    radius_stats,
     slip_estimate,
     undo_acquisition,
     white_floor,
@@ -118,7 +122,7 @@ def _whirl(ctx: Context) -> dict[str, Any]:
     st = ctx.settings
     lines = ctx["relative_lines"]
     contact = ctx["contact"]
-    if lines is not None and len(lines) and contact is not None and contact.state != "none":
+    if lines is not None and len(lines) and contact is not None and contact.state.state != "none":
         k = lines.whirl_index()
         whirl = float(lines.freq_hz[k])
         directivity, dz = _direction(lines, k)
@@ -138,11 +142,49 @@ def _whirl(ctx: Context) -> dict[str, Any]:
     return row
 
 
+@dataclass(frozen=True)
+class WindowContact:
+    """A window's contact: the radius statistics, the parts of its noise, and the judgement
+    with this record's own noise (the run's pass may judge again with the run's accelerometer
+    floor: :mod:`rubexp.pipeline.regime_pass`)."""
+
+    stats: RadiusStats
+    white_m: float
+    lowband_m: float
+    acc_floor: float  # the accelerometer's white floor in this window (m/s^2 per sample)
+    path_factor: float  # rms displacement per unit of it through the residual path
+    stator_noise: bool  # whether the residual path is part of the relative orbit
+    state: ContactState
+
+    def sigma(self, acc_floor: float | None = None) -> float:
+        """The per-sample radius uncertainty with the accelerometer floor ``acc_floor``."""
+        if not self.stator_noise:
+            return self.white_m
+        a = self.acc_floor if acc_floor is None else min(self.acc_floor, acc_floor)
+        return math.hypot(self.white_m, min(self.lowband_m, self.path_factor * a))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """What the run's pass needs, as arrays (stored with the window's other arrays)."""
+        return {"contact_quantiles_m": self.stats.quantiles_m,
+                "contact_block_low_m": self.stats.block_low_m,
+                "contact_block_high_m": self.stats.block_high_m,
+                "contact_noise": np.array([self.white_m, self.lowband_m, self.acc_floor,
+                                           self.path_factor, float(self.stator_noise)])}
+
+    @classmethod
+    def from_arrays(cls, a: Mapping[str, np.ndarray]) -> tuple[RadiusStats, np.ndarray]:
+        """The statistics and the noise parts back from :meth:`arrays`."""
+        return (RadiusStats(np.asarray(a["contact_quantiles_m"], dtype=float),
+                            np.asarray(a["contact_block_low_m"], dtype=float),
+                            np.asarray(a["contact_block_high_m"], dtype=float)),
+                np.asarray(a["contact_noise"], dtype=float))
+
+
 @product("contact", "window", needs=("record", "contact_orbit", "relative_lines",
                                      "stator_parts", "stretch", "speed", "speed_summary",
                                      "windows", "rotor_orbit"))
-def _contact(ctx: Context) -> ContactState | None:
-    """The relative orbit against the clearance, per sample and block by block.
+def _contact(ctx: Context) -> WindowContact | None:
+    """The relative orbit against the clearance, block by block.
 
     The orbit is first freed of the acquisition's low-pass (its phase bends the orbit: see
     :func:`rubexp.analysis.kinematics.undo_acquisition`). The per-sample uncertainty is the
@@ -150,7 +192,7 @@ def _contact(ctx: Context) -> ContactState | None:
     corner) and the integrated accelerometer noise of the stator's residual path (the
     smaller of its low-band estimate and the accelerometer's white floor carried through the
     integration, :func:`rubexp.analysis.kinematics.lowband_noise`). Blocks are two shaft
-    revolutions or more (:func:`rubexp.analysis.kinematics.contact_blocks`).
+    revolutions or more (:func:`rubexp.analysis.kinematics.judge_contact`).
     """
     stretch = ctx["stretch"]
     z = ctx["contact_orbit"]
@@ -173,15 +215,16 @@ def _contact(ctx: Context) -> ContactState | None:
         hp = max(ctx.settings.residual_highpass_fraction
                  * float(np.percentile(ctx["speed"].speed_hz[i0:i1], 1)), 0.2)
     sl = slice(stretch.i0, stretch.i1)
-    rotor = ctx["rotor_orbit"][sl]
-    noise = 0.0 if not (stretch.settled or ctx["windows"].ramp) else min(
-        lowband_noise(parts.residual[sl], fs, hp, lp, rotor=rotor),
-        integrated_noise(parts.acc_residual[sl], fs, hp, lp))
-    sigma = math.hypot(white, noise)
+    use = bool(stretch.settled or ctx["windows"].ramp)
+    lowband = lowband_noise(parts.residual[sl], fs, hp, lp, rotor=ctx["rotor_orbit"][sl])
+    acc_floor = white_floor(parts.acc_residual[sl], fs, 0.6 * lp, min(0.9 * lp, 0.45 * fs))
     speed = max(ctx["speed_summary"]["speed_hz"], 1e-9)
-    return contact_blocks(rho, rig.clearance_m, sigma,
-                          clearance_tolerance=ctx.settings.clearance_tolerance,
-                          block_samples=int(2.0 * fs / speed))
+    stats = radius_stats(rho, int(2.0 * fs / speed))
+    wc = WindowContact(stats, white, lowband, acc_floor, noise_path_factor(fs, hp, lp), use,
+                       ContactState(0.0, 0.0, 0.0, 0.0, 0.0, "", 0.0, np.zeros(0, bool)))
+    state = judge_contact(stats, rig.clearance_m, wc.sigma(),
+                          clearance_tolerance=ctx.settings.clearance_tolerance)
+    return dataclasses.replace(wc, state=dataclasses.replace(state, mask=rho >= state.threshold_m))
 
 
 def relative_stretch(ctx: Context) -> np.ndarray | None:
@@ -220,32 +263,36 @@ def _features(ctx: Context) -> RubFeatures:
     rig = ctx.rig
     st = ctx.settings
     w, ro, sp = ctx["whirl"], ctx["runout"], ctx["speed_summary"]
-    c = ctx["contact"]
+    wc = ctx["contact"]
+    c = wc.state if wc is not None else None
     lines = ctx["relative_lines"]
     acc = window_slice(ctx, ctx["stator_acc"])
     C = rig.clearance_m
     speed, whirl = sp["speed_hz"], w["whirl_hz"]
-    slip = sigma_slip = radius = math.nan
-    whirl_sigma = float(w["whirl_sigma_hz"])
+    nan = math.nan
+    slip = sigma_slip = radius = rate = rate_sigma = nan
     if lines is not None and len(lines):
         radius = lines.coherent_radius_m
-    if c is not None and c.state == "full" and ctx["contact_orbit"] is not None:
-        # in full contact the orbit stays at the bore: its mean angular rate and median radius
-        # are exact for any variation of the whirl (a chirp in a run-up, stick-slip)
+    if c is not None and ctx["contact_orbit"] is not None:
+        # were the orbit at the bore all the time, its mean angular rate and median radius are
+        # exact for any variation of the whirl (a chirp in a run-up, stick-slip): the slip
         ar = angular_rate(ctx["contact_orbit"], ctx["record"].sample_rate_hz, rig.lowpass_hz)
         if math.isfinite(ar.whirl_hz) and ar.whirl_hz * whirl > 0:
-            whirl, whirl_sigma, radius = ar.whirl_hz, ar.sigma_hz, ar.radius_m
-            if whirl < 0:
+            rate, rate_sigma = ar.whirl_hz, ar.sigma_hz
+            if c.state == "full":
+                radius = ar.radius_m
+            if ar.whirl_hz < 0:
                 est = slip_estimate(
-                    whirl, ar.sigma_hz, ar.radius_m, ar.sigma_radius_m, speed,
+                    ar.whirl_hz, ar.sigma_hz, ar.radius_m, ar.sigma_radius_m, speed,
                     rig.contact_radius_m, contact_radius_tolerance=st.contact_radius_tolerance,
-                    corner_term=corner_tolerance_term(whirl, rig.lowpass_hz,
+                    corner_term=corner_tolerance_term(ar.whirl_hz, rig.lowpass_hz,
                                                       rig.effective_lowpass_order))
                 slip, sigma_slip = est.slip, est.sigma
-    nan = math.nan
     return RubFeatures(
-        speed_hz=float(speed), whirl_hz=float(whirl), whirl_sigma_hz=whirl_sigma,
-        whirl_ratio=float(whirl / speed) if speed > 0 else nan, directivity=float(w["directivity"]),
+        speed_hz=float(speed), whirl_hz=float(whirl), whirl_sigma_hz=float(w["whirl_sigma_hz"]),
+        whirl_ratio=float(whirl / speed) if speed > 0 else nan,
+        rate_whirl_hz=rate, rate_whirl_sigma_hz=rate_sigma,
+        directivity=float(w["directivity"]),
         direction_z=float(w["direction_z"]), relative_radius_ratio=radius / C,
         contact_fraction=c.fraction if c else nan,
         contact_threshold_ratio=c.threshold_m / C if c else nan,

@@ -54,13 +54,14 @@ def _highpasses(speed_hz: np.ndarray, st: ProcessSettings, duration_s: float
 
     The residual path settles in three periods of its high-pass at each end; a record too
     short for that at ``residual_highpass_fraction`` of the speed gets the lowest high-pass
-    that settles within a quarter of it at each end (``12 / duration``), so half of every
+    that settles within a quarter of it at each end (``13 / duration``), so half of every
     record is usable: its steady lines are integrated exactly all the same, and only
     non-steady stator motion below that high-pass is left out.
     """
     lowest = float(np.percentile(speed_hz, 1))
     hp = max(st.highpass_fraction * lowest, 0.2)
-    hp_res = max(st.residual_highpass_fraction * lowest, 0.2, 12.0 / duration_s)
+    # 13 / T rather than 12 / T: the settling is rounded up to whole samples
+    hp_res = max(st.residual_highpass_fraction * lowest, 0.2, 13.0 / duration_s)
     return hp, hp_res
 
 
