@@ -4,8 +4,19 @@ Every writer of rubexp (records, results, reports) goes through :func:`atomic_pa
 content is written to a temporary file in the target's folder, flushed to the disk
 (``fsync``), and only then renamed onto the target (``os.replace``, atomic on one file
 system), after which the folder entry itself is synced. A writer that fails or is killed
-leaves the old file untouched; its temporary file (``.<name>.<random>.tmp``) is removed when
-the failure is an exception, and is recognisable by its name when the process was killed.
+leaves the old file untouched; its temporary file (``.<name>.<writer tag>.tmp``) is removed
+when the failure is an exception, and is recognisable by its name when the process was
+killed: the writer tag names the host and process that wrote it, so that
+:func:`is_leftover` tells the temporary file of a dead writer (to be removed) from that of
+one still at work.
+
+HDF5 and a full disk do not mix: HDF5 writes chunks and metadata lazily, h5py closes
+datasets in ``__dealloc__`` where an error can only be printed, and a dataset whose close
+failed leaves the library in a state in which the next ``File.close()`` dereferences freed
+memory (a segmentation fault, seen with ``ENOSPC``). :class:`GuardedFile` is the file h5py
+writes through instead: it never hands an I/O error to HDF5 (a failed write is kept in
+memory and the error is raised by :meth:`GuardedFile.check`, from Python, where the caller
+can give up cleanly).
 
 ::
 
@@ -18,15 +29,67 @@ the failure is an exception, and is recognisable by its name when the process wa
 from __future__ import annotations
 
 import contextlib
+import errno
+import hashlib
+import json
 import os
+import re
+import shutil
+import socket
 import uuid
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
-__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "TMP_SUFFIX"]
+__all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "write_file", "TMP_SUFFIX",
+           "writer_tag", "is_leftover", "remove_leftovers", "remove_tmp_files", "swap_folder",
+           "check_writable", "GuardedFile", "free_bytes", "os_error_message", "file_digest",
+           "json_bytes", "write_json", "read_json", "fsync_files"]
 
-#: Suffix of the temporary files (``.<name>.<12 hex>.tmp``) that :func:`atomic_path` writes.
+#: Suffix of the temporary files (``.<name>.<tag>.tmp``) that :func:`atomic_path` writes.
 TMP_SUFFIX = ".tmp"
+_TAG = re.compile(r"(?P<host>[0-9a-f]{8})-(?P<pid>\d+)-(?P<rand>[0-9a-f]{8})")
+
+
+def _host_tag() -> str:
+    return hashlib.sha256(socket.gethostname().encode("utf-8", "replace")).hexdigest()[:8]
+
+
+def writer_tag() -> str:
+    """``<host>-<pid>-<random>``: names the temporary files and folders of this writer."""
+    return f"{_host_tag()}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # someone else's process, alive
+    try:  # a zombie (killed, not yet reaped) writes nothing more
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        return stat.rsplit(")", 1)[-1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return True
+
+
+def is_leftover(name: str) -> bool:
+    """Whether the temporary file or folder ``name`` was left by a writer that is gone.
+
+    True for names whose writer tag (:func:`writer_tag`) names this host and a process that
+    no longer runs, and for names without a tag (written by an older rubexp); False while
+    the writer is alive, and for writers on other hosts (their processes cannot be seen
+    from here).
+    """
+    m = _TAG.search(name)
+    if m is None:
+        return True
+    if m["host"] != _host_tag():
+        return False
+    return not _pid_alive(int(m["pid"]))
 
 
 def _fsync_file(path: Path) -> None:
@@ -48,6 +111,15 @@ def _fsync_dir(folder: Path) -> None:
             os.close(fd)
 
 
+def _write_all(fd: int, data: memoryview, offset: int) -> None:
+    """Write all of ``data`` at ``offset`` of ``fd`` (the one low-level write of rubexp's
+    writers; an ``OSError`` here is a failed write)."""
+    os.lseek(fd, offset, os.SEEK_SET)
+    while len(data):
+        n = os.write(fd, data)
+        data = data[n:]
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path in ``path``'s folder; on success sync it and move it onto ``path``.
@@ -66,7 +138,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_path = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}{TMP_SUFFIX}")
+    tmp_path = path.with_name(f".{path.name}.{writer_tag()}{TMP_SUFFIX}")
     try:
         yield tmp_path
         _fsync_file(tmp_path)
@@ -78,14 +150,316 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     _fsync_dir(path.parent)
 
 
+def write_file(path: str | Path, data: bytes) -> Path:
+    """Write a new file in one go (no rename: for a folder that is swapped in as a whole).
+
+    A partly written file is removed when the write fails; returns ``path``.
+    """
+    path = Path(path)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0),
+                 0o666)
+    try:
+        _write_all(fd, memoryview(data).cast("B"), 0)
+    except BaseException as exc:
+        os.close(fd)
+        with contextlib.suppress(OSError):
+            path.unlink()
+        if isinstance(exc, OSError) and exc.filename is None:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        raise
+    os.close(fd)
+    return path
+
+
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     """Replace ``path`` with ``data`` atomically (see :func:`atomic_path`); returns ``path``."""
     path = Path(path)
-    with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        f.write(data)
+    with atomic_path(path) as tmp:
+        write_file(tmp, data)
     return path
 
 
 def atomic_write_text(path: str | Path, text: str, *, encoding: str = "utf-8") -> Path:
     """Replace ``path`` with ``text`` atomically (see :func:`atomic_path`); returns ``path``."""
     return atomic_write_bytes(path, text.encode(encoding))
+
+
+def file_digest(path: str | Path) -> dict[str, Any]:
+    """``{"size": bytes, "sha256": hex}`` of a file."""
+    h = hashlib.sha256()
+    size = 0
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            h.update(chunk)
+            size += len(chunk)
+    return {"size": size, "sha256": h.hexdigest()}
+
+
+def _jsonable(v: Any) -> Any:
+    if hasattr(v, "tolist"):  # numpy scalars and arrays
+        return v.tolist()
+    if isinstance(v, complex):
+        return [v.real, v.imag]
+    return str(v)
+
+
+def json_bytes(data: Mapping[str, Any]) -> bytes:
+    """``data`` as JSON text (sorted keys, indented, NaN as ``NaN``; numpy values plain)."""
+    return (json.dumps(data, indent=2, sort_keys=True, default=_jsonable) + "\n").encode()
+
+
+def write_json(path: str | Path, data: Mapping[str, Any]) -> None:
+    """Write JSON atomically (see :func:`json_bytes`)."""
+    atomic_write_bytes(path, json_bytes(data))
+
+
+def read_json(path: str | Path) -> dict[str, Any] | None:
+    """Read a JSON object, or None when missing, unreadable or not an object."""
+    try:
+        out = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return out if isinstance(out, dict) else None
+
+
+def fsync_files(folder: str | Path) -> None:
+    """Sync every file directly in ``folder`` to the disk."""
+    for p in Path(folder).iterdir():
+        if p.is_file():
+            _fsync_file(p)
+
+
+def check_writable(folder: str | Path) -> None:
+    """Raise an ``OSError`` naming ``folder`` when nothing can be written in it (a read-only
+    file system, or no write permission), before any work is spent on writing."""
+    folder = Path(folder)
+    try:
+        read_only = bool(os.statvfs(folder).f_flag & os.ST_RDONLY)
+    except (OSError, AttributeError):  # no statvfs (Windows): os.access tells
+        read_only = False
+    if read_only:
+        raise OSError(errno.EROFS, os.strerror(errno.EROFS), str(folder))
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(errno.EACCES, os.strerror(errno.EACCES), str(folder))
+
+
+def remove_leftovers(target: str | Path) -> list[Path]:
+    """Remove what writers that are gone (:func:`is_leftover`) left for ``target``: its
+    staging and old folders beside it, and temporary files inside it (at any depth).
+
+    Never raises (on a read-only disk nothing is removed); returns what was removed.
+    """
+    target = Path(target)
+    removed: list[Path] = []
+    with contextlib.suppress(OSError):
+        for pattern in (f".{target.name}.staging-*", f".{target.name}.old-*"):
+            for p in target.parent.glob(pattern):
+                if is_leftover(p.name):
+                    shutil.rmtree(p, ignore_errors=True)
+                    if not p.exists():
+                        removed.append(p)
+    removed.extend(remove_tmp_files(target, recursive=True))
+    return removed
+
+
+def remove_tmp_files(folder: str | Path, *, recursive: bool = False) -> list[Path]:
+    """Remove the temporary files (``.<name>.<tag>.tmp``) of dead writers in ``folder``."""
+    folder = Path(folder)
+    removed: list[Path] = []
+    if not folder.is_dir():
+        return removed
+    with contextlib.suppress(OSError):
+        found = folder.rglob(f".*{TMP_SUFFIX}") if recursive else folder.glob(f".*{TMP_SUFFIX}")
+        for p in list(found):
+            if p.is_file() and is_leftover(p.name):
+                with contextlib.suppress(OSError):
+                    p.unlink()
+                    removed.append(p)
+    return removed
+
+
+def swap_folder(stage: str | Path, target: str | Path, *, carry: Sequence[str] = ()) -> None:
+    """Put folder ``stage`` in the place of folder ``target``, as one step for a reader.
+
+    The subfolders ``carry`` of the old ``target`` are moved into ``stage`` first; then the
+    old ``target`` is renamed aside, ``stage`` renamed onto ``target`` and the old one
+    removed. When a step fails, what was done is undone (the old folder is put back with
+    its subfolders) and the error is raised.
+    """
+    stage, target = Path(stage), Path(target)
+    moved: list[str] = []
+    old: Path | None = None
+    try:
+        if target.is_dir():
+            for name in carry:
+                if (target / name).is_dir():
+                    os.replace(target / name, stage / name)
+                    moved.append(name)
+            old = target.parent / f".{target.name}.old-{writer_tag()}"
+            os.replace(target, old)
+        os.replace(stage, target)
+    except BaseException:
+        if old is not None and not target.exists():
+            with contextlib.suppress(OSError):
+                os.replace(old, target)
+        for name in moved:
+            with contextlib.suppress(OSError):
+                os.replace(stage / name, target / name)
+        raise
+    _fsync_dir(target.parent)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+class GuardedFile:
+    """A file for ``h5py.File(GuardedFile(path), "w")`` whose write errors never reach HDF5.
+
+    Writes go straight to the file (nothing is buffered in memory). When one fails (no space,
+    read-only, quota, I/O error) the error is kept, that write and every later one are held
+    in memory instead (so HDF5 reads back what it wrote and stays consistent: it can be
+    closed), and :meth:`check` raises the error. The caller checks after each batch of
+    writes and after closing the HDF5 file, and gives up then; the memory held is what HDF5
+    writes between the failure and that check.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file, created (or truncated).
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self._fd: int | None = os.open(
+            self.path, os.O_RDWR | os.O_CREAT | os.O_TRUNC | getattr(os, "O_CLOEXEC", 0),
+            0o666)
+        self._pos = 0
+        self._size = 0
+        self.error: OSError | None = None
+        self._held: list[tuple[int, bytes]] = []
+
+    @property
+    def size(self) -> int:
+        """Bytes HDF5 has written so far (its end of file)."""
+        return self._size
+
+    # --- the file protocol h5py's "fileobj" driver uses -------------------------------------
+    def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        base = {os.SEEK_SET: 0, os.SEEK_CUR: self._pos, os.SEEK_END: self._size}[whence]
+        self._pos = base + offset
+        return self._pos
+
+    def tell(self) -> int:
+        return self._pos
+
+    def seekable(self) -> bool:
+        return True
+
+    def readable(self) -> bool:
+        return True
+
+    def writable(self) -> bool:
+        return True
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        m = memoryview(data).cast("B")
+        if self.error is None and self._fd is not None:
+            try:
+                _write_all(self._fd, m, self._pos)
+            except OSError as exc:
+                self.error = OSError(exc.errno, exc.strerror or str(exc), str(self.path))
+        if self.error is not None:
+            self._held.append((self._pos, bytes(m)))
+        self._pos += len(m)
+        self._size = max(self._size, self._pos)
+        return len(m)
+
+    def readinto(self, buf: bytearray | memoryview) -> int:
+        m = memoryview(buf).cast("B")
+        n = max(0, min(len(m), self._size - self._pos))
+        got = 0
+        if n and self._fd is not None:
+            with contextlib.suppress(OSError):
+                data = os.pread(self._fd, n, self._pos)
+                m[: len(data)] = data
+                got = len(data)
+        if got < n:
+            m[got:n] = bytes(n - got)
+        for off, held in self._held:  # what could not be written, in write order
+            lo, hi = max(off, self._pos), min(off + len(held), self._pos + n)
+            if lo < hi:
+                m[lo - self._pos: hi - self._pos] = held[lo - off: hi - off]
+        self._pos += n
+        return n
+
+    def read(self, size: int = -1) -> bytes:
+        n = self._size - self._pos if size is None or size < 0 else size
+        buf = bytearray(max(0, n))
+        got = self.readinto(buf)
+        return bytes(buf[:got])
+
+    def truncate(self, size: int | None = None) -> int:
+        size = self._pos if size is None else size
+        if self.error is None and self._fd is not None:
+            try:
+                os.ftruncate(self._fd, size)
+            except OSError as exc:
+                self.error = OSError(exc.errno, exc.strerror or str(exc), str(self.path))
+        self._size = size
+        return size
+
+    def flush(self) -> None:
+        """Nothing to flush: every write went to the file (the caller syncs it)."""
+
+    def close(self) -> None:
+        """Close the file (the data held after a failure is dropped)."""
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+        self._held.clear()
+
+    @property
+    def closed(self) -> bool:
+        return self._fd is None
+
+    def check(self) -> None:
+        """Raise the first write error, if any (an ``OSError`` naming the file)."""
+        if self.error is not None:
+            raise self.error
+
+
+def free_bytes(path: str | Path) -> int | None:
+    """Bytes free for this user on the file system of ``path`` (or its nearest existing
+    folder); None when it cannot be told."""
+    p = Path(path)
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    try:
+        st = os.statvfs(p)
+    except (OSError, AttributeError):
+        return None
+    return int(st.f_bavail * st.f_frsize)
+
+
+def _mb(n: int) -> str:
+    return f"{n / 1e6:.1f} MB"
+
+
+_EDQUOT = getattr(errno, "EDQUOT", -1000)
+_PLAIN = {errno.ENOSPC: "no space left on device", errno.EROFS: "read-only file system",
+          errno.EACCES: "permission denied", errno.EPERM: "operation not permitted",
+          _EDQUOT: "disk quota exceeded", errno.EIO: "input/output error"}
+
+
+def os_error_message(exc: OSError, *, path: str | Path | None = None) -> str:
+    """One line for an environment failure: the path, then what went wrong in plain words.
+
+    ``path`` names the file when the error does not (or names a temporary one); for no
+    space left, the space still free is added.
+    """
+    where = path if path is not None else (exc.filename or "")
+    what = _PLAIN.get(exc.errno or -1) or (exc.strerror or str(exc)).rstrip(".")
+    if exc.errno in (errno.ENOSPC, _EDQUOT) and where:
+        free = free_bytes(where)
+        if free is not None:
+            what += f" ({_mb(free)} free there)"
+    return f"{where}: {what}" if where else what

@@ -21,6 +21,7 @@ import numpy as np
 
 import rubexp
 from rubexp._validate import RubexpError, SettingsError, check_option
+from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
 from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
@@ -32,9 +33,11 @@ from rubexp.results import (
     ResultsWriter,
     RunResults,
     check_results,
+    clean_leftovers,
     read_json,
     read_results,
     results_dir,
+    writer_failure,
 )
 
 __all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Progress"]
@@ -256,9 +259,12 @@ def process_run(
                       "and records/)")
     try:
         rig = load_rig(run_path)
+        fp = fingerprint_run(run_path, rig, settings_hash)
     except RubexpError as exc:
         return failed(str(exc))
-    fp = fingerprint_run(run_path, rig, settings_hash)
+    except OSError as exc:  # an input that cannot be read (permission, I/O error)
+        return failed(os_error_message(exc))
+    clean_leftovers(out)  # what a killed writer left (never a live one's; never raises)
     stale = "forced" if force else freshness(out, fp, outputs)
     if stale is None:
         try:
@@ -273,6 +279,8 @@ def process_run(
         run = read_run(run_path)
     except RubexpError as exc:
         return failed(str(exc))
+    except OSError as exc:
+        return failed(os_error_message(exc))
     if not run.records and not run.failures:
         return failed(f"{run_path / 'records'}: no records (expected one record file per "
                       "acquisition: .h5, .csv + .toml or .mat)")
@@ -283,76 +291,82 @@ def process_run(
     rec_outputs = _record_outputs(outputs)
     cache_dir = out / "cache"
     n_cached = 0
-    with ResultsWriter(out) as writer:
-        for k, rec in enumerate(run.records):
-            src = Path(rec.source)
-            name, key = src.name, f"{src.parent.name}/{src.name}"
-            rec_fp = fp.record(key)
-            entry = None if force or not rec_outputs else load_cache(
-                cache_path(cache_dir, key), rec_fp, rec_outputs, name)
-            if entry is not None:
-                writer.add_windows(*entry)
-                n_cached += 1
-            else:
-                rctx = Context("record", run_ctx, raw_record=rec)
-                try:
-                    rows, arrays = _record_rows(rctx, name, outputs)
-                except RubexpError as exc:
-                    failures.append((rec.source, str(exc)))
-                    rows = []
-                except Exception as exc:  # noqa: BLE001 - one bad record never stops the run
-                    failures.append((rec.source, _internal(exc)))
-                    rows = []
+    try:
+        with ResultsWriter(out) as writer:
+            for k, rec in enumerate(run.records):
+                src = Path(rec.source)
+                name, key = src.name, f"{src.parent.name}/{src.name}"
+                rec_fp = fp.record(key)
+                entry = None if force or not rec_outputs else load_cache(
+                    cache_path(cache_dir, key), rec_fp, rec_outputs, name)
+                if entry is not None:
+                    writer.add_windows(*entry)
+                    n_cached += 1
                 else:
-                    writer.add_windows(rows, arrays)
-                    if rec_outputs:
-                        _save_cache_quietly(cache_path(cache_dir, key), rec_fp, rec_outputs,
-                                            rows, arrays, warnings)
-            if progress is not None:
-                progress(k + 1, len(run.records), name)
+                    rctx = Context("record", run_ctx, raw_record=rec)
+                    try:
+                        rows, arrays = _record_rows(rctx, name, outputs)
+                    except RubexpError as exc:
+                        failures.append((rec.source, str(exc)))
+                        rows = []
+                    except Exception as exc:  # noqa: BLE001 - one bad record never stops the run
+                        failures.append((rec.source, _internal(exc)))
+                        rows = []
+                    else:
+                        writer.add_windows(rows, arrays)
+                        if rec_outputs:
+                            _save_cache_quietly(
+                                cache_path(cache_dir, key), rec_fp, rec_outputs, rows, arrays,
+                                warnings, writer.projected_bytes(k + 1, len(run.records)))
+                if progress is not None:
+                    progress(k + 1, len(run.records), name)
 
-        run_level: dict[str, Any] = {"rig": run.rig.name}
-        if "eccentricity" in outputs:
-            ecc = run_ctx.get("eccentricity")
-            failures.extend(ecc.failures)
-            warnings.extend(ecc.warnings)
-            run_level["eccentricity"] = _ecc_dict(ecc)
-        from rubexp.results import results_frame
+            run_level: dict[str, Any] = {"rig": run.rig.name}
+            if "eccentricity" in outputs:
+                ecc = run_ctx.get("eccentricity")
+                failures.extend(ecc.failures)
+                warnings.extend(ecc.warnings)
+                run_level["eccentricity"] = _ecc_dict(ecc)
+            from rubexp.results import results_frame
 
-        trans, trans_warn = _transitions(results_frame(writer.rows), outputs,
-                                         str(out / "results.csv"))
-        warnings.extend(trans_warn)
-        if trans is not None:
-            run_level["transitions"] = trans
-        prov = {
-            "rubexp_version": rubexp.__version__,
-            "run_dir": str(run_path),
-            "settings": settings.to_dict(),
-            "settings_hash": settings_hash,
-            "outputs": list(outputs),
-            "products": sorted(set(run_ctx.computed)),
-            "inputs": dict(fp.files),
-            "fingerprint": fp.run,
-            "fingerprint_parts": fp.parts(),
-            "input_hash": fp.run,
-            "rig": run.rig.name,
-            "rig_parameters": run.rig.to_dict(),
-            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-            "n_records": len(run.records) + sum(
-                1 for p, _ in run.failures if Path(p).parent.name == "records"),
-            "n_failed": len(failures),
-            "n_cached": n_cached,
-            "failures": failures,
-            "warnings": warnings,
-            "reason": stale,
-            "eccentricity": run_level.get("eccentricity"),
-        }
-        res = writer.commit(
-            run_dir=run_path, run_level=run_level, provenance=prov, status="processed",
-            failures=tuple(failures), warnings=tuple(warnings),
-            message=f"{len(writer.rows)} rows, {len(failures)} failed"
-                    + (f", {n_cached} from cache" if n_cached else ""),
-            computed=tuple(run_ctx.computed), n_cached=n_cached)
+            trans, trans_warn = _transitions(results_frame(writer.rows), outputs,
+                                             str(out / "results.csv"))
+            warnings.extend(trans_warn)
+            if trans is not None:
+                run_level["transitions"] = trans
+            prov = {
+                "rubexp_version": rubexp.__version__,
+                "run_dir": str(run_path),
+                "settings": settings.to_dict(),
+                "settings_hash": settings_hash,
+                "outputs": list(outputs),
+                "products": sorted(set(run_ctx.computed)),
+                "inputs": dict(fp.files),
+                "fingerprint": fp.run,
+                "fingerprint_parts": fp.parts(),
+                "input_hash": fp.run,
+                "rig": run.rig.name,
+                "rig_parameters": run.rig.to_dict(),
+                "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+                "n_records": len(run.records) + sum(
+                    1 for p, _ in run.failures if Path(p).parent.name == "records"),
+                "n_failed": len(failures),
+                "n_cached": n_cached,
+                "failures": failures,
+                "warnings": warnings,
+                "reason": stale,
+                "eccentricity": run_level.get("eccentricity"),
+            }
+            res = writer.commit(
+                run_dir=run_path, run_level=run_level, provenance=prov, status="processed",
+                failures=tuple(failures), warnings=tuple(warnings),
+                message=f"{len(writer.rows)} rows, {len(failures)} failed"
+                        + (f", {n_cached} from cache" if n_cached else ""),
+                computed=tuple(run_ctx.computed), n_cached=n_cached)
+    except ResultsError as exc:  # the output folder is not a results folder
+        return failed(str(exc))
+    except OSError as exc:  # no space, read-only, permission: nothing was replaced
+        return failed(writer_failure(exc, out))
     if report:
         res = _report(res, outputs, force=force)
     return res.replace(elapsed_s=time.perf_counter() - t0)
@@ -360,19 +374,36 @@ def process_run(
 
 def _save_cache_quietly(path: Path, fingerprint: str, outputs: tuple[str, ...],
                         rows: list[dict[str, Any]], arrays: dict[str, dict[str, np.ndarray]],
-                        warnings: list[tuple[str, str]]) -> None:
-    """The cache only saves time: a failure to write it is a warning, not an error."""
+                        warnings: list[tuple[str, str]], reserve_bytes: int = 0) -> None:
+    """The cache only saves time: a failure to write it is a warning, not an error, and it
+    is not written when it would take the space the rest of the results set needs
+    (``reserve_bytes``)."""
+    def warn(why: str) -> None:
+        if not any(w[0] == str(path.parent) for w in warnings):
+            warnings.append((str(path.parent), f"cache not written: {why}"))
+
+    free = free_bytes(path.parent)
+    entry_bytes = sum(np.asarray(a).nbytes for named in arrays.values() for a in named.values())
+    if free is not None and free - entry_bytes < reserve_bytes:
+        warn(f"low disk space: the {free / 1e6:.1f} MB free are kept for the results set "
+             f"(about {reserve_bytes / 1e6:.1f} MB needed)")
+        return
     try:
         save_cache(path, fingerprint, outputs, rows, arrays)
     except OSError as exc:
-        if not any(w[0] == str(path.parent) for w in warnings):
-            warnings.append((str(path.parent), f"cache not written: {exc.strerror or exc}"))
+        warn(os_error_message(exc).split(": ", 1)[-1])
 
 
 def _report(res: RunResults, outputs: tuple[str, ...], *, force: bool) -> RunResults:
-    """Draw the report of ``res`` unless a whole, fresh one is there already."""
+    """Draw the report of ``res`` unless a whole, fresh one is there already; a report that
+    cannot be written (no space, read-only) is a failure of this call, the results stay."""
     from rubexp.report.summary import make_report, report_staleness
 
-    if force or report_staleness(res) is not None:
-        make_report(res, redraw=force)
+    try:
+        if force or report_staleness(res) is not None:
+            make_report(res, redraw=force)
+    except OSError as exc:
+        where = Path(res.out_dir) / "report"
+        return res.replace(failures=(*res.failures, (str(where), "report not written: "
+                                                     + os_error_message(exc))))
     return res
