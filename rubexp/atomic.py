@@ -44,7 +44,7 @@ from typing import Any
 __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "write_file", "TMP_SUFFIX",
            "writer_tag", "is_leftover", "remove_leftovers", "remove_tmp_files", "swap_folder",
            "check_writable", "GuardedFile", "free_bytes", "os_error_message", "file_digest",
-           "json_bytes", "write_json", "read_json", "fsync_files"]
+           "json_bytes", "write_json", "read_json", "fsync_files", "defer_if_in_guarded_io"]
 
 #: Suffix of the temporary files (``.<name>.<tag>.tmp``) that :func:`atomic_path` writes.
 TMP_SUFFIX = ".tmp"
@@ -312,14 +312,21 @@ def swap_folder(stage: str | Path, target: str | Path, *, carry: Sequence[str] =
 
 
 class GuardedFile:
-    """A file for ``h5py.File(GuardedFile(path), "w")`` whose write errors never reach HDF5.
+    """A file for ``h5py.File(GuardedFile(path), "w")`` that never hands HDF5 an error.
 
-    Writes go straight to the file (nothing is buffered in memory). When one fails (no space,
-    read-only, quota, I/O error) the error is kept, that write and every later one are held
-    in memory instead (so HDF5 reads back what it wrote and stays consistent: it can be
-    closed), and :meth:`check` raises the error. The caller checks after each batch of
-    writes and after closing the HDF5 file, and gives up then; the memory held is what HDF5
-    writes between the failure and that check.
+    HDF5 calls these methods from C; an exception raised in one is a failed I/O operation
+    for HDF5, which may then crash on a later close. So nothing raises here:
+
+    * a failed write (no space, read-only, quota, I/O error) is kept as :attr:`error`; that
+      write and every later one are held in memory instead (so HDF5 reads back what it wrote
+      and stays consistent: it can still be closed);
+    * a signal's exception raised inside a method (Ctrl-C's ``KeyboardInterrupt``, a
+      termination request) is kept as :attr:`interrupt`, the operation is completed, and
+      the file goes on in memory as after an error.
+
+    :meth:`check` raises what was kept; the caller checks after each batch of writes and
+    after closing the HDF5 file. Writes go straight to the file, nothing is buffered: the
+    memory held is what HDF5 writes between a failure and that check.
 
     Parameters
     ----------
@@ -335,6 +342,7 @@ class GuardedFile:
         self._pos = 0
         self._size = 0
         self.error: OSError | None = None
+        self.interrupt: BaseException | None = None
         self._held: list[tuple[int, bytes]] = []
 
     @property
@@ -342,8 +350,29 @@ class GuardedFile:
         """Bytes HDF5 has written so far (its end of file)."""
         return self._size
 
+    def _guarded(self, default: int, op: Any, *args: Any) -> int:
+        """``op(*args)``, keeping (not raising) any exception; after three tries, ``default``."""
+        for _ in range(3):
+            try:
+                return int(op(*args))
+            except Exception as exc:  # noqa: BLE001 - a bug here must not reach HDF5 either
+                if self.error is None:
+                    self.error = OSError(errno.EIO, f"{type(exc).__name__}: {exc}",
+                                         str(self.path))
+            except BaseException as exc:  # a signal's exception: keep it, finish the call
+                if self.interrupt is None:
+                    self.interrupt = exc
+        return default
+
+    @property
+    def _on_disk(self) -> bool:
+        return self.error is None and self.interrupt is None and self._fd is not None
+
     # --- the file protocol h5py's "fileobj" driver uses -------------------------------------
     def seek(self, offset: int, whence: int = os.SEEK_SET) -> int:
+        return self._guarded(self._pos, self._seek, offset, whence)
+
+    def _seek(self, offset: int, whence: int) -> int:
         base = {os.SEEK_SET: 0, os.SEEK_CUR: self._pos, os.SEEK_END: self._size}[whence]
         self._pos = base + offset
         return self._pos
@@ -361,34 +390,42 @@ class GuardedFile:
         return True
 
     def write(self, data: bytes | bytearray | memoryview) -> int:
+        return self._guarded(memoryview(data).nbytes, self._write, data)
+
+    def _write(self, data: bytes | bytearray | memoryview) -> int:
         m = memoryview(data).cast("B")
-        if self.error is None and self._fd is not None:
+        pos = self._pos
+        if self._on_disk:
             try:
-                _write_all(self._fd, m, self._pos)
+                _write_all(self._fd, m, pos)  # type: ignore[arg-type]
             except OSError as exc:
                 self.error = OSError(exc.errno, exc.strerror or str(exc), str(self.path))
-        if self.error is not None:
-            self._held.append((self._pos, bytes(m)))
-        self._pos += len(m)
+        if not self._on_disk:
+            self._held.append((pos, bytes(m)))
+        self._pos = pos + len(m)
         self._size = max(self._size, self._pos)
         return len(m)
 
     def readinto(self, buf: bytearray | memoryview) -> int:
+        return self._guarded(0, self._readinto, buf)
+
+    def _readinto(self, buf: bytearray | memoryview) -> int:
         m = memoryview(buf).cast("B")
-        n = max(0, min(len(m), self._size - self._pos))
+        pos = self._pos
+        n = max(0, min(len(m), self._size - pos))
         got = 0
         if n and self._fd is not None:
             with contextlib.suppress(OSError):
-                data = os.pread(self._fd, n, self._pos)
+                data = os.pread(self._fd, n, pos)
                 m[: len(data)] = data
                 got = len(data)
         if got < n:
             m[got:n] = bytes(n - got)
         for off, held in self._held:  # what could not be written, in write order
-            lo, hi = max(off, self._pos), min(off + len(held), self._pos + n)
+            lo, hi = max(off, pos), min(off + len(held), pos + n)
             if lo < hi:
-                m[lo - self._pos: hi - self._pos] = held[lo - off: hi - off]
-        self._pos += n
+                m[lo - pos: hi - pos] = held[lo - off: hi - off]
+        self._pos = pos + n
         return n
 
     def read(self, size: int = -1) -> bytes:
@@ -399,9 +436,12 @@ class GuardedFile:
 
     def truncate(self, size: int | None = None) -> int:
         size = self._pos if size is None else size
-        if self.error is None and self._fd is not None:
+        return self._guarded(size, self._truncate, size)
+
+    def _truncate(self, size: int) -> int:
+        if self._on_disk:
             try:
-                os.ftruncate(self._fd, size)
+                os.ftruncate(self._fd, size)  # type: ignore[arg-type]
             except OSError as exc:
                 self.error = OSError(exc.errno, exc.strerror or str(exc), str(self.path))
         self._size = size
@@ -422,9 +462,37 @@ class GuardedFile:
         return self._fd is None
 
     def check(self) -> None:
-        """Raise the first write error, if any (an ``OSError`` naming the file)."""
+        """Raise what was kept: a signal's exception first (also one a signal handler
+        deferred, :func:`defer_if_in_guarded_io`), else the first write error (an
+        ``OSError`` naming the file)."""
+        if self.interrupt is None and _deferred:
+            self.interrupt = _deferred.pop(0)
+        if self.interrupt is not None:
+            exc, self.interrupt = self.interrupt, None
+            self.error = self.error or OSError(errno.EINTR, "interrupted", str(self.path))
+            raise exc
         if self.error is not None:
             raise self.error
+
+
+#: The code of GuardedFile's methods: a signal that lands in one of them is deferred.
+_GUARDED_CODE = frozenset(f.__code__ for f in vars(GuardedFile).values()
+                          if hasattr(f, "__code__"))
+_deferred: list[BaseException] = []
+
+
+def defer_if_in_guarded_io(frame: Any, exc: BaseException) -> bool:
+    """For signal handlers: when the interrupted ``frame`` is inside a :class:`GuardedFile`
+    method (HDF5 is waiting for it, and an exception there would be a failed I/O for HDF5),
+    keep ``exc`` for the next :meth:`GuardedFile.check` and return True (the handler then
+    returns instead of raising); else return False."""
+    f = frame
+    while f is not None:
+        if f.f_code in _GUARDED_CODE:
+            _deferred.append(exc)
+            return True
+        f = f.f_back
+    return False
 
 
 def free_bytes(path: str | Path) -> int | None:
@@ -444,22 +512,17 @@ def _mb(n: int) -> str:
     return f"{n / 1e6:.1f} MB"
 
 
-_EDQUOT = getattr(errno, "EDQUOT", -1000)
-_PLAIN = {errno.ENOSPC: "no space left on device", errno.EROFS: "read-only file system",
-          errno.EACCES: "permission denied", errno.EPERM: "operation not permitted",
-          _EDQUOT: "disk quota exceeded", errno.EIO: "input/output error"}
+def os_error_message(exc: OSError, *, path: str | Path | None = None,
+                     free: bool = False) -> str:
+    """One line for an environment failure: ``<path>: <what the system said>``.
 
-
-def os_error_message(exc: OSError, *, path: str | Path | None = None) -> str:
-    """One line for an environment failure: the path, then what went wrong in plain words.
-
-    ``path`` names the file when the error does not (or names a temporary one); for no
-    space left, the space still free is added.
+    ``path`` names the file when the error does not (or names a temporary one); with
+    ``free``, a failure for lack of space says how much is still free there.
     """
     where = path if path is not None else (exc.filename or "")
-    what = _PLAIN.get(exc.errno or -1) or (exc.strerror or str(exc)).rstrip(".")
-    if exc.errno in (errno.ENOSPC, _EDQUOT) and where:
-        free = free_bytes(where)
-        if free is not None:
-            what += f" ({_mb(free)} free there)"
+    what = (exc.strerror or str(exc) or type(exc).__name__).rstrip(".")
+    if free and exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", -1)) and where:
+        n = free_bytes(where)
+        if n is not None:
+            what += f" ({_mb(n)} free there)"
     return f"{where}: {what}" if where else what

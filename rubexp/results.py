@@ -561,7 +561,7 @@ def writer_failure(exc: OSError, out_dir: str | Path) -> str:
         where = out / where.name
     elif where.name.startswith(f".{out.name}.staging-"):
         where = out
-    return (f"{os_error_message(exc, path=where)}: results not written "
+    return (f"{os_error_message(exc, path=where, free=True)}: results not written "
             "(the earlier results are untouched)")
 
 

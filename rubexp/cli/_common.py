@@ -5,7 +5,11 @@ Exit codes, on every command:
 * 0 - everything asked for was done (every record of every run processed);
 * 1 - an input (rig file, record, run, results) or the environment (disk full, read-only,
   permission) failed: each is named with its reason, one line each;
-* 2 - a bad command-line option or value, named as typed (``--duration``, not ``duration_s``).
+* 2 - a bad command-line option or value, named as typed (``--duration``, not ``duration_s``);
+* 128 + N - interrupted by signal N, as a shell reports it: 130 for SIGINT (Ctrl-C), 143 for
+  SIGTERM, 129 for SIGHUP. SIGTERM and SIGHUP unwind like Ctrl-C (:class:`Terminated`), so
+  that nothing half written is left behind and a batch stops its workers and says what
+  finished.
 
 No Python traceback reaches a user: anything unexpected is one ``internal error`` line
 (``RUBEXP_DEBUG=1`` shows the traceback).
@@ -13,10 +17,13 @@ No Python traceback reaches a user: anything unexpected is one ``internal error`
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import sys
+import threading
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any, NoReturn, TypeVar
 
@@ -25,7 +32,7 @@ import click
 T = TypeVar("T")
 
 __all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed",
-           "rig_argument"]
+           "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt"]
 
 _UNIT_SUFFIXES = ("_hz", "_s", "_m", "_mm", "_kg")
 
@@ -87,10 +94,84 @@ def exit_if_failed(result: Any) -> None:
         fail(result.message)
 
 
-def _environment_message(exc: OSError) -> str:
-    where = exc.filename if exc.filename is not None else ""
-    what = exc.strerror or str(exc)
-    return f"{where}: {what}" if where else what
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised in the main thread so that everything unwinds as for Ctrl-C.
+
+    Attributes
+    ----------
+    signum : int
+        The signal.
+    signal_name : str
+        Its name (``"SIGTERM"``).
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+        self.signal_name = signal.Signals(signum).name
+
+
+#: Seconds the unwinding after a signal may take before the process ends regardless.
+_UNWIND_LIMIT_S = 15.0
+
+
+_timers: list[threading.Timer] = []
+_pending: list[KeyboardInterrupt] = []
+_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+
+def _on_signal(signum: int, frame: Any) -> None:
+    from rubexp.atomic import defer_if_in_guarded_io
+
+    for name in _SIGNALS:  # a second signal must not break the unwinding
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_IGN)
+    timer = threading.Timer(_UNWIND_LIMIT_S, os._exit, args=(128 + signum,))
+    timer.daemon = True
+    timer.start()
+    _timers.append(timer)
+    exc: KeyboardInterrupt = KeyboardInterrupt() if signum == signal.SIGINT \
+        else Terminated(signum)
+    _pending.append(exc)
+    if not defer_if_in_guarded_io(frame, exc):  # never raised inside HDF5's I/O
+        raise exc
+
+
+def check_interrupt() -> None:
+    """Raise the interruption again when a signal came but its exception was lost (raised
+    where Python only prints it, in a ``__del__`` or a weakref callback); called between
+    records and runs."""
+    if _pending:
+        raise _pending[-1]
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """While inside, SIGINT raises KeyboardInterrupt and SIGTERM and SIGHUP raise
+    :class:`Terminated` (main thread only), each once; a signal landing inside the results
+    writer's HDF5 I/O is raised when that returns; the unwinding may take 15 s."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    sigs = [getattr(signal, n) for n in _SIGNALS if hasattr(signal, n)]
+    saved = {s: signal.getsignal(s) for s in sigs}
+    for s in sigs:
+        signal.signal(s, _on_signal)
+    try:
+        yield
+    finally:
+        for s, h in saved.items():
+            signal.signal(s, h)
+        while _timers:  # unwound in time
+            _timers.pop().cancel()
+        _pending.clear()
+
+
+def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
+    name = getattr(exc, "signal_name", "SIGINT")
+    click.echo(f"interrupted ({name}): what was not finished was discarded, nothing half "
+               "written was kept (run the command again to complete it)", err=True)
+    sys.exit(128 + int(getattr(exc, "signum", signal.SIGINT)))
 
 
 class RubexpGroup(click.Group):
@@ -100,17 +181,19 @@ class RubexpGroup(click.Group):
         from rubexp._validate import RubexpError
 
         try:
-            return super().invoke(ctx)
+            with terminate_as_interrupt():
+                return super().invoke(ctx)
         except (click.exceptions.ClickException, click.exceptions.Exit,
                 click.exceptions.Abort, SystemExit):
             raise
-        except KeyboardInterrupt:
-            click.echo("interrupted", err=True)
-            sys.exit(130)
+        except KeyboardInterrupt as exc:
+            _interrupted(exc)
         except RubexpError as exc:
             fail(str(exc))
         except OSError as exc:
-            fail(_environment_message(exc))
+            from rubexp.atomic import os_error_message
+
+            fail(os_error_message(exc))
         except MemoryError:
             fail("out of memory (the input or the settings ask for more than this machine "
                  "has; see `rubexp settings`)")
@@ -133,6 +216,7 @@ class Progress:
         self._width = 0
 
     def __call__(self, n_done: int, n_total: int, item: Any = None) -> None:
+        check_interrupt()
         if not self.enabled or n_total == 0:
             return
         text = f"{self.label} [{n_done}/{n_total}]" + (f" {item}" if item else "")

@@ -62,8 +62,9 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     ROOT is a campaign folder (every folder under it holding rig.toml and records/ is a run)
     or a pipeline file such as pipelines/choi1994.toml. Runs whose inputs and settings are
     unchanged since their results were written are skipped. Writes campaign.csv (all runs'
-    results joined) in ROOT or OUT. Exit code 0: all done; 1: some runs or records failed;
-    2: usage error.
+    results joined) in ROOT or OUT (a new or empty folder, or one a batch made). Ctrl-C or
+    SIGTERM stops the workers and prints what finished; a rerun resumes. Exit code 0: all
+    done; 1: some runs or records failed; 2: usage error; 130/143: interrupted.
     """
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch
@@ -88,9 +89,10 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             result = call_api(run_batch, root, out_dir=out_dir, settings=settings, only=only_t,
                               force=force, report=bool(report), executor=spec,
                               progress=progress)
-    if not result.outcomes:
+    if not result.outcomes and not result.interrupted:
         raise click.BadParameter(f"{root}: no run directories (rig.toml + records/) under it",
                                  param_hint="ROOT")
-    if not quiet:
-        click.echo(result.table())
+    if not quiet or result.interrupted:
+        click.echo(result.table() if not quiet else result.summary_line(),
+                   err=result.interrupted and quiet)
     ctx.exit(result.exit_code)

@@ -5,13 +5,20 @@ get paths and plain settings, call ``process_run`` (which writes its outputs ato
 skips a run whose provenance shows the same inputs and settings) and send back a small
 :class:`~rubexp.pipeline.batch_result.RunOutcome`. A worker that dies takes down only the tasks
 in flight on its pool; those are run again, each alone on a fresh pool, so the one that crashes
-is reported as failed and no other run is lost. An interrupted batch loses nothing already
-written: run it again and finished runs are skipped.
+is reported as failed and no other run is lost. An interrupted batch (SIGINT, or SIGTERM
+through the command line) stops its workers, each unwinding the run it is on, and returns what
+finished; it loses nothing already written: run it again and finished runs are skipped. Workers
+never outlive the batch, even a SIGKILL of it (:func:`~rubexp.pipeline.executors.worker_init`).
+
+A batch writes only where it may: into each run's own ``results/``, or into an ``out`` folder
+it made (marked with :data:`OUT_MARKER`) or that was empty; an existing folder with other
+content is refused (:func:`claim_out_dir`).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import time
 import traceback
@@ -24,14 +31,18 @@ from pathlib import Path
 from typing import Any
 
 from rubexp._validate import RubexpError, SettingsError
+from rubexp.atomic import atomic_write_text, os_error_message, remove_tmp_files
 from rubexp.pipeline.batch_campaign import CAMPAIGN_CSV, build_campaign, write_campaign
 from rubexp.pipeline.batch_result import BatchResult, RunOutcome, outcome_from_result
 from rubexp.pipeline.executors import ExecutorHandle, ExecutorSpec, open_executor
 
 __all__ = [
     "is_run_dir", "discover_runs", "process_one", "run_batch", "ProcessFn",
-    "BatchResult", "RunOutcome",
+    "BatchResult", "RunOutcome", "claim_out_dir", "check_out_dir", "OUT_MARKER",
 ]
+
+#: The file that marks a folder as a batch's own output folder (``--out``, pipeline ``out``).
+OUT_MARKER = ".rubexp-batch"
 
 #: The processing function a batch calls: ``process_run`` or a stand-in with its signature
 #: ``fn(run_dir, *, out_dir, settings, only, force, report) -> RunResult``.
@@ -136,6 +147,9 @@ def process_one(
                     report=report)
     except RubexpError as exc:
         return RunOutcome(run, run_dir, out_dir, "failed", str(exc),
+                          elapsed_s=time.perf_counter() - t0)
+    except OSError as exc:  # the environment (disk full, read-only, permission)
+        return RunOutcome(run, run_dir, out_dir, "failed", os_error_message(exc),
                           elapsed_s=time.perf_counter() - t0)
     except Exception as exc:  # a bug on one run must not cost the others
         where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
@@ -243,6 +257,53 @@ def _plain_settings(settings: Any, process_fn: ProcessFn | None) -> dict[str, An
     return dict(settings)
 
 
+def check_out_dir(out_dir: str | Path, *, source: str | None = None,
+                  field: str = "out_dir") -> Path:
+    """Refuse an output folder that is not the batch's to write into (see
+    :func:`claim_out_dir`); returns it as a Path.
+
+    Raises
+    ------
+    SettingsError
+        For an existing folder with other content and no :data:`OUT_MARKER`, or a path that
+        is not a folder (``field`` and ``source`` name where the path was given).
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise SettingsError(f"{out} is not a folder", source=source, field=field,
+                            expected="a folder for the batch's results")
+    if out.is_dir() and not (out / OUT_MARKER).is_file():
+        held = sorted(p.name for p in out.iterdir())
+        if held:
+            shown = ", ".join(held[:3]) + (", ..." if len(held) > 3 else "")
+            raise SettingsError(
+                f"{out} already holds other files ({shown}) and is not a results folder of "
+                "rubexp batch", source=source, field=field,
+                expected="a new or empty folder, or one an earlier `rubexp batch` made")
+    return out
+
+
+def claim_out_dir(out_dir: str | Path, *, source: str | None = None,
+                  field: str = "out_dir") -> Path:
+    """Make ``out_dir`` the batch's output folder, or refuse it.
+
+    A folder that does not exist is created and marked (:data:`OUT_MARKER`); one that exists
+    is taken when it carries the marker (an earlier batch made it) or is empty, and refused
+    otherwise (:func:`check_out_dir`): a batch never writes beside what a folder holds.
+
+    Raises
+    ------
+    SettingsError
+        As :func:`check_out_dir`.
+    OSError
+        When the folder or its marker cannot be written.
+    """
+    out = check_out_dir(out_dir, source=source, field=field)
+    if not (out / OUT_MARKER).is_file():
+        atomic_write_text(out / OUT_MARKER, json.dumps({"made_by": "rubexp batch"}) + "\n")
+    return out
+
+
 def _collect_runs(runs: str | Path | Iterable[str | Path]) -> tuple[list[Path], Path]:
     if isinstance(runs, str | Path):
         root = Path(runs)
@@ -306,13 +367,15 @@ def run_batch(
     Returns
     -------
     BatchResult
-        One outcome per run, in run order, and the campaign table's path. A
-        ``KeyboardInterrupt`` ends the batch early with ``interrupted=True``.
+        One outcome per run that finished, in run order, and the campaign table's path. A
+        ``KeyboardInterrupt`` (or the command line's SIGTERM, a subclass) stops the workers
+        and ends the batch early with ``interrupted=True``.
 
     Raises
     ------
     SettingsError
-        For bad settings, a root that is not a folder, or an executor that cannot be opened.
+        For bad settings, a root that is not a folder, an ``out_dir`` that is not the
+        batch's (:func:`claim_out_dir`), or an executor that cannot be opened.
     """
     t0 = time.perf_counter()
     spec = executor if executor is not None else ExecutorSpec()
@@ -325,7 +388,9 @@ def run_batch(
 
         only_t = resolve_outputs(only_t)
     found, base = _collect_runs(runs)
-    out = None if out_dir is None else Path(out_dir)
+    out = None if out_dir is None or not found else claim_out_dir(out_dir)
+    if found:
+        remove_tmp_files(out or base)  # a campaign table cut short by a kill
     tasks = []
     for run_dir in found:
         name = _run_name(run_dir, base)
@@ -343,24 +408,28 @@ def run_batch(
         if progress is not None:
             progress(len(outcomes), len(tasks), outcome)
 
-    interrupted = False
+    interrupted = ""
     description = spec.describe()
     if progress is not None:
         progress(0, len(tasks), None)
     try:
         if tasks:
             description = _run_tasks(tasks, spec, submit, done)
-    except KeyboardInterrupt:
-        interrupted = True
+    except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM mapped by the command line
+        interrupted = str(getattr(exc, "signal_name", "SIGINT"))
     ordered = tuple(outcomes[t.run] for t in tasks if t.run in outcomes)
     notes: tuple[str, ...] = ()
-    csv_path = None
+    csv_path, campaign_error = None, ""
     if campaign and ordered and not interrupted:
         table, notes = build_campaign(ordered)
         if len(table):
-            csv_path = str(write_campaign(table, (out or base) / CAMPAIGN_CSV))
+            try:
+                csv_path = str(write_campaign(table, (out or base) / CAMPAIGN_CSV))
+            except OSError as exc:
+                campaign_error = "campaign table not written: " + os_error_message(exc)
     elif interrupted:
         notes = ("campaign table not written: the batch was interrupted",)
     return BatchResult(root=str(base), outcomes=ordered, campaign_csv=csv_path,
                        executor=description, elapsed_s=time.perf_counter() - t0,
-                       interrupted=interrupted, notes=notes)
+                       interrupted=bool(interrupted), notes=notes, n_runs=len(tasks),
+                       interrupted_by=interrupted, campaign_error=campaign_error)

@@ -10,6 +10,7 @@ __all__ = ["RunStatus", "RunOutcome", "BatchResult", "outcome_from_result"]
 
 RunStatus = Literal["processed", "skipped", "failed"]
 _STATUSES: tuple[str, ...] = ("processed", "skipped", "failed")
+_SIGNALS = {"SIGINT": 2, "SIGHUP": 1, "SIGTERM": 15}
 
 
 @dataclass(frozen=True)
@@ -104,9 +105,15 @@ class BatchResult:
     elapsed_s : float
         Wall time of the whole batch.
     interrupted : bool
-        True when the batch was interrupted; runs not reached are absent from ``outcomes``.
+        True when the batch was interrupted; runs not finished are absent from ``outcomes``.
     notes : tuple of str
         Anything else worth telling (e.g. an unreadable results table left out of the campaign).
+    n_runs : int
+        Runs the batch was asked to process (0: as many as ``outcomes``).
+    interrupted_by : str
+        The signal that interrupted it (``"SIGINT"``, ``"SIGTERM"``), empty when it ran through.
+    campaign_error : str
+        Why the campaign table could not be written (no space, read-only), empty when it was.
     """
 
     root: str
@@ -116,6 +123,9 @@ class BatchResult:
     elapsed_s: float
     interrupted: bool = False
     notes: tuple[str, ...] = field(default=())
+    n_runs: int = 0
+    interrupted_by: str = ""
+    campaign_error: str = ""
 
     def by_status(self, status: RunStatus) -> tuple[RunOutcome, ...]:
         """The outcomes with one status."""
@@ -143,8 +153,12 @@ class BatchResult:
 
     @property
     def exit_code(self) -> int:
-        """0 when everything went through, 1 when a run or a record failed or it was cut short."""
-        return 1 if (self.failed or self.n_failed_records or self.interrupted) else 0
+        """0 when everything went through; 1 when a run or a record failed, or the campaign
+        table could not be written; 128 + the signal number when interrupted (130 for
+        SIGINT, 143 for SIGTERM, as a shell reports a process ended by that signal)."""
+        if self.interrupted:
+            return 128 + _SIGNALS.get(self.interrupted_by or "SIGINT", 2)
+        return 1 if (self.failed or self.n_failed_records or self.campaign_error) else 0
 
     def summary_line(self) -> str:
         """One line: counts, executor, wall time."""
@@ -157,7 +171,10 @@ class BatchResult:
             text += f", {n_warn} warning(s)"
         text += f" on {self.executor} in {self.elapsed_s:.1f} s"
         if self.interrupted:
-            text += "; INTERRUPTED (rerun to resume)"
+            total = max(self.n_runs, len(self.outcomes))
+            text += (f"; INTERRUPTED by {self.interrupted_by or 'SIGINT'} after "
+                     f"{len(self.outcomes)} of {total} runs (the others were stopped and left "
+                     "as they were; rerun to resume)")
         return text
 
     def table(self) -> str:
@@ -182,6 +199,8 @@ class BatchResult:
         lines.append("")
         lines.append(self.summary_line())
         lines.extend(self.notes)
+        if self.campaign_error:
+            lines.append(self.campaign_error)
         if self.campaign_csv is not None:
             lines.append(f"campaign table: {self.campaign_csv}")
         return "\n".join(lines)

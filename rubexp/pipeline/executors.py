@@ -4,13 +4,25 @@ Every executor is a standard :class:`concurrent.futures.Executor`, so one batch 
 three. :func:`open_executor` opens one from an :class:`ExecutorSpec` and closes it (and any
 cluster it started) on exit. Process pools use the ``spawn`` (or ``forkserver``) start method:
 h5py and ``fork`` do not mix. Dask is an optional extra, imported only by the Dask factory.
+
+Workers never outlive their batch (:func:`worker_init`): each watches the batch's
+process and leaves when it is gone (killed, even with SIGKILL), and a batch that is
+interrupted (SIGINT, SIGTERM) stops its workers before it returns; a worker stopped while it
+processes a run unwinds it (its staging folder removed) and exits.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
+import re
+import select
+import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
@@ -21,7 +33,8 @@ from rubexp._validate import SettingsError, check_number, check_option
 
 __all__ = [
     "ExecutorKind", "ExecutorSpec", "ExecutorHandle", "SerialExecutor", "open_executor",
-    "default_jobs", "as_spec", "check_dask_available",
+    "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
+    "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S",
 ]
 
 ExecutorKind = Literal["serial", "process", "dask"]
@@ -68,6 +81,42 @@ class SerialExecutor(Executor):
         self._shutdown = True
 
 
+_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+_HOST = re.compile(r"^(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9]([A-Za-z0-9._-]*[A-Za-z0-9])?)$")
+_ADDRESS_HINT = "a Dask scheduler address such as tcp://host:8786"
+
+
+def check_scheduler_address(address: Any) -> str:
+    """``address`` when it is a well-formed Dask scheduler address, else a SettingsError.
+
+    Well-formed: ``[scheme://]host:port`` with a scheme Dask knows (``tcp``, ``tls``, ``ws``,
+    ``wss``, ``ucx``; ``inproc://name``), a host name or address (IPv6 in brackets) and a
+    port 1-65535. Checked before any connection is tried, so that a typo is a usage error at
+    once and not a timeout.
+    """
+    def bad(why: str) -> SettingsError:
+        return SettingsError(f"invalid address {address!r}: {why}", field="scheduler",
+                             expected=_ADDRESS_HINT)
+
+    if not isinstance(address, str) or not address.strip():
+        raise bad("empty")
+    scheme, sep, loc = address.strip().rpartition("://")
+    if sep and scheme not in _SCHEMES:
+        raise bad(f"unknown protocol {scheme!r} (one of {', '.join(_SCHEMES)})")
+    if scheme == "inproc":
+        if not loc:
+            raise bad("no name after inproc://")
+        return address
+    host, colon, port = loc.rpartition(":")
+    if not colon:
+        raise bad("no port")
+    if not _HOST.match(host):
+        raise bad(f"bad host {host!r}")
+    if not port.isdigit() or not 1 <= int(port) <= 65535:
+        raise bad(f"bad port {port!r} (1-65535)")
+    return address
+
+
 @dataclass(frozen=True)
 class ExecutorSpec:
     """Which executor a batch runs on, as plain (picklable, printable) settings.
@@ -111,9 +160,7 @@ class ExecutorSpec:
             if self.kind != "dask":
                 raise SettingsError("a scheduler address needs the Dask executor",
                                     field="scheduler", expected="kind='dask'")
-            if not isinstance(self.scheduler, str) or not self.scheduler.strip():
-                raise SettingsError(f"invalid address {self.scheduler!r}", field="scheduler",
-                                    expected="a Dask scheduler address such as tcp://host:8786")
+            check_scheduler_address(self.scheduler)
 
     @property
     def n_workers(self) -> int:
@@ -155,6 +202,161 @@ class ExecutorHandle:
     description: str
 
 
+# --- workers that never outlive their batch -------------------------------------------------
+#: Seconds a stopped worker has to unwind the run it is on before it is killed.
+STOP_GRACE_S = 3.0
+_PR_SET_PDEATHSIG = 1
+_state = {"busy": False, "stopping": False}
+
+
+class WorkerStop(BaseException):
+    """Raised in a pool worker by SIGTERM while it processes a run, to unwind it (the run's
+    staging folder is removed on the way out); the worker then exits."""
+
+
+def _hard_exit_later(code: int, delay_s: float) -> None:
+    t = threading.Timer(delay_s, os._exit, args=(code,))
+    t.daemon = True
+    t.start()
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    if _state["stopping"]:
+        return
+    _state["stopping"] = True
+    _hard_exit_later(128 + signum, STOP_GRACE_S)  # in case unwinding hangs in C code
+    if not _state["busy"]:
+        os._exit(128 + signum)
+    from rubexp.atomic import defer_if_in_guarded_io
+
+    if not defer_if_in_guarded_io(frame, WorkerStop()):  # never inside HDF5's I/O
+        raise WorkerStop
+
+
+def _set_parent_death_signal(sig: int) -> None:
+    """Linux: have the kernel send ``sig`` to this process when its parent dies."""
+    if not sys.platform.startswith("linux"):
+        return
+    with contextlib.suppress(OSError, AttributeError):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
+
+
+def _close_forkserver_alive_fd() -> None:
+    # Each forkserver worker holds a copy of the fd whose closing tells the forkserver that
+    # its client is gone; so after a SIGKILL of the batch the server (and its workers) lived
+    # on. Workers never start processes: drop the copy, and the server goes with the batch.
+    from multiprocessing import forkserver
+
+    server: Any = getattr(forkserver, "_forkserver", None)
+    fd = getattr(server, "_forkserver_alive_fd", None)
+    if isinstance(fd, int):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+        server._forkserver_alive_fd = None
+
+
+def _batch_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        return True
+    return True
+
+
+def _watch_batch(pid: int, pidfd: int | None) -> None:
+    """Block until the batch process ``pid`` is gone, then stop this worker."""
+    if pidfd is not None:
+        with contextlib.suppress(OSError, ValueError):
+            select.select([pidfd], [], [])  # a pidfd turns readable when its process exits
+    while _batch_alive(pid):  # no pidfd (old kernel, not Linux): poll
+        time.sleep(0.5)
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(STOP_GRACE_S + 1.0)
+    os._exit(128 + signal.SIGKILL)
+
+
+def worker_init(batch_pid: int) -> None:
+    """Set a pool worker up so that it never outlives its batch (the pool's initializer).
+
+    * SIGINT is ignored: a Ctrl-C reaches the whole process group, and the batch decides;
+    * SIGTERM unwinds the run being processed (:class:`WorkerStop`), then exits; an idle
+      worker exits at once;
+    * a thread watches the batch process (a pidfd on Linux, else polling) and sends this
+      worker SIGTERM when it is gone, killed with SIGKILL included;
+    * the parent's death (the forkserver, or the batch for ``spawn``) sends SIGTERM too
+      (``PR_SET_PDEATHSIG`` on Linux), and the forkserver's liveness pipe is closed here so
+      that the server itself ends with the batch.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    _close_forkserver_alive_fd()
+    _set_parent_death_signal(signal.SIGTERM)
+    pidfd = None
+    try:
+        pidfd = os.pidfd_open(batch_pid)
+    except ProcessLookupError:
+        os._exit(128 + signal.SIGTERM)  # the batch is gone already
+    except (AttributeError, OSError):
+        pidfd = None
+    if not _batch_alive(batch_pid):
+        os._exit(128 + signal.SIGTERM)
+    threading.Thread(target=_watch_batch, args=(batch_pid, pidfd), daemon=True,
+                     name="rubexp-batch-watch").start()
+
+
+def _guarded_call(fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
+    """Run one task in a worker; a stop request ends the worker once the task unwound."""
+    _state["busy"] = True
+    try:
+        return fn(*args, **kwargs)
+    except WorkerStop:
+        os._exit(128 + signal.SIGTERM)
+    finally:
+        _state["busy"] = False
+
+
+class GuardedProcessPool(ProcessPoolExecutor):
+    """A process pool whose workers never outlive the process that made it.
+
+    Workers are set up by :func:`worker_init`; :meth:`terminate` stops them (SIGTERM, then
+    SIGKILL after :data:`STOP_GRACE_S`) when the batch is interrupted.
+    """
+
+    def __init__(self, max_workers: int, mp_context: Any) -> None:
+        super().__init__(max_workers=max_workers, mp_context=mp_context,
+                         initializer=worker_init, initargs=(os.getpid(),))
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
+        """Submit ``fn(*args, **kwargs)``, run under the worker's stop guard."""
+        return super().submit(_guarded_call, fn, *args, **kwargs)
+
+    def worker_pids(self) -> tuple[int, ...]:
+        """Process ids of the live workers."""
+        procs = getattr(self, "_processes", None) or {}
+        return tuple(p.pid for p in list(procs.values()) if p.pid is not None and p.is_alive())
+
+    def terminate(self, grace_s: float = STOP_GRACE_S) -> None:
+        """Stop every worker now (those on a run unwind it first) and shut the pool down."""
+        procs = list((getattr(self, "_processes", None) or {}).values())
+        for p in procs:
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                p.terminate()
+        deadline = time.monotonic() + grace_s
+        for p in procs:
+            with contextlib.suppress(OSError, ValueError, AssertionError):
+                p.join(max(0.0, deadline - time.monotonic()))
+        for p in procs:
+            with contextlib.suppress(OSError, ValueError, AttributeError, AssertionError):
+                if p.is_alive():
+                    p.kill()
+                    p.join(1.0)
+        self.shutdown(wait=False, cancel_futures=True)
+
+
 @contextmanager
 def open_executor(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
     """Open the executor ``spec`` describes, and close it (and any cluster it started) on exit.
@@ -189,12 +391,12 @@ def open_executor(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
             ctx.set_forkserver_preload(["rubexp.pipeline.batch", "rubexp.pipeline.process"])
         saved = _one_thread_per_worker()
         try:
-            pool = ProcessPoolExecutor(max_workers=spec.n_workers, mp_context=ctx)
+            pool = GuardedProcessPool(max_workers=spec.n_workers, mp_context=ctx)
             try:
                 yield ExecutorHandle(pool, 2 * spec.n_workers, True, spec.describe())
             except BaseException:
-                # Interrupted: do not wait for the tasks running (they write atomically).
-                pool.shutdown(wait=False, cancel_futures=True)
+                # Interrupted: stop the workers (each unwinds the run it is on) and go.
+                pool.terminate()
                 raise
             pool.shutdown(wait=True, cancel_futures=True)
         finally:

@@ -8,7 +8,8 @@ and the processing settings; it is validated like ``rig.toml`` (an unknown key i
     runs = ["../data_samples/choi1994-case1", "../data_samples/choi1994-case2"]
     report = true                 # also write each run's report
     # only = ["speed", "whirl"]   # outputs to make (default: all)
-    # out = "../campaigns/choi1994"  # results and campaign.csv here (default: beside the runs)
+    # out = "../campaigns/choi1994"  # results and campaign.csv here (default: beside the runs;
+    #                                 # a new or empty folder, or one a batch made)
 
     [settings]                    # rubexp.pipeline.settings.ProcessSettings keys
     settle_s = 0.5
@@ -23,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from rubexp._validate import SettingsError, validate_type
-from rubexp.pipeline.batch import ProcessFn, run_batch
+from rubexp.pipeline.batch import ProcessFn, check_out_dir, run_batch
 from rubexp.pipeline.batch_result import BatchResult, RunOutcome
 from rubexp.pipeline.executors import ExecutorSpec
 
@@ -34,7 +35,8 @@ PIPELINE_KEYS: dict[str, tuple[bool, str]] = {
     "name": (True, "a name for the pipeline"),
     "description": (False, "a line saying what it does"),
     "runs": (True, "run directories or campaign roots, relative to the file"),
-    "out": (False, "folder for per-run results and campaign.csv, relative to the file"),
+    "out": (False, "folder for per-run results and campaign.csv, relative to the file (a new "
+                   "or empty folder, or one a batch made)"),
     "only": (False, "outputs to make"),
     "report": (False, "also write each run's report"),
     "settings": (False, "a table of processing settings"),
@@ -192,6 +194,8 @@ def run_pipeline(
     BatchResult
     """
     p = pipeline if isinstance(pipeline, Pipeline) else load_pipeline(pipeline)
+    if out_dir is None and p.out_dir is not None:  # the file's `out`: refused by name
+        check_out_dir(p.out_dir, source=str(p.path), field="out")
     merged = {**p.settings, **(settings or {})}
     if process_fn is None and settings:
         merged = _validate_settings(merged, str(p.path))

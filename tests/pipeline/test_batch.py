@@ -216,4 +216,6 @@ def test_process_one_turns_errors_into_failed_outcomes(tmp_path: Path) -> None:
     assert out.status == "failed" and "boom" in out.reason and "test_batch_fakes.py" in out.reason
     gone = process_one(fake_process, "r", str(tmp_path / "missing"), None, None, None, False,
                        None)
-    assert gone.status == "failed" and "FileNotFoundError" in gone.reason
+    # an environment failure (here a folder that vanished) is named by its path, in words
+    assert gone.status == "failed" and gone.reason.startswith(str(tmp_path / "missing"))
+    assert "no such file or directory" in gone.reason.lower()
