@@ -44,7 +44,8 @@ from typing import Any
 __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "write_file", "TMP_SUFFIX",
            "writer_tag", "is_leftover", "remove_leftovers", "remove_tmp_files", "swap_folder",
            "check_writable", "GuardedFile", "free_bytes", "os_error_message", "file_digest",
-           "json_bytes", "write_json", "read_json", "fsync_files", "defer_if_in_guarded_io"]
+           "json_bytes", "write_json", "read_json", "fsync_files", "defer_interrupt",
+           "interrupts_deferred"]
 
 #: Suffix of the temporary files (``.<name>.<tag>.tmp``) that :func:`atomic_path` writes.
 TMP_SUFFIX = ".tmp"
@@ -284,9 +285,14 @@ def swap_folder(stage: str | Path, target: str | Path, *, carry: Sequence[str] =
     The subfolders ``carry`` of the old ``target`` are moved into ``stage`` first; then the
     old ``target`` is renamed aside, ``stage`` renamed onto ``target`` and the old one
     removed. When a step fails, what was done is undone (the old folder is put back with
-    its subfolders) and the error is raised.
+    its subfolders) and the error is raised. A signal during the step is raised after it
+    (:func:`interrupts_deferred`), so that no half-swapped state or old folder is left.
     """
-    stage, target = Path(stage), Path(target)
+    with interrupts_deferred():
+        _swap_folder(Path(stage), Path(target), carry)
+
+
+def _swap_folder(stage: Path, target: Path, carry: Sequence[str]) -> None:
     moved: list[str] = []
     old: Path | None = None
     try:
@@ -463,7 +469,7 @@ class GuardedFile:
 
     def check(self) -> None:
         """Raise what was kept: a signal's exception first (also one a signal handler
-        deferred, :func:`defer_if_in_guarded_io`), else the first write error (an
+        deferred, :func:`defer_interrupt`), else the first write error (an
         ``OSError`` naming the file)."""
         if self.interrupt is None and _deferred:
             self.interrupt = _deferred.pop(0)
@@ -479,20 +485,37 @@ class GuardedFile:
 _GUARDED_CODE = frozenset(f.__code__ for f in vars(GuardedFile).values()
                           if hasattr(f, "__code__"))
 _deferred: list[BaseException] = []
+_critical = [0]
 
 
-def defer_if_in_guarded_io(frame: Any, exc: BaseException) -> bool:
-    """For signal handlers: when the interrupted ``frame`` is inside a :class:`GuardedFile`
-    method (HDF5 is waiting for it, and an exception there would be a failed I/O for HDF5),
-    keep ``exc`` for the next :meth:`GuardedFile.check` and return True (the handler then
-    returns instead of raising); else return False."""
+def defer_interrupt(frame: Any, exc: BaseException) -> bool:
+    """For signal handlers: keep ``exc`` for later and return True (the handler then returns
+    instead of raising) when the interrupted ``frame`` is inside a :class:`GuardedFile`
+    method (HDF5 is waiting for it: an exception there is a failed I/O for HDF5; raised by
+    the next :meth:`GuardedFile.check`) or inside :func:`interrupts_deferred` (raised at
+    its end); else return False."""
     f = frame
-    while f is not None:
-        if f.f_code in _GUARDED_CODE:
-            _deferred.append(exc)
-            return True
+    inside = _critical[0] > 0
+    while f is not None and not inside:
+        inside = f.f_code in _GUARDED_CODE
         f = f.f_back
-    return False
+    if inside:
+        _deferred.append(exc)
+    return inside
+
+
+@contextlib.contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """A step that must not be cut in the middle by a signal (a swap of folders and the
+    removal of the old one): a signal's exception (:func:`defer_interrupt`) is raised when
+    the step is done."""
+    _critical[0] += 1
+    try:
+        yield
+    finally:
+        _critical[0] -= 1
+    if not _critical[0] and _deferred:
+        raise _deferred.pop(0)
 
 
 def free_bytes(path: str | Path) -> int | None:

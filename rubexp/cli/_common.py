@@ -121,7 +121,7 @@ _SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
 
 
 def _on_signal(signum: int, frame: Any) -> None:
-    from rubexp.atomic import defer_if_in_guarded_io
+    from rubexp.atomic import defer_interrupt
 
     for name in _SIGNALS:  # a second signal must not break the unwinding
         if hasattr(signal, name):
@@ -133,7 +133,7 @@ def _on_signal(signum: int, frame: Any) -> None:
     exc: KeyboardInterrupt = KeyboardInterrupt() if signum == signal.SIGINT \
         else Terminated(signum)
     _pending.append(exc)
-    if not defer_if_in_guarded_io(frame, exc):  # never raised inside HDF5's I/O
+    if not defer_interrupt(frame, exc):  # never raised inside HDF5's I/O
         raise exc
 
 
@@ -167,6 +167,15 @@ def terminate_as_interrupt() -> Iterator[None]:
         _pending.clear()
 
 
+def _exit_quietly(signum: int, _frame: Any) -> None:
+    # outside a command's work (parsing, after it, the interpreter's teardown) there is
+    # nothing to unwind: end now, with the output so far, as the signal would
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(128 + signum)
+
+
 def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
     name = getattr(exc, "signal_name", "SIGINT")
     click.echo(f"interrupted ({name}): what was not finished was discarded, nothing half "
@@ -176,6 +185,16 @@ def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
 
 class RubexpGroup(click.Group):
     """A click group whose commands never show a traceback (see the module notes)."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        # The program (not a test's CliRunner, which calls .main): from here to the end of
+        # the process a signal outside a command's work ends it quietly, never with a
+        # KeyboardInterrupt traceback from the teardown.
+        if threading.current_thread() is threading.main_thread():
+            for name in _SIGNALS:
+                if hasattr(signal, name):
+                    signal.signal(getattr(signal, name), _exit_quietly)
+        return super().__call__(*args, **kwargs)
 
     def invoke(self, ctx: click.Context) -> Any:
         from rubexp._validate import RubexpError

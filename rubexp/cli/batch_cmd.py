@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api
+from rubexp.cli._common import Progress, call_api, option_name
 
 __all__ = ["command"]
 
@@ -73,8 +73,10 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
 
     try:
         spec = as_spec(serial=serial, jobs=jobs, scheduler=scheduler, dask_local=dask_local)
-    except RubexpError as exc:
-        raise click.UsageError(str(exc)) from None
+    except RubexpError as exc:  # checked here, before anything is tried: a usage error
+        opt = option_name(exc.field)
+        detail = exc.problem + (f" (expected {exc.expected})" if exc.expected else "")
+        raise click.UsageError(f"{opt}: {detail}" if opt else str(exc)) from None
     if spec.kind == "dask":
         call_api(check_dask_available)
     settings = None if settings_file is None else call_api(_read_settings_file, settings_file)

@@ -227,9 +227,9 @@ def _on_sigterm(signum: int, frame: Any) -> None:
     _hard_exit_later(128 + signum, STOP_GRACE_S)  # in case unwinding hangs in C code
     if not _state["busy"]:
         os._exit(128 + signum)
-    from rubexp.atomic import defer_if_in_guarded_io
+    from rubexp.atomic import defer_interrupt
 
-    if not defer_if_in_guarded_io(frame, WorkerStop()):  # never inside HDF5's I/O
+    if not defer_interrupt(frame, WorkerStop()):  # never inside HDF5's I/O
         raise WorkerStop
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import multiprocessing
 import operator
+import os
 import sys
 
 import pytest
@@ -14,6 +15,7 @@ from rubexp.pipeline.executors import (
     SerialExecutor,
     as_spec,
     check_dask_available,
+    check_scheduler_address,
     open_executor,
 )
 
@@ -97,3 +99,44 @@ def test_dask_is_not_imported_by_the_batch_modules() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert out.stdout.strip() == "False"
+
+
+@pytest.mark.parametrize("address", ["tcp://host:8786", "host:8786", "tls://a.b-c.example:1",
+                                     "tcp://[::1]:8786", "ws://10.0.0.2:8786", "inproc://x"])
+def test_well_formed_scheduler_addresses_are_accepted(address: str) -> None:
+    assert check_scheduler_address(address) == address
+    assert ExecutorSpec(kind="dask", scheduler=address).scheduler == address
+
+
+@pytest.mark.parametrize(("address", "why"), [
+    ("localhost", "no port"), ("tcp://host:notaport", "bad port"), ("tcp://:8786", "bad host"),
+    ("http://host:8786", "unknown protocol"), ("tcp://host:0", "bad port"),
+    ("tcp://host:65536", "bad port"), ("tcp://ho st:1", "bad host"), ("inproc://", "no name"),
+    ("tcp://-host:1", "bad host"),
+])
+def test_malformed_scheduler_addresses_are_refused_by_name(address: str, why: str) -> None:
+    with pytest.raises(SettingsError, match=why) as info:
+        ExecutorSpec(kind="dask", scheduler=address)
+    assert info.value.field == "scheduler" and repr(address) in str(info.value)
+
+
+def test_an_interrupted_pool_stops_its_workers_at_once() -> None:
+    """KeyboardInterrupt in the batch: the workers busy on 30 s tasks are stopped (SIGTERM,
+    unwinding, then exit) instead of finishing their tasks (the old pool left them running)."""
+    import time
+
+    pids: tuple[int, ...] = ()
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt), \
+            open_executor(ExecutorSpec(kind="process", jobs=2)) as handle:
+        futures = [handle.executor.submit(time.sleep, 30.0) for _ in range(4)]
+        deadline = time.monotonic() + 30.0
+        while len(pids) < 2 and time.monotonic() < deadline:
+            pids = handle.executor.worker_pids()  # type: ignore[attr-defined]
+            time.sleep(0.05)
+        assert len(pids) == 2 and not any(f.done() for f in futures)
+        raise KeyboardInterrupt
+    assert time.monotonic() - t0 < 30.0  # not waited for the tasks
+    for pid in pids:
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
