@@ -43,8 +43,11 @@ from rubexp.pipeline.process import process_run
 from rubexp.results import read_json
 
 SIGNALS = {"SIGKILL": signal.SIGKILL, "SIGTERM": signal.SIGTERM, "SIGINT": signal.SIGINT}
-#: 128 + N, as a shell reports a process ended by signal N; negative: killed outright.
-EXPECTED_RC = {"SIGKILL": {-9}, "SIGTERM": {143}, "SIGINT": {130}}
+#: 128 + N, as a shell reports a process ended by signal N (the command unwound); -N: ended
+#: by the signal itself, which for SIGTERM and SIGINT happens only outside a command's work
+#: (the first 60 ms of start-up, or the interpreter's last teardown, when Python has put the
+#: default handlers back): the checks on what was written below hold either way.
+EXPECTED_RC = {"SIGKILL": {-9}, "SIGTERM": {143, -15}, "SIGINT": {130, -2}}
 SEED = 2024
 
 
@@ -98,7 +101,7 @@ def test_process_killed_at_a_random_point(case: int, process_run_s: float, other
     what = f"{name} at {delay:.2f} s: rc {rc}: {err[-800:]}"
     assert rc == 0 or rc in EXPECTED_RC[name], what
     assert "Traceback" not in err, what
-    if rc != 0 and name != "SIGKILL":
+    if rc > 0:
         assert err.strip().splitlines() == [
             f"interrupted ({name}): what was not finished was discarded, nothing half "
             "written was kept (run the command again to complete it)"], what

@@ -10,6 +10,7 @@ kill lost the new set, and ``--out`` naming a folder with other files deleted th
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import uuid
@@ -172,3 +173,16 @@ def test_a_read_only_disk_reads_but_never_writes(small_tmpfs: Path, tiny_run: Pa
     assert rows.output.strip() == (f"error: {run}: Read-only file system: results not "
                                    "written (the earlier results are untouched)")
     assert set_bytes(run / "results") == before
+
+
+def test_a_mixed_set_is_never_up_to_date(run: Path, other_set: Path,
+                                         clean_set: dict[str, bytes]) -> None:
+    """What the old writer left after a crash on a full disk: a new results.csv beside the
+    old results.h5 and provenance.json. Once space is back, the rerun redoes the set."""
+    shutil.copytree(other_set / "results", run / "results")
+    (run / "results" / "results.csv").write_bytes(clean_set["results.csv"])
+    res = process_run(run, settings={"contact_margin": 0.2})  # the old set's own settings
+    assert res.status == "processed", res.message
+    assert "damaged or incomplete" in str(res.provenance["reason"])
+    assert process_run(run).status == "processed"
+    assert set_bytes(run / "results") == clean_set
