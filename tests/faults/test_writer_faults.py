@@ -252,3 +252,26 @@ def test_a_full_disk_is_one_line_not_a_crash(small_tmpfs: Path, other_set: Path,
     again = process_run(run)
     assert again.status == "processed" and again.ok, again.message
     assert set_bytes(out) == clean_set
+
+
+def test_the_cache_yields_the_space_the_results_need(tiny_run: Path, tmp_path: Path,
+                                                     clean_set: dict[str, bytes],
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    """With little space left (told by free_bytes, patched: 1 MB), the per-record cache is
+    not written (it only saves time) so that the results set fits; the run says so. With the
+    issue's 8-10 MB free, the cache of the bundled sample (8.4 MB) used to take the space the
+    results needed."""
+    import rubexp.pipeline.process as process
+
+    run = copy_run(tiny_run, tmp_path / "run")
+    monkeypatch.setattr(process, "free_bytes", lambda _p: 1_000_000)
+    res = process_run(run)
+    assert res.status == "processed" and not res.failures
+    warned = [m for s, m in res.warnings if s == str(run / "results" / "cache")]
+    assert len(warned) == 1 and "kept for the results set" in warned[0], res.warnings
+    assert not list((run / "results" / "cache").glob("*.npz"))
+    assert set_bytes(run / "results") == clean_set
+    monkeypatch.undo()  # space again: the cache is written
+    again = process_run(run, force=True)
+    assert not [m for s, m in again.warnings if s == str(run / "results" / "cache")]
+    assert len(list((run / "results" / "cache").glob("*.npz"))) == 6
