@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
+import glob
 import hashlib
 import json
 import os
@@ -49,7 +50,7 @@ __all__ = ["atomic_path", "atomic_write_text", "atomic_write_bytes", "write_file
 
 #: Suffix of the temporary files (``.<name>.<tag>.tmp``) that :func:`atomic_path` writes.
 TMP_SUFFIX = ".tmp"
-_TAG = re.compile(r"(?P<host>[0-9a-f]{8})-(?P<pid>\d+)-(?P<rand>[0-9a-f]{8})")
+_TAG = re.compile(r"(?P<host>[0-9a-f]{8})-(?P<pid>\d+)-(?P<rand>[0-9a-f]{8})(\.tmp)?$")
 
 
 def _host_tag() -> str:
@@ -253,7 +254,8 @@ def remove_leftovers(target: str | Path) -> list[Path]:
     target = Path(target)
     removed: list[Path] = []
     with contextlib.suppress(OSError):
-        for pattern in (f".{target.name}.staging-*", f".{target.name}.old-*"):
+        stem = glob.escape(target.name)
+        for pattern in (f".{stem}.staging-*", f".{stem}.old-*"):
             for p in target.parent.glob(pattern):
                 if is_leftover(p.name):
                     shutil.rmtree(p, ignore_errors=True)
@@ -263,14 +265,17 @@ def remove_leftovers(target: str | Path) -> list[Path]:
     return removed
 
 
-def remove_tmp_files(folder: str | Path, *, recursive: bool = False) -> list[Path]:
-    """Remove the temporary files (``.<name>.<tag>.tmp``) of dead writers in ``folder``."""
+def remove_tmp_files(folder: str | Path, *, recursive: bool = False,
+                     name: str | None = None) -> list[Path]:
+    """Remove the temporary files (``.<name>.<tag>.tmp``) of dead writers in ``folder``
+    (only those of the file ``name`` when given: in a folder that is not rubexp's)."""
     folder = Path(folder)
     removed: list[Path] = []
     if not folder.is_dir():
         return removed
+    pattern = f".{glob.escape(name)}.*{TMP_SUFFIX}" if name else f".*{TMP_SUFFIX}"
     with contextlib.suppress(OSError):
-        found = folder.rglob(f".*{TMP_SUFFIX}") if recursive else folder.glob(f".*{TMP_SUFFIX}")
+        found = folder.rglob(pattern) if recursive else folder.glob(pattern)
         for p in list(found):
             if p.is_file() and is_leftover(p.name):
                 with contextlib.suppress(OSError):

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import glob
 import json
 import math
 import os
@@ -574,7 +575,7 @@ def clean_leftovers(out_dir: str | Path) -> list[Path]:
     """
     out = Path(out_dir)
     if not out.exists() and out.parent.is_dir():
-        for stage in sorted(out.parent.glob(f".{out.name}.staging-*")):
+        for stage in sorted(out.parent.glob(f".{glob.escape(out.name)}.staging-*")):
             if is_leftover(stage.name) and check_results(stage) is None:
                 with contextlib.suppress(OSError):
                     os.replace(stage, out)

@@ -390,7 +390,7 @@ def run_batch(
     found, base = _collect_runs(runs)
     out = None if out_dir is None or not found else claim_out_dir(out_dir)
     if found:
-        remove_tmp_files(out or base)  # a campaign table cut short by a kill
+        remove_tmp_files(out or base, name=CAMPAIGN_CSV)  # a table cut short by a kill
     tasks = []
     for run_dir in found:
         name = _run_name(run_dir, base)

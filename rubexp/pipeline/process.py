@@ -10,9 +10,10 @@ ResultsWriter`). A bad record is reported and skipped; the others are processed.
 
 from __future__ import annotations
 
+import contextlib
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -291,85 +292,96 @@ def process_run(
     rec_outputs = _record_outputs(outputs)
     cache_dir = out / "cache"
     n_cached = 0
-    try:
-        with ResultsWriter(out) as writer:
-            for k, rec in enumerate(run.records):
-                src = Path(rec.source)
-                name, key = src.name, f"{src.parent.name}/{src.name}"
-                rec_fp = fp.record(key)
-                entry = None if force or not rec_outputs else load_cache(
-                    cache_path(cache_dir, key), rec_fp, rec_outputs, name)
-                if entry is not None:
-                    writer.add_windows(*entry)
-                    n_cached += 1
+    with _catch_write_failure(out) as caught, ResultsWriter(out) as writer:
+        for k, rec in enumerate(run.records):
+            src = Path(rec.source)
+            name, key = src.name, f"{src.parent.name}/{src.name}"
+            rec_fp = fp.record(key)
+            entry = None if force or not rec_outputs else load_cache(
+                cache_path(cache_dir, key), rec_fp, rec_outputs, name)
+            if entry is not None:
+                writer.add_windows(*entry)
+                n_cached += 1
+            else:
+                rctx = Context("record", run_ctx, raw_record=rec)
+                try:
+                    rows, arrays = _record_rows(rctx, name, outputs)
+                except RubexpError as exc:
+                    failures.append((rec.source, str(exc)))
+                    rows = []
+                except Exception as exc:  # noqa: BLE001 - one bad record never stops the run
+                    failures.append((rec.source, _internal(exc)))
+                    rows = []
                 else:
-                    rctx = Context("record", run_ctx, raw_record=rec)
-                    try:
-                        rows, arrays = _record_rows(rctx, name, outputs)
-                    except RubexpError as exc:
-                        failures.append((rec.source, str(exc)))
-                        rows = []
-                    except Exception as exc:  # noqa: BLE001 - one bad record never stops the run
-                        failures.append((rec.source, _internal(exc)))
-                        rows = []
-                    else:
-                        writer.add_windows(rows, arrays)
-                        if rec_outputs:
-                            _save_cache_quietly(
-                                cache_path(cache_dir, key), rec_fp, rec_outputs, rows, arrays,
-                                warnings, writer.projected_bytes(k + 1, len(run.records)))
-                if progress is not None:
-                    progress(k + 1, len(run.records), name)
+                    writer.add_windows(rows, arrays)
+                    if rec_outputs:
+                        _save_cache_quietly(cache_path(cache_dir, key), rec_fp, rec_outputs,
+                                            rows, arrays, warnings,
+                                            writer.projected_bytes(k + 1, len(run.records)))
+            if progress is not None:
+                progress(k + 1, len(run.records), name)
 
-            run_level: dict[str, Any] = {"rig": run.rig.name}
-            if "eccentricity" in outputs:
-                ecc = run_ctx.get("eccentricity")
-                failures.extend(ecc.failures)
-                warnings.extend(ecc.warnings)
-                run_level["eccentricity"] = _ecc_dict(ecc)
-            from rubexp.results import results_frame
+        run_level: dict[str, Any] = {"rig": run.rig.name}
+        if "eccentricity" in outputs:
+            ecc = run_ctx.get("eccentricity")
+            failures.extend(ecc.failures)
+            warnings.extend(ecc.warnings)
+            run_level["eccentricity"] = _ecc_dict(ecc)
+        from rubexp.results import results_frame
 
-            trans, trans_warn = _transitions(results_frame(writer.rows), outputs,
-                                             str(out / "results.csv"))
-            warnings.extend(trans_warn)
-            if trans is not None:
-                run_level["transitions"] = trans
-            prov = {
-                "rubexp_version": rubexp.__version__,
-                "run_dir": str(run_path),
-                "settings": settings.to_dict(),
-                "settings_hash": settings_hash,
-                "outputs": list(outputs),
-                "products": sorted(set(run_ctx.computed)),
-                "inputs": dict(fp.files),
-                "fingerprint": fp.run,
-                "fingerprint_parts": fp.parts(),
-                "input_hash": fp.run,
-                "rig": run.rig.name,
-                "rig_parameters": run.rig.to_dict(),
-                "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-                "n_records": len(run.records) + sum(
-                    1 for p, _ in run.failures if Path(p).parent.name == "records"),
-                "n_failed": len(failures),
-                "n_cached": n_cached,
-                "failures": failures,
-                "warnings": warnings,
-                "reason": stale,
-                "eccentricity": run_level.get("eccentricity"),
-            }
-            res = writer.commit(
-                run_dir=run_path, run_level=run_level, provenance=prov, status="processed",
-                failures=tuple(failures), warnings=tuple(warnings),
-                message=f"{len(writer.rows)} rows, {len(failures)} failed"
-                        + (f", {n_cached} from cache" if n_cached else ""),
-                computed=tuple(run_ctx.computed), n_cached=n_cached)
-    except ResultsError as exc:  # the output folder is not a results folder
-        return failed(str(exc))
-    except OSError as exc:  # no space, read-only, permission: nothing was replaced
-        return failed(writer_failure(exc, out))
+        trans, trans_warn = _transitions(results_frame(writer.rows), outputs,
+                                         str(out / "results.csv"))
+        warnings.extend(trans_warn)
+        if trans is not None:
+            run_level["transitions"] = trans
+        prov = {
+            "rubexp_version": rubexp.__version__,
+            "run_dir": str(run_path),
+            "settings": settings.to_dict(),
+            "settings_hash": settings_hash,
+            "outputs": list(outputs),
+            "products": sorted(set(run_ctx.computed)),
+            "inputs": dict(fp.files),
+            "fingerprint": fp.run,
+            "fingerprint_parts": fp.parts(),
+            "input_hash": fp.run,
+            "rig": run.rig.name,
+            "rig_parameters": run.rig.to_dict(),
+            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+            "n_records": len(run.records) + sum(
+                1 for p, _ in run.failures if Path(p).parent.name == "records"),
+            "n_failed": len(failures),
+            "n_cached": n_cached,
+            "failures": failures,
+            "warnings": warnings,
+            "reason": stale,
+            "eccentricity": run_level.get("eccentricity"),
+        }
+        res = writer.commit(
+            run_dir=run_path, run_level=run_level, provenance=prov, status="processed",
+            failures=tuple(failures), warnings=tuple(warnings),
+            message=f"{len(writer.rows)} rows, {len(failures)} failed"
+                    + (f", {n_cached} from cache" if n_cached else ""),
+            computed=tuple(run_ctx.computed), n_cached=n_cached)
+    if caught:  # no space, read-only, permission, or not a results folder: nothing replaced
+        return failed(caught[0])
     if report:
         res = _report(res, outputs, force=force)
     return res.replace(elapsed_s=time.perf_counter() - t0)
+
+
+@contextlib.contextmanager
+def _catch_write_failure(out: Path) -> Iterator[list[str]]:
+    """Turn a results set that could not be written (an ``OSError``: no space, read-only,
+    permission; a ``ResultsError``: the folder is not a results folder) into one line in
+    the yielded list, instead of an exception."""
+    caught: list[str] = []
+    try:
+        yield caught
+    except ResultsError as exc:
+        caught.append(str(exc))
+    except OSError as exc:
+        caught.append(writer_failure(exc, out))
 
 
 def _save_cache_quietly(path: Path, fingerprint: str, outputs: tuple[str, ...],
