@@ -552,5 +552,5 @@ def os_error_message(exc: OSError, *, path: str | Path | None = None,
     if free and exc.errno in (errno.ENOSPC, getattr(errno, "EDQUOT", -1)) and where:
         n = free_bytes(where)
         if n is not None:
-            what += f" ({_mb(n)} free there)"
+            what += f" ({_mb(n)} free there now)"
     return f"{where}: {what}" if where else what
