@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api
+from rubexp.cli._common import Progress, call_api, option_name
 
 __all__ = ["command"]
 
@@ -62,8 +62,9 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     ROOT is a campaign folder (every folder under it holding rig.toml and records/ is a run)
     or a pipeline file such as pipelines/choi1994.toml. Runs whose inputs and settings are
     unchanged since their results were written are skipped. Writes campaign.csv (all runs'
-    results joined) in ROOT or OUT. Exit code 0: all done; 1: some runs or records failed;
-    2: usage error.
+    results joined) in ROOT or OUT (a new or empty folder, or one a batch made). Ctrl-C or
+    SIGTERM stops the workers and prints what finished; a rerun resumes. Exit code 0: all
+    done; 1: some runs or records failed; 2: usage error; 130/143: interrupted.
     """
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch
@@ -72,8 +73,10 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
 
     try:
         spec = as_spec(serial=serial, jobs=jobs, scheduler=scheduler, dask_local=dask_local)
-    except RubexpError as exc:
-        raise click.UsageError(str(exc)) from None
+    except RubexpError as exc:  # checked here, before anything is tried: a usage error
+        opt = option_name(exc.field)
+        detail = exc.problem + (f" (expected {exc.expected})" if exc.expected else "")
+        raise click.UsageError(f"{opt}: {detail}" if opt else str(exc)) from None
     if spec.kind == "dask":
         call_api(check_dask_available)
     settings = None if settings_file is None else call_api(_read_settings_file, settings_file)
@@ -88,9 +91,10 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             result = call_api(run_batch, root, out_dir=out_dir, settings=settings, only=only_t,
                               force=force, report=bool(report), executor=spec,
                               progress=progress)
-    if not result.outcomes:
+    if not result.outcomes and not result.interrupted:
         raise click.BadParameter(f"{root}: no run directories (rig.toml + records/) under it",
                                  param_hint="ROOT")
-    if not quiet:
-        click.echo(result.table())
+    if not quiet or result.interrupted:
+        click.echo(result.table() if not quiet else result.summary_line(),
+                   err=result.interrupted and quiet)
     ctx.exit(result.exit_code)

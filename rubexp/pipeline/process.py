@@ -10,9 +10,10 @@ ResultsWriter`). A bad record is reported and skipped; the others are processed.
 
 from __future__ import annotations
 
+import contextlib
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -21,6 +22,7 @@ import numpy as np
 
 import rubexp
 from rubexp._validate import RubexpError, SettingsError, check_option
+from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
 from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
@@ -32,9 +34,11 @@ from rubexp.results import (
     ResultsWriter,
     RunResults,
     check_results,
+    clean_leftovers,
     read_json,
     read_results,
     results_dir,
+    writer_failure,
 )
 
 __all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Progress"]
@@ -259,9 +263,12 @@ def process_run(
                       "and records/)")
     try:
         rig = load_rig(run_path)
+        fp = fingerprint_run(run_path, rig, settings_hash)
     except RubexpError as exc:
         return failed(str(exc))
-    fp = fingerprint_run(run_path, rig, settings_hash)
+    except OSError as exc:  # an input that cannot be read (permission, I/O error)
+        return failed(os_error_message(exc))
+    clean_leftovers(out)  # what a killed writer left (never a live one's; never raises)
     stale = "forced" if force else freshness(out, fp, outputs)
     if stale is None:
         try:
@@ -276,6 +283,8 @@ def process_run(
         run = read_run(run_path)
     except RubexpError as exc:
         return failed(str(exc))
+    except OSError as exc:
+        return failed(os_error_message(exc))
     if not run.records and not run.failures:
         return failed(f"{run_path / 'records'}: no records (expected one record file per "
                       "acquisition: .h5, .csv + .toml or .mat)")
@@ -287,7 +296,7 @@ def process_run(
     cache_dir = out / "cache"
     n_cached = 0
     contacts: dict[str, dict[str, np.ndarray]] = {}
-    with ResultsWriter(out) as writer:
+    with _catch_write_failure(out) as caught, ResultsWriter(out) as writer:
         for k, rec in enumerate(run.records):
             src = Path(rec.source)
             name, key = src.name, f"{src.parent.name}/{src.name}"
@@ -313,7 +322,8 @@ def process_run(
                     writer.add_windows(rows, arrays)
                     if rec_outputs:
                         _save_cache_quietly(cache_path(cache_dir, key), rec_fp, rec_outputs,
-                                            rows, arrays, warnings)
+                                            rows, arrays, warnings,
+                                            writer.projected_bytes(k + 1, len(run.records)))
             if progress is not None:
                 progress(k + 1, len(run.records), name)
 
@@ -364,6 +374,8 @@ def process_run(
             message=f"{len(writer.rows)} rows, {len(failures)} failed"
                     + (f", {n_cached} from cache" if n_cached else ""),
             computed=tuple(run_ctx.computed), n_cached=n_cached)
+    if caught:  # no space, read-only, permission, or not a results folder: nothing replaced
+        return failed(caught[0])
     if report:
         res = _report(res, outputs, force=force)
     return res.replace(elapsed_s=time.perf_counter() - t0)
@@ -376,21 +388,52 @@ def _keep_contacts(arrays: Mapping[str, Mapping[str, np.ndarray]],
             into[key] = {k: np.asarray(v) for k, v in named.items() if k.startswith("contact_")}
 
 
+@contextlib.contextmanager
+def _catch_write_failure(out: Path) -> Iterator[list[str]]:
+    """Turn a results set that could not be written (an ``OSError``: no space, read-only,
+    permission; a ``ResultsError``: the folder is not a results folder) into one line in
+    the yielded list, instead of an exception."""
+    caught: list[str] = []
+    try:
+        yield caught
+    except ResultsError as exc:
+        caught.append(str(exc))
+    except OSError as exc:
+        caught.append(writer_failure(exc, out))
+
+
 def _save_cache_quietly(path: Path, fingerprint: str, outputs: tuple[str, ...],
                         rows: list[dict[str, Any]], arrays: dict[str, dict[str, np.ndarray]],
-                        warnings: list[tuple[str, str]]) -> None:
-    """The cache only saves time: a failure to write it is a warning, not an error."""
+                        warnings: list[tuple[str, str]], reserve_bytes: int = 0) -> None:
+    """The cache only saves time: a failure to write it is a warning, not an error, and it
+    is not written when it would take the space the rest of the results set needs
+    (``reserve_bytes``)."""
+    def warn(why: str) -> None:
+        if not any(w[0] == str(path.parent) for w in warnings):
+            warnings.append((str(path.parent), f"cache not written: {why}"))
+
+    free = free_bytes(path.parent)
+    entry_bytes = sum(np.asarray(a).nbytes for named in arrays.values() for a in named.values())
+    if free is not None and free - entry_bytes < reserve_bytes:
+        warn(f"low disk space: the {free / 1e6:.1f} MB free are kept for the results set "
+             f"(about {reserve_bytes / 1e6:.1f} MB needed)")
+        return
     try:
         save_cache(path, fingerprint, outputs, rows, arrays)
     except OSError as exc:
-        if not any(w[0] == str(path.parent) for w in warnings):
-            warnings.append((str(path.parent), f"cache not written: {exc.strerror or exc}"))
+        warn(os_error_message(exc).split(": ", 1)[-1])
 
 
 def _report(res: RunResults, outputs: tuple[str, ...], *, force: bool) -> RunResults:
-    """Draw the report of ``res`` unless a whole, fresh one is there already."""
+    """Draw the report of ``res`` unless a whole, fresh one is there already; a report that
+    cannot be written (no space, read-only) is a failure of this call, the results stay."""
     from rubexp.report.summary import make_report, report_staleness
 
-    if force or report_staleness(res) is not None:
-        make_report(res, redraw=force)
+    try:
+        if force or report_staleness(res) is not None:
+            make_report(res, redraw=force)
+    except OSError as exc:
+        where = Path(res.out_dir) / "report"
+        return res.replace(failures=(*res.failures, (str(where), "report not written: "
+                                                     + os_error_message(exc))))
     return res
