@@ -15,7 +15,8 @@ __all__ = ["truth_table", "compare_with_truth"]
 
 
 def truth_table(records: Iterable[Any], windows: pd.DataFrame) -> pd.DataFrame:
-    """Per results row, the true speed, whirl and majority regime over the same window.
+    """Per results row, the true speed, whirl (median and interquartile spread) and majority
+    regime over the same window.
 
     Parameters
     ----------
@@ -35,12 +36,16 @@ def truth_table(records: Iterable[Any], windows: pd.DataFrame) -> pd.DataFrame:
         i0, i1 = int(round(row.t_start_s * fs)), int(round(row.t_end_s * fs))
         reg = np.asarray(truth.arrays["regime"][i0:i1], dtype=int)
         counts = np.bincount(reg, minlength=len(REGIMES))
+        whirl = np.asarray(truth.arrays["whirl_hz"][i0:i1], dtype=float)
+        q25, q75 = np.percentile(whirl, [25, 75]) if whirl.size else (np.nan, np.nan)
         out.append({
             "record": row.record, "window": row.window,
             "true_speed_hz": float(np.mean(truth.arrays["speed_hz"][i0:i1])),
             "true_whirl_hz": float(np.median(truth.arrays["whirl_hz"][i0:i1])),
             "true_regime": REGIMES[int(np.argmax(counts))],
             "true_regime_fraction": float(counts.max() / max(counts.sum(), 1)),
+            # spread of the true whirl over the window: small when it is one whirl line
+            "true_whirl_iqr_hz": float(q75 - q25),
         })
     return pd.DataFrame(out)
 
