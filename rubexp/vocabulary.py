@@ -13,6 +13,7 @@ REGIMES: tuple[str, ...] = (
     "no_rub", "partial_rub", "forward_whirl", "backward_rolling", "backward_slipping",
 )
 #: The outputs processing can make (``--only``); each asks the product graph for what it needs.
-OUTPUTS: tuple[str, ...] = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra")
+OUTPUTS: tuple[str, ...] = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra",
+                             "forces")
 #: The report's figures, in report order.
 FIGURES: tuple[str, ...] = ("whirl", "runout", "cascade", "orbits", "theory")

@@ -23,7 +23,13 @@ from scipy.optimize import least_squares
 from rubexp._validate import RubexpError
 from rubexp.signal.filters import as_signal
 
-__all__ = ["JeffcottFit", "fit_jeffcott", "jeffcott_model"]
+__all__ = ["JeffcottFit", "fit_jeffcott", "jeffcott_model", "ResponseBand", "response_band",
+           "COVARIANCE_PARAMETERS"]
+
+#: Order of the parameters in :attr:`JeffcottFit.covariance`.
+COVARIANCE_PARAMETERS: tuple[str, ...] = ("eccentricity_m", "natural_frequency_hz",
+                                          "loss_factor", "slow_roll_real_m",
+                                          "slow_roll_imag_m", "phase_rad")
 
 
 @dataclass(frozen=True)
@@ -48,6 +54,63 @@ class JeffcottFit:
         """Fitted 1X vector (m) at ``speed_hz``."""
         return jeffcott_model(speed_hz, self.eccentricity_m, self.natural_frequency_hz,
                               self.loss_factor, self.slow_roll_m, self.phase_rad)
+
+    def band(self, speed_hz: ArrayLike) -> ResponseBand:
+        """The slow-roll compensated response and its standard uncertainty at ``speed_hz``
+        (:func:`response_band`)."""
+        return response_band(speed_hz, self.eccentricity_m, self.natural_frequency_hz,
+                             self.loss_factor, self.covariance)
+
+
+@dataclass(frozen=True, eq=False)
+class ResponseBand:
+    """The fitted unbalance response without slow roll, ``e h(f)``, against speed.
+
+    Attributes
+    ----------
+    speed_hz : ndarray
+    amplitude_m, amplitude_std_m : ndarray
+        ``|e h(f)|`` and its standard uncertainty.
+    lag_rad, lag_std_rad : ndarray
+        Phase lag behind the unbalance, ``-arg h(f)`` in ``[0, pi]`` (``pi / 2`` at ``f_n``),
+        and its standard uncertainty.
+    """
+
+    speed_hz: NDArray[np.float64]
+    amplitude_m: NDArray[np.float64]
+    amplitude_std_m: NDArray[np.float64]
+    lag_rad: NDArray[np.float64]
+    lag_std_rad: NDArray[np.float64]
+
+
+def response_band(speed_hz: ArrayLike, eccentricity_m: float, natural_frequency_hz: float,
+                  loss_factor: float, covariance: ArrayLike) -> ResponseBand:
+    """Amplitude and phase lag of the fitted response ``e h(f)`` with their uncertainties.
+
+    ``h(f) = f^2 / (f_n^2 - f^2 + i eta f_n f)``. The uncertainties propagate the fit's
+    covariance (:attr:`JeffcottFit.covariance`, parameters :data:`COVARIANCE_PARAMETERS`) to
+    first order: with ``D = f_n^2 - f^2 + i eta f_n f``, ``d ln(e h) = de / e - (2 f_n +
+    i eta f) df_n / D - i f_n f deta / D``; its real part is the relative amplitude change,
+    its imaginary part the phase change. The lag is measured from the fitted unbalance
+    direction, so the phase's own uncertainty (a common rotation of every vector) is not in
+    it.
+    """
+    f = np.atleast_1d(np.asarray(speed_hz, dtype=float))
+    cov = np.asarray(covariance, dtype=float)
+    if cov.shape != (6, 6):
+        raise RubexpError(f"has shape {cov.shape}", field="covariance",
+                          expected="6 x 6 over " + ", ".join(COVARIANCE_PARAMETERS))
+    e, fn, eta = float(eccentricity_m), float(natural_frequency_hz), float(loss_factor)
+    d = fn**2 - f**2 + 1j * eta * fn * f
+    h = f**2 / d
+    grad = np.stack([np.full(f.shape, 1.0 / e if e > 0 else 0.0) + 0j,
+                     -(2 * fn + 1j * eta * f) / d, -(1j * fn * f) / d], axis=-1)
+    sub = cov[:3, :3]
+    var_log_amp = np.einsum("ni,ij,nj->n", grad.real, sub, grad.real)
+    var_phase = np.einsum("ni,ij,nj->n", grad.imag, sub, grad.imag)
+    amp = e * np.abs(h)
+    return ResponseBand(f, amp, amp * np.sqrt(np.clip(var_log_amp, 0, None)),
+                        -np.angle(h), np.sqrt(np.clip(var_phase, 0, None)))
 
 
 def jeffcott_model(speed_hz: ArrayLike, eccentricity_m: float, natural_frequency_hz: float,

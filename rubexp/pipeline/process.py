@@ -22,6 +22,7 @@ import numpy as np
 import rubexp
 from rubexp._validate import RubexpError, SettingsError, check_option
 from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
+from rubexp.pipeline import products_forces as _products_forces  # noqa: F401  (the same)
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
 from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
 from rubexp.pipeline.graph import Context
@@ -164,6 +165,13 @@ def _ecc_dict(ecc: Any) -> dict[str, Any]:
             "n_points": fit.n_points,
             "speeds_hz": list(ecc.speeds_hz),
             "vectors_mm": [[v.real * 1e3, v.imag * 1e3] for v in ecc.vectors_m],
+            # the complex fit, for the Bode and polar plots and their uncertainty band
+            "slow_roll_vector_mm": [fit.slow_roll_m.real * 1e3, fit.slow_roll_m.imag * 1e3],
+            "phase_rad": fit.phase_rad,
+            "phase_std_rad": fit.phase_std_rad,
+            "covariance_parameters": ["eccentricity_m", "natural_frequency_hz", "loss_factor",
+                                      "slow_roll_real_m", "slow_roll_imag_m", "phase_rad"],
+            "covariance": np.asarray(fit.covariance, dtype=float).tolist(),
         })
     return d
 
@@ -324,6 +332,13 @@ def process_run(
         warnings.extend(trans_warn)
         if trans is not None:
             run_level["transitions"] = trans
+        if "forces" in outputs:
+            from rubexp.pipeline.products_forces import friction_run_level, noise_run_level
+
+            run_level["friction_coefficient"], friction_warn = friction_run_level(
+                writer.rows, run.rig, run_level.get("eccentricity"))
+            warnings.extend(friction_warn)
+            run_level["stator_noise"] = noise_run_level(writer.rows, run.rig.lowpass_hz)
         prov = {
             "rubexp_version": rubexp.__version__,
             "run_dir": str(run_path),

@@ -34,6 +34,8 @@ OUTPUT_PRODUCTS: dict[str, tuple[str, ...]] = {
     "regime": ("speed_summary", "whirl", "runout", "regime"),
     "eccentricity": ("eccentricity",),
     "spectra": ("spectra",),
+    # the regime too: the run's friction coefficient comes from its sliding windows
+    "forces": ("speed_summary", "whirl", "runout", "regime", "forces", "stator_noise_floor"),
 }
 
 

@@ -1,0 +1,473 @@
+"""Contact forces measured from the stator model, and the friction they show (pure functions).
+
+The stator is a known single-degree-of-freedom system (``rig.toml``: mass, natural frequency,
+loss factor), so the force the rotor puts on it is its equation of motion (paper Eq. 1-2)::
+
+    F = M_s a + C_s v + K_s z          i.e.  F(w) = D_s(w) Z(w),  D_s = K_s - M_s w^2 + i C_s w
+
+with the coefficients of :func:`rubexp.theory.stiffness.stiffness_polynomials`, the one
+definition the theory uses too (:func:`stator_force` for a line equals
+``theory.dynamic_stiffness(rig, f).stator * z``).
+
+Why the measured acceleration and not ``-w^2`` times the integrated displacement: the
+double integration (lines fitted and integrated exactly, the residual in the frequency domain
+with a cosine high-pass) is exact for the steady lines in the middle of a record, so both
+give the same force there; but its residual path settles over ``3 / highpass`` seconds at
+each end and it removes content below ``highpass / 2`` and above ``1.25 lowpass_hz``. The
+inertial term ``M_s a`` dominates above the stator's natural frequency, where the whirls of
+full rub lie, and impacts put broadband content in it: taken from the accelerometer it
+carries no integration error at all, and the integration's error enters only through
+``K_s z + C_s v``, whose weight falls as ``1 / w^2`` against it.
+
+Then the acquisition's low-pass (the analog filter of ``rig.toml`` and, when ingestion added
+it, the matching zero-phase digital one) is undone on the force and on the relative orbit
+(:func:`lowpass_correction`): it attenuates a 61 Hz whirl by 3 % (case 1 at 20 Hz), which would
+bias ``N`` and the slip velocity by as much.
+
+In the contact frame (``n`` along the relative position ``z_r - z_s``, from the stator centre
+towards the rotor's, as in :class:`rubexp.record.Truth`)::
+
+    N + i T = F conj(n),   V_slip = Im(z_rel' conj(n)) + a Omega
+
+``V_slip`` is the sliding speed of the rotor surface over the stator at the contact
+(``a Omega + C w`` of the paper for a circular whirl): 0 while rolling, positive while
+slipping backward, and there ``T = mu N`` with the kinetic coefficient ``mu``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rubexp._validate import RubexpError, check_number
+from rubexp.rig import Rig
+
+__all__ = [
+    "ContactForces", "FrictionEstimate", "derivative", "stator_coefficients", "stator_force",
+    "lowpass_correction", "undo_lowpass", "contact_forces", "slip_velocity",
+    "window_force_columns", "acc_noise_density", "run_noise_density", "noise_floor_m",
+    "friction_coefficient", "FORCE_COLUMNS",
+    "SLIP_SIGMAS", "SLIDING_REGIMES",
+]
+
+#: Columns :func:`window_force_columns` returns (contract columns first).
+FORCE_COLUMNS: tuple[str, ...] = (
+    "normal_force_n", "friction_ratio", "friction_ratio_std", "tangential_force_n",
+    "normal_force_p5_n",
+    "normal_force_p95_n", "slip_ratio", "kinetic_friction_ratio", "slip_fraction",
+    "contact_samples", "slip_samples", "slip_velocity_noise_m_s", "full_contact",
+)
+#: A sample slides when its slip speed exceeds this many standard deviations of the slip
+#: speed's noise (a normal noise exceeds 4 sigma on 6e-5 of the samples: a few of a window).
+SLIP_SIGMAS = 4.0
+
+
+def derivative(x: ArrayLike, sample_rate_hz: float) -> NDArray:
+    """Time derivative by the 4th-order central difference (relative error ``(w dt)^4 / 30``
+    on a line: 2e-7 for 61 Hz at 4.8 kHz, where the 2nd-order one is off by 1e-3), the two
+    samples at each end by :func:`numpy.gradient`."""
+    z = np.asarray(x)
+    out = np.gradient(z, 1.0 / sample_rate_hz)
+    if z.shape[0] >= 5:
+        out[2:-2] = (z[:-4] - 8 * z[1:-3] + 8 * z[3:-1] - z[4:]) * (sample_rate_hz / 12.0)
+    return np.asarray(out)
+
+
+def stator_coefficients(rig: Rig) -> tuple[float, float, float]:
+    """``(M_s, C_s, K_s)`` of the stator, read from the theory's dynamic stiffness polynomial
+    ``D_s(w) = K_s + i C_s w - M_s w^2`` (one definition for theory and analysis)."""
+    from rubexp.theory.stiffness import stiffness_polynomials
+
+    _, ds, _ = stiffness_polynomials(rig)
+    return float(-ds[2].real), float(ds[1].imag), float(ds[0].real)
+
+
+def stator_force(acc_m_s2: ArrayLike, disp_m: ArrayLike, sample_rate_hz: float,
+                 rig: Rig) -> NDArray[np.complex128]:
+    """Force on the stator (N, complex, the frame of the inputs): ``M_s a + C_s v + K_s z``.
+
+    Parameters
+    ----------
+    acc_m_s2 : array_like
+        Measured stator acceleration (complex ``x + i y``), m/s^2. Its offset gives a
+        constant force, which callers remove with the window's mean: a steady force on the
+        stator is a static deflection that no accelerometer sees.
+    disp_m : array_like
+        The stator displacement integrated from it (same samples), m.
+    sample_rate_hz : float
+    rig : Rig
+
+    Returns
+    -------
+    complex ndarray
+        ``F``; ``v`` is the :func:`derivative` of ``disp_m``.
+    """
+    fs = check_number(sample_rate_hz, "sample_rate_hz", positive=True)
+    a = np.asarray(acc_m_s2, dtype=np.complex128)
+    z = np.asarray(disp_m, dtype=np.complex128)
+    if a.shape != z.shape or a.ndim != 1 or a.size < 3:
+        raise RubexpError(f"shapes {a.shape} and {z.shape}", field="acc_m_s2/disp_m",
+                          expected="1-D arrays of the same length (>= 3 samples)")
+    m, c, k = stator_coefficients(rig)
+    v = derivative(z, fs)
+    return np.asarray(m * a + c * v + k * z)
+
+
+def lowpass_correction(freq_hz: ArrayLike, lowpass_hz: float, order: int, *,
+                       digital_sos: NDArray | None = None, sample_rate_hz: float | None = None,
+                       max_gain: float = 2.0) -> NDArray[np.complex128]:
+    """The gain that undoes the acquisition's low-pass at ``freq_hz`` (signed Hz).
+
+    The chain is the analog Butterworth (``lowpass_hz``, ``order``: magnitude and phase) and,
+    when ``digital_sos`` is given, the zero-phase digital filter that ingestion ran with
+    ``sosfiltfilt`` (magnitude ``|H_d|^2``, no phase). The phase is undone everywhere, the
+    magnitude up to ``max_gain`` (6 dB by default, reached just below ``lowpass_hz``): above
+    it lies little but noise, which must not be amplified further.
+    """
+    from rubexp.signal.filters import analog_lowpass_response
+
+    f = np.asarray(freq_hz, dtype=float)
+    h = analog_lowpass_response(f, lowpass_hz, order)
+    if digital_sos is not None:
+        from scipy.signal import sosfreqz
+
+        if sample_rate_hz is None:
+            raise RubexpError("a digital filter needs its sample rate", field="sample_rate_hz")
+        _, hd = sosfreqz(digital_sos, worN=np.abs(f), fs=sample_rate_hz)
+        h = h * np.abs(hd) ** 2
+    mag = np.abs(h)
+    with np.errstate(divide="ignore"):
+        gain = np.minimum(1.0 / np.where(mag > 0, mag, np.inf), max_gain)
+    gain = np.where(mag > 0, gain, max_gain)
+    return np.asarray(gain * np.exp(-1j * np.angle(h)), dtype=np.complex128)
+
+
+def undo_lowpass(x: ArrayLike, sample_rate_hz: float, lowpass_hz: float, order: int, *,
+                 digital_sos: NDArray | None = None, max_gain: float = 2.0
+                 ) -> NDArray[np.complex128]:
+    """``x`` (complex, whole record) with the acquisition's low-pass undone
+    (:func:`lowpass_correction`), by FFT over an evenly reflected extension (no wrap-around
+    jump at the ends)."""
+    z = np.asarray(x, dtype=np.complex128)
+    n = z.shape[0]
+    pad = min(n - 1, max(16, n // 8))
+    ext = np.concatenate([z[1:pad + 1][::-1], z, z[-pad - 1:-1][::-1]])
+    from scipy import fft as _fft
+
+    m = _fft.next_fast_len(ext.shape[0])
+    freq = _fft.fftfreq(m, 1.0 / sample_rate_hz)
+    g = lowpass_correction(freq, lowpass_hz, order, digital_sos=digital_sos,
+                           sample_rate_hz=sample_rate_hz, max_gain=max_gain)
+    out = _fft.ifft(_fft.fft(ext, m) * g)[pad:pad + n]
+    return np.asarray(out)
+
+
+@dataclass(frozen=True, eq=False)
+class ContactForces:
+    """Per sample of a window: the contact-frame force and the contact's kinematics.
+
+    Attributes
+    ----------
+    normal_force_n, tangential_force_n : ndarray
+        ``N`` and ``T`` (``F conj(n)``); ``T > 0`` drags the stator along the spin.
+    slip_velocity_m_s : ndarray
+        Sliding speed of the rotor surface over the stator (> 0: the rotor's surface runs
+        ahead, as in backward slipping and forward whirl).
+    radius_m, radial_velocity_m_s : ndarray
+        ``|z_rel|`` and its rate: in contact the stator holds the radius at ``C`` (plus a
+        penetration ``N / k_c`` of micrometres), so over the contact samples their scatter
+        is the relative orbit's measurement error.
+    in_contact : bool ndarray
+        The contact mask the window's statistics use.
+    sample_rate_hz : float
+    band_hz : float
+        Bandwidth of the signals (the acquisition's low-pass): ``fs / (2 band)`` samples make
+        one independent value.
+    """
+
+    normal_force_n: NDArray[np.float64]
+    tangential_force_n: NDArray[np.float64]
+    slip_velocity_m_s: NDArray[np.float64]
+    radius_m: NDArray[np.float64]
+    radial_velocity_m_s: NDArray[np.float64]
+    in_contact: NDArray[np.bool_]
+    sample_rate_hz: float
+    band_hz: float
+
+
+def slip_velocity(z_rel_m: ArrayLike, speed_hz: ArrayLike, sample_rate_hz: float,
+                  contact_radius_m: float) -> NDArray[np.float64]:
+    """Sliding speed at the contact, ``Im(z_rel' conj(n)) + a Omega`` (m/s, per sample).
+
+    ``z_rel`` is the relative orbit (spin frame, centred on the stator), ``Omega`` the shaft
+    speed per sample: the rotor surface at the contact moves at ``z_r' + i a Omega n``, the
+    stator's at ``z_s'``, and the tangential part of the difference is ``r alpha' + a Omega``
+    (``a Omega + C w`` of the paper for a circular whirl ``w``).
+    """
+    z = np.asarray(z_rel_m, dtype=np.complex128)
+    r = np.abs(z)
+    n = z / np.where(r > 0, r, 1.0)
+    dz = derivative(z, sample_rate_hz)
+    omega = 2 * math.pi * np.asarray(speed_hz, dtype=float)
+    return np.asarray(np.imag(dz * np.conj(n)) + contact_radius_m * omega, dtype=float)
+
+
+def contact_forces(force_n: ArrayLike, z_rel_m: ArrayLike, speed_hz: ArrayLike,
+                   sample_rate_hz: float, contact_radius_m: float, in_contact: ArrayLike,
+                   band_hz: float) -> ContactForces:
+    """``N``, ``T`` and the contact kinematics of a window (inputs over the same samples).
+
+    Parameters
+    ----------
+    force_n : array_like
+        Force on the stator (complex, spin frame), e.g. from :func:`stator_force`.
+    z_rel_m : array_like
+        Relative orbit ``z_r - z_s`` (complex, spin frame, centred), m.
+    speed_hz : array_like or float
+        Shaft speed per sample.
+    sample_rate_hz, contact_radius_m : float
+    in_contact : array_like of bool
+        Which samples are in contact.
+    band_hz : float
+        The signals' bandwidth (the acquisition's low-pass, Hz).
+    """
+    fs = check_number(sample_rate_hz, "sample_rate_hz", positive=True)
+    f = np.asarray(force_n, dtype=np.complex128)
+    z = np.asarray(z_rel_m, dtype=np.complex128)
+    mask = np.asarray(in_contact, dtype=bool)
+    if not (f.shape == z.shape == mask.shape) or f.ndim != 1 or f.size < 3:
+        raise RubexpError(f"shapes {f.shape}, {z.shape}, {mask.shape}",
+                          field="force_n/z_rel_m/in_contact",
+                          expected="1-D arrays over the same samples (>= 3)")
+    r = np.abs(z)
+    fn = f * np.conj(z / np.where(r > 0, r, 1.0))
+    v = slip_velocity(z, speed_hz, fs, contact_radius_m)
+    return ContactForces(fn.real.copy(), fn.imag.copy(), v, r, derivative(r, fs), mask,
+                         fs, check_number(band_hz, "band_hz", positive=True))
+
+
+def window_force_columns(cf: ContactForces, speed_hz: float, rig: Rig) -> dict[str, Any]:
+    """The force columns of one window (:data:`FORCE_COLUMNS`).
+
+    * ``normal_force_n``: mean ``N`` over the samples in contact (0 without contact);
+    * ``friction_ratio``: ``|mean T| / mean N`` over them (NaN without contact). The mean of
+      ``T`` and not of ``|T|``: the low-frequency noise that integration leaves in the
+      stiffness term turns into ``T`` noise of a few tenths of a newton (case 1 at 4.5 Hz:
+      0.27 N rms against ``N`` = 1.35 N), which ``|T|`` would rectify into a bias of 0.09,
+      while its mean over a window vanishes. With eccentricity ``N`` and ``T`` beat about
+      their means (``normal_force_p5_n``, ``normal_force_p95_n``: the 5th and 95th
+      percentiles of ``N``), and the means are what Eq. 4-7 predicts;
+    * ``slip_ratio``: mean slip speed over ``a Omega`` (0 rolling, ``1 - w / w_roll`` for a
+      steady slipping whirl ``w``, ``1 + C / a`` in forward synchronous whirl);
+    * ``kinetic_friction_ratio``: ``sum V T / sum |V| N`` over the sliding samples (the
+      friction's power over the power of Coulomb friction at unit coefficient): while the
+      contact slides ``T = mu N sign(V)`` gives exactly the kinetic ``mu``, and the stick
+      phases (eccentricity's beat holds a slipping window still for part of each cycle,
+      case 1: 25-80 % of the samples) are left out. A sample slides when ``N > 0`` and
+      ``|V|`` exceeds :data:`SLIP_SIGMAS` times ``slip_velocity_noise_m_s``, the rms of the
+      radial velocity over the contact samples (measurement error only, and an upper bound
+      of the slip speed's own error: 2-3 times it on case 1's rolling windows). Only in
+      ``full_contact`` windows (every sample in contact and ``N > 0`` throughout): impacts
+      are shorter than the acquisition's band resolves, so an intermittent contact's forces
+      come out smeared over the flights between them (``N < 0`` shows there) and its
+      friction is not identified (+28 % on a box rig's partial rub). NaN as well when fewer
+      than :data:`MIN_INDEPENDENT` independent samples slide;
+    * ``friction_ratio_std``: the error a misplaced relative orbit gives the ratios, from the
+      scatter ``s`` of the contact radius (all of it taken as error: an upper bound):
+      ``s / C`` (the contact normal turned by ``s / C``) ``+ K_s s / N`` (the stator force
+      off by its stiffness times the displacement error, the integration's error being at
+      low frequency). 0.01-0.04 on case 1's sliding windows, 0.17 where the integration's
+      high-pass took out a genuine sub-synchronous stator motion (a box rig);
+    * ``full_contact``, ``tangential_force_n`` (mean, signed), ``contact_samples``,
+      ``slip_fraction`` (of the contact samples), ``slip_samples``.
+    """
+    m = cf.in_contact
+    k = int(np.count_nonzero(m))
+    out: dict[str, Any] = {c: math.nan for c in FORCE_COLUMNS}
+    out.update(contact_samples=k, slip_samples=0, full_contact=False)
+    if k == 0:
+        out.update(normal_force_n=0.0, tangential_force_n=0.0)
+        return out
+    n_all, t_all, v_all = cf.normal_force_n, cf.tangential_force_n, cf.slip_velocity_m_s
+    n, t = n_all[m], t_all[m]
+    n_mean, t_mean = float(np.mean(n)), float(np.mean(t))
+    a_omega = rig.contact_radius_m * 2 * math.pi * speed_hz
+    scatter = float(np.std(cf.radius_m[m]))
+    ratio_std = scatter / rig.clearance_m + (rig.stator_stiffness_n_m * scatter / n_mean
+                                             if n_mean > 0 else math.inf)
+    sigma = float(np.sqrt(np.mean(cf.radial_velocity_m_s[m] ** 2)))
+    full = bool(k == m.size and np.min(n) > 0)
+    slide = m & (n_all > 0) & (np.abs(v_all) > SLIP_SIGMAS * sigma)
+    s = int(np.count_nonzero(slide))
+    need = MIN_INDEPENDENT * cf.sample_rate_hz / (2 * cf.band_hz)
+    kinetic = math.nan
+    if full and s >= need:
+        vs = v_all[slide]
+        den = float(np.sum(np.abs(vs) * n_all[slide]))
+        kinetic = float(np.sum(vs * t_all[slide])) / den if den > 0 else math.nan
+    out.update(
+        normal_force_n=n_mean,
+        friction_ratio=abs(t_mean) / n_mean if n_mean > 0 else math.nan,
+        tangential_force_n=t_mean,
+        normal_force_p5_n=float(np.percentile(n, 5)),
+        normal_force_p95_n=float(np.percentile(n, 95)),
+        slip_ratio=float(np.mean(v_all[m])) / a_omega if a_omega > 0 else math.nan,
+        slip_fraction=s / k, kinetic_friction_ratio=kinetic, slip_samples=s,
+        slip_velocity_noise_m_s=sigma, full_contact=full, friction_ratio_std=ratio_std)
+    return out
+
+
+def acc_noise_density(acc_m_s2: ArrayLike, sample_rate_hz: float, highpass_hz: float,
+                      lowpass_hz: float) -> float:
+    """Noise density of a (complex) acceleration, two-sided, ``(m/s^2)^2 / Hz``.
+
+    The median of the Hann-windowed periodogram over ``highpass / 2 .. lowpass / 2`` (a few
+    lines and their leakage occupy a small share of those bins; the periodogram of noise is
+    exponentially distributed, so its median is ``ln 2`` times its mean). Broadband motion
+    (impacts, stick-slip) raises it: the sensor's own noise is the lower envelope over a run
+    (:func:`run_noise_density`).
+    """
+    fs = check_number(sample_rate_hz, "sample_rate_hz", positive=True)
+    hp = check_number(highpass_hz, "highpass_hz", positive=True)
+    lp = check_number(lowpass_hz, "lowpass_hz", positive=True)
+    a = np.asarray(acc_m_s2, dtype=np.complex128)
+    if a.ndim != 1 or a.size < 16:
+        return math.nan
+    a = a - a.mean()
+    w = np.hanning(a.size)
+    psd = np.abs(np.fft.fft(a * w)) ** 2 / (fs * np.sum(w**2))
+    freq = np.fft.fftfreq(a.size, 1.0 / fs)
+    band = (np.abs(freq) >= 0.5 * hp) & (np.abs(freq) <= 0.5 * lp)
+    if np.count_nonzero(band) < 8:
+        return math.nan
+    return float(np.median(psd[band])) / math.log(2.0)
+
+
+def run_noise_density(densities: Sequence[float]) -> float:
+    """The accelerometers' noise density over a run: the lower quartile of its windows'
+    :func:`acc_noise_density` (the sensors' noise is in every record, motion only adds to
+    it; a quarter of the windows without broadband motion suffices). NaN without any."""
+    x = np.asarray([d for d in densities if d is not None and math.isfinite(d) and d > 0])
+    return float(np.percentile(x, 25)) if x.size else math.nan
+
+
+def noise_floor_m(density: float, highpass_hz: float, lowpass_hz: float, *,
+                  quantile: float = 0.99) -> float:
+    """The stator runout that acceleration noise of ``density`` gives after integration (m).
+
+    Through the integration's gain ``G(f) / (2 pi f)^2`` (:func:`rubexp.signal.integrate.
+    integration_gain`, both signs of frequency) the noise has displacement variance ``s^2``;
+    a circular Gaussian orbit of that variance has the ``quantile`` radius
+    ``s sqrt(-ln(1 - q))`` (2.15 s at 0.99), the statistic of ``stator_runout_mm``. A
+    measured stator runout below it is the accelerometers' noise, not motion.
+    """
+    from rubexp.signal.integrate import integration_gain
+
+    if not (math.isfinite(density) and density >= 0):
+        return math.nan
+    hp = check_number(highpass_hz, "highpass_hz", positive=True)
+    lp = check_number(lowpass_hz, "lowpass_hz", positive=True)
+    q = check_number(quantile, "quantile", positive=True, maximum=0.999999)
+    f = np.linspace(0.5 * hp, 1.25 * lp, 4000)
+    h = integration_gain(f, hp, lp) / (2 * math.pi * f) ** 2
+    var = 2 * density * float(np.sum(h**2) * (f[1] - f[0]))
+    return math.sqrt(var) * math.sqrt(-math.log1p(-q))
+
+
+@dataclass(frozen=True)
+class FrictionEstimate:
+    """The run's kinetic friction coefficient (``run.json["friction_coefficient"]``).
+
+    Attributes
+    ----------
+    estimate : float or None
+        Weighted mean of the sliding windows' kinetic friction ratios (None without any).
+    low, high : float or None
+        Its 95 % interval.
+    std : float or None
+        Its standard uncertainty: the windows' own, or their scatter when that is larger,
+        and the common ``systematic_std``.
+    n_windows : int
+        Sliding windows with a kinetic friction ratio.
+    systematic_std : float
+        The part common to every window (the proximeters' 1X runout, which turns the contact
+        normal by up to ``runout / C`` and stays put in a forward synchronous whirl, where
+        the contact radius does not show it).
+    rig_value : float or None
+        ``rig.toml``'s coefficient, for comparison.
+    regimes : tuple of str
+        The regimes whose windows were used.
+    """
+
+    estimate: float | None
+    low: float | None
+    high: float | None
+    n_windows: int
+    std: float | None = None
+    systematic_std: float = 0.0
+    rig_value: float | None = None
+    regimes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``run.json`` entry."""
+        return {"estimate": self.estimate, "low": self.low, "high": self.high,
+                "n_windows": self.n_windows, "std": self.std,
+                "systematic_std": self.systematic_std, "coverage": 0.95,
+                "rig_value": self.rig_value, "regimes": list(self.regimes),
+                "method": FRICTION_METHOD}
+
+
+#: How :func:`friction_coefficient` estimates (written beside the values in run.json).
+FRICTION_METHOD = ("weighted mean over the sliding windows (backward slipping, forward whirl) "
+                   "of sum(V T) / sum(|V| N) on their sliding samples, weights "
+                   "1 / friction_ratio_std^2; 95 % interval from the windows' uncertainties, "
+                   "or from their scatter when it is larger (Birge ratio), and the slow-roll "
+                   "runout over C in common")
+#: Regimes whose contact slides, so that their friction is the kinetic coefficient.
+SLIDING_REGIMES: tuple[str, ...] = ("backward_slipping", "forward_whirl")
+#: Fewest independent samples (of the signals' bandwidth) a kinetic ratio is computed from.
+MIN_INDEPENDENT = 10
+
+
+def friction_coefficient(kinetic_ratios: Sequence[float], stds: Sequence[float], *,
+                         systematic_std: float = 0.0, rig_value: float | None = None,
+                         regimes: Sequence[str] = SLIDING_REGIMES) -> FrictionEstimate:
+    """The run's friction coefficient from its sliding windows' kinetic friction ratios.
+
+    The inverse-variance weighted mean of the windows' values, with ``stds`` their
+    ``friction_ratio_std``: a window whose relative orbit is misplaced (the contact radius
+    scatters) weighs little. Its standard uncertainty is ``1 / sqrt(sum w)``, scaled up by the
+    Birge ratio ``sqrt(chi^2 / (n - 1))`` when the windows scatter more than their
+    uncertainties say; the 95 % interval is 1.96 of it (Student's t with ``n - 1`` degrees
+    of freedom once the scatter sets it), with ``systematic_std``, common to the windows
+    and so not averaged down, added in quadrature. The windows' uncertainties are upper
+    bounds, so the interval is conservative when they set it.
+    """
+    from scipy.stats import t as student_t
+
+    pairs = [(float(v), float(u)) for v, u in zip(kinetic_ratios, stds, strict=True)
+             if v is not None and u is not None and math.isfinite(v) and math.isfinite(u)
+             and u > 0]
+    rv = None if rig_value is None else float(rig_value)
+    regs = tuple(regimes)
+    sys_std = check_number(systematic_std, "systematic_std", nonnegative=True)
+    if not pairs:
+        return FrictionEstimate(None, None, None, 0, None, sys_std, rv, regs)
+    x = np.array([p[0] for p in pairs])
+    w = 1.0 / np.array([p[1] for p in pairs]) ** 2
+    n = int(x.size)
+    est = float(np.sum(w * x) / np.sum(w))
+    se = 1.0 / math.sqrt(float(np.sum(w)))
+    k = 1.959963984540054
+    if n >= 2:
+        birge = math.sqrt(float(np.sum(w * (x - est) ** 2)) / (n - 1))
+        if birge > 1:
+            se *= birge
+            k = float(student_t.ppf(0.975, n - 1))
+    se = math.hypot(se, sys_std)
+    return FrictionEstimate(est, est - k * se, est + k * se, n, se, sys_std, rv, regs)

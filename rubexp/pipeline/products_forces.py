@@ -1,0 +1,198 @@
+"""The products of the ``forces`` output: contact forces from the stator model, the contact
+mask they are averaged over, the stator's noise floor, and the run's friction coefficient.
+
+Registered in the graph of :mod:`rubexp.pipeline.graph` when imported (by
+:mod:`rubexp.pipeline.process`, beside :mod:`rubexp.pipeline.products`). The physics is in
+:mod:`rubexp.analysis.forces`; here it is put on records and windows:
+
+* ``stator_force`` (record): ``M_s a + C_s v + K_s z`` with the acquisition's low-pass undone;
+* ``relative_orbit_unfiltered`` (record): the relative orbit with the same low-pass undone,
+  so that force and contact direction share one time base and scale;
+* ``contact_mask`` (window): the samples in contact, on the window slice the regime features
+  use (edges trimmed); the one place the forces learn which samples touch;
+* ``forces`` (window): the columns of :data:`rubexp.analysis.forces.FORCE_COLUMNS`;
+* ``stator_noise_floor`` (window): the accelerometers' noise and the stator runout it
+  gives (``stator_noise_floor_mm``, set from the run's noise by :func:`noise_run_level`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from rubexp.pipeline.graph import Context, product
+
+__all__ = ["ContactWindow", "trimmed_range", "friction_run_level", "noise_run_level"]
+
+
+def trimmed_range(ctx: Context, n: int) -> tuple[int, int]:
+    """The window's sample range with the record's first and last ``edge_trim_fraction``
+    left out (where double integration settles), unless that keeps less than half of it:
+    the slice ``products._slice(..., trim_edges=True)`` takes, as indices."""
+    i0, i1 = ctx.bounds
+    e = int(ctx.settings.edge_trim_fraction * n)
+    lo, hi = max(i0, e), min(i1, n - e)
+    if hi - lo >= 0.5 * (i1 - i0):
+        return lo, hi
+    return i0, i1
+
+
+@dataclass(frozen=True, eq=False)
+class ContactWindow:
+    """The samples of a window the contact statistics use: ``lo:hi`` of the record, and per
+    sample whether it is in contact (None without a stator)."""
+
+    lo: int
+    hi: int
+    mask: np.ndarray | None
+
+
+def _lowpass_sos(ctx: Context) -> Any:
+    """The zero-phase digital low-pass ingestion ran on this record (None when it did not)."""
+    rec = ctx["record"]
+    if rec.lowpass_applied_hz is None:
+        return None
+    from rubexp.signal.filters import butterworth_sos
+
+    return butterworth_sos(rec.sample_rate_hz, float(rec.lowpass_applied_hz),
+                           int(rec.lowpass_applied_order or ctx.rig.effective_lowpass_order),
+                           "lowpass")
+
+
+def _unfiltered(ctx: Context, x: np.ndarray) -> np.ndarray:
+    from rubexp.analysis.forces import undo_lowpass
+
+    rec = ctx["record"]
+    return undo_lowpass(x, rec.sample_rate_hz, ctx.rig.lowpass_hz,
+                        ctx.rig.effective_lowpass_order, digital_sos=_lowpass_sos(ctx))
+
+
+@product("stator_force", "record", needs=("record", "stator_acc", "stator_orbit"))
+def _stator_force(ctx: Context) -> np.ndarray | None:
+    """Force the rotor puts on the stator (N, spin frame), the low-pass undone."""
+    from rubexp.analysis.forces import stator_force
+
+    acc, z = ctx["stator_acc"], ctx["stator_orbit"]
+    if acc is None or z is None:
+        return None
+    return _unfiltered(ctx, stator_force(acc, z, ctx["record"].sample_rate_hz, ctx.rig))
+
+
+@product("relative_orbit_unfiltered", "record", needs=("record", "relative_orbit"))
+def _relative_orbit_unfiltered(ctx: Context) -> np.ndarray | None:
+    """The relative orbit with the acquisition's low-pass undone (m, spin frame)."""
+    z = ctx["relative_orbit"]
+    return None if z is None else _unfiltered(ctx, z)
+
+
+@product("contact_mask", "window", needs=("relative_orbit",))
+def _contact_mask(ctx: Context) -> ContactWindow:
+    """Samples in contact: :func:`rubexp.analysis.features.contact_mask` on the window's
+    trimmed relative orbit with ``contact_margin`` (the regime features' slice)."""
+    from rubexp.analysis.features import contact_mask
+
+    z = ctx["relative_orbit"]
+    if z is None:
+        i0, i1 = ctx.bounds
+        return ContactWindow(i0, i1, None)
+    lo, hi = trimmed_range(ctx, z.shape[0])
+    zz = z[lo:hi]
+    mask = contact_mask(zz - zz.mean(), ctx.rig.clearance_m, ctx.settings.contact_margin)
+    return ContactWindow(lo, hi, np.asarray(mask, dtype=bool))
+
+
+@product("forces", "window",
+         needs=("record", "speed", "stator_force", "relative_orbit_unfiltered", "contact_mask"))
+def _forces(ctx: Context) -> dict[str, Any]:
+    """Normal force, friction ratio and the contact's slip over the window's contact."""
+    from rubexp.analysis.forces import FORCE_COLUMNS, contact_forces, window_force_columns
+
+    cw = ctx["contact_mask"]
+    force, zr = ctx["stator_force"], ctx["relative_orbit_unfiltered"]
+    if cw.mask is None or force is None or zr is None:
+        return {c: math.nan for c in FORCE_COLUMNS}
+    lo, hi = cw.lo, cw.hi
+    f, z = force[lo:hi], zr[lo:hi]
+    speed = ctx["speed"].speed_hz[lo:hi]
+    rig = ctx.rig
+    cf = contact_forces(f - f.mean(), z - z.mean(), speed, ctx["record"].sample_rate_hz,
+                        rig.contact_radius_m, cw.mask, rig.lowpass_hz)
+    return window_force_columns(cf, float(np.mean(speed)), rig)
+
+
+@product("stator_noise_floor", "window", needs=("record", "stator_acc", "speed", "windows"))
+def _stator_noise_floor(ctx: Context) -> dict[str, Any]:
+    """The window's acceleration noise density and the integration high-pass of
+    ``stator_orbit`` over the stator runout's samples; ``stator_noise_floor_mm`` from the
+    window's own density (the run replaces it with the run's: :func:`noise_run_level`)."""
+    from rubexp.analysis.forces import acc_noise_density, noise_floor_m
+
+    acc = ctx["stator_acc"]
+    if acc is None:
+        return {"stator_acc_noise_density": math.nan, "stator_highpass_hz": math.nan,
+                "stator_noise_floor_mm": math.nan}
+    lo, hi = trimmed_range(ctx, acc.shape[0])
+    speed = ctx["speed"].speed_hz
+    # the high-pass stator_orbit integrated with: the record's lowest speed for a steady
+    # record, the window's for a ramp (integrated block by block)
+    part = speed[lo:hi] if ctx["windows"].ramp else speed
+    hp = max(ctx.settings.highpass_fraction * float(np.percentile(part, 1)), 0.2)
+    lp = ctx.rig.lowpass_hz
+    density = acc_noise_density(acc[lo:hi], ctx["record"].sample_rate_hz, hp, lp)
+    return {"stator_acc_noise_density": density, "stator_highpass_hz": hp,
+            "stator_noise_floor_mm": noise_floor_m(density, hp, lp) * 1e3}
+
+
+def noise_run_level(rows: list[dict[str, Any]], lowpass_hz: float) -> dict[str, Any] | None:
+    """The run's accelerometer noise (``run.json["stator_noise"]``); sets every row's
+    ``stator_noise_floor_mm`` from it (in place), since a window with broadband motion
+    cannot tell its own noise. None when no row has a stator."""
+    from rubexp.analysis.forces import noise_floor_m, run_noise_density
+
+    density = run_noise_density([r.get("stator_acc_noise_density", math.nan) for r in rows])
+    if not math.isfinite(density):
+        return None
+    for r in rows:
+        hp = r.get("stator_highpass_hz", math.nan)
+        if hp is not None and math.isfinite(hp):
+            r["stator_noise_floor_mm"] = noise_floor_m(density, hp, lowpass_hz) * 1e3
+    from scipy.constants import g
+
+    return {"acc_noise_density_m2_s4_hz": density,
+            # rms per axis over the band: the complex density covers x and y, two-sided
+            "acc_noise_rms_g": math.sqrt(density * lowpass_hz) / g,
+            "method": "lower quartile of the windows' periodogram medians",
+            "quantile": 0.99}
+
+
+def friction_run_level(rows: Sequence[Mapping[str, Any]], rig: Any,
+                       eccentricity: Mapping[str, Any] | None = None
+                       ) -> tuple[dict[str, Any], list[tuple[str, str]]]:
+    """``run.json["friction_coefficient"]`` from the rows of a run, and the warnings for it.
+
+    The sliding windows (regimes :data:`rubexp.analysis.forces.SLIDING_REGIMES`) give their
+    ``kinetic_friction_ratio``; the baseline fit's slow-roll runout over C (when there is one)
+    is the common systematic part; a warning when ``rig.toml`` has a coefficient outside the
+    estimate's interval.
+    """
+    from rubexp.analysis.forces import SLIDING_REGIMES, friction_coefficient
+
+    use = [r for r in rows if r.get("regime") in SLIDING_REGIMES]
+    slow_roll = (eccentricity or {}).get("slow_roll_mm")
+    runout = (float(slow_roll) * 1e-3 / rig.clearance_m
+              if isinstance(slow_roll, (int, float)) and math.isfinite(slow_roll) else 0.0)
+    est = friction_coefficient([r.get("kinetic_friction_ratio", math.nan) for r in use],
+                               [r.get("friction_ratio_std", math.nan) for r in use],
+                               systematic_std=runout, rig_value=rig.friction_coefficient)
+    warnings: list[tuple[str, str]] = []
+    rv = est.rig_value
+    if rv is not None and est.low is not None and est.high is not None \
+            and not est.low <= rv <= est.high:
+        warnings.append(("friction_coefficient",
+                         f"measured {est.estimate:.3g} [{est.low:.3g}, {est.high:.3g}] from "
+                         f"{est.n_windows} sliding windows, rig.toml says {rv:g}"))
+    return est.to_dict(), warnings
