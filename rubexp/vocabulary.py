@@ -16,4 +16,5 @@ REGIMES: tuple[str, ...] = (
 OUTPUTS: tuple[str, ...] = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra",
                              "forces")
 #: The report's figures, in report order.
-FIGURES: tuple[str, ...] = ("whirl", "runout", "cascade", "orbits", "theory")
+FIGURES: tuple[str, ...] = ("whirl", "runout", "forces", "cascade", "orbits", "bode", "polar",
+                             "theory")

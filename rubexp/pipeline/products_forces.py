@@ -126,25 +126,37 @@ def _forces(ctx: Context) -> dict[str, Any]:
 
 @product("stator_noise_floor", "window", needs=("record", "stator_acc", "speed", "windows"))
 def _stator_noise_floor(ctx: Context) -> dict[str, Any]:
-    """The window's acceleration noise density and the integration high-pass of
-    ``stator_orbit`` over the stator runout's samples; ``stator_noise_floor_mm`` from the
-    window's own density (the run replaces it with the run's: :func:`noise_run_level`)."""
-    from rubexp.analysis.forces import acc_noise_density, noise_floor_m
+    """The window's acceleration noise density, the integration high-pass of
+    ``stator_orbit`` over the stator runout's samples, and the noise floor of its runout.
+
+    ``stator_noise_floor_mm``: the runout that accelerometer noise alone stays below in 95 %
+    of windows like this one (:func:`rubexp.analysis.forces.noise_runout_bound_m`);
+    ``stator_noise_floor_factor`` is that over the expected noise runout
+    (:func:`~rubexp.analysis.forces.noise_floor_m`), a property of the window's length and
+    high-pass alone. The floor is first from the window's own noise density; the run
+    replaces it with the run's (:func:`noise_run_level`).
+    """
+    from rubexp.analysis.forces import acc_noise_density, noise_floor_m, noise_runout_bound_m
 
     acc = ctx["stator_acc"]
     if acc is None:
         return {"stator_acc_noise_density": math.nan, "stator_highpass_hz": math.nan,
-                "stator_noise_floor_mm": math.nan}
+                "stator_noise_floor_factor": math.nan, "stator_noise_floor_mm": math.nan}
     lo, hi = trimmed_range(ctx, acc.shape[0])
     speed = ctx["speed"].speed_hz
+    fs = ctx["record"].sample_rate_hz
     # the high-pass stator_orbit integrated with: the record's lowest speed for a steady
     # record, the window's for a ramp (integrated block by block)
-    part = speed[lo:hi] if ctx["windows"].ramp else speed
+    ramp = ctx["windows"].ramp
+    part = speed[lo:hi] if ramp else speed
     hp = max(ctx.settings.highpass_fraction * float(np.percentile(part, 1)), 0.2)
     lp = ctx.rig.lowpass_hz
-    density = acc_noise_density(acc[lo:hi], ctx["record"].sample_rate_hz, hp, lp)
+    density = acc_noise_density(acc[lo:hi], fs, hp, lp)
+    n, window = (hi - lo, (0, hi - lo)) if ramp else (acc.shape[0], (lo, hi))
+    factor = noise_runout_bound_m(n, fs, window, hp, lp) / noise_floor_m(1.0, hp, lp)
     return {"stator_acc_noise_density": density, "stator_highpass_hz": hp,
-            "stator_noise_floor_mm": noise_floor_m(density, hp, lp) * 1e3}
+            "stator_noise_floor_factor": factor,
+            "stator_noise_floor_mm": factor * noise_floor_m(density, hp, lp) * 1e3}
 
 
 def noise_run_level(rows: list[dict[str, Any]], lowpass_hz: float) -> dict[str, Any] | None:
@@ -157,16 +169,18 @@ def noise_run_level(rows: list[dict[str, Any]], lowpass_hz: float) -> dict[str, 
     if not math.isfinite(density):
         return None
     for r in rows:
-        hp = r.get("stator_highpass_hz", math.nan)
-        if hp is not None and math.isfinite(hp):
-            r["stator_noise_floor_mm"] = noise_floor_m(density, hp, lowpass_hz) * 1e3
+        hp, k = r.get("stator_highpass_hz", math.nan), r.get("stator_noise_floor_factor",
+                                                             math.nan)
+        if hp is not None and k is not None and math.isfinite(hp) and math.isfinite(k):
+            r["stator_noise_floor_mm"] = k * noise_floor_m(density, hp, lowpass_hz) * 1e3
     from scipy.constants import g
 
     return {"acc_noise_density_m2_s4_hz": density,
             # rms per axis over the band: the complex density covers x and y, two-sided
             "acc_noise_rms_g": math.sqrt(density * lowpass_hz) / g,
-            "method": "lower quartile of the windows' periodogram medians",
-            "quantile": 0.99}
+            "method": "lower decile of the windows' periodogram medians; floor: the runout "
+                      "noise alone stays below in 95 % of windows",
+            "confidence": 0.95}
 
 
 def friction_run_level(rows: Sequence[Mapping[str, Any]], rig: Any,

@@ -32,6 +32,11 @@ __all__ = [
     "contiguous_bands",
     "shade_bands",
     "finish_axes",
+    "plot_theory_line",
+    "clear_top",
+    "frame_runs",
+    "DIRECTION_MARKER",
+    "BELOW_FLOOR_COLOR",
 ]
 
 #: Regime names for people.
@@ -52,6 +57,16 @@ REGIME_MARKERS: dict[str, str] = {
 }
 #: Run-up filled markers, coast-down open markers (readable without colour).
 DIRECTION_FILL: dict[str, str] = {"up": "full", "down": "none", "": "full"}
+#: Marker size and drawing order by sweep direction: the coast-down's open marker is larger
+#: and drawn above, so that where both sweeps give the same value it rings the run-up's
+#: filled one instead of hiding under it.
+DIRECTION_MARKER: dict[str, dict[str, float]] = {
+    "up": {"markersize": 4.5, "zorder": 3.0},
+    "down": {"markersize": 8.0, "zorder": 3.5},
+    "": {"markersize": 4.5, "zorder": 3.0},
+}
+#: Colour of measured values that lie below the noise floor (noise, not motion).
+BELOW_FLOOR_COLOR = "0.65"
 #: Hatches for the theory's regime bands (grey in print, still told apart by hatch).
 REGIME_HATCH: dict[str, str] = {
     "no_rub": "",
@@ -203,3 +218,71 @@ def finish_axes(ax: Any, *, xlabel: str, ylabel: str, title: str | None = None,
             else:
                 ax.legend(list(seen.values()), list(seen.keys()), loc=legend_loc,
                           fontsize="small", framealpha=0.85)
+
+
+def plot_theory_line(ax: Any, x: np.ndarray, y: np.ndarray, *, label: str, gid: str,
+                     **style: Any) -> Any:
+    """Draw a theory line only when it has a finite point (else nothing, and no legend entry
+    for a line that is not there); returns the line or None."""
+    xx, yy = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if not np.isfinite(yy).any():
+        return None
+    kw = {"zorder": 2, **style}
+    (line,) = ax.plot(xx, yy, label=label, gid=gid, **kw)
+    return line
+
+
+#: Headroom above the highest value the axes must show, and the band around the top edge in
+#: which no theory line may run (a line there sits on the frame: half of it is cut off in the
+#: PNG and all of it in the PDF) over more than FRAME_RUN of the x range (a line that crosses
+#: the edge, as a resonance does, passes the band in a sliver of x).
+TOP_HEADROOM = 1.12
+FRAME_BAND = 0.04
+FRAME_RUN = 0.02
+
+
+def frame_runs(xy: np.ndarray, top: float, *, band: float = FRAME_BAND
+               ) -> list[tuple[float, float]]:
+    """The x extents over which a line runs within ``band`` of ``top`` (relative)."""
+    a = np.asarray(xy, dtype=float)
+    if a.ndim != 2 or len(a) == 0:
+        return []
+    x, y = a[:, 0], a[:, 1]
+    near = np.isfinite(y) & (np.abs(y - top) <= band * top)
+    return contiguous_bands(x, near)
+
+
+def clear_top(data_top: float, lines: Sequence[np.ndarray], *, bounded: float = 2.5) -> float:
+    """The upper y limit: the data with headroom, raised over every theory line that stays
+    below ``bounded`` times the data (the others run off the top, across the frame, as a
+    resonance does), and never where a line runs along the frame.
+
+    Parameters
+    ----------
+    data_top : float
+        The highest value that must show (measured points, the clearance, ...).
+    lines : sequence of (n, 2) arrays
+        Theory lines as drawn (x, y); NaN where a line does not apply.
+    bounded : float
+        Lines whose highest finite value is within this factor of ``data_top`` are shown
+        whole.
+    """
+    top = TOP_HEADROOM * max(float(data_top), 1e-12)
+    arrays = [np.asarray(xy, dtype=float) for xy in lines if len(xy)]
+    xs = np.concatenate([a[:, 0] for a in arrays]) if arrays else np.zeros(1)
+    span = float(np.nanmax(xs) - np.nanmin(xs)) or 1.0
+    for a in arrays:
+        fin = a[:, 1][np.isfinite(a[:, 1])]
+        if fin.size and fin.max() <= bounded * data_top:
+            top = max(top, TOP_HEADROOM * float(fin.max()))
+    for _ in range(8):  # a line running along the top edge: lift the edge over it
+        raise_to = top
+        for a in arrays:
+            for lo, hi in frame_runs(a, top):
+                if hi - lo >= FRAME_RUN * span:
+                    sel = (a[:, 0] >= lo) & (a[:, 0] <= hi)
+                    raise_to = max(raise_to, TOP_HEADROOM * float(np.nanmax(a[sel, 1])))
+        if raise_to == top:
+            break
+        top = raise_to
+    return top

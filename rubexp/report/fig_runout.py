@@ -1,8 +1,18 @@
-"""Runout against rotor speed (the paper's Figs. 11 and 13): rotor and stator, over theory.
+"""Runout against rotor speed (the paper's Figs. 11 and 13): rotor and stator, over theory, and
+the rotor's whirl and 1X components that make it up.
 
 Theory: Eq. 7 at the rolling whirl ``-a Omega / C`` where rolling can exist and at ``-w_rs+``
 where slipping can exist; the beat band that the eccentricity opens around rolling (Eq. 11-12,
-swept over the unbalance phase); the free (stator-free) Jeffcott response; the clearance.
+swept over the unbalance phase); the free (stator-free) Jeffcott response; the clearance. In
+full rub the unbalance drives rotor and stator together at 1X (the sum of Eq. 1-2, where the
+contact force cancels, ``D_r Z_r + D_s Z_s = U``, with the relative orbit at the clearance
+carrying no 1X): ``Z_1X = U / D_rs(Omega)``, ``U = M_r e Omega^2`` with the run's fitted
+eccentricity. It resonates at the coupled natural frequency ``w_rs+``, which is why the runout
+of a rolling rotor rises towards it (case 1: 1X 2.4 mm at 20 Hz while the whirl stays at
+0.6 mm); the total 0-peak runout is then about the sum of the two radii.
+
+The stator panel draws the accelerometers' noise floor (``stator_noise_floor_mm``: the runout
+their noise alone gives after double integration) and greys out the windows below it.
 """
 
 from __future__ import annotations
@@ -13,19 +23,35 @@ import numpy as np
 import pandas as pd
 
 from rubexp.report.fig_common import (
+    BELOW_FLOOR_COLOR,
     FigureData,
+    clear_top,
     finish_axes,
     new_figure,
+    plot_theory_line,
     report_style,
     theory_line_style,
 )
 from rubexp.report.fig_whirl import measured_points, scatter_by_regime, speed_grid_hz
 from rubexp.rig import Rig
 
-__all__ = ["plot_runout", "runout_theory_lines"]
+__all__ = ["plot_runout", "runout_theory_lines", "synchronous_in_contact_m"]
 
 NEEDS: tuple[str, ...] = ("speed", "runout", "regime", "eccentricity")
 _MM = 1e3
+
+
+def synchronous_in_contact_m(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float
+                             ) -> np.ndarray:
+    """``|U / D_rs(Omega)|`` (m): the 1X radius of rotor and stator carried together in full
+    rub by the unbalance ``U = M_r e Omega^2`` (see the module notes)."""
+    from rubexp import theory
+
+    speed = np.asarray(speed_hz, dtype=float)
+    u = rig.rotor_mass_kg * eccentricity_m * (2 * np.pi * speed) ** 2
+    d = theory.dynamic_stiffness(rig, speed).combined
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.asarray(np.where(d == 0, np.inf, u / np.abs(np.where(d == 0, 1.0, d))))
 
 
 def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | None = None
@@ -38,8 +64,10 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
         ``rotor_rolling``, ``stator_rolling`` (Eq. 7 at ``-a Omega / C``),
         ``rotor_slipping``, ``stator_slipping`` (Eq. 7 at ``-w_rs+``), and when an
         eccentricity is known ``rotor_band_min``, ``rotor_band_max`` (beat band around
-        rolling) and ``rotor_free`` (``|z|`` of the Jeffcott response); NaN outside the
-        speeds where each applies.
+        rolling), ``rotor_free`` (``|z|`` of the Jeffcott response), ``x1_contact`` (the
+        1X of full rub, :func:`synchronous_in_contact_m`, where rolling can exist) and
+        ``rotor_rolling_total``, ``stator_rolling_total`` (rolling plus that 1X: the two
+        radii added); NaN outside the speeds where each applies.
     notes : tuple of str
         What was left out and why.
     """
@@ -68,7 +96,7 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
     e = eccentricity_m if eccentricity_m is not None else rig.eccentricity_m
     if e is None:
         notes.append("no eccentricity known (no baseline fit, none in rig.toml): "
-                     "no eccentricity band and no free response")
+                     "no eccentricity band, no free response and no 1X in contact")
         return lines, tuple(notes)
     sel = rolling_ok & (speed > 0)
     lo = np.full(speed.shape, np.nan)
@@ -80,28 +108,36 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
     lines["rotor_band_max"] = np.column_stack([speed, hi * _MM])
     free = np.abs(theory.jeffcott_response(rig, speed, eccentricity_m=e))
     lines["rotor_free"] = np.column_stack([speed, free * _MM])
+    x1 = synchronous_in_contact_m(rig, speed, e)
+    lines["x1_contact"] = line(x1, rolling_ok)
+    lines["rotor_rolling_total"] = line(roll.rotor_runout_m + x1, rolling_ok)
+    lines["stator_rolling_total"] = line(roll.stator_runout_m + x1, rolling_ok)
     return lines, tuple(notes)
 
 
 def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
                 eccentricity_m: float | None = None) -> FigureData:
-    """Rotor (top) and stator (bottom) runout against rotor speed, measured over theory.
+    """Rotor (top) and stator (middle) runout against rotor speed, and the rotor's whirl and
+    1X components (bottom), measured over theory.
 
     Parameters
     ----------
     results : DataFrame
-        Results table (``speed_hz``, ``rotor_runout_mm``, ``stator_runout_mm``, ``regime``).
+        Results table (``speed_hz``, ``rotor_runout_mm``, ``stator_runout_mm``, ``regime``;
+        ``whirl_amplitude_mm``, ``x1_forward_mm``, ``stator_noise_floor_mm`` when present).
     rig : Rig
-    ax : sequence of two matplotlib Axes, optional
-        (rotor axes, stator axes) to draw into.
+    ax : sequence of three matplotlib Axes, optional
+        (rotor, stator, components) axes to draw into.
     eccentricity_m : float, optional
         The run's eccentricity (baseline fit); defaults to the rig's.
 
     Returns
     -------
     FigureData
-        ``measured``: ``speed_hz``, ``rotor_runout_mm``, ``stator_runout_mm``, ``regime``,
-        ``direction``; ``theory``: the lines of :func:`runout_theory_lines` (mm).
+        ``measured``: ``speed_hz``, ``rotor_runout_mm``, ``regime``, ``direction``;
+        ``stator_speed_hz``, ``stator_runout_mm``, ``stator_below_floor`` (bool) and
+        ``noise_floor`` ((speed, mm) as drawn); ``whirl_component`` and ``x1_component``
+        ((speed, mm) as drawn); ``theory``: the lines of :func:`runout_theory_lines` (mm).
     """
     with report_style():
         return _draw_runout(results, rig, ax, eccentricity_m)
@@ -110,50 +146,146 @@ def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
 def _draw_runout(results: pd.DataFrame, rig: Rig, ax: Any, eccentricity_m: float | None
                  ) -> FigureData:
     if ax is None:
-        fig, axes = new_figure(2, 1, width_in=9.0, height_in=6.5, sharex=True)
-        ax_r, ax_s = axes[0, 0], axes[1, 0]
+        fig, axes = new_figure(3, 1, width_in=9.0, height_in=9.5, sharex=True)
+        ax_r, ax_s, ax_c = axes[0, 0], axes[1, 0], axes[2, 0]
     else:
-        ax_r, ax_s = ax
+        ax_r, ax_s, ax_c = ax
         fig = ax_r.figure
     speed = speed_grid_hz(results)
-    lines, notes = runout_theory_lines(rig, speed, eccentricity_m)
+    lines, theory_notes = runout_theory_lines(rig, speed, eccentricity_m)
+    notes = list(theory_notes)
     c_mm = rig.clearance_m * _MM
+    measured: dict[str, np.ndarray] = {}
+    # --- rotor
     if "rotor_band_min" in lines:
-        ax_r.fill_between(speed, lines["rotor_band_min"][:, 1], lines["rotor_band_max"][:, 1],
-                          facecolor="0.85", edgecolor="0.5", hatch="//", linewidth=0.3,
-                          label="theory: rolling with eccentricity (beat band)",
-                          gid="theory:rotor_band", zorder=1)
-        ax_r.plot(speed, lines["rotor_free"][:, 1], label="theory: free rotor (Jeffcott)",
-                  gid="theory:rotor_free", **theory_line_style(2))
+        lo, hi = lines["rotor_band_min"][:, 1], lines["rotor_band_max"][:, 1]
+        if np.isfinite(lo).any():
+            ax_r.fill_between(speed, lo, hi, facecolor="0.85", edgecolor="0.5", hatch="//",
+                              linewidth=0.3, label="theory: rolling with eccentricity (beat "
+                              "band)", gid="theory:rotor_band", zorder=1)
+        plot_theory_line(ax_r, speed, lines["rotor_free"][:, 1],
+                         label="theory: free rotor (Jeffcott)", gid="theory:rotor_free",
+                         **theory_line_style(2))
+        plot_theory_line(ax_r, speed, lines["rotor_rolling_total"][:, 1],
+                         label="theory: rolling + 1X in contact (radii added)",
+                         gid="theory:rotor_rolling_total", **theory_line_style(3))
+        plot_theory_line(ax_s, speed, lines["stator_rolling_total"][:, 1],
+                         label="theory: rolling + 1X in contact (radii added)",
+                         gid="theory:stator_rolling_total", **theory_line_style(3))
     for a, who in ((ax_r, "rotor"), (ax_s, "stator")):
-        a.plot(speed, lines[f"{who}_rolling"][:, 1], label="theory: backward rolling (Eq. 7)",
-               gid=f"theory:{who}_rolling", **theory_line_style(0))
-        a.plot(speed, lines[f"{who}_slipping"][:, 1],
-               label="theory: slipping at $-\\omega_{rs}^+$ (Eq. 7)",
-               gid=f"theory:{who}_slipping", **theory_line_style(1))
+        plot_theory_line(a, speed, lines[f"{who}_rolling"][:, 1],
+                         label="theory: backward rolling (Eq. 7)", gid=f"theory:{who}_rolling",
+                         **theory_line_style(0))
+        plot_theory_line(a, speed, lines[f"{who}_slipping"][:, 1],
+                         label="theory: slipping at $-\\omega_{rs}^+$ (Eq. 7)",
+                         gid=f"theory:{who}_slipping", **theory_line_style(1))
     ax_r.axhline(c_mm, color="black", linewidth=0.8, linestyle=(0, (1, 2)),
                  label=f"clearance C = {c_mm:.3g} mm", gid="theory:clearance")
     pts_r = measured_points(results, "rotor_runout_mm")
-    pts_s = measured_points(results, "stator_runout_mm")
     scatter_by_regime(ax_r, pts_r, "rotor_runout_mm")
-    scatter_by_regime(ax_s, pts_s, "stator_runout_mm")
-    top_r = np.nanmax(np.concatenate([[1.6 * c_mm], pts_r["rotor_runout_mm"].to_numpy()]))
-    ax_r.set_ylim(0.0, 1.15 * top_r)
-    top_s = np.nanmax(np.concatenate([[0.1 * c_mm], pts_s["stator_runout_mm"].to_numpy(),
-                                      lines["stator_rolling"][:, 1][np.isfinite(
-                                          lines["stator_rolling"][:, 1])]]))
-    ax_s.set_ylim(0.0, 1.15 * top_s)
-    ax_s.set_xlim(0.0, speed[-1])
-    finish_axes(ax_r, xlabel="", ylabel="rotor runout, 0-peak (mm)",
-                title="Runout against rotor speed", rig_name=rig.name,
-                legend_loc="outside")
-    finish_axes(ax_s, xlabel="rotor speed $\\Omega$ (Hz)", ylabel="stator runout, 0-peak (mm)",
-                legend_loc="outside")
-    measured = {
+    top_r = max(1.6 * c_mm, float(np.nanmax(pts_r["rotor_runout_mm"], initial=0.0)))
+    ax_r.set_ylim(0.0, clear_top(top_r, [lines[k] for k in lines if k.startswith("rotor")]))
+    measured.update({
         "speed_hz": pts_r["speed_hz"].to_numpy(),
         "rotor_runout_mm": pts_r["rotor_runout_mm"].to_numpy(),
-        "regime": pts_r["regime"].to_numpy(), "direction": pts_r["direction"].to_numpy(),
-        "stator_speed_hz": pts_s["speed_hz"].to_numpy(),
-        "stator_runout_mm": pts_s["stator_runout_mm"].to_numpy(),
-    }
-    return FigureData("runout", fig, measured, lines, notes)
+        "regime": pts_r["regime"].to_numpy(), "direction": pts_r["direction"].to_numpy()})
+    # --- stator, with the noise floor
+    pts_s = measured_points(results, "stator_runout_mm")
+    floor_s = _noise_floor(results, pts_s)
+    below = pts_s["stator_runout_mm"].to_numpy() <= floor_s
+    scatter_by_regime(ax_s, pts_s[~below], "stator_runout_mm")
+    if below.any():
+        scatter_by_regime(ax_s, pts_s[below], "stator_runout_mm", series="floor:",
+                          color=BELOW_FLOOR_COLOR,
+                          label="below the noise floor: noise, not motion (grey)")
+    if np.isfinite(floor_s).any():
+        order = np.argsort(pts_s["speed_hz"].to_numpy(), kind="stable")
+        fx, fy = pts_s["speed_hz"].to_numpy()[order], floor_s[order]
+        ax_s.fill_between(fx, 0.0, fy, step="mid", facecolor="0.88", edgecolor="0.35",
+                          linewidth=0.8, label="accelerometer noise floor: the runout of the "
+                          f"noise alone ({np.nanmax(fy):.2g} mm at {fx[np.nanargmax(fy)]:.3g} "
+                          "Hz)", gid="measured:noise_floor", zorder=0.5)
+        measured["noise_floor"] = np.column_stack([fx, fy])
+    else:
+        notes.append("no stator noise floor in the results (process with the "
+                     "forces output)")
+    stator_lines = [lines[k] for k in lines if k.startswith("stator")]
+    top_s = max(0.1 * c_mm, float(np.nanmax(pts_s["stator_runout_mm"], initial=0.0)))
+    ax_s.set_ylim(0.0, clear_top(top_s, stator_lines))
+    measured.update({"stator_speed_hz": pts_s["speed_hz"].to_numpy(),
+                     "stator_runout_mm": pts_s["stator_runout_mm"].to_numpy(),
+                     "stator_below_floor": below})
+    # --- components of the rotor orbit
+    comp_lines = _draw_components(ax_c, results, lines, speed, measured)
+    ax_s.set_xlim(0.0, speed[-1])
+    finish_axes(ax_r, xlabel="", ylabel="rotor runout, 0-peak (mm)",
+                title="Runout against rotor speed", rig_name=rig.name, legend_loc="outside")
+    finish_axes(ax_s, xlabel="", ylabel="stator runout, 0-peak (mm)", legend_loc="outside")
+    finish_axes(ax_c, xlabel="rotor speed $\\Omega$ (Hz)",
+                ylabel="rotor orbit components, radius (mm)", legend_loc="outside")
+    lines.update(comp_lines)
+    return FigureData("runout", fig, measured, lines, tuple(notes))
+
+
+def _noise_floor(results: pd.DataFrame, pts: pd.DataFrame) -> np.ndarray:
+    """The noise floor of each stator point (NaN where the results have none)."""
+    if "stator_noise_floor_mm" not in results.columns:
+        return np.full(len(pts), np.nan)
+    df = pd.DataFrame({
+        "speed_hz": pd.to_numeric(results["speed_hz"], errors="coerce"),
+        "runout": pd.to_numeric(results["stator_runout_mm"], errors="coerce"),
+        "floor": pd.to_numeric(results["stator_noise_floor_mm"], errors="coerce")})
+    df = df[np.isfinite(df["speed_hz"]) & np.isfinite(df["runout"])].reset_index(drop=True)
+    return df["floor"].to_numpy(dtype=float)  # measured_points keeps the same rows in order
+
+
+def _draw_components(ax: Any, results: pd.DataFrame, lines: dict[str, np.ndarray],
+                     speed: np.ndarray, measured: dict[str, np.ndarray]
+                     ) -> dict[str, np.ndarray]:
+    """The rotor's whirl line and its forward 1X, each over its theory."""
+    sp = pd.to_numeric(results["speed_hz"], errors="coerce").to_numpy(dtype=float)
+    if "rotor_band_min" in lines and np.isfinite(lines["rotor_band_min"][:, 1]).any():
+        ax.fill_between(speed, lines["rotor_band_min"][:, 1], lines["rotor_band_max"][:, 1],
+                        facecolor="0.85", edgecolor="0.5", hatch="//", linewidth=0.3,
+                        label="theory: whirl, rolling with eccentricity (Eq. 11-12 band)",
+                        gid="theory:whirl_band", zorder=1)
+    plot_theory_line(ax, speed, lines["rotor_rolling"][:, 1],
+                     label="theory: whirl, backward rolling (Eq. 7)",
+                     gid="theory:whirl_rolling", **theory_line_style(0))
+    plot_theory_line(ax, speed, lines["rotor_slipping"][:, 1],
+                     label="theory: whirl, slipping at $-\\omega_{rs}^+$ (Eq. 7)",
+                     gid="theory:whirl_slipping", **theory_line_style(1))
+    if "x1_contact" in lines:
+        plot_theory_line(ax, speed, lines["x1_contact"][:, 1],
+                         label="theory: 1X in full rub, $|U / D_{rs}(\\Omega)|$",
+                         gid="theory:x1_contact", **theory_line_style(4))
+        plot_theory_line(ax, speed, lines["rotor_free"][:, 1],
+                         label="theory: 1X of the free rotor (Jeffcott)",
+                         gid="theory:x1_free", **theory_line_style(2))
+    data_top = 0.1
+    if "whirl_amplitude_mm" in results.columns and "whirl_hz" in results.columns:
+        wa = pd.to_numeric(results["whirl_amplitude_mm"], errors="coerce").to_numpy(float)
+        wh = pd.to_numeric(results["whirl_hz"], errors="coerce").to_numpy(float)
+        # a whirl that is the 1X itself is drawn once, as the 1X
+        ok = np.isfinite(sp) & np.isfinite(wa) & (np.abs(wh - sp) > 0.02 * np.abs(sp))
+        xy = np.column_stack([sp[ok], wa[ok]])
+        ax.plot(xy[:, 0], xy[:, 1], linestyle="none", marker="o", color="black",
+                markersize=4.5, label="measured whirl line", gid="measured:whirl_component",
+                zorder=3)
+        measured["whirl_component"] = xy
+        data_top = max(data_top, float(np.max(xy[:, 1], initial=0.0)))
+    if "x1_forward_mm" in results.columns:
+        x1 = pd.to_numeric(results["x1_forward_mm"], errors="coerce").to_numpy(float)
+        ok = np.isfinite(sp) & np.isfinite(x1)
+        xy = np.column_stack([sp[ok], x1[ok]])
+        ax.plot(xy[:, 0], xy[:, 1], linestyle="none", marker="s", fillstyle="none",
+                color="black", markersize=6.5, markeredgewidth=0.9,
+                label="measured forward 1X line", gid="measured:x1_component", zorder=3.5)
+        measured["x1_component"] = xy
+        data_top = max(data_top, float(np.max(xy[:, 1], initial=0.0)))
+    comp = {"whirl_rolling": lines["rotor_rolling"], "whirl_slipping": lines["rotor_slipping"]}
+    if "x1_contact" in lines:
+        comp.update(x1_free=lines["rotor_free"])
+    ax.set_ylim(0.0, clear_top(data_top, [*comp.values(), lines.get("x1_contact",
+                                                                    np.empty((0, 2)))]))
+    return comp

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -17,20 +18,24 @@ import pandas as pd
 from rubexp._validate import RubexpError
 from rubexp.record import REGIMES
 from rubexp.report.fig_common import (
+    BELOW_FLOOR_COLOR,
     REGIME_LABELS,
     FigureData,
     finish_axes,
     new_figure,
+    plot_theory_line,
     report_style,
     theory_line_style,
 )
-from rubexp.report.fig_whirl import whirl_theory_lines
+from rubexp.report.fig_whirl import WHIRL_LABELS, whirl_theory_lines
 from rubexp.rig import Rig
 
 __all__ = ["WindowArrays", "read_window_arrays", "choose_orbit_windows", "plot_cascade",
            "plot_orbits", "cascade_scale_hz_per_mm"]
 
 CASCADE_NEEDS: tuple[str, ...] = ("speed", "spectra")
+#: Columns of the results row carried with a window's arrays.
+ROW_VALUES: tuple[str, ...] = ("stator_runout_mm", "stator_noise_floor_mm")
 ORBITS_NEEDS: tuple[str, ...] = ("spectra",)
 _MM = 1e3
 
@@ -44,6 +49,9 @@ class WindowArrays:
     speed_hz: float
     regime: str
     arrays: dict[str, np.ndarray] = field(default_factory=dict)
+    #: numbers of the window's row the figures use (``stator_runout_mm``,
+    #: ``stator_noise_floor_mm``), NaN when absent
+    values: dict[str, float] = field(default_factory=dict)
 
     @property
     def key(self) -> str:
@@ -89,8 +97,10 @@ def read_window_arrays(store: Mapping[str, Mapping[str, np.ndarray]], results: p
         arrays = {key: np.asarray(v) for key, v in named.items()
                   if "_" in key and key.split("_")[0] in prefixes
                   and key.split("_")[1] in kinds}
+        values = {c: float(pd.to_numeric(row.get(c, np.nan), errors="coerce"))
+                  for c in ROW_VALUES}
         out.append(WindowArrays(rec, k, float(row["speed_hz"]), str(row.get("regime", "")),
-                                arrays))
+                                arrays, values))
     return out
 
 
@@ -196,15 +206,12 @@ def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
         ax.fill_between(f[sel], w.speed_hz, y, facecolor="white", edgecolor="none", zorder=3)
         ax.plot(f[sel], y, color="black", linewidth=0.7, gid=f"measured:{w.key}", zorder=4)
     theory: dict[str, np.ndarray] = {}
-    labels = {"backward_rolling": "theory: backward rolling $-a\\Omega/C$",
-              "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$ (run-up)",
-              "backward_slipping_down": "theory: backward slipping, coast-down only",
-              "1x": "1X"}
+    labels = {**WHIRL_LABELS, "1x": "1X"}
     for i, (key, xy) in enumerate(lines_sw.items()):
         swapped = xy[:, ::-1].copy()
         theory[key] = swapped
-        ax.plot(swapped[:, 0], swapped[:, 1], label=labels[key], gid=f"theory:{key}",
-                zorder=5, **theory_line_style(i))
+        plot_theory_line(ax, swapped[:, 0], swapped[:, 1], label=labels[key],
+                         gid=f"theory:{key}", zorder=5, **theory_line_style(i))
     ax.plot([], [], color="black", linewidth=0.7, label=f"measured {who} full spectrum")
     ax.axvline(0.0, color="0.5", linewidth=0.5)
     ax.set_xlim(-freq_limit_hz, freq_limit_hz)
@@ -219,45 +226,83 @@ def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
 def plot_orbits(windows: Sequence[WindowArrays], rig: Rig) -> FigureData:
     """Orbits of chosen windows: rotor, stator, relative (with the clearance circle), in mm.
 
+    The stator panel carries the accelerometers' noise floor (a circle of radius
+    ``stator_noise_floor_mm``, when known); a stator orbit whose runout lies below it is
+    drawn in grey: it is integrated noise, not motion. One legend for the figure, below the
+    panels (never over an orbit).
+
     Returns
     -------
     FigureData
-        ``measured``: ``<record>/window_<k>/<who>`` an (n, 2) array of (x, y) mm drawn;
-        ``theory``: ``clearance`` (the circle of radius C, mm).
+        ``measured``: ``<record>/window_<k>/<who>`` an (n, 2) array of (x, y) mm drawn,
+        ``<record>/window_<k>/stator_below_floor`` (bool, 0-d); ``theory``: ``clearance``
+        (the circle of radius C, mm) and ``<record>/window_<k>/noise_floor`` (circles).
     """
     with report_style():
         return _draw_orbits(windows, rig)
 
 
+def _circle(radius: float) -> np.ndarray:
+    phi = np.linspace(0.0, 2 * np.pi, 361)
+    return np.column_stack([radius * np.cos(phi), radius * np.sin(phi)])
+
+
 def _draw_orbits(windows: Sequence[WindowArrays], rig: Rig) -> FigureData:
     n = max(len(windows), 1)
-    fig, axes = new_figure(n, 3, width_in=7.5, height_in=2.5 * n + 0.4)
+    fig, axes = new_figure(n, 3, width_in=7.5, height_in=2.5 * n + 1.0)
     c_mm = rig.clearance_m * _MM
-    phi = np.linspace(0.0, 2 * np.pi, 361)
-    circle = np.column_stack([c_mm * np.cos(phi), c_mm * np.sin(phi)])
+    circle = _circle(c_mm)
     measured: dict[str, np.ndarray] = {}
+    theory: dict[str, np.ndarray] = {"clearance": circle}
     notes: list[str] = [] if windows else ["no windows chosen"]
     for i, w in enumerate(windows):
+        floor = w.values.get("stator_noise_floor_mm", np.nan)
+        runout = w.values.get("stator_runout_mm", np.nan)
+        noise = bool(np.isfinite(floor) and np.isfinite(runout) and runout <= floor)
         for j, who in enumerate(("rotor", "stator", "relative")):
             ax = axes[i, j]
             z = w.arrays.get(f"{who}_orbit_m")
+            grey = who == "stator" and noise
             if z is None:
                 ax.text(0.5, 0.5, f"no {who} orbit", transform=ax.transAxes, ha="center")
                 notes.append(f"{w.key}: no {who} orbit")
             else:
                 xy = np.column_stack([np.real(z), np.imag(z)]) * _MM
                 measured[f"{w.key}/{who}"] = xy
-                ax.plot(xy[:, 0], xy[:, 1], color="black", linewidth=0.6,
-                        gid=f"measured:{w.key}/{who}", label=f"{who} orbit")
+                ax.plot(xy[:, 0], xy[:, 1], color=BELOW_FLOOR_COLOR if grey else "black",
+                        linewidth=0.6, gid=f"measured:{w.key}/{who}",
+                        label="orbit below the noise floor (grey): noise" if grey else "orbit")
+            if who == "stator" and np.isfinite(floor):
+                ring = _circle(floor)
+                theory[f"{w.key}/noise_floor"] = ring
+                ax.plot(ring[:, 0], ring[:, 1], color="0.45", linewidth=0.9,
+                        linestyle=(0, (2, 2)), gid=f"theory:{w.key}/noise_floor",
+                        label="accelerometer noise floor (radius)")
             if who == "relative":
                 ax.plot(circle[:, 0], circle[:, 1], gid="theory:clearance",
-                        label=f"clearance C = {c_mm:.3g} mm", **theory_line_style(0))
+                        label="clearance C", **theory_line_style(0))
             ax.set_aspect("equal", adjustable="datalim")
             head = (f"{w.record} ({w.speed_hz:.2f} Hz, "
                     f"{REGIME_LABELS.get(w.regime, w.regime or 'unclassified')})")
-            finish_axes(ax, xlabel="x (mm)", ylabel="y (mm)" if j == 0 else "",
-                        legend=(who == "relative"), legend_loc="lower right")
-            ax.set_title(f"{who}" + (f"\n{head}" if j == 0 else ""), fontsize="small",
-                         loc="left" if j == 0 else "center")
+            finish_axes(ax, xlabel="x (mm)", ylabel="y (mm)" if j == 0 else "", legend=False)
+            ax.set_title(f"{who}" + (" (noise)" if grey else "") + (f"\n{head}" if j == 0
+                                                                     else ""),
+                         fontsize="small", loc="left" if j == 0 else "center")
+        measured[f"{w.key}/stator_below_floor"] = np.asarray(noise)
+    _figure_legend(fig, axes, c_mm)
     fig.suptitle(f"Orbits (spin frame, x towards y) - {rig.name}")
-    return FigureData("orbits", fig, measured, {"clearance": circle}, tuple(notes))
+    return FigureData("orbits", fig, measured, theory, tuple(notes))
+
+
+def _figure_legend(fig: Any, axes: Any, c_mm: float) -> None:
+    """One legend below the panels, entries without duplicates."""
+    seen: dict[str, Any] = {}
+    for ax in axes.ravel():
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab == "clearance C":
+                lab = f"clearance C = {c_mm:.3g} mm"
+            if lab and not lab.startswith("_") and lab not in seen:
+                seen[lab] = h
+    if seen:
+        fig.legend(list(seen.values()), list(seen.keys()), loc="outside lower center",
+                   ncols=min(len(seen), 3), fontsize="small", frameon=False)

@@ -1,9 +1,10 @@
 """Whirl frequency against rotor speed (the paper's Figs. 10 and 12), measured over theory.
 
 Measured windows are marked by regime (marker shape) and sweep direction (run-up filled,
-coast-down open). The theory lines: backward rolling ``-a Omega / C`` where rolling can exist,
-backward slipping at ``-w_rs+`` up to ``Omega_slip``, the 1X line, and hatched bands where each
-regime can exist on the run-up.
+coast-down open, larger and on top). The theory lines: backward rolling ``-a Omega / C`` where
+rolling can exist, backward slipping at ``-w_rs+`` up to ``Omega_slip``, the friction-limited
+slipping whirl (``T / N = mu`` with the rig's coefficient, else the run's measured one) beside
+it, the 1X line, and hatched bands where each regime can exist on the run-up.
 """
 
 from __future__ import annotations
@@ -17,11 +18,13 @@ from rubexp.analysis.transitions import sweep_directions
 from rubexp.record import REGIMES
 from rubexp.report.fig_common import (
     DIRECTION_FILL,
+    DIRECTION_MARKER,
     REGIME_LABELS,
     REGIME_MARKERS,
     FigureData,
     finish_axes,
     new_figure,
+    plot_theory_line,
     report_style,
     shade_bands,
     theory_line_style,
@@ -52,8 +55,17 @@ def _masked(x: np.ndarray, y: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return np.column_stack([x, yy])
 
 
-def whirl_theory_lines(rig: Rig, speed_hz: np.ndarray) -> dict[str, np.ndarray]:
+def whirl_theory_lines(rig: Rig, speed_hz: np.ndarray,
+                       friction_coefficient: float | None = None) -> dict[str, np.ndarray]:
     """The theory's whirl lines over a speed grid, each an (n, 2) array of (speed, whirl) Hz.
+
+    Parameters
+    ----------
+    rig : Rig
+    speed_hz : ndarray
+    friction_coefficient : float, optional
+        The Coulomb coefficient of the friction-limited slipping whirl; defaults to the
+        rig's. Without either there is no such line.
 
     Returns
     -------
@@ -62,8 +74,11 @@ def whirl_theory_lines(rig: Rig, speed_hz: np.ndarray) -> dict[str, np.ndarray]:
         coast-down), ``"backward_slipping"`` (``-w_rs+`` where slipping can exist on the
         run-up, up to ``Omega_slip`` when the rig's eccentricity is known, per
         :func:`rubexp.theory.regimes_at`), ``"backward_slipping_down"`` (``-w_rs+`` where
-        slipping can exist only on the coast-down, below the end of rolling), ``"1x"``
-        (whirl = rotor speed); NaN where a line does not apply.
+        slipping can exist only on the coast-down, below the end of rolling),
+        ``"backward_slipping_friction"`` (:func:`rubexp.theory.slipping_whirl_friction_hz`
+        from the speed where the rotor can slip at it, ``a Omega >= C |w|``, to the top of
+        the slipping band; only with a coefficient and a root), ``"1x"`` (whirl = rotor
+        speed); NaN where a line does not apply.
     """
     from rubexp import theory
 
@@ -74,13 +89,38 @@ def whirl_theory_lines(rig: Rig, speed_hz: np.ndarray) -> dict[str, np.ndarray]:
     w_rs_plus, _ = theory.crossing_frequencies(rig)
     slip_up = np.asarray(up["backward_slipping"])
     slip_down = np.asarray(down["backward_slipping"]) & ~slip_up
-    return {
+    lines = {
         "backward_rolling": _masked(speed, np.asarray(theory.rolling_whirl_hz(rig, speed)),
                                     rolling_ok),
         "backward_slipping": _masked(speed, np.full(speed.shape, -w_rs_plus), slip_up),
         "backward_slipping_down": _masked(speed, np.full(speed.shape, -w_rs_plus), slip_down),
-        "1x": np.column_stack([speed, speed]),
     }
+    mu = friction_coefficient if friction_coefficient is not None else rig.friction_coefficient
+    w_f = None if mu is None else theory.slipping_whirl_friction_hz(rig, mu)
+    slip_any = slip_up | slip_down
+    if w_f is not None and slip_any.any():
+        start = rig.clearance_m * abs(w_f) / rig.contact_radius_m
+        ok = (speed >= start) & (speed <= float(speed[slip_any].max()))
+        lines["backward_slipping_friction"] = _masked(speed, np.full(speed.shape, w_f), ok)
+    lines["1x"] = np.column_stack([speed, speed])
+    return lines
+
+
+#: Legend labels of the whirl lines (the cascade shares them).
+WHIRL_LABELS: dict[str, str] = {
+    "backward_rolling": "theory: backward rolling $-a\\Omega/C$",
+    "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$ (run-up)",
+    "backward_slipping_down": "theory: backward slipping, coast-down only",
+    "backward_slipping_friction": "theory: friction-limited slipping whirl, T/N = $\\mu$",
+    "1x": "1X (whirl = rotor speed)",
+}
+
+
+def friction_label(mu: float | None, source: str) -> str:
+    """The friction-limited whirl's label with its coefficient and where it came from."""
+    if mu is None:
+        return WHIRL_LABELS["backward_slipping_friction"]
+    return f"theory: friction-limited slipping whirl, T/N = $\\mu$ = {mu:.3g} ({source})"
 
 
 def measured_points(results: pd.DataFrame, y_column: str) -> pd.DataFrame:
@@ -96,8 +136,15 @@ def measured_points(results: pd.DataFrame, y_column: str) -> pd.DataFrame:
 
 
 def scatter_by_regime(ax: Any, pts: pd.DataFrame, y_column: str, *, scale: float = 1.0,
-                      series: str = "") -> None:
-    """Measured points: one marker per regime, run-up filled, coast-down open."""
+                      series: str = "", color: str = "black", label: str | None = None
+                      ) -> None:
+    """Measured points: one marker per regime, run-up filled, coast-down open (larger and on
+    top, so that a coast-down point on a run-up point rings it).
+
+    ``label`` gives the whole set one legend entry (its first artist) instead of one per
+    regime and direction.
+    """
+    first = True
     for reg in [*REGIMES, ""]:
         for direction in ("up", "down", ""):
             sel = pts[(pts["regime"] == reg) & (pts["direction"] == direction)]
@@ -105,14 +152,18 @@ def scatter_by_regime(ax: Any, pts: pd.DataFrame, y_column: str, *, scale: float
                 continue
             name = REGIME_LABELS.get(reg, "unclassified")
             dlabel = {"up": ", run-up", "down": ", coast-down", "": ""}[direction]
+            text = f"{name}{dlabel}" if label is None else (label if first else "_")
+            first = False
             ax.plot(sel["speed_hz"].to_numpy(), sel[y_column].to_numpy() * scale,
-                    linestyle="none", marker=REGIME_MARKERS.get(reg, "."), markersize=5,
-                    fillstyle=DIRECTION_FILL[direction], color="black", markeredgewidth=0.8,
-                    label=f"{series}{name}{dlabel}", gid=f"measured:{series}{reg}:{direction}",
-                    zorder=3)
+                    linestyle="none", marker=REGIME_MARKERS.get(reg, "."),
+                    fillstyle=DIRECTION_FILL[direction], color=color, markeredgewidth=0.9,
+                    label=text, gid=f"measured:{series}{reg}:{direction}",
+                    **DIRECTION_MARKER[direction])
 
 
-def plot_whirl(results: pd.DataFrame, rig: Rig, ax: Any = None) -> FigureData:
+def plot_whirl(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
+               friction_coefficient: float | None = None,
+               friction_source: str = "run's estimate") -> FigureData:
     """Whirl frequency against rotor speed: measured windows over the theory lines.
 
     Parameters
@@ -124,6 +175,11 @@ def plot_whirl(results: pd.DataFrame, rig: Rig, ax: Any = None) -> FigureData:
         The rig (theory lines, title).
     ax : matplotlib Axes, optional
         Draw into these axes instead of a new figure.
+    friction_coefficient : float, optional
+        The run's measured coefficient, for the friction-limited whirl when the rig has none
+        (the rig's is used when it has one).
+    friction_source : str
+        What ``friction_coefficient`` is, for the legend.
 
     Returns
     -------
@@ -132,10 +188,11 @@ def plot_whirl(results: pd.DataFrame, rig: Rig, ax: Any = None) -> FigureData:
         drawn; ``theory``: the lines of :func:`whirl_theory_lines`.
     """
     with report_style():
-        return _draw_whirl(results, rig, ax)
+        return _draw_whirl(results, rig, ax, friction_coefficient, friction_source)
 
 
-def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any) -> FigureData:
+def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any, mu_run: float | None,
+                mu_source: str) -> FigureData:
     from rubexp import theory
 
     if ax is None:
@@ -146,14 +203,21 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any) -> FigureData:
     pts = measured_points(results, "whirl_hz")
     speed = speed_grid_hz(results)
     shade_bands(ax, speed, theory.regimes_at(rig, speed, direction="up"))
-    lines = whirl_theory_lines(rig, speed)
-    labels = {"backward_rolling": "theory: backward rolling $-a\\Omega/C$",
-              "backward_slipping": "theory: backward slipping at $-\\omega_{rs}^+$ (run-up)",
-              "backward_slipping_down": "theory: backward slipping, coast-down only",
-              "1x": "1X (whirl = rotor speed)"}
+    mu, source = ((rig.friction_coefficient, "rig.toml") if rig.friction_coefficient is not None
+                  else (mu_run, mu_source))
+    lines = whirl_theory_lines(rig, speed, mu)
+    notes: list[str] = []
+    if "backward_slipping_friction" not in lines:
+        slipping = np.isfinite(lines["backward_slipping"][:, 1]).any() or np.isfinite(
+            lines["backward_slipping_down"][:, 1]).any()
+        notes.append("no friction-limited slipping whirl: " + (
+            "the theory allows no backward slipping on this rig" if not slipping
+            else "no friction coefficient (none in rig.toml, none measured)" if mu is None
+            else f"no backward whirl where T/N = {mu:.3g}"))
+    labels = {**WHIRL_LABELS, "backward_slipping_friction": friction_label(mu, source)}
     for i, (key, xy) in enumerate(lines.items()):
-        ax.plot(xy[:, 0], xy[:, 1], label=labels[key], gid=f"theory:{key}", zorder=2,
-                **theory_line_style(i))
+        plot_theory_line(ax, xy[:, 0], xy[:, 1], label=labels[key], gid=f"theory:{key}",
+                         **theory_line_style(i))
     scatter_by_regime(ax, pts, "whirl_hz")
     ax.axhline(0.0, color="black", linewidth=0.5)
     ax.set_xlim(0.0, speed[-1])
@@ -162,4 +226,4 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any) -> FigureData:
                 title="Whirl frequency against rotor speed", rig_name=rig.name,
                 legend_loc="outside")
     measured = {c: pts[c].to_numpy() for c in ("speed_hz", "whirl_hz", "regime", "direction")}
-    return FigureData("whirl", fig, measured, lines)
+    return FigureData("whirl", fig, measured, lines, tuple(notes))

@@ -4,9 +4,12 @@
 name       shows                                     processing outputs needed
 =========  ========================================  =========================================
 whirl      whirl frequency against rotor speed       speed, whirl, regime
-runout     rotor and stator runout against speed     speed, runout, regime, eccentricity
+runout     runout and its whirl and 1X components    speed, runout, regime, eccentricity
+forces     normal force and friction ratio           speed, regime, forces
 cascade    full-spectrum cascade                     speed, spectra
 orbits     orbits of chosen windows                  spectra
+bode       baseline 1X amplitude and phase (Bode)    eccentricity
+polar      baseline 1X vectors (polar)               eccentricity
 theory     stiffness, receptance, N, T, runout       (theory only)
 =========  ========================================  =========================================
 
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -35,8 +39,11 @@ __all__ = ["FIGURES", "FIGURE_NEEDS", "ReportInputs", "outputs_for", "resolve_fi
 FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
     "whirl": ("speed", "whirl", "regime"),
     "runout": ("speed", "runout", "regime", "eccentricity"),
+    "forces": ("speed", "regime", "forces"),
     "cascade": ("speed", "spectra"),
     "orbits": ("spectra",),
+    "bode": ("eccentricity",),
+    "polar": ("eccentricity",),
     "theory": (),
 }
 assert tuple(FIGURE_NEEDS) == FIGURES, "FIGURE_NEEDS must name every figure, in order"
@@ -58,6 +65,9 @@ class ReportInputs:
         The eccentricity used for theory (baseline fit, else the rig's).
     records : tuple of str
         Records chosen for the orbit figure (empty: one per regime).
+    run_level : mapping
+        The run-level results (``run.json``): the eccentricity fit and its baseline vectors
+        (Bode, polar), the run's friction coefficient (whirl, forces).
     """
 
     rig: Rig
@@ -65,6 +75,13 @@ class ReportInputs:
     arrays: Mapping[str, Mapping[str, np.ndarray]] = field(default_factory=dict)
     eccentricity_m: float | None = None
     records: tuple[str, ...] = field(default_factory=tuple)
+    run_level: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def friction(self) -> Mapping[str, Any] | None:
+        """``run.json["friction_coefficient"]``, when the forces were computed."""
+        f = self.run_level.get("friction_coefficient")
+        return f if isinstance(f, Mapping) else None
 
 
 def resolve_figures(figures: Iterable[str] | str | None) -> tuple[str, ...]:
@@ -126,11 +143,22 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
     if name == "whirl":
         from rubexp.report.fig_whirl import plot_whirl
 
-        return plot_whirl(inputs.results, inputs.rig)
+        est = (inputs.friction or {}).get("estimate")
+        return plot_whirl(inputs.results, inputs.rig, friction_coefficient=est)
     if name == "runout":
         from rubexp.report.fig_runout import plot_runout
 
         return plot_runout(inputs.results, inputs.rig, eccentricity_m=inputs.eccentricity_m)
+    if name == "forces":
+        from rubexp.report.fig_forces import plot_forces
+
+        return plot_forces(inputs.results, inputs.rig, eccentricity_m=inputs.eccentricity_m,
+                           friction=inputs.friction)
+    if name in ("bode", "polar"):
+        from rubexp.report.fig_bently import plot_bode, plot_polar
+
+        ecc = inputs.run_level.get("eccentricity")
+        return (plot_bode if name == "bode" else plot_polar)(ecc, inputs.rig.name)
     from rubexp.report.fig_spectra import (
         choose_orbit_windows,
         plot_cascade,

@@ -10,10 +10,8 @@ disk is whole and drawn from these results; a report cut short by a kill is redr
 
 from __future__ import annotations
 
-import base64
 import dataclasses
 import hashlib
-import html
 import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
@@ -26,6 +24,7 @@ import pandas as pd
 import rubexp
 from rubexp.report.fig_common import FigureData, save_figure
 from rubexp.report.figures import FIGURE_NEEDS, ReportInputs, draw_figure, resolve_figures
+from rubexp.report.summary_html import TABLE_COLUMNS, render_summary_html
 from rubexp.results import RunResults, file_digest, read_json, write_json
 from rubexp.rig import Rig
 
@@ -34,11 +33,6 @@ __all__ = ["ReportResult", "make_report", "report_staleness", "render_summary_ht
 
 REPORT_DIR = "report"
 MANIFEST = "manifest.json"
-#: Columns of the results table shown in the summary (those present).
-TABLE_COLUMNS: tuple[str, ...] = (
-    "record", "window", "sweep_direction", "speed_hz", "whirl_hz", "regime", "confidence",
-    "rotor_runout_mm", "stator_runout_mm", "relative_runout_mm",
-)
 
 
 @dataclass(frozen=True)
@@ -201,7 +195,8 @@ def make_report(
         if missing:
             notes.append(f"{name}: not drawn, the results lack {', '.join(missing)}")
     table = results.table
-    inputs = ReportInputs(theory_rig, table, results.arrays, ecc_m, tuple(records or ()))
+    inputs = ReportInputs(theory_rig, table, results.arrays, ecc_m, tuple(records or ()),
+                          results.run_level)
     man = read_json(report_dir / MANIFEST) or {}
     old_figs: dict[str, Any] = dict(man.get("figures", {})) if isinstance(
         man.get("figures"), Mapping) else {}
@@ -273,101 +268,3 @@ def _transition_table(rig: Rig, results: RunResults, report_dir: Path
         tmp.write_text(json.dumps({"measured": measured, "predicted": predicted},
                                   indent=2, default=str) + "\n")
     return table, str(path)
-
-
-def _fmt(v: Any) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "&ndash;"
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        return f"{v:.3f}"
-    return html.escape(str(v))
-
-
-def _html_table(df: pd.DataFrame) -> str:
-    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
-    body = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
-                   for row in df.itertuples(index=False))
-    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
-
-
-def _rig_rows(rig: Rig) -> pd.DataFrame:
-    rows = [("rotor mass", rig.rotor_mass_kg, "kg"),
-            ("rotor natural frequency", rig.rotor_natural_frequency_hz, "Hz"),
-            ("rotor loss factor", rig.rotor_loss_factor, ""),
-            ("contact radius a", rig.contact_radius_m * 1e3, "mm"),
-            ("stator mass", rig.stator_mass_kg, "kg"),
-            ("stator natural frequency", rig.stator_natural_frequency_hz, "Hz"),
-            ("stator loss factor", rig.stator_loss_factor, ""),
-            ("clearance C", rig.clearance_m * 1e3, "mm"),
-            ("eccentricity (rig.toml)",
-             None if rig.eccentricity_m is None else rig.eccentricity_m * 1e3, "mm"),
-            ("friction coefficient", rig.friction_coefficient, ""),
-            ("gear teeth", rig.gear_teeth, ""), ("low-pass", rig.lowpass_hz, "Hz"),
-            ("spin", rig.spin, "")]
-    return pd.DataFrame(rows, columns=["parameter", "value", "unit"])
-
-
-_CSS = ("body{font-family:sans-serif;max-width:1100px;margin:1em auto;font-size:13px}"
-        "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #999;"
-        "padding:2px 6px;text-align:right}th{background:#eee}img{max-width:100%}"
-        "figure{margin:1em 0}.warn{background:#fff3cd;border:1px solid #d39e00;"
-        "padding:.4em .8em}.fail{background:#f8d7da;border:1px solid #b02a37;"
-        "padding:.4em .8em}")
-
-
-def _pairs(items: Sequence[Sequence[Any]]) -> str:
-    return "<ul>" + "".join(
-        f"<li><code>{html.escape(str(a))}</code>: {html.escape(str(b))}</li>"
-        for a, b in items) + "</ul>"
-
-
-def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame | None,
-                        pngs: Mapping[str, bytes], eccentricity_m: float | None,
-                        eccentricity_source: str, notes: Sequence[str] = ()) -> str:
-    """The self-contained summary page (figures embedded as base64 PNG)."""
-    prov = results.provenance
-    name = html.escape(rig.name)
-    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>rubexp report - "
-             f"{name}</title><style>{_CSS}</style></head><body>",
-             f"<h1>Rotor/stator rub: theory against experiment - {name}</h1>"]
-    ecc = ("unknown" if eccentricity_m is None
-           else f"{eccentricity_m * 1e3:.4g} mm ({html.escape(eccentricity_source)})")
-    parts.append(f"<p>rubexp {_fmt(prov.get('rubexp_version'))}, settings hash "
-                 f"<code>{_fmt(prov.get('settings_hash'))}</code>, fingerprint "
-                 f"<code>{_fmt(prov.get('fingerprint'))}</code>, processed "
-                 f"{_fmt(prov.get('created_utc'))}. Eccentricity used for theory: "
-                 f"{ecc}.</p>")
-    if results.failures:
-        parts.append(f"<div class='fail'><b>{len(results.failures)} input(s) failed</b> "
-                     "and are not in the results:" + _pairs(results.failures) + "</div>")
-    if results.warnings:
-        parts.append(f"<div class='warn'><b>{len(results.warnings)} warning(s)</b>:"
-                     + _pairs(results.warnings) + "</div>")
-    parts.append("<h2>Regime transitions: measured against predicted</h2>")
-    if transitions is None:
-        parts.append("<p>No classified windows: no measured transitions.</p>")
-    else:
-        parts.append(_html_table(transitions.drop(columns=["key"])))
-        parts.append("<p>Measured: first/last speed at which the regime was seen; the "
-                     "bracket is the pair of tested speeds between which the transition "
-                     "lies. Predicted: <code>rubexp.theory.transitions</code> (receptance "
-                     "criterion).</p>")
-    for fig_name, data in pngs.items():
-        b64 = base64.b64encode(data).decode("ascii")
-        parts.append(f"<figure><img alt='{fig_name}' src='data:image/png;base64,{b64}'>"
-                     f"<figcaption>{fig_name} (<a href='{fig_name}.pdf'>PDF</a>)"
-                     f"</figcaption></figure>")
-    if notes:
-        parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
-    parts.append("<h2>Rig</h2>" + _html_table(_rig_rows(rig)))
-    parts.append("<h2>Results</h2>")
-    table = results.table
-    if table.empty:
-        parts.append("<p>No results.</p>")
-    else:
-        cols = [c for c in TABLE_COLUMNS if c in table.columns]
-        parts.append(_html_table(table[cols]))
-    parts.append("</body></html>")
-    return "\n".join(parts)

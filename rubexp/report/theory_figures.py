@@ -155,11 +155,13 @@ def plot_stiffness(rig: Rig, ax: Axes | None = None, kind: str = "stiffness",
         ax.semilogy(w, y, label=label, **_kw(i, y))
         out.data[key] = (w, y)
     plus, minus = theory.crossing_frequencies(rig)
-    for name, f in (("w_rs+", plus), ("w_rs-", minus)):
+    # the crossings are named in the legend: a label written along the line would run
+    # across the curves
+    for (name, f), dash in zip((("w_rs+", plus), ("w_rs-", minus)), (":", (0, (4, 2, 1, 2))),
+                               strict=True):
         if f is not None:
-            ax.axvline(f, color="0.4", linestyle=":", linewidth=0.8)
-            ax.annotate(f"{name} = {f:.2f} Hz", (f, 0.95), xycoords=("data", "axes fraction"),
-                        rotation=90, ha="right", va="top", fontsize=7)
+            ax.axvline(f, color="0.4", linestyle=dash, linewidth=0.9,
+                       label=f"{name} = {f:.2f} Hz")
     out.marks.update(w_rs_plus_hz=plus, w_rs_minus_hz=minus)
     ax.set_xlabel("whirl speed |w| (Hz)")
     ax.set_ylabel("|dynamic stiffness| (N/m)" if kind == "stiffness" else "|receptance| (m/N)")
@@ -216,10 +218,8 @@ def plot_eccentric_force(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray 
         out.data[key] = (s, y)
     ax.axhline(0.0, color="0.3", linewidth=0.7)
     if o_slip is not None:
-        ax.axvline(o_slip, color="0.2", linestyle="--", linewidth=0.9)
-        ax.annotate(f"Omega_slip = {o_slip:.2f} Hz", (o_slip, 0.95),
-                    xycoords=("data", "axes fraction"), rotation=90, ha="right", va="top",
-                    fontsize=7)
+        ax.axvline(o_slip, color="0.2", linestyle="--", linewidth=0.9,
+                   label=f"Omega_slip = {o_slip:.2f} Hz")
     out.marks["omega_slip_hz"] = o_slip
     ax.set_xlabel("rotor speed (Hz)")
     ax.set_ylabel("normal force N (N)")
@@ -231,6 +231,7 @@ def plot_eccentric_force(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray 
 def plot_regimes(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray | None = None,
                  criterion: str = "receptance") -> TheoryPlot:
     """Regimes the theory allows against rotor speed, run-up above and coast-down below."""
+    own = ax is None
     fig, ax = _axes(ax)
     top = 3 * max(rig.rotor_natural_frequency_hz, rig.stator_natural_frequency_hz)
     s = np.linspace(0, top, 1201) if speed_hz is None else np.asarray(speed_hz, dtype=float)
@@ -251,7 +252,13 @@ def plot_regimes(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray | None =
     ax.set_yticks(ticks, labels)
     ax.grid(False, axis="y")
     ax.set_xlabel("rotor speed (Hz)")
-    style.title(ax, f"Regimes the theory allows ({criterion} criterion)", rig.name)
+    # over the whole figure, not the axes: the long tick labels leave the axes narrower
+    # than the title, which would then run off the canvas
+    what = f"Regimes the theory allows ({criterion} criterion)"
+    if own:
+        fig.suptitle(f"{what} - {rig.name}", fontsize=style.RC["axes.titlesize"])
+    else:
+        style.title(ax, what, rig.name)
     return out
 
 

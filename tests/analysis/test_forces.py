@@ -268,7 +268,8 @@ def test_noise_floor_is_the_integrated_noise() -> None:
     # the floor is the 0.99 radius: rms * sqrt(ln 100) for a circular Gaussian orbit
     floor = F.noise_floor_m(density, hp, lp)
     assert floor / math.sqrt(math.log(100.0)) == pytest.approx(np.mean(rms), rel=0.05)
-    assert F.run_noise_density([1e-6, 2e-6, 3e-6, 1e-3, 2e-3, math.nan]) == pytest.approx(2e-6)
+    dens = [1e-6, 1.1e-6, *np.full(8, 1e-3), math.nan]
+    assert F.run_noise_density(dens) == pytest.approx(1.1e-6, rel=0.01)  # the lower decile
 
 
 def test_trimmed_range_is_the_regime_features_slice() -> None:
@@ -401,16 +402,38 @@ def test_run_friction_coefficient_against_the_simulated_one(processed: dict, nam
 
 
 def test_noise_floor_of_the_samples(processed: dict) -> None:
-    """Case 1 below 4.5 Hz does not touch: its stator runout is the accelerometers' noise,
-    within a factor 1.6 of the floor (a 1.6 s window holds a few cycles of the ~1 Hz noise, so
-    its 99th-percentile radius scatters) - and every contact window's runout lies above twice
-    the floor (the slowest rolling, 4.5 Hz, moves the stator 0.15 mm: 2.8 floors)."""
+    """Case 1 below 4.5 Hz does not touch: its stator runout is the accelerometers' noise.
+    The floor is what noise alone stays below in 95 % of windows, so those windows lie
+    below it (the issue's 0.19 mm at 2 Hz among them) - and not far below (>= half: the
+    floor is not inflated); every contact window's runout lies above twice the floor (the
+    slowest rolling, 4.5 Hz, moves the stator 0.15 mm: 2.4 floors)."""
     _, res = processed["choi1994-case1"]
     t = res.table
     free = t[t["speed_hz"] < 4.2]
     ratio = free["stator_runout_mm"] / free["stator_noise_floor_mm"]
-    assert ratio.between(1 / 1.6, 1.6).all(), ratio.tolist()
+    assert len(free) == 10 and ratio.between(0.5, 1.0).all(), ratio.tolist()
     touch = t[t["feature_contact_fraction"] > 0.9]
     assert (touch["stator_runout_mm"] > 2 * touch["stator_noise_floor_mm"]).all()
     noise = res.run_level["stator_noise"]
     assert noise["acc_noise_rms_g"] == pytest.approx(0.002, rel=0.15)  # the samples' 2 mg
+
+
+def test_noise_runout_bound_is_the_simulated_quantile() -> None:
+    """The bound from the decimated simulation against full-rate noise through the
+    stator's own integrator (double_integrate_lines, at the record's rate): 200 records of
+    a 2 Hz window of case 1's length: the bound is their 95 % quantile within 15 % (that
+    quantile of 200 draws has a standard error of ~4 %, the bound's of 40 draws ~8 %;
+    measured +1.7 %, both seeded)."""
+    from rubexp.signal.integrate_lines import double_integrate_lines
+
+    fs, n, hp, lp, density = 1000.0, 4600, 0.8, 100.0, 4e-6
+    lo, hi = int(0.1 * n), n - int(0.1 * n)
+    bound = F.noise_runout_bound_m(n, fs, (lo, hi), hp, lp, density=density)
+    rng = np.random.default_rng(5)
+    radii = []
+    for _ in range(200):
+        a = math.sqrt(density * fs / 2) * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
+        z = double_integrate_lines(a, fs, highpass_hz=hp, lowpass_hz=lp)[lo:hi]
+        radii.append(np.quantile(np.abs(z - z.mean()), 0.99))
+    assert bound == pytest.approx(np.quantile(radii, 0.95), rel=0.15)
+    assert bound > F.noise_floor_m(density, hp, lp)          # above the expected runout

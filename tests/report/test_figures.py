@@ -182,11 +182,14 @@ def test_figure_needs() -> None:
     assert outputs_for("whirl") == ("speed", "whirl", "regime")
     assert outputs_for(["theory"]) == ()
     assert outputs_for("orbits,cascade") == ("speed", "spectra")
-    assert resolve_figures(None) == ("whirl", "runout", "cascade", "orbits", "theory")
+    assert resolve_figures(None) == ("whirl", "runout", "forces", "cascade", "orbits", "bode",
+                                     "polar", "theory")
+    assert outputs_for("forces") == ("speed", "regime", "forces")
+    assert outputs_for("bode,polar") == ("eccentricity",)
     from rubexp._validate import RubexpError
 
     with pytest.raises(RubexpError, match="figure"):
-        resolve_figures(["whirl", "bode"])
+        resolve_figures(["whirl", "nyquist"])
 
 
 def _print_signature(handle) -> tuple:
@@ -196,7 +199,9 @@ def _print_signature(handle) -> tuple:
     from matplotlib.patches import Patch
 
     if isinstance(handle, Line2D):
-        filled = handle.get_markerfacecolor() not in ("none", (0, 0, 0, 0))
+        face = handle.get_markerfacecolor()
+        face = face if isinstance(face, str) else tuple(np.ravel(face))
+        filled = face not in ("none", (0, 0, 0, 0))
         # the dash sequence itself (custom dashes all report linestyle "--"); matplotlib keeps
         # it in a private attribute, hence the fallback
         offset, dashes = getattr(handle, "_unscaled_dash_pattern", (0, None))

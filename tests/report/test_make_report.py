@@ -50,7 +50,8 @@ def full_report(full_results):
 
 def test_every_figure_is_written_in_png_and_pdf(full_report) -> None:
     assert full_report.status == "written"
-    assert set(full_report.figures) == {"whirl", "runout", "cascade", "orbits", "theory"}
+    assert set(full_report.figures) == {"whirl", "runout", "forces", "cascade", "orbits",
+                                        "bode", "polar", "theory"}
     for png, pdf in full_report.figures.values():
         assert Path(png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert Path(pdf).read_bytes()[:5] == b"%PDF-"
@@ -103,7 +104,7 @@ def test_theory_lines_use_the_runs_eccentricity(full_report, full_results) -> No
 def test_summary_page(full_report, full_results) -> None:
     page = Path(full_report.summary_html).read_text()
     assert "choi1994-case1" in page
-    assert page.count("data:image/png;base64,") == 5
+    assert page.count("data:image/png;base64,") == 8
     assert "measured against predicted" in page
     out = Path(full_report.report_dir).parent
     prov = json.loads((out / "provenance.json").read_text())
@@ -142,10 +143,33 @@ def test_cli(small_run: Path, tmp_path: Path) -> None:
                                "theory", "-q"])
     assert res.exit_code == 0, res.output
     assert (out / "report" / "theory.pdf").is_file()
-    bad = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure", "bode"])
-    assert bad.exit_code == 2 and "bode" in bad.output
+    bad = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure",
+                               "nyquist"])
+    assert bad.exit_code == 2 and "nyquist" in bad.output
     missing = runner.invoke(main, ["report", str(tmp_path / "nope")])
     assert missing.exit_code == 2
     rec = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure",
                                "orbits", "--records", "no_such_record"])
     assert rec.exit_code == 2 and "no_such_record" in rec.output
+
+
+def test_forces_figure_and_friction_from_the_results(full_report, full_results) -> None:
+    """The forces figure draws the results' columns; the summary states the run's friction
+    coefficient as run.json holds it, the transitions' bracket explained."""
+    from rubexp.report.summary_html import WITHIN_BRACKET_NOTE, friction_text
+    from rubexp.results import read_results
+
+    out = Path(full_report.report_dir).parent
+    df = read_results(out).table
+    forces = full_report.figure_data["forces"]
+    ok = np.isfinite(df["speed_hz"]) & np.isfinite(df["normal_force_n"])
+    np.testing.assert_array_equal(forces.measured["normal_force_n"], df.loc[ok, "normal_force_n"])
+    fc = json.loads((out / "run.json").read_text())["friction_coefficient"]
+    page = Path(full_report.summary_html).read_text()
+    import html
+
+    assert html.escape(friction_text(fc, load_rig(full_results.run_dir).friction_coefficient)) \
+        in page
+    assert WITHIN_BRACKET_NOTE in page and "prediction within the bracket" in page
+    # two baselines are too few for a Jeffcott fit: the Bently figures say so
+    assert any("no baseline" in n for n in full_report.notes)

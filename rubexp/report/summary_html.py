@@ -1,0 +1,226 @@
+"""The summary page of a report (``summary.html``): self-contained HTML, figures embedded.
+
+Drawn by :func:`rubexp.report.summary.make_report` from a :class:`~rubexp.results.RunResults`
+and the figures it drew: provenance, failures and warnings, the regime transitions measured
+against predicted (each row saying whether they agree, and by how much), the run's friction
+coefficient against the rig's, the accelerometers' noise, the figures, the rig and the table.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import pandas as pd
+
+from rubexp.results import RunResults
+from rubexp.rig import Rig
+
+__all__ = ["render_summary_html", "TABLE_COLUMNS", "transition_agreement", "friction_text",
+           "WITHIN_BRACKET_NOTE"]
+
+#: Columns of the results table shown in the summary (those present).
+TABLE_COLUMNS: tuple[str, ...] = (
+    "record", "window", "sweep_direction", "speed_hz", "whirl_hz", "regime", "confidence",
+    "rotor_runout_mm", "stator_runout_mm", "relative_runout_mm", "normal_force_n",
+    "friction_ratio",
+)
+#: What the transition table's ``within_bracket`` column means, shown under it.
+WITHIN_BRACKET_NOTE = (
+    "A sweep tests the rig at discrete speeds, so a measured transition is only known to lie "
+    "between two tested speeds, the <i>bracket</i> (the last speed before the change and the "
+    "first after it). <b>prediction within the bracket</b> says whether the theory's speed "
+    "lies inside it: <i>yes</i> means theory and measurement agree to the resolution of the "
+    "sweep; <i>no</i> means they disagree by more than one speed step, and the "
+    "<b>agreement</b> column says on which side and by how much (for a transition that needs "
+    "a trigger, such as a tap into backward whirl, the measurement shows where the trigger "
+    "was, not where the regime first became possible). A blank means the quantity has no "
+    "bracket (it is not a change between tested speeds) or was not observed.")
+
+
+def _fmt(v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "&ndash;"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return f"{v:.3f}"
+    return html.escape(str(v))
+
+
+def _html_table(df: pd.DataFrame) -> str:
+    head = "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
+    body = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
+                   for row in df.itertuples(index=False))
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def _num(v: Any) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        return math.nan
+    return x
+
+
+def transition_agreement(row: Mapping[str, Any]) -> str:
+    """One line on how a measured transition compares with the prediction."""
+    p, m = _num(row.get("predicted_hz")), _num(row.get("measured_hz"))
+    lo, hi = _num(row.get("bracket_low_hz")), _num(row.get("bracket_high_hz"))
+    if not math.isfinite(m):
+        return "not observed"
+    if not math.isfinite(p):
+        return "no prediction"
+    within = row.get("within_bracket")
+    if within is None or (isinstance(within, float) and math.isnan(within)):
+        return f"measured {m - p:+.2f} Hz from the prediction"
+    if within:
+        return "agrees to the speed step"
+    span = f"{lo:.2f}-{hi:.2f} Hz" if math.isfinite(lo) and math.isfinite(hi) else "bracket"
+    side = "below" if (math.isfinite(lo) and p < lo) else "above"
+    return f"predicted {p:.2f} Hz lies {side} the bracket {span}: measured {m - p:+.2f} Hz off"
+
+
+def _transitions_html(table: pd.DataFrame) -> str:
+    df = table.drop(columns=["key"]).copy()
+    df["agreement"] = [transition_agreement(r) for r in table.to_dict("records")]
+    df = df.rename(columns={"within_bracket": "prediction within the bracket"})
+    return _html_table(df) + f"<p>{WITHIN_BRACKET_NOTE}</p>"
+
+
+def friction_text(friction: Mapping[str, Any] | None, rig_value: float | None) -> str:
+    """The run's friction coefficient and how it compares with ``rig.toml``'s (plain text)."""
+    if not isinstance(friction, Mapping):
+        return "Not measured (the results were made without the forces output)."
+    est = friction.get("estimate")
+    if est is None:
+        text = ("No sliding window (backward slipping or forward whirl in full contact): the "
+                "friction coefficient cannot be measured from this run.")
+        return text + (f" rig.toml gives {rig_value:g}." if rig_value is not None else "")
+    n = int(friction.get("n_windows") or 0)
+    lo, hi = friction.get("low"), friction.get("high")
+    text = (f"Measured kinetic friction coefficient {est:.3f}, 95 % interval "
+            f"[{lo:.3f}, {hi:.3f}], from {n} sliding window{'s' if n != 1 else ''}"
+            if lo is not None and hi is not None else
+            f"Measured kinetic friction coefficient {est:.3f} from {n} sliding window "
+            "(no interval)")
+    sys_std = friction.get("systematic_std")
+    if isinstance(sys_std, (int, float)) and sys_std > 0:
+        text += f" (of which {sys_std:.3f} standard uncertainty from the probes' runout)"
+    text += "."
+    if rig_value is None:
+        return text + " rig.toml gives none: the whirl figure uses this value."
+    rel = (est - rig_value) / rig_value if rig_value else math.nan
+    if lo is not None and hi is not None:
+        verdict = ("within the interval" if lo <= rig_value <= hi
+                   else "outside the interval")
+    else:
+        verdict = "not tested (no interval)"
+    return text + (f" rig.toml gives {rig_value:g}: the measurement is {rel:+.1%} from it, "
+                   f"{verdict}.")
+
+
+def _noise_text(noise: Any) -> str | None:
+    if not isinstance(noise, Mapping) or noise.get("acc_noise_rms_g") is None:
+        return None
+    return (f"Accelerometer noise {noise['acc_noise_rms_g'] * 1e3:.2f} mg rms per axis "
+            f"(density {noise.get('acc_noise_density_m2_s4_hz', math.nan):.3g} "
+            "(m/s<sup>2</sup>)<sup>2</sup>/Hz, the lower decile of the windows). Integrated "
+            "twice it gives the stator runout floor drawn in the runout and orbit figures "
+            "(the runout that this noise alone stays below in 95 % of windows): stator "
+            "motion below it is not resolved.")
+
+
+def _rig_rows(rig: Rig) -> pd.DataFrame:
+    rows = [("rotor mass", rig.rotor_mass_kg, "kg"),
+            ("rotor natural frequency", rig.rotor_natural_frequency_hz, "Hz"),
+            ("rotor loss factor", rig.rotor_loss_factor, ""),
+            ("contact radius a", rig.contact_radius_m * 1e3, "mm"),
+            ("stator mass", rig.stator_mass_kg, "kg"),
+            ("stator natural frequency", rig.stator_natural_frequency_hz, "Hz"),
+            ("stator loss factor", rig.stator_loss_factor, ""),
+            ("clearance C", rig.clearance_m * 1e3, "mm"),
+            ("eccentricity (rig.toml)",
+             None if rig.eccentricity_m is None else rig.eccentricity_m * 1e3, "mm"),
+            ("friction coefficient", rig.friction_coefficient, ""),
+            ("gear teeth", rig.gear_teeth, ""), ("low-pass", rig.lowpass_hz, "Hz"),
+            ("spin", rig.spin, "")]
+    return pd.DataFrame(rows, columns=["parameter", "value", "unit"])
+
+
+_CSS = ("body{font-family:sans-serif;max-width:1100px;margin:1em auto;font-size:13px}"
+        "table{border-collapse:collapse;margin:.5em 0}td,th{border:1px solid #999;"
+        "padding:2px 6px;text-align:right}th{background:#eee}img{max-width:100%}"
+        "figure{margin:1em 0}.warn{background:#fff3cd;border:1px solid #d39e00;"
+        "padding:.4em .8em}.fail{background:#f8d7da;border:1px solid #b02a37;"
+        "padding:.4em .8em}")
+
+
+def _pairs(items: Sequence[Sequence[Any]]) -> str:
+    return "<ul>" + "".join(
+        f"<li><code>{html.escape(str(a))}</code>: {html.escape(str(b))}</li>"
+        for a, b in items) + "</ul>"
+
+
+def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame | None,
+                        pngs: Mapping[str, bytes], eccentricity_m: float | None,
+                        eccentricity_source: str, notes: Sequence[str] = ()) -> str:
+    """The self-contained summary page (figures embedded as base64 PNG)."""
+    prov = results.provenance
+    name = html.escape(rig.name)
+    parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>rubexp report - "
+             f"{name}</title><style>{_CSS}</style></head><body>",
+             f"<h1>Rotor/stator rub: theory against experiment - {name}</h1>"]
+    ecc = ("unknown" if eccentricity_m is None
+           else f"{eccentricity_m * 1e3:.4g} mm ({html.escape(eccentricity_source)})")
+    parts.append(f"<p>rubexp {_fmt(prov.get('rubexp_version'))}, settings hash "
+                 f"<code>{_fmt(prov.get('settings_hash'))}</code>, fingerprint "
+                 f"<code>{_fmt(prov.get('fingerprint'))}</code>, processed "
+                 f"{_fmt(prov.get('created_utc'))}. Eccentricity used for theory: "
+                 f"{ecc}.</p>")
+    if results.failures:
+        parts.append(f"<div class='fail'><b>{len(results.failures)} input(s) failed</b> "
+                     "and are not in the results:" + _pairs(results.failures) + "</div>")
+    if results.warnings:
+        parts.append(f"<div class='warn'><b>{len(results.warnings)} warning(s)</b>:"
+                     + _pairs(results.warnings) + "</div>")
+    parts.append("<h2>Regime transitions: measured against predicted</h2>")
+    if transitions is None:
+        parts.append("<p>No classified windows: no measured transitions.</p>")
+    else:
+        parts.append(_transitions_html(transitions))
+        parts.append("<p>Measured: first/last speed at which the regime was seen. Predicted: "
+                     "<code>rubexp.theory.transitions</code> (receptance criterion).</p>")
+    parts.append("<h2>Friction coefficient</h2>")
+    friction = friction_text(results.run_level.get("friction_coefficient"),
+                             rig.friction_coefficient)
+    parts.append(f"<p id='friction'>{html.escape(friction)}</p>"
+                 "<p>From the contact force the stator's own equation of motion gives "
+                 "(mass, natural frequency and loss factor of rig.toml applied to its measured "
+                 "acceleration and integrated displacement), split into normal and tangential "
+                 "parts along the relative position; in sliding contact the tangential over "
+                 "the normal force is the kinetic coefficient (stick phases are left out by "
+                 "the slip speed).</p>")
+    noise = _noise_text(results.run_level.get("stator_noise"))
+    if noise:
+        parts.append(f"<p>{noise}</p>")
+    for fig_name, data in pngs.items():
+        b64 = base64.b64encode(data).decode("ascii")
+        parts.append(f"<figure><img alt='{fig_name}' src='data:image/png;base64,{b64}'>"
+                     f"<figcaption>{fig_name} (<a href='{fig_name}.pdf'>PDF</a>)"
+                     f"</figcaption></figure>")
+    if notes:
+        parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+    parts.append("<h2>Rig</h2>" + _html_table(_rig_rows(rig)))
+    parts.append("<h2>Results</h2>")
+    table = results.table
+    if table.empty:
+        parts.append("<p>No results.</p>")
+    else:
+        cols = [c for c in TABLE_COLUMNS if c in table.columns]
+        parts.append(_html_table(table[cols]))
+    parts.append("</body></html>")
+    return "\n".join(parts)
