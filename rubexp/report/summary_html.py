@@ -123,6 +123,28 @@ def friction_text(friction: Mapping[str, Any] | None, rig_value: float | None) -
                    f"{verdict}.")
 
 
+def _slipping_whirl_text(rig: Rig, results: RunResults) -> str | None:
+    """The measured slipping whirl against w_rs+ and the friction-limited whirl."""
+    from rubexp import theory
+
+    measured = (results.transitions or {}).get("w_rs_plus_hz")
+    if not isinstance(measured, (int, float)) or not math.isfinite(measured):
+        return None
+    plus = theory.crossing_frequencies(rig)[0]
+    text = (f"Slipping whirl measured at -{measured:.2f} Hz; the paper's w_rs+ is "
+            f"-{plus:.2f} Hz")
+    friction = results.run_level.get("friction_coefficient")
+    est = friction.get("estimate") if isinstance(friction, Mapping) else None
+    for mu, what in ((rig.friction_coefficient, "rig.toml's"), (est, "the measured")):
+        if mu is None:
+            continue
+        w = theory.slipping_whirl_friction_hz(rig, mu)
+        if w is not None:
+            text += (f"; the friction-limited whirl (T/N = mu) at {what} {mu:.3g} is "
+                     f"{w:.2f} Hz")
+    return text + "."
+
+
 def _noise_text(noise: Any) -> str | None:
     if not isinstance(noise, Mapping) or noise.get("acc_noise_rms_g") is None:
         return None
@@ -204,6 +226,9 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
                  "parts along the relative position; in sliding contact the tangential over "
                  "the normal force is the kinetic coefficient (stick phases are left out by "
                  "the slip speed).</p>")
+    slip = _slipping_whirl_text(rig, results)
+    if slip:
+        parts.append(f"<p id='slipping-whirl'>{html.escape(slip)}</p>")
     noise = _noise_text(results.run_level.get("stator_noise"))
     if noise:
         parts.append(f"<p>{noise}</p>")

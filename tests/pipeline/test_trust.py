@@ -247,7 +247,9 @@ def test_a_report_cut_short_is_drawn_again(run_dir: Path, monkeypatch: pytest.Mo
     res = process_run(run_dir, report=True)
     assert res.status == "skipped"  # the results were whole: only the report is redone
     assert summary.report_staleness(res) is None
-    assert len(list(report.glob("*.png"))) == 5 and (report / "summary.html").is_file()
+    from rubexp.vocabulary import FIGURES
+
+    assert len(list(report.glob("*.png"))) == len(FIGURES) and (report / "summary.html").is_file()
     # a damaged figure is found and drawn again too
     (report / "whirl.png").write_bytes(b"")
     assert summary.report_staleness(res) is not None

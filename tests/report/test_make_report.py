@@ -171,5 +171,10 @@ def test_forces_figure_and_friction_from_the_results(full_report, full_results) 
     assert html.escape(friction_text(fc, load_rig(full_results.run_dir).friction_coefficient)) \
         in page
     assert WITHIN_BRACKET_NOTE in page and "prediction within the bracket" in page
+    measured = json.loads((out / "run.json").read_text())["transitions"]["w_rs_plus_hz"]
+    if measured is not None:  # slipping seen: its whirl beside the two predictions
+        w_f = theory.slipping_whirl_friction_hz(load_rig(full_results.run_dir))
+        assert f"Slipping whirl measured at -{measured:.2f} Hz" in page
+        assert f"{w_f:.2f} Hz" in page
     # two baselines are too few for a Jeffcott fit: the Bently figures say so
     assert any("no baseline" in n for n in full_report.notes)
