@@ -191,7 +191,7 @@ def plot_polar(ecc: Mapping[str, Any] | None, rig_name: str) -> FigureData:
 
 
 def _draw_polar(d: BentlyData, rig_name: str) -> FigureData:
-    fig, axes = new_figure(width_in=7.5, height_in=5.5)
+    fig, axes = new_figure(width_in=7.5, height_in=3.9)
     ax = axes[0, 0]
     fn, eta = d.natural_frequency_hz, d.loss_factor
     # out to 5 f_n, where the response nears its limit -e

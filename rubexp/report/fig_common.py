@@ -33,6 +33,8 @@ __all__ = [
     "shade_bands",
     "finish_axes",
     "plot_theory_line",
+    "place_legend",
+    "legend_overlap",
     "clear_top",
     "frame_runs",
     "DIRECTION_MARKER",
@@ -286,3 +288,65 @@ def clear_top(data_top: float, lines: Sequence[np.ndarray], *, bounded: float = 
             break
         top = raise_to
     return top
+
+
+#: Where :func:`place_legend` may put a legend inside the axes, in order of preference.
+LEGEND_PLACES: tuple[str, ...] = ("upper right", "upper left", "lower right", "lower left",
+                                  "upper center", "lower center", "center right",
+                                  "center left")
+
+
+def _curve_points(ax: Any, step_px: float = 2.0) -> np.ndarray:
+    """The drawn lines of ``ax`` as points every ``step_px`` pixels (display coordinates):
+    a steep segment between two vertices counts as much as its length, not as its ends."""
+    pts = []
+    box = ax.get_window_extent()
+    lo = np.array([box.x0, box.y0]) - 4 * step_px
+    hi = np.array([box.x1, box.y1]) + 4 * step_px
+    for ln in ax.get_lines():
+        if not ln.get_visible() or len(ln.get_xydata()) < 2:
+            continue
+        with np.errstate(invalid="ignore", over="ignore"):
+            xy = ax.transData.transform(np.asarray(ln.get_xydata(), dtype=float))
+        # what lies beyond the axes is held just outside them (no legend sits there): the
+        # points needed stay of the axes' size, whatever a resonance reaches
+        xy = np.where(np.isfinite(xy), np.clip(xy, lo, hi), np.nan)
+        for seg in np.split(xy, np.flatnonzero(~np.isfinite(xy).all(axis=1))):
+            seg = seg[np.isfinite(seg).all(axis=1)]
+            if len(seg) < 2:
+                pts.append(seg)
+                continue
+            d = np.hypot(*np.diff(seg, axis=0).T)
+            s = np.concatenate([[0.0], np.cumsum(d)])
+            t = np.arange(0.0, s[-1] + step_px, step_px)
+            pts.append(np.column_stack([np.interp(t, s, seg[:, 0]), np.interp(t, s, seg[:, 1])]))
+    return np.concatenate(pts) if pts else np.zeros((0, 2))
+
+
+def legend_overlap(ax: Any, legend: Any | None = None) -> int:
+    """How many points of the axes' drawn lines (every 2 pixels) lie under its legend."""
+    leg = legend if legend is not None else ax.get_legend()
+    if leg is None:
+        return 0
+    renderer = ax.figure.canvas.get_renderer()
+    box = leg.get_window_extent(renderer)
+    pts = _curve_points(ax)
+    return int(np.count_nonzero((pts[:, 0] >= box.x0) & (pts[:, 0] <= box.x1)
+                                & (pts[:, 1] >= box.y0) & (pts[:, 1] <= box.y1)))
+
+
+def place_legend(ax: Any, **kwargs: Any) -> Any:
+    """A legend inside the axes where it covers the fewest points of the drawn lines
+    (matplotlib's ``"best"`` weighs only the lines' vertices, so a steep resonance between
+    two vertices may run under it)."""
+    # no draw first: before the layout the axes and its legend are placed alike, so the
+    # count ranks the places as it would after
+    best, best_n = None, None
+    for loc in LEGEND_PLACES:
+        leg = ax.legend(loc=loc, **kwargs)
+        n = legend_overlap(ax, leg)
+        if best_n is None or n < best_n:
+            best, best_n = loc, n
+        if n == 0:
+            break
+    return ax.legend(loc=best, **kwargs)

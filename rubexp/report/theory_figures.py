@@ -16,6 +16,7 @@ import numpy as np
 
 from rubexp import theory
 from rubexp.report import style
+from rubexp.report.fig_common import place_legend
 from rubexp.rig import Rig
 
 if TYPE_CHECKING:
@@ -112,7 +113,7 @@ def plot_forces(rig: Rig, ax: Axes | None = None, whirl_hz: np.ndarray | None = 
     ax.set_xlabel("whirl speed w (Hz, negative = backward)")
     ax.set_ylabel("contact force on the stator (N)")
     style.title(ax, "Steady full rub: forces against whirl (e = 0)", rig.name)
-    ax.legend(loc="best")
+    place_legend(ax, fontsize="small")
     return out
 
 
@@ -137,7 +138,7 @@ def plot_runout(rig: Rig, ax: Axes | None = None, whirl_hz: np.ndarray | None = 
     ax.set_xlabel("whirl speed w (Hz, negative = backward)")
     ax.set_ylabel("runout, 0-peak (mm)")
     style.title(ax, "Steady full rub: runout against whirl (e = 0)", rig.name)
-    ax.legend(loc="best")
+    place_legend(ax, fontsize="small")
     return out
 
 
@@ -166,7 +167,7 @@ def plot_stiffness(rig: Rig, ax: Axes | None = None, kind: str = "stiffness",
     ax.set_xlabel("whirl speed |w| (Hz)")
     ax.set_ylabel("|dynamic stiffness| (N/m)" if kind == "stiffness" else "|receptance| (m/N)")
     style.title(ax, "Dynamic stiffness" if kind == "stiffness" else "Receptance", rig.name)
-    ax.legend(loc="best")
+    place_legend(ax, fontsize="small")
     return out
 
 
@@ -197,7 +198,7 @@ def plot_eccentric_runout(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray
     ax.set_xlabel("rotor speed (Hz)")
     ax.set_ylabel("rotor runout, 0-peak (mm)")
     style.title(ax, "Backward rolling with eccentricity: runout band", rig.name)
-    ax.legend(loc="best")
+    place_legend(ax, fontsize="small")
     return out
 
 
@@ -224,7 +225,7 @@ def plot_eccentric_force(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray 
     ax.set_xlabel("rotor speed (Hz)")
     ax.set_ylabel("normal force N (N)")
     style.title(ax, f"Slipping at w = -{plus:.2f} Hz with eccentricity: N band", rig.name)
-    ax.legend(loc="best")
+    place_legend(ax, fontsize="small")
     return out
 
 

@@ -289,3 +289,20 @@ def test_runout_components_explain_the_rise_above_14_hz() -> None:
     gids = {ln.get_gid() for ln in comp.get_lines()}
     assert {"theory:x1_contact", "theory:whirl_rolling", "measured:x1_component",
             "measured:whirl_component"} <= gids
+
+
+@pytest.mark.parametrize("rig", [CASE1, CASE2], ids=["case1", "case2"])
+def test_theory_legends_cover_the_fewest_curve_points(rig) -> None:
+    """The theory panels' legends sit where they cover the fewest points of the curves
+    (every 2 pixels along them); matplotlib's "best", which weighs only the vertices, put
+    case 2's runout legend over a resonance peak."""
+    from rubexp.report.fig_common import LEGEND_PLACES, legend_overlap
+    from rubexp.report.theory_figures import plot_runout as theory_runout
+
+    plot = theory_runout(rig)
+    ax = plot.ax
+    placed = legend_overlap(ax)
+    handles, labels = ax.get_legend_handles_labels()
+    counts = [legend_overlap(ax, ax.legend(handles, labels, loc=loc, fontsize="small"))
+              for loc in (*LEGEND_PLACES, "best")]
+    assert placed == min(counts)
