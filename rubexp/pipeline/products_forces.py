@@ -130,13 +130,17 @@ def _stator_noise_floor(ctx: Context) -> dict[str, Any]:
     ``stator_orbit`` over the stator runout's samples, and the noise floor of its runout.
 
     ``stator_noise_floor_mm``: the runout that accelerometer noise alone stays below in 95 %
-    of windows like this one (:func:`rubexp.analysis.forces.noise_runout_bound_m`);
+    of windows like this one (:func:`rubexp.analysis.noise_floor.noise_runout_bound_m`);
     ``stator_noise_floor_factor`` is that over the expected noise runout
-    (:func:`~rubexp.analysis.forces.noise_floor_m`), a property of the window's length and
+    (:func:`~rubexp.analysis.noise_floor.noise_floor_m`), a property of the window's length and
     high-pass alone. The floor is first from the window's own noise density; the run
     replaces it with the run's (:func:`noise_run_level`).
     """
-    from rubexp.analysis.forces import acc_noise_density, noise_floor_m, noise_runout_bound_m
+    from rubexp.analysis.noise_floor import (
+        acc_noise_density,
+        noise_floor_m,
+        noise_runout_bound_m,
+    )
 
     acc = ctx["stator_acc"]
     if acc is None:
@@ -163,7 +167,7 @@ def noise_run_level(rows: list[dict[str, Any]], lowpass_hz: float) -> dict[str, 
     """The run's accelerometer noise (``run.json["stator_noise"]``); sets every row's
     ``stator_noise_floor_mm`` from it (in place), since a window with broadband motion
     cannot tell its own noise. None when no row has a stator."""
-    from rubexp.analysis.forces import noise_floor_m, run_noise_density
+    from rubexp.analysis.noise_floor import noise_floor_m, run_noise_density
 
     density = run_noise_density([r.get("stator_acc_noise_density", math.nan) for r in rows])
     if not math.isfinite(density):

@@ -16,6 +16,7 @@ import pytest
 
 from rubexp import theory
 from rubexp.analysis import forces as F
+from rubexp.analysis import noise_floor as NF
 from rubexp.rig import load_rig
 
 CASE1 = load_rig("choi1994-case1")
@@ -261,15 +262,15 @@ def test_noise_floor_is_the_integrated_noise() -> None:
         a = math.sqrt(density * fs / 2) * (rng.standard_normal(n) + 1j * rng.standard_normal(n))
         t = np.arange(n) / fs
         lines = 0.5 * np.exp(-2j * np.pi * 18.0 * t) + 0.2 * np.exp(2j * np.pi * 6.0 * t)
-        est = F.acc_noise_density(a + lines, fs, hp, lp)
+        est = NF.acc_noise_density(a + lines, fs, hp, lp)
         assert est == pytest.approx(density, rel=0.1)
         z = double_integrate(a, fs, highpass_hz=hp, lowpass_hz=lp)[3000:-3000]
         rms.append(np.sqrt(np.mean(np.abs(z - z.mean()) ** 2)))
     # the floor is the 0.99 radius: rms * sqrt(ln 100) for a circular Gaussian orbit
-    floor = F.noise_floor_m(density, hp, lp)
+    floor = NF.noise_floor_m(density, hp, lp)
     assert floor / math.sqrt(math.log(100.0)) == pytest.approx(np.mean(rms), rel=0.05)
     dens = [1e-6, 1.1e-6, *np.full(8, 1e-3), math.nan]
-    assert F.run_noise_density(dens) == pytest.approx(1.1e-6, rel=0.01)  # the lower decile
+    assert NF.run_noise_density(dens) == pytest.approx(1.1e-6, rel=0.01)  # the lower decile
 
 
 def test_trimmed_range_is_the_regime_features_slice() -> None:
@@ -428,7 +429,7 @@ def test_noise_runout_bound_is_the_simulated_quantile() -> None:
 
     fs, n, hp, lp, density = 1000.0, 4600, 0.8, 100.0, 4e-6
     lo, hi = int(0.1 * n), n - int(0.1 * n)
-    bound = F.noise_runout_bound_m(n, fs, (lo, hi), hp, lp, density=density)
+    bound = NF.noise_runout_bound_m(n, fs, (lo, hi), hp, lp, density=density)
     rng = np.random.default_rng(5)
     radii = []
     for _ in range(200):
@@ -436,4 +437,4 @@ def test_noise_runout_bound_is_the_simulated_quantile() -> None:
         z = double_integrate_lines(a, fs, highpass_hz=hp, lowpass_hz=lp)[lo:hi]
         radii.append(np.quantile(np.abs(z - z.mean()), 0.99))
     assert bound == pytest.approx(np.quantile(radii, 0.95), rel=0.15)
-    assert bound > F.noise_floor_m(density, hp, lp)          # above the expected runout
+    assert bound > NF.noise_floor_m(density, hp, lp)          # above the expected runout
