@@ -193,24 +193,29 @@ def friction_run_level(rows: Sequence[Mapping[str, Any]], rig: Any,
     """``run.json["friction_coefficient"]`` from the rows of a run, and the warnings for it.
 
     The sliding windows (regimes :data:`rubexp.analysis.forces.SLIDING_REGIMES`) give their
-    ``kinetic_friction_ratio``; the baseline fit's slow-roll runout over C (when there is one)
-    is the common systematic part; a warning when ``rig.toml`` has a coefficient outside the
-    estimate's interval.
+    ``kinetic_friction_ratio``; the baseline fit's slow-roll runout over C is the common
+    systematic part (``systematic_std`` None without a fit: the interval then leaves the
+    probes' runout out, and no warning is given); a warning when ``rig.toml`` has a
+    coefficient outside the estimate's whole interval.
     """
     from rubexp.analysis.forces import SLIDING_REGIMES, friction_coefficient
 
     use = [r for r in rows if r.get("regime") in SLIDING_REGIMES]
     slow_roll = (eccentricity or {}).get("slow_roll_mm")
-    runout = (float(slow_roll) * 1e-3 / rig.clearance_m
-              if isinstance(slow_roll, (int, float)) and math.isfinite(slow_roll) else 0.0)
+    known = isinstance(slow_roll, (int, float)) and math.isfinite(slow_roll)
+    runout = float(slow_roll) * 1e-3 / rig.clearance_m if isinstance(
+        slow_roll, (int, float)) and known else 0.0
     est = friction_coefficient([r.get("kinetic_friction_ratio", math.nan) for r in use],
                                [r.get("friction_ratio_std", math.nan) for r in use],
                                systematic_std=runout, rig_value=rig.friction_coefficient)
+    out = est.to_dict()
+    if not known:  # no baseline fit: the probes' runout is not in the interval
+        out["systematic_std"] = None
     warnings: list[tuple[str, str]] = []
     rv = est.rig_value
-    if rv is not None and est.low is not None and est.high is not None \
+    if known and rv is not None and est.low is not None and est.high is not None \
             and not est.low <= rv <= est.high:
         warnings.append(("friction_coefficient",
                          f"measured {est.estimate:.3g} [{est.low:.3g}, {est.high:.3g}] from "
                          f"{est.n_windows} sliding windows, rig.toml says {rv:g}"))
-    return est.to_dict(), warnings
+    return out, warnings

@@ -110,6 +110,9 @@ def friction_text(friction: Mapping[str, Any] | None, rig_value: float | None) -
     sys_std = friction.get("systematic_std")
     if isinstance(sys_std, (int, float)) and sys_std > 0:
         text += f" (of which {sys_std:.3f} standard uncertainty from the probes' runout)"
+    elif "systematic_std" in friction and sys_std is None:
+        text += (" (without a baseline fit the probes' runout is unknown and left out of the "
+                 "interval)")
     text += "."
     if rig_value is None:
         return text + " rig.toml gives none: the whirl figure uses this value."

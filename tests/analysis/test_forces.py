@@ -438,3 +438,22 @@ def test_noise_runout_bound_is_the_simulated_quantile() -> None:
         radii.append(np.quantile(np.abs(z - z.mean()), 0.99))
     assert bound == pytest.approx(np.quantile(radii, 0.95), rel=0.15)
     assert bound > NF.noise_floor_m(density, hp, lp)          # above the expected runout
+
+
+def test_run_level_friction_without_a_baseline_fit() -> None:
+    """Without a baseline fit the probes' runout is unknown: left out of the interval, said
+    so (``systematic_std`` None), and a rig value outside that partial interval is no
+    warning; with the fit's slow roll it widens the interval and a value outside warns."""
+    from rubexp.pipeline.products_forces import friction_run_level
+
+    rows = [{"regime": "forward_whirl", "kinetic_friction_ratio": 0.29,
+             "friction_ratio_std": 0.005}] * 4 + [
+        {"regime": "backward_rolling", "kinetic_friction_ratio": 0.1, "friction_ratio_std": 0.01}]
+    fc, warn = friction_run_level(rows, CASE1)
+    assert fc["n_windows"] == 4 and fc["systematic_std"] is None and warn == []
+    assert fc["high"] < 0.3                                  # excludes the rig's 0.3
+    fc, warn = friction_run_level(rows, CASE1, {"slow_roll_mm": 0.0156})
+    assert fc["systematic_std"] == pytest.approx(0.0156 / 1.035)
+    assert fc["low"] <= 0.3 <= fc["high"] and warn == []
+    fc, warn = friction_run_level(rows, CASE1, {"slow_roll_mm": 0.001})
+    assert len(warn) == 1 and "rig.toml says 0.3" in warn[0][1]

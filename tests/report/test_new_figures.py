@@ -188,6 +188,7 @@ def test_friction_text_compares_with_the_rig() -> None:
     assert "outside the interval" in friction_text({**est, "high": 0.29}, 0.3)
     assert "the whirl figure uses this value" in friction_text(est, None)
     assert "cannot be measured" in friction_text({"estimate": None, "n_windows": 0}, 0.3)
+    assert "runout is unknown" in friction_text({**est, "systematic_std": None}, 0.3)
     assert "without the forces output" in friction_text(None, 0.3)
 
 
