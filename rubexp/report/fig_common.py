@@ -224,10 +224,10 @@ def finish_axes(ax: Any, *, xlabel: str, ylabel: str, title: str | None = None,
 
 def plot_theory_line(ax: Any, x: np.ndarray, y: np.ndarray, *, label: str, gid: str,
                      **style: Any) -> Any:
-    """Draw a theory line only when it has a finite point (else nothing, and no legend entry
-    for a line that is not there); returns the line or None."""
+    """Draw a theory line only when it has a finite point, x and y (else nothing, and no
+    legend entry for a line that is not there); returns the line or None."""
     xx, yy = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    if not np.isfinite(yy).any():
+    if not (np.isfinite(xx) & np.isfinite(yy)).any():
         return None
     kw = {"zorder": 2, **style}
     (line,) = ax.plot(xx, yy, label=label, gid=gid, **kw)

@@ -102,6 +102,26 @@ def test_legend_lists_only_lines_that_are_drawn() -> None:
                 assert np.isfinite(np.asarray(line.get_ydata(), dtype=float)).any()
 
 
+def test_cascade_legend_lists_only_lines_that_are_drawn() -> None:
+    """The same on the cascade, whose lines run along x (the whirl) and were kept because
+    their y (the speed) is finite."""
+    from rubexp.report.fig_spectra import plot_cascade
+
+    f = np.linspace(-50, 50, 201)
+    wins = [WindowArrays(f"r{i}.h5", 0, s, "backward_rolling",
+                         {"rotor_spectrum_freq_hz": f,
+                          "rotor_spectrum_amplitude_m": 1e-4 * np.exp(-(f + 3 * s) ** 2)})
+            for i, s in enumerate((5.0, 10.0, 15.0))]
+    fd = plot_cascade(wins, CASE2)
+    ax = fd.figure.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert not any("slipping" in lab for lab in labels), labels
+    for line in ax.get_lines():
+        if line.get_label() in labels and (line.get_gid() or "").startswith("theory:"):
+            xy = line.get_xydata()
+            assert np.isfinite(xy).all(axis=1).any()
+
+
 def _windows() -> list[WindowArrays]:
     t = np.linspace(0, 1, 600)
     out = []
