@@ -111,27 +111,33 @@ def double_integrate(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: floa
         On bad bands, a record shorter than one high-pass period, or non-finite samples.
     """
     arr, fs, hp, lp = _check(acc, sample_rate_hz, highpass_hz, lowpass_hz)
-    n = arr.shape[0]
-    x = arr - arr.mean()
+    return integrate_rows(arr[np.newaxis, :], fs, hp, lp)[0]
+
+
+def integrate_rows(x: NDArray, fs: float, hp: float, lp: float | None) -> NDArray:
+    """:func:`double_integrate` of each row of a 2-D array (checked arguments; the rows are
+    independent records of one length: a batch of noise realisations costs one FFT call)."""
+    n = x.shape[1]
+    x = x - x.mean(axis=1, keepdims=True)
     npad = int(min(n - 1, np.ceil(2.0 * fs / hp)))
     ramp = np.sin(0.5 * np.pi * np.arange(npad) / npad) ** 2
-    left = x[1: npad + 1][::-1] * ramp
-    right = x[-npad - 1: -1][::-1] * ramp[::-1]
-    ext = np.concatenate((left, x, right))
-    m = _fft.next_fast_len(ext.shape[0])
+    left = x[:, 1: npad + 1][:, ::-1] * ramp
+    right = x[:, -npad - 1: -1][:, ::-1] * ramp[::-1]
+    ext = np.concatenate((left, x, right), axis=1)
+    m = _fft.next_fast_len(ext.shape[1])
     complex_in = np.iscomplexobj(ext)
     if complex_in:
-        spec = _fft.fft(ext, m)
+        spec = _fft.fft(ext, m, axis=1)
         freq = _fft.fftfreq(m, 1.0 / fs)
     else:
-        spec = _fft.rfft(ext, m)
+        spec = _fft.rfft(ext, m, axis=1)
         freq = _fft.rfftfreq(m, 1.0 / fs)
     g = integration_gain(freq, hp, lp)
     with np.errstate(divide="ignore", invalid="ignore"):
         h = np.where(g > 0, -g / (2 * np.pi * freq) ** 2, 0.0)
-    out = _fft.ifft(spec * h, m) if complex_in else _fft.irfft(spec * h, m)
-    disp = out[npad: npad + n]
-    return disp - disp.mean()
+    out = _fft.ifft(spec * h, m, axis=1) if complex_in else _fft.irfft(spec * h, m, axis=1)
+    disp = out[:, npad: npad + n]
+    return disp - disp.mean(axis=1, keepdims=True)
 
 
 def double_integrate_td(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: float,

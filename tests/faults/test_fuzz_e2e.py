@@ -74,7 +74,8 @@ def test_every_bad_record_is_named_and_every_good_one_processed(corpus: Corpus,
     ours = res.table[res.table["record"].isin(set(ref.table["record"]))].reset_index(drop=True)
     run_pass = [c for c in ref.table.columns
                 if c in ("regime", "confidence", "reasons", "flag_low_confidence",
-                         "feature_noise_ratio") or c.startswith("feature_contact_")]
+                         "feature_noise_ratio", "stator_noise_floor_mm")
+                    or c.startswith("feature_contact_")]
     pd.testing.assert_frame_equal(ours.drop(columns=run_pass),
                                   ref.table.reset_index(drop=True).drop(columns=run_pass))
     assert ours["regime"].isin(["no_rub", "partial_rub", "forward_whirl", "backward_rolling",

@@ -19,7 +19,7 @@ import numpy as np
 from rubexp.pipeline.graph import Context, product
 from rubexp.pipeline.settings import ProcessSettings
 
-__all__ = ["StatorParts", "settling_samples"]
+__all__ = ["StatorParts", "highpasses", "settling_samples"]
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class StatorParts:
         return z - z.mean()
 
 
-def _highpasses(speed_hz: np.ndarray, st: ProcessSettings, duration_s: float
+def highpasses(speed_hz: np.ndarray, st: ProcessSettings, duration_s: float
                 ) -> tuple[float, float]:
     """The lines' and the residual path's high-passes for a stretch of ``duration_s``.
 
@@ -75,7 +75,7 @@ def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: ProcessSett
                lowpass_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     from rubexp.signal.integrate_lines import double_integrate_lines
 
-    hp, hp_res = _highpasses(speed_hz, st, acc.shape[0] / fs)
+    hp, hp_res = highpasses(speed_hz, st, acc.shape[0] / fs)
     p = double_integrate_lines(acc, fs, highpass_hz=hp, lowpass_hz=lowpass_hz,
                                residual_highpass_hz=hp_res, parts=True)
     return p.lines, p.residual, p.acc_residual, hp_res
@@ -120,7 +120,7 @@ def _stator_parts(ctx: Context) -> StatorParts | None:
     hp_end = hp_first = hp_last = 0.0
     for b0 in range(0, n, block):
         b1 = min(b0 + block, n)
-        _, hp_res = _highpasses(speed[b0:b1], st, n / fs)
+        _, hp_res = highpasses(speed[b0:b1], st, n / fs)
         pad = int(round(max(0.5 * st.window_s, 3.0 / hp_res) * fs))
         j0, j1 = max(0, b0 - pad), min(n, b1 + pad)
         zl, zr, ar, _ = _integrate(acc[j0:j1], speed[j0:j1], fs, st, lp)
