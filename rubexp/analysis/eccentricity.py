@@ -23,8 +23,9 @@ from scipy.optimize import least_squares
 from rubexp._validate import RubexpError
 from rubexp.signal.filters import as_signal
 
-__all__ = ["JeffcottFit", "fit_jeffcott", "jeffcott_model", "ResponseBand", "response_band",
-           "COVARIANCE_PARAMETERS"]
+__all__ = ["JeffcottFit", "fit_jeffcott", "fit_jeffcott_robust", "jeffcott_model",
+           "ResponseBand", "response_band", "COVARIANCE_PARAMETERS", "FALSE_OUTLIER_RATE",
+           "GROSS_MISS"]
 
 #: Order of the parameters in :attr:`JeffcottFit.covariance`.
 COVARIANCE_PARAMETERS: tuple[str, ...] = ("eccentricity_m", "natural_frequency_hz",
@@ -133,7 +134,8 @@ def _linear(f: NDArray, z: NDArray, wt: NDArray, fn: float, eta: float
 
 
 def fit_jeffcott(speed_hz: ArrayLike, vectors_m: ArrayLike, *,
-                 sigma: float | ArrayLike | None = None) -> JeffcottFit:
+                 sigma: float | ArrayLike | None = None,
+                 start: JeffcottFit | None = None) -> JeffcottFit:
     """Fit the Jeffcott unbalance response to 1X vectors measured at several speeds.
 
     Parameters
@@ -146,6 +148,9 @@ def fit_jeffcott(speed_hz: ArrayLike, vectors_m: ArrayLike, *,
     sigma : float or array_like, optional
         Standard uncertainty of each vector's real and imaginary part (m). When given, the
         covariance is absolute; otherwise it is scaled by the residual variance.
+    start : JeffcottFit, optional
+        Start from this fit's natural frequency and loss factor instead of the grid search
+        (a fit of nearly the same points: ten times faster).
 
     Returns
     -------
@@ -176,10 +181,13 @@ def fit_jeffcott(speed_hz: ArrayLike, vectors_m: ArrayLike, *,
             raise RubexpError("holds values <= 0", field="sigma")
         wt = scale / sg
     # start: grid over f_n (within and around the measured speeds) and eta
-    fn_grid = np.geomspace(0.3 * f.min(), 3.0 * f.max(), 80)
-    eta_grid = np.geomspace(0.005, 1.0, 25)
-    best = min(((fn, eta) for fn in fn_grid for eta in eta_grid),
-               key=lambda p: _linear(f, zs, wt, p[0], p[1])[2])
+    if start is not None:
+        best = (start.natural_frequency_hz, min(max(start.loss_factor, 1e-6), 10.0))
+    else:
+        fn_grid = np.geomspace(0.3 * f.min(), 3.0 * f.max(), 80)
+        eta_grid = np.geomspace(0.005, 1.0, 25)
+        best = min(((fn, eta) for fn in fn_grid for eta in eta_grid),
+                   key=lambda p: _linear(f, zs, wt, p[0], p[1])[2])
     r0, amp, _ = _linear(f, zs, wt, *best)
     x0 = np.array([abs(amp), best[0], best[1], r0.real, r0.imag, np.angle(amp)])
 
@@ -215,3 +223,92 @@ def fit_jeffcott(speed_hz: ArrayLike, vectors_m: ArrayLike, *,
                        natural_frequency_std_hz=float(std[1]), loss_factor_std=float(std[2]),
                        slow_roll_std_m=complex(std[3], std[4]), phase_std_rad=float(std[5]),
                        residual_rms_m=rms, n_points=int(f.size), covariance=cov)
+
+
+#: The chance that any point of a clean baseline set is left out as an outlier
+#: (:func:`fit_jeffcott_robust`, Bonferroni over the points).
+FALSE_OUTLIER_RATE = 1e-3
+
+
+#: The share of its own vector a point must miss by to be left out at all: a record's 1X is
+#: measured to about 1 % even where the Jeffcott model is only nearly right (a lightly
+#: damped rotor's decaying transient, speed jitter on the steep phase near the critical:
+#: the bundled case 2 misses by up to 1.6 %), while a wrong probe sensitivity misses by half
+#: or more (a phase reference a tooth off, 6 degrees, misses by 10 % and stays in).
+GROSS_MISS = 0.25
+
+
+def _prediction_cov(fit: JeffcottFit, speed_hz: float) -> NDArray[np.float64]:
+    """The 2 x 2 covariance of the fitted vector's real and imaginary parts at one speed
+    (the fit's covariance propagated to first order)."""
+    f, fn, eta, e = speed_hz, fit.natural_frequency_hz, fit.loss_factor, fit.eccentricity_m
+    d = fn**2 - f**2 + 1j * eta * fn * f
+    u = np.exp(1j * fit.phase_rad)
+    h = f**2 / d
+    g = np.array([u * h, -e * u * f**2 * (2 * fn + 1j * eta * f) / d**2,
+                  -e * u * f**2 * (1j * fn * f) / d**2, 1.0, 1j, 1j * e * u * h])
+    jac = np.stack([g.real, g.imag])
+    return jac @ np.asarray(fit.covariance, dtype=float) @ jac.T
+
+
+def fit_jeffcott_robust(speed_hz: ArrayLike, vectors_m: ArrayLike
+                        ) -> tuple[JeffcottFit, NDArray[np.bool_]]:
+    """:func:`fit_jeffcott` that leaves out points the others do not explain, and which.
+
+    Each point in turn is left out and predicted from the fit of the rest (a gross point
+    pulls a fit through itself, so only the others' fit shows it: one record with a gain of
+    3 near the critical misses the full fit by 6 median residuals, the others' fit by 800).
+    Its miss ``d`` is weighed by what the rest's fit expects, ``S = s^2 I + C_pred`` (the
+    rest's residual variance per component and the covariance of the prediction there:
+    an extrapolated end point is uncertain), and ``d^T S^-1 d / 2``, about ``F(2, dof)``
+    for a point that belongs, is compared with that distribution. The point least likely
+    is left out when its chance is below :data:`FALSE_OUTLIER_RATE` over the number of
+    points and its miss is gross, above :data:`GROSS_MISS` of its own vector (the
+    statistics assume the model exact, which a real rotor's is not to its noise level:
+    the bundled samples' transients alone fail them); then again, while more than 6 points
+    stay. The fits of the rest start from the
+    full fit (no grid search).
+
+    Returns
+    -------
+    fit : JeffcottFit
+        The fit of the points kept.
+    kept : ndarray of bool
+        Which points it used.
+    """
+    from scipy.stats import f as f_dist
+
+    f = np.asarray(speed_hz, dtype=np.float64)
+    z = np.asarray(vectors_m, dtype=np.complex128)
+    keep = np.ones(f.shape, dtype=bool)
+    fit = fit_jeffcott(f, z)
+    floor = 1e-3 * float(np.max(np.abs(z))) if z.size else 0.0
+    while keep.sum() > 6:
+        n = int(keep.sum())
+        dof = 2 * (n - 1) - 6
+        best: tuple[float, int] | None = None
+        for i in np.flatnonzero(keep):
+            trial = keep.copy()
+            trial[i] = False
+            try:
+                ft = fit_jeffcott(f[trial], z[trial], start=fit)
+            except RubexpError:
+                continue
+            miss = z[i] - complex(ft.predict(f[i]))
+            if abs(miss) <= max(floor, GROSS_MISS * abs(z[i])):
+                continue
+            s2 = ft.residual_rms_m**2 * (n - 1) / dof
+            cov = s2 * np.eye(2) + _prediction_cov(ft, float(f[i]))
+            dv = np.array([miss.real, miss.imag])
+            try:
+                stat = float(dv @ np.linalg.solve(cov, dv)) / 2.0
+            except np.linalg.LinAlgError:
+                continue
+            p = float(f_dist.sf(stat, 2, dof))
+            if best is None or p < best[0]:
+                best = (p, int(i))
+        if best is None or best[0] >= FALSE_OUTLIER_RATE / n:
+            break
+        keep[best[1]] = False
+        fit = fit_jeffcott(f[keep], z[keep])  # the kept points' own fit, from the grid
+    return fit, keep

@@ -26,6 +26,7 @@ from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
 from rubexp.pipeline import products_forces as _products_forces  # noqa: F401  (the same)
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
+from rubexp.pipeline.caps import mark_quality, plausibility_warnings, plausible
 from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
 from rubexp.pipeline.graph import Context
 from rubexp.pipeline.products import OUTPUT_PRODUCTS
@@ -140,19 +141,11 @@ def _record_rows(rctx: Context, name: str, outputs: tuple[str, ...]
         if "regime" in wanted and wctx.get("contact") is not None:
             # what the run's pass needs to judge the contact again (rubexp.pipeline.regime_pass)
             arrays.setdefault(f"{name}/window_{k}", {}).update(wctx.get("contact").arrays())
-        if "confidence" in row:
-            row["flag_low_confidence"] = bool(row["confidence"] < 0.7)
         rows.append(row)
-    # quality of the channels the products read (found while converting them: no extra I/O)
+    # quality of the channels the products read (found while converting them: no extra I/O),
+    # the dead channels, and the caps they put on the confidence
     flags = [f for fl in getattr(prepared.backend, "flags", {}).values() for f in fl]
-    for row in rows:
-        row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
-        row["flag_flat"] = any(f.kind == "flat" for f in flags)
-        row["quality"] = "; ".join(f"{f.field}: {f.message}" for f in flags)
-        if row["flag_clipped"] and "confidence" in row:
-            # a clipped orbit understates runouts and distorts the spectrum: do not trust it
-            row["confidence"] = min(row["confidence"], 0.5)
-            row["flag_low_confidence"] = True
+    mark_quality(rows, flags, rctx.get("channel_health"))
     return rows, arrays
 
 
@@ -348,7 +341,8 @@ def process_run(
             run_level["eccentricity"] = _ecc_dict(ecc)
         from rubexp.results import results_frame
 
-        trans, trans_warn = _transitions(results_frame(writer.rows), outputs,
+        warnings.extend(plausibility_warnings(writer.rows, str(run_path)))
+        trans, trans_warn = _transitions(results_frame(plausible(writer.rows)), outputs,
                                          str(out / "results.csv"))
         warnings.extend(trans_warn)
         if trans is not None:
@@ -357,7 +351,7 @@ def process_run(
             from rubexp.pipeline.products_forces import friction_run_level, noise_run_level
 
             run_level["friction_coefficient"], friction_warn = friction_run_level(
-                writer.rows, run.rig, run_level.get("eccentricity"))
+                plausible(writer.rows), run.rig, run_level.get("eccentricity"))
             warnings.extend(friction_warn)
             run_level["stator_noise"] = noise_run_level(writer.rows, run.rig.lowpass_hz)
         prov = {

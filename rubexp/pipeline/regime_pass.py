@@ -24,6 +24,7 @@ import numpy as np
 from rubexp.analysis.classify import classify_regime
 from rubexp.analysis.features import RubFeatures
 from rubexp.analysis.kinematics import judge_contact
+from rubexp.pipeline.caps import cap_confidence
 from rubexp.pipeline.products.regime import WindowContact
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.rig import Rig
@@ -78,15 +79,9 @@ def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
             contact_low_ratio=c.low_m / C, contact_high_ratio=c.high_m / C,
             noise_ratio=c.sigma_rho_m / C, contact_state=c.state, contact_confidence=c.confidence)
         d = classify_regime(f)
-        cap = float(row.get("speed_confidence_cap", 1.0))
-        reasons = list(d.reasons)
-        if d.confidence > cap:
-            reasons.append(f"confidence capped at {cap:g}: speed from {row.get('speed_source')}")
-        conf = min(d.confidence, cap)
-        if row.get("flag_clipped"):
-            conf = min(conf, 0.5)
-        row.update({"regime": d.regime, "confidence": conf, "reasons": "; ".join(reasons),
-                    "flag_low_confidence": bool(conf < 0.7)})
+        row.update({"regime": d.regime, "confidence": d.confidence,
+                    "reasons": "; ".join(d.reasons)})
+        cap_confidence(row)
         row.update({f"feature_{k}": v for k, v in f.to_dict().items()
                     if k not in ("speed_hz", "whirl_hz")})
     return floor

@@ -21,12 +21,42 @@ def _record(ctx: Context) -> Any:
     return prepare(ctx.raw_record, ctx.rig)
 
 
-@product("rotor_orbit", "record", needs=("record",))
+@product("channel_health", "record", needs=("record",))
+def _channel_health(ctx: Context) -> dict[str, str]:
+    """The record's dead channels and why (:func:`rubexp.analysis.plausibility.dead_axes`):
+    ``{channel: problem}``, empty when every x/y pair is live."""
+    from rubexp.analysis import plausibility as P
+
+    rec = ctx["record"]
+
+    def rms(name: str) -> float:
+        r = P.ac_rms(rec.si(name))
+        # stored samples all equal (flagged while converting) stay so: the low-pass's
+        # rounding is no motion
+        flags = getattr(rec.backend, "flags", {}).get(name, ())
+        return 0.0 if any(f.kind == "flat" for f in flags) else r
+
+    dead = P.dead_axes({n: rms(n) for n in ("prox_x", "prox_y")}, P.PROBE_FLOOR_M, "m")
+    if rec.has("acc_x") and rec.has("acc_y"):
+        dead.update(P.dead_axes({n: rms(n) for n in ("acc_x", "acc_y")}, P.ACC_FLOOR_M_S2,
+                                "m/s^2"))
+    return dead
+
+
+@product("rotor_orbit", "record", needs=("record", "channel_health"))
 def _rotor_orbit(ctx: Context) -> np.ndarray:
-    """Rotor orbit from the proximeters, spin frame, metres, mean removed."""
+    """Rotor orbit from the proximeters, spin frame, metres, mean removed.
+
+    A dead proximeter fails the record: with one axis the orbit is a line, and a line has no
+    whirl direction (forward and backward are the same spectrum's two halves).
+    """
     from rubexp.io.ingest import spin_frame
 
     rec = ctx["record"]
+    for name in ("prox_x", "prox_y"):
+        if name in ctx["channel_health"]:
+            raise RecordError(ctx["channel_health"][name] + ": no orbit, so no whirl "
+                              "direction", source=rec.source, field=f"channels/{name}")
     z = spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.rig.spin)
     return z - z.mean()
 

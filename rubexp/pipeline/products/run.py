@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from rubexp.pipeline.graph import Context, product
+from rubexp.rig import RIG_LIMITS
 
 __all__ = ["EccentricityResult", "baseline_point"]
 
@@ -29,7 +31,7 @@ class EccentricityResult:
 def _eccentricity(ctx: Context) -> EccentricityResult:
     """Rotor eccentricity from stator-free baseline records (Jeffcott fit), else rig.toml."""
     from rubexp._validate import RubexpError
-    from rubexp.analysis.eccentricity import fit_jeffcott
+    from rubexp.analysis.eccentricity import fit_jeffcott_robust
     from rubexp.analysis.phase import align_baseline_vectors
 
     rig = ctx.rig
@@ -44,22 +46,54 @@ def _eccentricity(ctx: Context) -> EccentricityResult:
                 points.append(baseline_point(Context("record", ctx, raw_record=rec)))
             except RubexpError as exc:
                 failures.append((rec.source, str(exc)))
+        points = _physical(points, warnings)
         speeds, vecs, left_out = align_baseline_vectors(points, rig.gear_teeth)
         warnings.extend(left_out)
         if len(speeds) >= 4:
             try:
-                fit = fit_jeffcott(np.asarray(speeds), np.asarray(vecs))
-                return EccentricityResult(float(fit.eccentricity_m), "baseline_fit", fit,
-                                          tuple(speeds), tuple(vecs), tuple(failures),
-                                          tuple(warnings))
+                fit, kept = fit_jeffcott_robust(np.asarray(speeds), np.asarray(vecs))
             except (RubexpError, ValueError, RuntimeError) as exc:
                 warnings.append(("baseline", f"Jeffcott fit failed: {exc}"))
+            else:
+                sources = [p.source for p in points if p.source not in
+                           {w[0] for w in left_out}]
+                for i in np.flatnonzero(~kept):
+                    warnings.append((sources[i] if i < len(sources) else "baseline",
+                                     f"1X vector at {speeds[i]:.3g} Hz not explained by the "
+                                     "other baselines' fit (beyond their scatter and the "
+                                     "fit's uncertainty there): a wrong gain or phase "
+                                     "reference? left out of the eccentricity fit"))
+                limit = RIG_LIMITS["eccentricity_m"]
+                if math.isfinite(fit.eccentricity_m) and fit.eccentricity_m <= limit.high:
+                    return EccentricityResult(
+                        float(fit.eccentricity_m), "baseline_fit", fit,
+                        tuple(s for s, k in zip(speeds, kept, strict=True) if k),
+                        tuple(v for v, k in zip(vecs, kept, strict=True) if k),
+                        tuple(failures), tuple(warnings))
+                warnings.append(("baseline", f"fitted eccentricity {fit.eccentricity_m:.3g} m "
+                                 f"beyond any rotor's ({limit.why}, {limit.high:g} m): not "
+                                 "used"))
         else:
             warnings.append(("baseline", f"only {len(speeds)} usable baseline records: "
                              "eccentricity not fitted"))
     src = "rig" if rig.eccentricity_m is not None else "none"
     return EccentricityResult(rig.eccentricity_m, src, None, failures=tuple(failures),
                               warnings=tuple(warnings))
+
+
+def _physical(points: list[Any], warnings: list[tuple[str, str]]) -> list[Any]:
+    """The baseline points whose 1X no rotor's orbit exceeds (the rest warned, left out)."""
+    from rubexp.analysis.plausibility import MAX_ORBIT_M
+
+    keep = []
+    for p in points:
+        if abs(p.vector_m) <= MAX_ORBIT_M:
+            keep.append(p)
+        else:
+            warnings.append((p.source, f"1X vector of {abs(p.vector_m) * 1e3:.3g} mm, beyond "
+                             f"any rotor's orbit ({MAX_ORBIT_M * 1e3:g} mm): units or "
+                             "calibration? left out of the eccentricity fit"))
+    return keep
 
 
 def baseline_point(rctx: Context) -> Any:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rubexp.analysis.features import orbit_runout
+from rubexp.analysis.plausibility import runout_implausible
 from rubexp.pipeline.graph import Context, product
 from rubexp.pipeline.products.record import SHORT_REVOLUTIONS
 
@@ -120,7 +121,9 @@ def _relative_spectrum(ctx: Context) -> Any:
 @product("runout", "window",
          needs=("rotor_orbit", "stator_orbit", "relative_orbit", "stretch"))
 def _runout(ctx: Context) -> dict[str, Any]:
-    """0-peak and peak-to-peak runouts of rotor, stator and relative orbits (mm)."""
+    """0-peak and peak-to-peak runouts of rotor, stator and relative orbits (mm), and
+    whether they are beyond what the rig allows (``flag_implausible_runout``, the reason in
+    ``implausible_runout``: :func:`rubexp.analysis.plausibility.runout_implausible`)."""
     out: dict[str, Any] = {}
     stretch = ctx["stretch"]
     for key, z in (("rotor", ctx["rotor_orbit"]), ("stator", ctx["stator_orbit"]),
@@ -130,6 +133,10 @@ def _runout(ctx: Context) -> dict[str, Any]:
         out[f"{key}_runout_mm"] = r0 * 1e3
         out[f"{key}_runout_pp_mm"] = rpp * 1e3
     out["flag_stator_unsettled"] = not stretch.settled and ctx["stator_orbit"] is not None
+    why = runout_implausible(out["relative_runout_mm"] * 1e-3, out["rotor_runout_mm"] * 1e-3,
+                             ctx.rig.clearance_m)
+    out["flag_implausible_runout"] = why is not None
+    out["implausible_runout"] = why or ""
     return out
 
 

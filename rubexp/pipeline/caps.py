@@ -1,0 +1,102 @@
+"""What a window's flags let its confidence be: every cap in one place.
+
+A regime's confidence says how sure the kinematics are, given the data are what they claim.
+Some flags say they may not be, and cap it whatever the kinematics say:
+
+- the speed from a nominal set point or the orbit's 1X (``speed_confidence_cap``,
+  :data:`rubexp.signal.speed_estimate.CONFIDENCE_CAP`);
+- a clipped channel (``flag_clipped``): runouts understated, the spectrum distorted;
+- a dead accelerometer (``flag_dead_channel``): the stator's motion on that axis is
+  unknown, so the relative orbit, and the contact judged on it, may be wrong (the rotor's
+  speed, whirl and runout are still measured);
+- runouts beyond what the rig allows (``flag_implausible_runout``): not rub but units or
+  calibration, so no regime is trusted at all.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, MutableMapping
+from typing import Any
+
+__all__ = ["FLAG_CAPS", "LOW_CONFIDENCE", "cap_confidence", "mark_quality", "plausible",
+           "plausibility_warnings"]
+
+#: Below this a window is ``flag_low_confidence``.
+LOW_CONFIDENCE = 0.7
+
+#: The cap each flag puts on the confidence, and why.
+FLAG_CAPS: dict[str, tuple[float, str]] = {
+    "flag_clipped": (0.5, "a clipped channel understates runouts and distorts the spectrum"),
+    "flag_dead_channel": (0.5, "a dead accelerometer: the stator's motion on that axis is "
+                               "unknown"),
+    "flag_implausible_runout": (0.0, "runouts beyond what the rig allows"),
+}
+
+
+def cap_confidence(row: MutableMapping[str, Any]) -> None:
+    """Cap ``row["confidence"]`` by its flags (in place), each cap's reason added once to
+    ``reasons``, and ``flag_low_confidence`` set from the result. A row without a
+    confidence (no regime asked for) is left as it is."""
+    if "confidence" not in row:
+        return
+    conf = float(row["confidence"])
+    reasons = [r for r in str(row.get("reasons") or "").split("; ") if r]
+
+    def cap(value: float, why: str) -> None:
+        nonlocal conf
+        if conf > value:
+            conf = value
+            text = f"confidence capped at {value:g}: {why}"
+            if text not in reasons:
+                reasons.append(text)
+
+    cap(float(row.get("speed_confidence_cap", 1.0)), f"speed from {row.get('speed_source')}")
+    for flag, (value, why) in FLAG_CAPS.items():
+        if row.get(flag):
+            cap(value, why)
+    row.update({"confidence": conf, "reasons": "; ".join(reasons),
+                "flag_low_confidence": bool(conf < LOW_CONFIDENCE)})
+
+
+def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
+                 dead: Mapping[str, str]) -> None:
+    """The record's quality columns on each of its rows (in place), then the caps.
+
+    ``flags`` are the :class:`rubexp.io.quality.QualityFlag` found while converting the
+    channels; ``dead`` the record's dead channels (``channel_health``: only accelerometers
+    reach here, a dead proximeter fails the record).
+    """
+    flags = list(flags)
+    notes = [f"{f.field}: {f.message}" for f in flags]
+    notes += [f"channels/{name}: {why}" for name, why in dead.items()
+              if not any(f.field == f"channels/{name}" and f.kind == "flat" for f in flags)]
+    for row in rows:
+        row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
+        row["flag_flat"] = any(f.kind == "flat" for f in flags)
+        row["flag_dead_channel"] = bool(dead)
+        row["quality"] = "; ".join(notes)
+        cap_confidence(row)
+
+
+def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
+                          ) -> list[tuple[str, str]]:
+    """The run's warnings for its implausible windows and dead channels (one line each)."""
+    rows = list(rows)
+    out: list[tuple[str, str]] = []
+    bad = [r for r in rows if r.get("flag_implausible_runout")]
+    if bad:
+        names = sorted({str(r["record"]) for r in bad})
+        out.append((where, f"{len(bad)} window(s) in {len(names)} record(s) (first "
+                           f"{names[0]}) with {bad[0]['implausible_runout']}: confidence 0, "
+                           f"kept out of the friction fit and the transitions"))
+    dead = sorted({str(r["record"]) for r in rows if r.get("flag_dead_channel")})
+    if dead:
+        out.append((where, f"{len(dead)} record(s) (first {dead[0]}) with a dead "
+                           f"accelerometer: confidence capped at "
+                           f"{FLAG_CAPS['flag_dead_channel'][0]:g}"))
+    return out
+
+
+def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
+    """The rows whose runouts the rig allows: what the run's fits may use."""
+    return [r for r in rows if not r.get("flag_implausible_runout")]
