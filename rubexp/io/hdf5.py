@@ -27,7 +27,7 @@ import h5py
 import numpy as np
 
 from rubexp._validate import RecordError
-from rubexp.atomic import atomic_path
+from rubexp.atomic import GuardedFile, atomic_path
 from rubexp.io._common import ChannelMeta, build_record, record_root_attrs, to_python
 from rubexp.io._h5heap import check_global_heaps
 from rubexp.record import CHANNELS, REGIMES, Record, Truth
@@ -255,18 +255,29 @@ def write(record: Record, path: Path) -> None:
     path = Path(path)
     attrs = record_root_attrs(record)
     truth = record.truth()
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
-        for k, v in attrs.items():
-            f.attrs[k] = v
-        grp = f.create_group("channels")
-        for name in CHANNELS:
-            if name not in record.channels:
-                continue
-            arr = record.raw(name)
-            info = record.channels[name]
-            ds = grp.create_dataset(name, data=arr, **_dataset_kw(arr))
-            ds.attrs["units"] = info.units
-            ds.attrs["scale"] = float(info.scale)
-            ds.attrs["offset"] = float(info.offset)
-        if truth is not None:
-            write_truth_group(f.create_group("truth"), truth)
+    with atomic_path(path) as tmp:
+        guard = GuardedFile(tmp)  # a full disk is an error here, never a crash inside HDF5
+        try:
+            with h5py.File(guard, "w") as f:
+                _write_record(f, record, attrs, truth)
+            guard.check()
+        finally:
+            guard.close()
+
+
+def _write_record(f: h5py.File, record: Record, attrs: dict[str, Any], truth: Any) -> None:
+    """The record's attributes, channels and truth into an open HDF5 file."""
+    for k, v in attrs.items():
+        f.attrs[k] = v
+    grp = f.create_group("channels")
+    for name in CHANNELS:
+        if name not in record.channels:
+            continue
+        arr = record.raw(name)
+        info = record.channels[name]
+        ds = grp.create_dataset(name, data=arr, **_dataset_kw(arr))
+        ds.attrs["units"] = info.units
+        ds.attrs["scale"] = float(info.scale)
+        ds.attrs["offset"] = float(info.offset)
+    if truth is not None:
+        write_truth_group(f.create_group("truth"), truth)

@@ -195,6 +195,13 @@ def prepare(record: Record, rig: Rig) -> Record:
         raise RigError(f"got {type(rig).__name__}", field="rig", expected="a Rig")
     infos = {n: ChannelInfo(n, SI_UNITS[channel_kind(n)]) for n in record.channels}
     fs = record.sample_rate_hz
+    if fs < 2.0 * rig.lowpass_hz:
+        raise RecordError(
+            f"{fs:g} Hz is below twice the acquisition's low-pass, lowpass_hz = "
+            f"{rig.lowpass_hz:g} Hz in {_rig_name(rig)}: the band it passes would alias",
+            source=record.source, field="sample_rate_hz",
+            expected=f">= {2 * rig.lowpass_hz:g} Hz (an anti-aliased record is sampled at "
+                     "twice its filter or faster): check sample_rate_hz and lowpass_hz")
     order = rig.effective_lowpass_order
     sos = None
     vib = tuple(n for n in VIBRATION_CHANNELS if n in record.channels)

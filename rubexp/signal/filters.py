@@ -144,6 +144,8 @@ def _design_problem(sos: NDArray, fs: float, edges: tuple[float, ...], btype: st
     if not np.all(np.isfinite(err)) or err.max() > DESIGN_RTOL:
         worst = int(np.argmax(np.where(np.isfinite(err), err, np.inf)))
         f_ref = list(ref)[worst]
+        if not math.isfinite(err[worst]):
+            return f"float64 rounding leaves its gain at {f_ref:.6g} Hz not finite"
         return (f"float64 rounding leaves its gain at {f_ref:.6g} Hz off by "
                 f"{err[worst]:.2g} (relative; tolerance {DESIGN_RTOL:.2g})")
     try:

@@ -275,3 +275,31 @@ def test_the_cache_yields_the_space_the_results_need(tiny_run: Path, tmp_path: P
     again = process_run(run, force=True)
     assert not [m for s, m in again.warnings if s == str(run / "results" / "cache")]
     assert len(list((run / "results" / "cache").glob("*.npz"))) == 6
+
+
+def test_a_record_written_on_a_full_disk_is_an_error_and_no_file(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, clean_record) -> None:  # noqa: ANN001
+    """The HDF5 record writer (simulate, convert) goes through the same guard: no space is an
+    OSError naming the temporary file, and neither the record nor a temporary is left."""
+    from rubexp.io import hdf5
+
+    real = atomic._write_all
+    calls = {"n": 0}
+
+    def fails_after_3(fd: int, data: memoryview, offset: int) -> None:
+        calls["n"] += 1
+        if calls["n"] > 3:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        real(fd, data, offset)
+
+    monkeypatch.setattr(atomic, "_write_all", fails_after_3)
+    target = tmp_path / "rec.h5"
+    with pytest.raises(OSError) as info:
+        hdf5.write(clean_record, target)
+    assert info.value.errno == errno.ENOSPC
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.setattr(atomic, "_write_all", real)
+    hdf5.write(clean_record, target)  # with space again: written, and reads back
+    from rubexp.io import read
+
+    assert read(target).n_samples == clean_record.n_samples

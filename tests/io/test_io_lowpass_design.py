@@ -120,6 +120,28 @@ def test_prepare_names_rate_and_lowpass(fs_hz: float, lowpass_hz: float) -> None
     assert f"lowpass_hz / sample_rate_hz >= {min_cutoff_ratio(4):.2g}" in msg
 
 
+@pytest.mark.parametrize("fs_hz", [1e-9, 150.0])
+def test_prepare_refuses_a_rate_below_twice_the_lowpass(fs_hz: float) -> None:
+    """A record sampled below twice its anti-alias low-pass cannot hold the band the filter
+    passes (1e-9 Hz was processed, exit 0): refused, naming the rate, the rig's low-pass and
+    what to check."""
+    rig = dataclasses.replace(load_rig("choi1994-case1"), source="/runs/a/rig.toml")
+    with pytest.raises(RecordError) as info:
+        io.prepare(_record(fs_hz), rig)
+    msg = str(info.value)
+    assert info.value.field == "sample_rate_hz" and f"{fs_hz:g} Hz" in msg
+    assert "lowpass_hz = 100 Hz in rig.toml /runs/a/rig.toml" in msg and ">= 200 Hz" in msg
+    io.prepare(_record(200.0), rig)  # twice the low-pass is enough
+
+
+def test_a_gain_that_is_not_finite_is_said_so() -> None:
+    """At 1e12 Hz the rounded design's gain is NaN: said "not finite", not "off by nan"."""
+    rig = load_rig("choi1994-case1")
+    with pytest.raises(RecordError) as info:
+        io.prepare(_record(1e12), rig)
+    assert "nan" not in str(info.value).lower()
+
+
 def test_prepare_names_an_impossible_order() -> None:
     """lowpass_order 1000: refused as the rig's (RigError) or the record's (RecordError)."""
     base = load_rig("choi1994-case1")
