@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from rubexp.analysis.classify import classify_regime
+from rubexp.analysis.contact import judge_contact
 from rubexp.analysis.features import RubFeatures
-from rubexp.analysis.kinematics import judge_contact
 from rubexp.pipeline.caps import cap_confidence
 from rubexp.pipeline.products.regime import WindowContact
 from rubexp.pipeline.settings import ProcessSettings

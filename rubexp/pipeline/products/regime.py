@@ -18,18 +18,15 @@ from typing import Any
 import numpy as np
 
 from rubexp.analysis.classify import classify_regime
+from rubexp.analysis.contact import ContactState, RadiusStats, judge_contact, radius_stats
 from rubexp.analysis.features import RubFeatures, impulsiveness
 from rubexp.analysis.kinematics import (
-    ContactState,
     OrbitLines,
-    RadiusStats,
     angular_rate,
     corner_tolerance_term,
-    judge_contact,
     lowband_noise,
     noise_path_factor,
     orbit_lines,
-    radius_stats,
     slip_estimate,
     undo_acquisition,
     white_floor,
@@ -192,7 +189,7 @@ def _contact(ctx: Context) -> WindowContact | None:
     corner) and the integrated accelerometer noise of the stator's residual path (the
     smaller of its low-band estimate and the accelerometer's white floor carried through the
     integration, :func:`rubexp.analysis.kinematics.lowband_noise`). Blocks are two shaft
-    revolutions or more (:func:`rubexp.analysis.kinematics.judge_contact`).
+    revolutions or more (:func:`rubexp.analysis.contact.judge_contact`).
     """
     stretch = ctx["stretch"]
     z = ctx["contact_orbit"]

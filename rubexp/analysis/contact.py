@@ -1,0 +1,186 @@
+"""The contact judgement of a window: is the rotor at the stator's bore, never there, or
+there part of the time, with how much confidence (see :mod:`rubexp.analysis.kinematics` for
+the uncertainties it rests on).
+
+Per sample, the relative radius ``rho`` is compared with the contact threshold
+``C (1 - clearance tolerance) - k sigma_rho``; full contact, the rotor at the bore 99 % of
+the time or more (:data:`~rubexp.analysis.kinematics.FULL_CONTACT_FRACTION`), and no rub,
+never there, are judged on the 1st and 99th percentiles of ``rho`` in units of
+``sigma_rho``, over the whole window (:func:`contact_state`) or its blocks of two shaft
+revolutions (:func:`radius_stats`, :func:`judge_contact`, :func:`contact_blocks`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rubexp.analysis.kinematics import FULL_CONTACT_FRACTION, K_SIGMA, phi
+
+__all__ = ["ContactState", "contact_state", "RadiusStats", "radius_stats", "judge_contact",
+           "contact_blocks"]
+
+_Z99 = 2.326  # the standard normal's 99th percentile
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """Where the relative orbit is against the clearance, and how sure.
+
+    Attributes
+    ----------
+    fraction : float
+        Share of samples at the contact threshold or beyond.
+    threshold_m : float
+        ``C (1 - tolerance) - K_SIGMA sigma_rho``.
+    sigma_rho_m : float
+        Standard uncertainty of one sample's relative radius.
+    low_m, high_m : float
+        1st and 99th percentiles of the relative radius.
+    state : {"none", "partial", "full"}
+    confidence : float
+    mask : ndarray of bool
+        Per sample, at the contact.
+    """
+
+    fraction: float
+    threshold_m: float
+    sigma_rho_m: float
+    low_m: float
+    high_m: float
+    state: str
+    confidence: float
+    mask: NDArray[np.bool_]
+
+
+def contact_state(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
+                  clearance_tolerance: float) -> ContactState:
+    """Judge the contact from the per-sample relative radius (see the module notes)."""
+    rho = np.asarray(rho_m, dtype=float)
+    sig = max(float(sigma_rho_m), 1e-12 * clearance_m)
+    c_lo = clearance_m * (1.0 - clearance_tolerance)
+    thr = c_lo - K_SIGMA * sig
+    # noise lifts the 99th percentile by z99 sigma above the orbit's true largest radius: an
+    # orbit that touches the bore shows hi >= c_lo + z99 sigma, one that never does hi below
+    # its true top + z99 sigma; contact is claimed from c_lo + (z99 - K) sigma up
+    thr_top = c_lo + (_Z99 - K_SIGMA) * sig
+    mask = rho >= thr
+    frac = float(np.mean(mask)) if rho.size else math.nan
+    lo, hi = (float(np.percentile(rho, 100 * (1 - FULL_CONTACT_FRACTION))),
+              float(np.percentile(rho, 100 * FULL_CONTACT_FRACTION))) if rho.size else (
+        math.nan, math.nan)
+    if lo >= thr:
+        state, conf = "full", phi((lo - thr) / sig)
+    elif hi < thr_top:
+        state, conf = "none", phi((thr_top - hi) / sig)
+    else:
+        state = "partial"
+        conf = min(phi((hi - thr_top) / sig), phi((thr - lo) / sig))
+    return ContactState(frac, thr, sig, lo, hi, state, conf, mask)
+
+
+@dataclass(frozen=True)
+class RadiusStats:
+    """What the contact judgement needs of a window's relative radius (m): its percentiles
+    0, 1, ..., 100, and the 1st and 99th percentiles of each block."""
+
+    quantiles_m: NDArray[np.float64]
+    block_low_m: NDArray[np.float64]
+    block_high_m: NDArray[np.float64]
+
+    @property
+    def low_m(self) -> float:
+        return float(np.interp(100 * (1 - FULL_CONTACT_FRACTION), np.arange(101),
+                               self.quantiles_m))
+
+    @property
+    def high_m(self) -> float:
+        return float(np.interp(100 * FULL_CONTACT_FRACTION, np.arange(101), self.quantiles_m))
+
+    @property
+    def median_m(self) -> float:
+        return float(self.quantiles_m[50])
+
+    def fraction_above(self, threshold_m: float) -> float:
+        """Share of samples at or above ``threshold_m`` (from the percentiles)."""
+        q = self.quantiles_m
+        if threshold_m <= q[0]:
+            return 1.0
+        if threshold_m > q[-1]:
+            return 0.0
+        return float(1.0 - np.interp(threshold_m, q, np.arange(101)) / 100.0)
+
+
+def radius_stats(rho_m: ArrayLike, block_samples: int) -> RadiusStats:
+    """The percentiles of the relative radius, whole and per block (at most 8 blocks of
+    ``block_samples`` or more)."""
+    rho = np.asarray(rho_m, dtype=float)
+    q = np.percentile(rho, np.arange(101)) if rho.size else np.full(101, math.nan)
+    k = int(min(8, max(1, rho.shape[0] // max(int(block_samples), 1))))
+    blocks = np.array_split(rho, k) if k > 1 else [rho]
+    lo = np.array([np.percentile(b, 100 * (1 - FULL_CONTACT_FRACTION)) for b in blocks])
+    hi = np.array([np.percentile(b, 100 * FULL_CONTACT_FRACTION) for b in blocks])
+    return RadiusStats(q, lo, hi)
+
+
+def _judge(low: float, high: float, clearance_m: float, sig: float,
+           clearance_tolerance: float) -> tuple[str, float, float]:
+    c_lo = clearance_m * (1.0 - clearance_tolerance)
+    thr = c_lo - K_SIGMA * sig
+    # noise lifts the 99th percentile by z99 sigma above the orbit's true largest radius: an
+    # orbit that touches the bore shows high >= c_lo + z99 sigma, one that never does high
+    # below its true top + z99 sigma; contact is claimed from c_lo + (z99 - K) sigma up
+    thr_top = c_lo + (_Z99 - K_SIGMA) * sig
+    if low >= thr:
+        return "full", phi((low - thr) / sig), thr
+    if high < thr_top:
+        return "none", phi((thr_top - high) / sig), thr
+    return "partial", min(phi((high - thr_top) / sig), phi((thr - low) / sig)), thr
+
+
+def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
+                  clearance_tolerance: float) -> ContactState:
+    """The contact of a window from its radius statistics, judged block by block.
+
+    Each block's contact is judged on its own; the window's state is the one most blocks show,
+    and the confidence is the smallest of that state's block confidences times the share of
+    blocks that agree: a window that is in contact for part of its length only (a beat
+    touching the bore) is reported as the state that prevails, with the confidence it
+    deserves. Before that, the noise model meets the data: nothing physical lifts the relative
+    radius far above its contact level (the compliance is a few % of C), so the 99th
+    percentile's excess over ``max(C, median)`` is measurement error, and errors are symmetric:
+    when the data spread wider than the model says, the data's spread is used - and the whole
+    decision trusted less, by how far the excess lies beyond the model's own reach.
+    """
+    model = max(float(sigma_rho_m), 1e-12 * clearance_m)
+    level = max(clearance_m, stats.median_m)
+    excess = stats.high_m - level
+    sig = max(model, excess / K_SIGMA)
+    consistent = phi(2 * K_SIGMA - excess / model)
+    state, conf, thr = _judge(stats.low_m, stats.high_m, clearance_m, sig, clearance_tolerance)
+    k = stats.block_low_m.size
+    if k > 1:
+        judged = [_judge(float(lo), float(hi), clearance_m, sig, clearance_tolerance)
+                  for lo, hi in zip(stats.block_low_m, stats.block_high_m, strict=True)]
+        counts: dict[str, int] = {}
+        for st, _, _ in judged:
+            counts[st] = counts.get(st, 0) + 1
+        order = {"full": 0, "partial": 1, "none": 2}
+        state = max(counts, key=lambda s: (counts[s], -order[s]))
+        conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
+    return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
+                        conf * consistent, np.zeros(0, dtype=bool))
+
+
+def contact_blocks(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
+                   clearance_tolerance: float, block_samples: int) -> ContactState:
+    """:func:`judge_contact` of the per-sample relative radius ``rho_m``, with the per-sample
+    contact mask at the threshold found."""
+    rho = np.asarray(rho_m, dtype=float)
+    c = judge_contact(radius_stats(rho, block_samples), clearance_m, sigma_rho_m,
+                      clearance_tolerance=clearance_tolerance)
+    return dataclasses.replace(c, mask=rho >= c.threshold_m)
