@@ -12,6 +12,7 @@ which a measured stator runout is noise, not motion.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -20,7 +21,8 @@ from numpy.typing import ArrayLike
 
 from rubexp._validate import check_number
 
-__all__ = ["acc_noise_density", "run_noise_density", "noise_floor_m", "noise_runout_bound_m"]
+__all__ = ["acc_noise_density", "run_noise_density", "noise_floor_m", "noise_runout_bound_m",
+           "settled_bound_m"]
 
 
 def acc_noise_density(acc_m_s2: ArrayLike, sample_rate_hz: float, highpass_hz: float,
@@ -124,3 +126,64 @@ def noise_runout_bound_m(n_samples: int, sample_rate_hz: float, window: tuple[in
     z = integrate_rows(a, fs_sim, hp, band if band < 0.5 * fs_sim else None)[:, lo:hi]
     radii = np.quantile(np.abs(z - z.mean(axis=1, keepdims=True)), quantile, axis=1)
     return float(np.quantile(radii, confidence))
+
+
+#: Grid step (ratio) of :func:`settled_bound_m`'s window lengths and band ratios.
+GRID_STEP = 1.08
+#: Periods of the high-pass before and after a settled window (the stretch leaves out three
+#: at each end of the record: :func:`rubexp.pipeline.products.stator.settling_samples`).
+SETTLED_PERIODS = 3.0
+
+
+@functools.lru_cache(maxsize=2048)
+def _unit_bound(k_periods: int, k_band: int) -> float:
+    """:func:`noise_runout_bound_m` of unit density at a 1 Hz high-pass, for a window of
+    ``GRID_STEP ** k_periods`` periods settled on both sides and a band of
+    ``min(20, 2 GRID_STEP ** k_band)`` high-passes."""
+    periods = GRID_STEP ** k_periods
+    band = 20.0 if k_band < 0 else min(20.0, 2.0 * GRID_STEP ** k_band)
+    fs = 2.5 * band
+    pad = int(math.ceil(SETTLED_PERIODS * fs))
+    n_w = max(int(round(periods * fs)), 4)
+    # a short window's bound scatters more (3.4 % at 0.8 periods with 400 realisations,
+    # 1.5 % at 8): more realisations there keep every grid point near 1.5 %
+    n_real = int(400 * max(1.0, 4.0 / periods))
+    return noise_runout_bound_m(n_w + 2 * pad, fs, (pad, pad + n_w), 1.0, band,
+                                n_realisations=n_real)
+
+
+def settled_bound_m(window_s: float, highpass_hz: float, lowpass_hz: float, *,
+                    density: float = 1.0) -> float:
+    """:func:`noise_runout_bound_m` of a window that lies settled inside its record, from a
+    grid (scale-free, so computed once per process and shared by every record).
+
+    In units of the high-pass the bound depends only on the window's length in high-pass
+    periods and on the band, ``min(lowpass, 20 highpass) / highpass``, and it scales as
+    ``sqrt(density) highpass^-1.5`` (the integrated noise's variance is ``density`` times
+    the integral of ``(G / (2 pi f)^2)^2``). The grid steps by :data:`GRID_STEP` (8 %) in
+    both and is interpolated in their logarithms: the bound changes by under 1 % per step,
+    a third of its own scatter. A window of more than 500 periods is simulated directly.
+    """
+    hp = check_number(highpass_hz, "highpass_hz", positive=True)
+    lp = check_number(lowpass_hz, "lowpass_hz", positive=True)
+    periods = check_number(window_s, "window_s", positive=True) * hp
+    band = min(lp / hp, 20.0)
+    if periods > 500.0:
+        fs = 2.5 * band
+        pad = int(math.ceil(SETTLED_PERIODS * fs))
+        n_w = int(round(periods * fs))
+        unit = noise_runout_bound_m(n_w + 2 * pad, fs, (pad, pad + n_w), 1.0, band)
+    else:
+        x = math.log(periods) / math.log(GRID_STEP)
+        k0 = math.floor(x)
+        wx = x - k0
+        if band >= 20.0:
+            unit = (1 - wx) * _unit_bound(k0, -1) + wx * _unit_bound(k0 + 1, -1)
+        else:
+            y = math.log(max(band, 2.0) / 2.0) / math.log(GRID_STEP)
+            j0 = math.floor(y)
+            wy = y - j0
+            unit = ((1 - wx) * ((1 - wy) * _unit_bound(k0, j0) + wy * _unit_bound(k0, j0 + 1))
+                    + wx * ((1 - wy) * _unit_bound(k0 + 1, j0)
+                            + wy * _unit_bound(k0 + 1, j0 + 1)))
+    return math.sqrt(density) * hp ** -1.5 * unit

@@ -131,6 +131,7 @@ def _stator_noise_floor(ctx: Context) -> dict[str, Any]:
         acc_noise_density,
         noise_floor_m,
         noise_runout_bound_m,
+        settled_bound_m,
     )
 
     acc = ctx["stator_acc"]
@@ -151,8 +152,12 @@ def _stator_noise_floor(ctx: Context) -> dict[str, Any]:
         hp = highpasses(speed[lo:hi], ctx.settings, acc.shape[0] / fs)[1]
     lp = ctx.rig.lowpass_hz
     density = acc_noise_density(acc[lo:hi], fs, hp, lp)
-    n, window = (hi - lo, (0, hi - lo)) if ramp else (acc.shape[0], (lo, hi))
-    factor = noise_runout_bound_m(n, fs, window, hp, lp) / noise_floor_m(1.0, hp, lp)
+    if stretch.settled and not ramp:  # the common case: from the shared grid
+        bound = settled_bound_m((hi - lo) / fs, hp, lp)
+    else:
+        n, window = (hi - lo, (0, hi - lo)) if ramp else (acc.shape[0], (lo, hi))
+        bound = noise_runout_bound_m(n, fs, window, hp, lp)
+    factor = bound / noise_floor_m(1.0, hp, lp)
     return {"stator_acc_noise_density": density, "stator_highpass_hz": hp,
             "stator_noise_floor_factor": factor,
             "stator_noise_floor_mm": factor * noise_floor_m(density, hp, lp) * 1e3}

@@ -471,3 +471,22 @@ def test_run_level_friction_without_a_baseline_fit() -> None:
     assert fc["low"] <= 0.3 <= fc["high"] and warn == []
     fc, warn = friction_run_level(rows, CASE1, {"slow_roll_mm": 0.001})
     assert len(warn) == 1 and "rig.toml says 0.3" in warn[0][1]
+
+
+@pytest.mark.parametrize(("window_s", "hp", "lp"), [(1.0, 0.8, 100.0), (2.0, 4.0, 100.0),
+                                                    (0.5, 30.0, 100.0), (3.3, 1.3, 20.0)])
+def test_settled_bound_from_the_grid_is_the_direct_simulation(window_s: float, hp: float,
+                                                              lp: float) -> None:
+    """The grid's bound for a settled window against the direct simulation of a record
+    with the window three high-pass periods from either end, averaged over 8 seeds: the
+    direct bound scatters 1.3-3.4 % from seed to seed (short windows most), so their mean
+    1.2 %, and each grid point 1.5 % (more realisations for short windows): within 6 %,
+    three standard deviations of the difference (interpolation adds under 1 %)."""
+    fs = 1000.0
+    pad = int(np.ceil(3.0 * fs / hp))
+    n_w = int(round(window_s * fs))
+    direct = np.mean([NF.noise_runout_bound_m(n_w + 2 * pad, fs, (pad, pad + n_w), hp, lp,
+                                              seed=s) for s in range(8)])
+    assert NF.settled_bound_m(window_s, hp, lp) == pytest.approx(direct, rel=0.06)
+    assert NF.settled_bound_m(window_s, hp, lp, density=4.0) == pytest.approx(
+        2 * NF.settled_bound_m(window_s, hp, lp))
