@@ -21,6 +21,9 @@ case1_run_dir, case2_run_dir
 from __future__ import annotations
 
 import math
+import os
+import shutil
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
@@ -30,6 +33,17 @@ import pytest
 from rubexp.record import REGIMES, Record
 from rubexp.rig import load_rig
 from rubexp.sim.motion import Motion
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """The shared figure cache (rubexp.report.theory_cache) in a folder of the session's own,
+    also for the command lines the tests start: tests never read or fill a user's cache."""
+    config._rubexp_cache = tempfile.mkdtemp(prefix="rubexp-test-cache-")  # type: ignore[attr-defined]
+    os.environ["RUBEXP_CACHE_DIR"] = config._rubexp_cache  # type: ignore[attr-defined]
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    shutil.rmtree(getattr(config, "_rubexp_cache", ""), ignore_errors=True)
 
 MakeMotion = Callable[..., Motion]
 

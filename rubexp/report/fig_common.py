@@ -139,13 +139,46 @@ def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
 
     out = Path(out_dir)
     paths = []
+    rasterize_dense(fig)
     with report_style():
-        for ext in FIGURE_FORMATS:
+        for k, ext in enumerate(FIGURE_FORMATS):
             path = out / f"{name}.{ext}"
             with atomic_path(path) as tmp:
-                fig.savefig(tmp, format=ext, dpi=dpi)
+                # vector formats embed their rasterized (dense) artists at print resolution
+                fig.savefig(tmp, format=ext, dpi=dpi if ext == "png" else max(dpi, PDF_DPI))
+            if k == 0:
+                # the layout is solved once: the next format keeps the same positions
+                fig.set_layout_engine("none")
             paths.append(path)
     return paths[0], paths[1]
+
+
+#: Measured data of more points than this in one panel are rasterized in vector formats
+#: (PDF): an orbit of a 2 s window holds 10 000 points and a cascade 74 spectra of a
+#: thousand, which a PDF viewer redraws slowly, with nothing to gain from zooming in.
+DENSE_POINTS = 5000
+#: Resolution of the rasterized artists in a PDF (print quality).
+PDF_DPI = 300.0
+
+
+def rasterize_dense(fig: Any, min_points: int = DENSE_POINTS) -> int:
+    """Mark the measured data (artists whose ``gid`` starts with ``measured``) of each panel
+    of ``fig`` holding more than ``min_points`` points as rasterized: vector output only;
+    text, axes, theory curves and sparse data stay vectors. Returns how many were marked."""
+    def size(art: Any) -> int:
+        if hasattr(art, "get_xdata"):
+            return len(art.get_xdata())
+        return sum(len(p.vertices) for p in art.get_paths())
+
+    n = 0
+    for ax in fig.get_axes():
+        dense = [a for a in (*ax.lines, *ax.collections)
+                 if str(a.get_gid() or "").startswith("measured")]
+        if sum(size(a) for a in dense) > min_points:
+            for a in dense:
+                a.set_rasterized(True)
+            n += len(dense)
+    return n
 
 
 def theory_line_style(i: int) -> dict[str, Any]:

@@ -22,6 +22,7 @@ from typing import Any, Literal
 import pandas as pd
 
 import rubexp
+from rubexp.report import theory_cache
 from rubexp.report.fig_common import FigureData, save_figure
 from rubexp.report.figures import FIGURE_NEEDS, ReportInputs, draw_figure, resolve_figures
 from rubexp.report.summary_html import TABLE_COLUMNS, render_summary_html
@@ -102,11 +103,17 @@ def _results_id(results: RunResults) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()
 
 
+#: Figures that depend on the rig alone (and the eccentricity the theory uses): drawn once
+#: per rig and shared between reports (:mod:`rubexp.report.theory_cache`).
+RIG_ONLY: frozenset[str] = frozenset({"theory"})
+
+
 def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
-    """The inputs of figure ``name``: the rig alone for ``theory``, else the results."""
+    """The inputs of figure ``name``: for ``theory`` the rig the theory is evaluated for
+    (with the eccentricity the run measured), else the results."""
     base = {"figure": name, "dpi": dpi, "version": rubexp.__version__}
-    if name == "theory":
-        base["rig"] = rig.to_dict()
+    if name in RIG_ONLY:
+        base["rig"] = _theory_rig(results, rig)[0].to_dict()
     else:
         base["results"] = _results_id(results)
     return hashlib.sha256(json.dumps(base, sort_keys=True, default=str).encode()).hexdigest()
@@ -216,11 +223,22 @@ def make_report(
             if name != "theory" and table.empty:
                 notes.append(f"{name}: no results to draw")
                 continue
+            shared = None if keep_figures or name not in RIG_ONLY else theory_cache.fetch(
+                key, report_dir, name)
+            if shared is not None:  # drawn for this rig before: the same figure, copied
+                png, pdf = report_dir / f"{name}.png", report_dir / f"{name}.pdf"
+                paths[name] = (str(png), str(pdf))
+                notes.extend(f"{name}: {n}" for n in shared)
+                fig_entries[name] = {"key": key, "png": file_digest(png),
+                                     "pdf": file_digest(pdf)}
+                continue
             data = draw_figure(name, inputs)
             png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
             paths[name] = (str(png), str(pdf))
             notes.extend(f"{name}: {n}" for n in data.notes)
             fig_entries[name] = {"key": key, "png": file_digest(png), "pdf": file_digest(pdf)}
+            if name in RIG_ONLY:
+                theory_cache.store(key, report_dir, name, data.notes)
             if keep_figures:
                 kept[name] = data
             else:
