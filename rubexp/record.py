@@ -26,7 +26,8 @@ from rubexp.vocabulary import REGIMES
 
 __all__ = [
     "CHANNELS", "VIBRATION_CHANNELS", "REGIMES", "UNITS_TO_SI", "ChannelInfo", "Truth",
-    "Backend", "MemoryBackend", "Record", "ProcessingStep", "channel_kind",
+    "Backend", "MemoryBackend", "Record", "ProcessingStep", "channel_kind", "Segment",
+    "SliceBackend",
 ]
 
 #: Channel names fixed by the record format, in file order.
@@ -106,7 +107,12 @@ class Truth:
 
 
 class Backend(Protocol):
-    """What a reader hands a :class:`Record`: samples on demand, in stored units."""
+    """What a reader hands a :class:`Record`: samples on demand, in stored units.
+
+    A backend may also offer ``read_slice(name, start, stop)`` (stored values of samples
+    ``start:stop`` only, read from the file without the rest); :class:`SliceBackend` uses it
+    when it is there and otherwise reads the whole channel and keeps the slice.
+    """
 
     def read_channel(self, name: str) -> np.ndarray:
         """Stored values of one channel (before scale/offset)."""
@@ -127,8 +133,65 @@ class MemoryBackend:
     def read_channel(self, name: str) -> np.ndarray:
         return np.asarray(self.channels[name])
 
+    def read_slice(self, name: str, start: int, stop: int) -> np.ndarray:
+        return np.asarray(self.channels[name])[start:stop]
+
     def read_truth(self) -> Truth | None:
         return self.truth
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Where a record that is a slice of a longer one lies in it (:meth:`Record.slice`).
+
+    Attributes
+    ----------
+    offset : int
+        First sample of the slice in the parent record.
+    parent_n_samples : int
+        Samples of the parent record.
+    core_start, core_stop : int
+        The samples of the slice (its own indices) that its analysis reports; the rest is
+        padding, read so that filters and integrations settle before the core.
+    index : int
+        Which segment of the parent this is (0-based).
+    """
+
+    offset: int
+    parent_n_samples: int
+    core_start: int
+    core_stop: int
+    index: int = 0
+
+
+@dataclass(frozen=True)
+class SliceBackend:
+    """Samples ``start:stop`` of another backend: through its ``read_slice`` when it has one
+    (only those samples are read), else the whole channel read and the slice kept (a copy:
+    the whole channel is freed at once)."""
+
+    parent: Backend
+    start: int
+    stop: int
+    parent_n_samples: int
+
+    def read_channel(self, name: str) -> np.ndarray:
+        read_slice = getattr(self.parent, "read_slice", None)
+        if read_slice is not None:
+            return np.asarray(read_slice(name, self.start, self.stop))
+        whole = np.asarray(self.parent.read_channel(name))
+        if whole.ndim != 1 or whole.shape[0] != self.parent_n_samples:
+            return whole  # the record's length check names the problem
+        return whole[self.start:self.stop].copy()
+
+    def read_truth(self) -> Truth | None:
+        truth = self.parent.read_truth()
+        if truth is None:
+            return None
+        n = self.parent_n_samples
+        return Truth({k: (np.asarray(v)[self.start:self.stop]
+                          if np.ndim(v) == 1 and len(v) == n else v)
+                      for k, v in truth.arrays.items()}, truth.attrs)
 
 
 #: Python types a :class:`ProcessingStep` parameter may hold (and tuples of them).
@@ -235,6 +298,8 @@ class Record:
         acquisition's own analog filter is not recorded here). Both or neither are set.
     extra : Mapping[str, Any]
         Optional root attributes beyond the format's (e.g. ``sweep_direction``), kept as read.
+    segment : Segment, optional
+        Set on a slice of a longer record (:meth:`slice`): where it lies in that record.
     """
 
     source: str
@@ -251,6 +316,7 @@ class Record:
     lowpass_applied_hz: float | None = None
     lowpass_applied_order: int | None = None
     extra: Mapping[str, Any] = field(default_factory=dict)
+    segment: Segment | None = None
 
     def __post_init__(self) -> None:
         src = self.source
@@ -364,6 +430,34 @@ class Record:
                               source=self.source, field="truth") from exc
 
     # --- pure operations ---------------------------------------------------------------
+    def slice(self, start: int, stop: int, *, core: tuple[int, int] | None = None,
+              index: int = 0) -> Record:
+        """Samples ``start:stop`` of this record as a record of their own (read lazily, and
+        from a file that allows it only those samples: see :class:`SliceBackend`).
+
+        ``core`` (in the slice's own samples, default all of it) is the part its analysis
+        reports, the rest being padding; it is kept in :attr:`segment`, with the slice's
+        place in the parent. A slice of a slice is a slice of the first record.
+        """
+        if not (isinstance(start, int) and isinstance(stop, int)
+                and 0 <= start < stop <= self.n_samples):
+            raise RecordError(f"slice {start}:{stop} of {self.n_samples} samples",
+                              source=self.source, field="n_samples",
+                              expected="0 <= start < stop <= n_samples")
+        c0, c1 = core if core is not None else (0, stop - start)
+        if not 0 <= c0 < c1 <= stop - start:
+            raise RecordError(f"core {c0}:{c1} outside the slice of {stop - start} samples",
+                              source=self.source, field="segment")
+        base: Backend = self.backend
+        offset, total = start, self.n_samples
+        if isinstance(self.backend, SliceBackend) and self.segment is not None:
+            base, offset = self.backend.parent, start + self.backend.start
+            total = self.segment.parent_n_samples
+        return dataclasses.replace(
+            self, n_samples=stop - start,
+            backend=SliceBackend(base, offset, offset + stop - start, total),
+            segment=Segment(offset, total, c0, c1, index))
+
     def with_step(self, step: ProcessingStep, **changes: Any) -> Record:
         """A new record with ``changes`` applied (fields) and ``step`` appended to the steps."""
         if not isinstance(step, ProcessingStep):

@@ -9,6 +9,9 @@ per-sample truth arrays in ``<stem>.truth.csv``. Any other root key or table is 
 
 Opening reads the ``.toml``, the header row and the ``time_s`` column (the CSV's only source of
 length and sample rate), and checks the time steps; channel columns are parsed when read.
+A CSV cannot be read in slices: a segment of a long record (:meth:`rubexp.record.Record.slice`)
+parses its whole column and keeps the slice, so a long CSV record's peak memory holds one
+channel whole (convert long records to HDF5, which is read segment by segment).
 Both files may start with a UTF-8 byte-order mark; header names may be quoted and have spaces
 around them (``time_s, prox_x, ...``). Columns other than ``time_s`` and the channels are
 ignored; a missing channel column is named together with the header's unknown columns (a

@@ -1,7 +1,8 @@
 """The HDF5 record layout (``.h5``): root attributes, ``/channels/<name>``, optional ``/truth``.
 
 Opening reads the attributes and dataset headers and closes the file again; the backend keeps
-only the path (h5py objects do not pickle) and re-opens the file for each channel it reads.
+only the path (h5py objects do not pickle) and re-opens the file for each channel it reads
+(or each slice of one: a long record is read segment by segment, chunk by chunk).
 A truncated file is caught at opening: either HDF5 refuses it, or a channel's stored chunks
 end beyond the end of the file or are missing.
 
@@ -191,6 +192,11 @@ class HDF5Backend:
     def read_channel(self, name: str) -> np.ndarray:
         with _open(Path(self.path)) as f:
             return np.asarray(f["channels"][name][()])
+
+    def read_slice(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Samples ``start:stop`` of one channel (only the chunks that hold them are read)."""
+        with _open(Path(self.path)) as f:
+            return np.asarray(f["channels"][name][start:stop])
 
     def read_truth(self) -> Truth | None:
         with _open(Path(self.path)) as f:

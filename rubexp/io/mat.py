@@ -13,7 +13,9 @@ code names joined by commas and a char field ``logical`` naming the boolean arra
 stores them as uint8). Readers ignore it as record data.
 
 Opening reads the variable directory (``whosmat``) and the small metadata variables only;
-each channel is loaded when asked for.
+each channel is loaded when asked for. MAT v5 cannot be read in slices: a segment of a long
+record (:meth:`rubexp.record.Record.slice`) loads its whole channel and keeps the slice (MAT
+v7.3 and HDF5 records are read segment by segment).
 """
 
 from __future__ import annotations

@@ -77,6 +77,19 @@ class Mat73Backend:
             data = np.asarray(f[name][()])
         return data.T.ravel()
 
+    def read_slice(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Samples ``start:stop`` of one channel vector (stored ``(1, n)`` or ``(n, 1)``)."""
+        with _open(Path(self.path)) as f:
+            ds = f[name]
+            if ds.ndim == 2 and ds.shape[0] == 1:
+                return np.asarray(ds[0, start:stop])
+            if ds.ndim == 2 and ds.shape[1] == 1:
+                return np.asarray(ds[start:stop, 0])
+            if ds.ndim == 1:
+                return np.asarray(ds[start:stop])
+            data = np.asarray(ds[()])  # not a vector: the record's checks name it
+        return data.T.ravel()
+
     def read_truth(self) -> Truth | None:
         with _open(Path(self.path)) as f:
             if "truth" not in f:

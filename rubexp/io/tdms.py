@@ -64,6 +64,11 @@ class TDMSBackend:
         with _nptdms().TdmsFile.open(self.path) as f:
             return np.asarray(f["channels"][name][:])
 
+    def read_slice(self, name: str, start: int, stop: int) -> np.ndarray:
+        """Samples ``start:stop`` of one channel, streamed (npTDMS reads only those)."""
+        with _nptdms().TdmsFile.open(self.path) as f:
+            return np.asarray(f["channels"][name].read_data(start, stop - start))
+
     def read_truth(self) -> Truth | None:
         with _nptdms().TdmsFile.open(self.path) as f:
             groups = {g.name: g for g in f.groups()}
