@@ -5,12 +5,19 @@ and the fingerprint they were made from. An entry is used only when it loads as 
 passes every check below and its fingerprint and outputs match; anything else (a truncated
 file, a file from another run or another rubexp, a crafted file) is ignored and recomputed.
 Loading never executes anything: ``numpy.load(..., allow_pickle=False)`` and JSON.
+
+An entry is written to a temporary file (named with its writer, so that a dead writer's is
+removed: :func:`rubexp.atomic.remove_leftovers`) and renamed onto its name, but not synced to
+the disk: an entry that a power cut tore is refused on load like any other damaged one, and
+the record is computed again. (Syncing every entry cost as much as computing the record.)
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
 import re
 import zipfile
 from collections.abc import Mapping, Sequence
@@ -19,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from rubexp.atomic import atomic_path
+from rubexp.atomic import TMP_SUFFIX, writer_tag
 from rubexp.pipeline.fingerprint import CACHE_VERSION
 
 __all__ = ["CacheEntry", "cache_path", "load_cache", "save_cache"]
@@ -101,9 +108,16 @@ def save_cache(path: Path, fingerprint: str, outputs: Sequence[str],
     for group, named in arrays.items():
         for name, arr in named.items():
             payload[f"a/{group}/{name}"] = np.asarray(arr)
-    with atomic_path(path) as tmp:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{writer_tag()}{TMP_SUFFIX}")
+    try:
         with open(tmp, "wb") as f:
             np.savez(f, **payload)  # type: ignore[arg-type]
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise
 
 
 def _plain(v: Any) -> Any:
