@@ -55,15 +55,23 @@ def _list_settings(ctx: click.Context, _param: Any, value: bool) -> None:
                    "`rubexp settings` or --list-settings lists them all).")
 @click.option("--list-settings", is_flag=True, expose_value=False, is_eager=True,
               callback=_list_settings, help="List every setting with its default and exit.")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
+              help="Worker processes for the records (default: one per CPU; 1: all in this "
+                   "process). The results do not depend on it.")
 @click.option("--verbose", "-v", is_flag=True, help="Also print the full results table.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: bool,
-            no_report: bool, set_: tuple[str, ...], verbose: bool, quiet: bool) -> None:
+            no_report: bool, set_: tuple[str, ...], jobs: int | None, verbose: bool,
+            quiet: bool) -> None:
     """Process RUN_DIR: speed, whirl, runout and rub regime of every record.
 
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
     """
     from rubexp._validate import SettingsError
+    from rubexp.pipeline.executors import default_jobs, prestart_pool
+
+    if (jobs or default_jobs()) > 1:
+        prestart_pool()  # the workers' server imports the stack while this process does
     from rubexp.pipeline.process import process_run, resolve_outputs
     from rubexp.pipeline.settings import ProcessSettings
 
@@ -80,7 +88,7 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     with Progress("records", enabled=None if not quiet else False) as bar:
         result = call_api(process_run, run_dir, out_dir=out_dir, settings=settings,
                           only=outputs, force=force, report=not no_report and not only,
-                          progress=bar)
+                          progress=bar, jobs=jobs)
     exit_if_failed(result)
     if not quiet:
         print_summary(result, verbose=verbose)

@@ -1,14 +1,19 @@
 """Batch reprocessing: find the run directories of a campaign and process them on an executor.
 
-One loop drives any :class:`concurrent.futures.Executor` (serial, process pool, Dask). Workers
-get paths and plain settings, call ``process_run`` (which writes its outputs atomically and
-skips a run whose provenance shows the same inputs and settings) and send back a small
+One loop drives any :class:`concurrent.futures.Executor` (serial, process pool, Dask:
+:mod:`rubexp.pipeline.task_pool`). The unit of work is a record
+(:mod:`rubexp.pipeline.batch_records`): each run is planned (an up-to-date one is skipped),
+its records and its eccentricity are processed as separate tasks, taken run after run so that
+unequal runs keep every worker busy, and once they are all back the run is assembled (its
+results set written atomically, in record order, and its report drawn). A stand-in
+``process_fn`` processes whole runs instead. Each run sends back a small
 :class:`~rubexp.pipeline.batch_result.RunOutcome`. A worker that dies takes down only the tasks
 in flight on its pool; those are run again, each alone on a fresh pool, so the one that crashes
-is reported as failed and no other run is lost. An interrupted batch (SIGINT, or SIGTERM
-through the command line) stops its workers, each unwinding the run it is on, and returns what
-finished; it loses nothing already written: run it again and finished runs are skipped. Workers
-never outlive the batch, even a SIGKILL of it (:func:`~rubexp.pipeline.executors.worker_init`).
+is reported as failed (a record in its run, or the run) and nothing else is lost. An
+interrupted batch (SIGINT, or SIGTERM through the command line) stops its workers, each
+unwinding the task it is on, and returns what finished; it loses nothing already written:
+run it again and finished runs are skipped. Workers never outlive the batch, even a SIGKILL
+of it (:func:`~rubexp.pipeline.executors.worker_init`).
 
 A batch writes only where it may: into each run's own ``results/``, or into an ``out`` folder
 it made (marked with :data:`OUT_MARKER`) or that was empty; an existing folder with other
@@ -22,10 +27,7 @@ import json
 import os
 import time
 import traceback
-from collections import deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, wait
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -34,7 +36,7 @@ from rubexp._validate import RubexpError, SettingsError
 from rubexp.atomic import atomic_write_text, os_error_message, remove_tmp_files
 from rubexp.pipeline.batch_campaign import CAMPAIGN_CSV, build_campaign, write_campaign
 from rubexp.pipeline.batch_result import BatchResult, RunOutcome, outcome_from_result
-from rubexp.pipeline.executors import ExecutorHandle, ExecutorSpec, open_executor
+from rubexp.pipeline.executors import ExecutorSpec
 
 __all__ = [
     "is_run_dir", "discover_runs", "process_one", "run_batch", "ProcessFn",
@@ -143,8 +145,9 @@ def process_one(
                         else ProcessSettings.from_dict(settings, source="batch settings"))
         else:
             fn, arg = process_fn, settings
+        extra: dict[str, Any] = {"jobs": 1} if process_fn is None else {}  # in a worker
         result = fn(run_dir, out_dir=out_dir, settings=arg, only=only, force=force,
-                    report=report)
+                    report=report, **extra)
     except RubexpError as exc:
         return RunOutcome(run, run_dir, out_dir, "failed", str(exc),
                           elapsed_s=time.perf_counter() - t0)
@@ -170,76 +173,20 @@ class _Task:
 _CRASH_REASON = "the worker process died while processing this run (crash, os._exit or kill)"
 
 
-def _crashed(task: _Task) -> RunOutcome:
-    return RunOutcome(task.run, task.run_dir, task.out_dir, "failed", _CRASH_REASON)
+def _run_whole_runs(tasks: Sequence[_Task], spec: ExecutorSpec, args: Callable[[_Task], tuple],
+                    done_cb: Callable[[RunOutcome], None]) -> str:
+    """Run each run as one task (a stand-in ``process_fn``) on executors of ``spec``."""
+    from rubexp.pipeline.task_pool import Task, TaskQueue, run_tasks
 
+    by_run = {t.run: t for t in tasks}
 
-def _is_crash(exc: BaseException) -> bool:
-    # A local pool breaks as a whole; Dask gives up on the tasks of a worker that died
-    # (KilledWorker), innocent ones included when they were queued on it.
-    return isinstance(exc, BrokenProcessPool) or type(exc).__name__ == "KilledWorker"
+    def failed(task: Task, why: str) -> None:
+        t = by_run[task.tag]
+        done_cb(RunOutcome(t.run, t.run_dir, t.out_dir, "failed", why))
 
-
-def _drive_pool(
-    handle: ExecutorHandle, queue: deque[_Task], submit: Callable[[Any, _Task], Future[Any]],
-    done_cb: Callable[[RunOutcome], None],
-) -> list[_Task]:
-    """Run tasks from ``queue`` on one open executor; returns the tasks lost to worker deaths.
-
-    After a local pool breaks nothing more is submitted to it (the rest stays in ``queue``).
-    """
-    in_flight: dict[Future[Any], _Task] = {}
-    lost: list[_Task] = []
-    while queue or in_flight:
-        broken = bool(lost) and handle.breaks_on_crash
-        while queue and not broken and len(in_flight) < handle.max_in_flight:
-            task = queue.popleft()
-            try:
-                in_flight[submit(handle.executor, task)] = task
-            except BrokenProcessPool:
-                lost.append(task)
-                broken = True
-        if not in_flight:
-            break
-        finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
-        for fut in finished:
-            task = in_flight.pop(fut)
-            exc = fut.exception()
-            if exc is None:
-                done_cb(fut.result())
-            elif _is_crash(exc):
-                lost.append(task)
-            else:
-                done_cb(RunOutcome(task.run, task.run_dir, task.out_dir, "failed",
-                                   f"executor error {type(exc).__name__}: {exc}"))
-    return lost
-
-
-def _run_tasks(
-    tasks: Sequence[_Task], spec: ExecutorSpec, submit: Callable[[Any, _Task], Future[Any]],
-    done_cb: Callable[[RunOutcome], None],
-) -> str:
-    """Run all tasks, recovering from worker deaths; returns the executor's description."""
-    queue: deque[_Task] = deque(tasks)
-    suspects: deque[_Task] = deque()
-    description = spec.describe()
-    while queue:
-        with open_executor(spec) as handle:
-            description = handle.description
-            suspects.extend(_drive_pool(handle, queue, submit, done_cb))
-    # Tasks lost when a worker died are run again one at a time (a local pool: on a fresh
-    # one-worker pool after each crash), so only the run that kills its worker fails.
-    alone = dataclasses.replace(spec, jobs=1) if spec.kind == "process" else spec
-    while suspects:
-        with open_executor(alone) as handle:
-            one = dataclasses.replace(handle, max_in_flight=1)
-            while suspects:
-                task = suspects.popleft()
-                if _drive_pool(one, deque([task]), submit, done_cb):
-                    done_cb(_crashed(task))
-                    if handle.breaks_on_crash:
-                        break
-    return description
+    queue = TaskQueue(Task(process_one, args(t), t.run) for t in tasks)
+    return run_tasks(queue, spec, lambda task, result: done_cb(result),
+                     lambda task: failed(task, _CRASH_REASON), failed)
 
 
 def _plain_settings(settings: Any, process_fn: ProcessFn | None) -> dict[str, Any] | None:
@@ -396,10 +343,9 @@ def run_batch(
         name = _run_name(run_dir, base)
         run_out = None if out is None else str(out / name)
         tasks.append(_Task(name, str(run_dir), run_out))
-
-    def submit(ex: Any, task: _Task) -> Future[Any]:
-        return ex.submit(process_one, process_fn, task.run, task.run_dir, task.out_dir, plain,
-                         only_t, force, report)
+    if process_fn is None and spec.kind == "process":
+        # rubexp's own tasks only (a stand-in may live in the caller's __main__)
+        spec = dataclasses.replace(spec, import_main=False)
 
     outcomes: dict[str, RunOutcome] = {}
 
@@ -413,8 +359,15 @@ def run_batch(
     if progress is not None:
         progress(0, len(tasks), None)
     try:
-        if tasks:
-            description = _run_tasks(tasks, spec, submit, done)
+        if tasks and process_fn is None:  # records are the unit of work
+            from rubexp.pipeline.batch_records import RunJob, run_record_batch
+
+            description = run_record_batch(
+                [RunJob(t.run, t.run_dir, t.out_dir, plain, only_t, force, report)
+                 for t in tasks], spec, done)
+        elif tasks:  # a stand-in processes whole runs
+            description = _run_whole_runs(tasks, spec, lambda t: (
+                process_fn, t.run, t.run_dir, t.out_dir, plain, only_t, force, report), done)
     except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM mapped by the command line
         interrupted = str(getattr(exc, "signal_name", "SIGINT"))
     ordered = tuple(outcomes[t.run] for t in tasks if t.run in outcomes)

@@ -34,7 +34,8 @@ from rubexp._validate import SettingsError, check_number, check_option
 __all__ = [
     "ExecutorKind", "ExecutorSpec", "ExecutorHandle", "SerialExecutor", "open_executor",
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
-    "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S",
+    "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
+    "PRELOAD",
 ]
 
 ExecutorKind = Literal["serial", "process", "dask"]
@@ -140,6 +141,11 @@ class ExecutorSpec:
         Memory limit per worker of a Dask LocalCluster (Dask syntax, e.g. ``"1GiB"``).
     connect_timeout_s : float
         How long to try to reach an existing Dask scheduler.
+    import_main : bool
+        Whether the local pool's workers import the caller's ``__main__`` script, as
+        ``multiprocessing`` does (needed only for task functions defined there). False for
+        rubexp's own tasks: then a script that calls rubexp without an
+        ``if __name__ == "__main__":`` guard is not run again in every worker.
     """
 
     kind: ExecutorKind = "process"
@@ -148,6 +154,7 @@ class ExecutorSpec:
     mp_context: str = "forkserver"
     memory_limit: str = "1GiB"
     connect_timeout_s: float = 10.0
+    import_main: bool = True
 
     def __post_init__(self) -> None:
         check_option(self.kind, _KINDS, "executor", error=SettingsError)
@@ -319,6 +326,28 @@ def _guarded_call(fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
         _state["busy"] = False
 
 
+@contextmanager
+def _main_not_imported() -> Iterator[None]:
+    """While workers start: have them leave the caller's ``__main__`` alone.
+
+    A worker started by ``spawn`` or ``forkserver`` runs the caller's main script again (as
+    ``__mp_main__``) unless that module has a ``__spec__``; with the name ``"__main__"`` it
+    is skipped (``multiprocessing.spawn``'s rule for ``python -m``). The spec is put back at
+    once.
+    """
+    main = sys.modules.get("__main__")
+    if main is None or getattr(main, "__spec__", None) is not None:
+        yield
+        return
+    import importlib.machinery
+
+    main.__spec__ = importlib.machinery.ModuleSpec("__main__", None)
+    try:
+        yield
+    finally:
+        main.__spec__ = None
+
+
 class GuardedProcessPool(ProcessPoolExecutor):
     """A process pool whose workers never outlive the process that made it.
 
@@ -326,13 +355,22 @@ class GuardedProcessPool(ProcessPoolExecutor):
     SIGKILL after :data:`STOP_GRACE_S`) when the batch is interrupted.
     """
 
-    def __init__(self, max_workers: int, mp_context: Any) -> None:
+    def __init__(self, max_workers: int, mp_context: Any, *, import_main: bool = True) -> None:
         super().__init__(max_workers=max_workers, mp_context=mp_context,
                          initializer=worker_init, initargs=(os.getpid(),))
+        self._import_main = import_main
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future[Any]:
         """Submit ``fn(*args, **kwargs)``, run under the worker's stop guard."""
-        return super().submit(_guarded_call, fn, *args, **kwargs)
+        from rubexp.atomic import interrupts_deferred
+
+        # Workers are started in here (one per submit until the pool is full); a signal is
+        # held until a start is done, so that the worker is known and stopped with the rest
+        # (a worker started behind an interrupted batch's back found its pool's semaphores
+        # gone, and printed a traceback).
+        with interrupts_deferred(), (contextlib.nullcontext() if self._import_main
+                                     else _main_not_imported()):
+            return super().submit(_guarded_call, fn, *args, **kwargs)
 
     def worker_pids(self) -> tuple[int, ...]:
         """Process ids of the live workers."""
@@ -355,6 +393,30 @@ class GuardedProcessPool(ProcessPoolExecutor):
                     p.kill()
                     p.join(1.0)
         self.shutdown(wait=False, cancel_futures=True)
+
+
+#: What the forkserver imports once for every worker: the batch and the record processing
+#: with the modules its products import when first used (a worker forks with them loaded).
+PRELOAD: tuple[str, ...] = ("rubexp.pipeline.batch", "rubexp.pipeline.process",
+                            "rubexp.pipeline.worker_imports")
+
+
+def prestart_pool() -> None:
+    """Start the local pool's forkserver now (it imports :data:`PRELOAD` in the background),
+    so that a pool opened a little later forks its workers at once. A no-op when the server
+    runs already; its workers get one thread per numeric library, as in
+    :func:`open_executor`."""
+    from multiprocessing import forkserver
+
+    multiprocessing.get_context("forkserver").set_forkserver_preload(list(PRELOAD))
+    saved = _one_thread_per_worker()
+    try:
+        with _main_not_imported():
+            forkserver.ensure_running()
+    except OSError:  # no server: the pool starts it itself (and says why it cannot)
+        pass
+    finally:
+        _restore_env(saved)
 
 
 @contextmanager
@@ -388,10 +450,11 @@ def open_executor(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
         if spec.mp_context == "forkserver":
             # The server imports the processing stack once; workers fork from it (no HDF5
             # file is open in the server, so this is not the h5py + fork hazard).
-            ctx.set_forkserver_preload(["rubexp.pipeline.batch", "rubexp.pipeline.process"])
+            ctx.set_forkserver_preload(list(PRELOAD))
         saved = _one_thread_per_worker()
         try:
-            pool = GuardedProcessPool(max_workers=spec.n_workers, mp_context=ctx)
+            pool = GuardedProcessPool(max_workers=spec.n_workers, mp_context=ctx,
+                                      import_main=spec.import_main)
             try:
                 yield ExecutorHandle(pool, 2 * spec.n_workers, True, spec.describe())
             except BaseException:

@@ -6,45 +6,53 @@ already on disk when they are whole and fresh, and otherwise reads the run lazil
 product graph only for what the requested outputs need, reuses per-record products cached
 for unchanged records, and writes the results set as one unit (:class:`~rubexp.results.
 ResultsWriter`). A bad record is reported and skipped; the others are processed.
+
+A record is the unit of work (:mod:`rubexp.pipeline.record_work`): with ``jobs`` > 1 the
+records (and the eccentricity's baseline records, as one more unit) are processed on a local
+pool of guarded workers (:class:`~rubexp.pipeline.executors.GuardedProcessPool`) while this
+process streams their outcomes into the results set in record order; the run-level steps
+follow their records (:mod:`rubexp.pipeline.assemble`). The results are those of processing
+the records one after the other, to the byte.
 """
 
 from __future__ import annotations
 
-import contextlib
 import time
-import traceback
-from collections.abc import Callable, Iterable, Iterator, Mapping
-from datetime import UTC, datetime
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-import rubexp
-from rubexp._validate import RubexpError, SettingsError, check_option
-from rubexp.atomic import free_bytes, os_error_message
-from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
-from rubexp.pipeline.cache import cache_path, load_cache, save_cache
+from rubexp._validate import RubexpError, SettingsError, check_number, check_option
+from rubexp.atomic import os_error_message
+from rubexp.pipeline.assemble import (
+    EccentricityOutcome,
+    Progress,
+    RunAssembler,
+    RunPlan,
+    catch_write_failure,
+    compute_eccentricity,
+    draw_report,
+    eccentricity_failed,
+    load_cached,
+)
 from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
-from rubexp.pipeline.graph import Context
-from rubexp.pipeline.products import OUTPUT_PRODUCTS
+from rubexp.pipeline.record_work import RecordOutcome, compute_record, record_outputs
 from rubexp.pipeline.settings import OUTPUTS, ProcessSettings
 from rubexp.results import (
     ResultsError,
-    ResultsWriter,
     RunResults,
     check_results,
     clean_leftovers,
     read_json,
     read_results,
     results_dir,
-    writer_failure,
 )
 
-__all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Progress"]
+__all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Progress",
+           "plan_run", "assemble_run", "resolve_jobs"]
 
-#: ``progress(n_done, n_total, record_name)``, called after each record.
-Progress = Callable[[int, int, str], None]
+#: Record outcome of a worker that died on it.
+CRASHED = "the worker process died while processing this record (crash, os._exit or kill)"
 
 
 def resolve_outputs(only: Iterable[str] | str | None) -> tuple[str, ...]:
@@ -65,10 +73,6 @@ def resolve_outputs(only: Iterable[str] | str | None) -> tuple[str, ...]:
     for n in flat:
         check_option(n, OUTPUTS, "only", error=SettingsError)
     return tuple(o for o in OUTPUTS if o in flat)
-
-
-def _record_outputs(outputs: tuple[str, ...]) -> tuple[str, ...]:
-    return tuple(o for o in outputs if o != "eccentricity")
 
 
 def freshness(out: Path, fp: RunFingerprint, outputs: tuple[str, ...]) -> str | None:
@@ -103,90 +107,6 @@ def is_up_to_date(run_dir: str | Path, out_dir: str | Path | None = None,
     return freshness(results_dir(run_dir, out_dir), fp, resolve_outputs(only)) is None
 
 
-def _internal(exc: BaseException) -> str:
-    where = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
-    at = f" (at {Path(where.filename).name}:{where.lineno})" if where else ""
-    return f"internal error {type(exc).__name__}: {exc}{at}"
-
-
-def _record_rows(rctx: Context, name: str, outputs: tuple[str, ...]
-                 ) -> tuple[list[dict[str, Any]], dict[str, dict[str, np.ndarray]]]:
-    wanted = [p for o in _record_outputs(outputs) for p in OUTPUT_PRODUCTS[o]]
-    rows: list[dict[str, Any]] = []
-    arrays: dict[str, dict[str, np.ndarray]] = {}
-    if not wanted:
-        return rows, arrays
-    rec = rctx.raw_record
-    windows = rctx.get("windows")
-    fs = rec.sample_rate_hz
-    prepared = rctx.get("record")
-    for k, (i0, i1) in enumerate(windows.bounds):
-        wctx = Context("window", rctx, bounds=(i0, i1))
-        row: dict[str, Any] = {
-            "record": name, "window": k, "t_start_s": i0 / fs, "t_end_s": i1 / fs,
-            "nominal_speed_hz": (rec.nominal_speed_hz if rec.nominal_speed_hz is not None
-                                 else float("nan")),
-            "sweep_direction": str(rec.extra.get("sweep_direction", "")),
-            "flag_ramp": windows.ramp,
-            "flag_lowpass_applied": prepared.lowpass_applied_hz is not None,
-        }
-        for p in dict.fromkeys(wanted):
-            value = wctx.get(p)
-            if p == "spectra":
-                arrays.setdefault(f"{name}/window_{k}", {}).update(value)
-            else:
-                row.update(value)
-        if "regime" in wanted and wctx.get("contact") is not None:
-            # what the run's pass needs to judge the contact again (rubexp.pipeline.regime_pass)
-            arrays.setdefault(f"{name}/window_{k}", {}).update(wctx.get("contact").arrays())
-        if "confidence" in row:
-            row["flag_low_confidence"] = bool(row["confidence"] < 0.7)
-        rows.append(row)
-    # quality of the channels the products read (found while converting them: no extra I/O)
-    flags = [f for fl in getattr(prepared.backend, "flags", {}).values() for f in fl]
-    for row in rows:
-        row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
-        row["flag_flat"] = any(f.kind == "flat" for f in flags)
-        row["quality"] = "; ".join(f"{f.field}: {f.message}" for f in flags)
-        if row["flag_clipped"] and "confidence" in row:
-            # a clipped orbit understates runouts and distorts the spectrum: do not trust it
-            row["confidence"] = min(row["confidence"], 0.5)
-            row["flag_low_confidence"] = True
-    return rows, arrays
-
-
-def _ecc_dict(ecc: Any) -> dict[str, Any]:
-    d: dict[str, Any] = {"eccentricity_mm": None if ecc.eccentricity_m is None
-                         else ecc.eccentricity_m * 1e3, "source": ecc.source}
-    fit = ecc.fit
-    if fit is not None:
-        d.update({
-            "eccentricity_std_mm": fit.eccentricity_std_m * 1e3,
-            "natural_frequency_hz": fit.natural_frequency_hz,
-            "natural_frequency_std_hz": fit.natural_frequency_std_hz,
-            "loss_factor": fit.loss_factor,
-            "loss_factor_std": fit.loss_factor_std,
-            "slow_roll_mm": abs(fit.slow_roll_m) * 1e3,
-            "residual_rms_mm": fit.residual_rms_m * 1e3,
-            "n_points": fit.n_points,
-            "speeds_hz": list(ecc.speeds_hz),
-            "vectors_mm": [[v.real * 1e3, v.imag * 1e3] for v in ecc.vectors_m],
-        })
-    return d
-
-
-def _transitions(table: Any, outputs: tuple[str, ...], source: str
-                 ) -> tuple[dict[str, Any] | None, list[tuple[str, str]]]:
-    if "regime" not in outputs or table.empty:
-        return None, []
-    from rubexp.analysis.transitions import measured_transitions
-
-    try:
-        return measured_transitions(table, source=source).to_dict(), []
-    except RubexpError as exc:
-        return None, [(source, f"measured transitions: {exc}")]
-
-
 def process_run(
     run_dir: str | Path,
     *,
@@ -196,6 +116,7 @@ def process_run(
     force: bool = False,
     report: bool | None = None,
     progress: Progress | None = None,
+    jobs: int | None = None,
 ) -> RunResults:
     """Process one run directory.
 
@@ -217,6 +138,10 @@ def process_run(
         are missing, damaged or older than the results is drawn again.
     progress : callable, optional
         ``progress(n_done, n_total, record_name)`` after each record.
+    jobs : int, optional
+        Worker processes for the records (default: the CPUs this process may use; 1: all in
+        this process). Never more than there are records to compute; the results are the
+        same whatever the number.
 
     Returns
     -------
@@ -242,6 +167,46 @@ def process_run(
     'skipped'
     """
     t0 = time.perf_counter()
+    n_jobs = resolve_jobs(jobs)
+    planned = plan_run(run_dir, out_dir=out_dir, settings=settings, only=only, force=force,
+                       report=report, prestart=n_jobs > 1)
+    if isinstance(planned, RunResults):
+        return planned.replace(elapsed_s=time.perf_counter() - t0)
+    res = assemble_run(planned, jobs=n_jobs, progress=progress)
+    if report and res.status != "failed":
+        res = draw_report(res, planned.outputs, force=force)
+    return res.replace(elapsed_s=time.perf_counter() - t0)
+
+
+def resolve_jobs(jobs: int | None) -> int:
+    """Worker processes for ``jobs`` (None: the CPUs available), validated."""
+    from rubexp.pipeline.executors import default_jobs
+
+    if jobs is None:
+        return default_jobs()
+    check_number(jobs, "jobs", integer=True, minimum=1, error=SettingsError)
+    return int(jobs)
+
+
+def plan_run(
+    run_dir: str | Path,
+    *,
+    out_dir: str | Path | None = None,
+    settings: ProcessSettings | Mapping[str, Any] | None = None,
+    only: Iterable[str] | str | None = None,
+    force: bool = False,
+    report: bool | None = None,
+    prestart: bool = False,
+) -> RunPlan | RunResults:
+    """The first step of :func:`process_run`: what to process, or the finished results.
+
+    Returns the results on disk (``"skipped"``, with the report drawn when asked and stale)
+    when they are whole and fresh, a ``"failed"`` :class:`RunResults` when the run cannot be
+    processed at all, and otherwise the :class:`~rubexp.pipeline.assemble.RunPlan`.
+    ``prestart``: start the local pool's server while the run is being opened (its records
+    are to be processed on it).
+    """
+    t0, t0_wall = time.perf_counter(), time.time()
     run_path = Path(run_dir)
     if not isinstance(settings, ProcessSettings):
         settings = ProcessSettings.from_dict(settings or {})
@@ -250,10 +215,7 @@ def process_run(
     settings_hash = settings.settings_hash()
 
     def failed(message: str) -> RunResults:
-        return RunResults(str(run_path), str(out), "failed", message=message,
-                          provenance={"settings": settings.to_dict(),
-                                      "settings_hash": settings_hash},
-                          elapsed_s=time.perf_counter() - t0)
+        return _failed(run_path, out, settings, message, time.perf_counter() - t0)
 
     from rubexp.io import read_run
     from rubexp.rig import load_rig
@@ -277,8 +239,12 @@ def process_run(
             stale = str(exc)
         else:
             if report:
-                res = _report(res, outputs, force=False)
+                res = draw_report(res, outputs, force=False)
             return res.replace(elapsed_s=time.perf_counter() - t0)
+    if prestart and sum(1 for k in fp.files if k.startswith("records/")) > 1:
+        from rubexp.pipeline.executors import prestart_pool
+
+        prestart_pool()  # the pool's server imports while the run is opened
     try:
         run = read_run(run_path)
     except RubexpError as exc:
@@ -288,152 +254,87 @@ def process_run(
     if not run.records and not run.failures:
         return failed(f"{run_path / 'records'}: no records (expected one record file per "
                       "acquisition: .h5, .csv + .toml or .mat)")
+    return RunPlan(
+        run_dir=str(run_path), out_dir=str(out), rig=run.rig, settings=settings,
+        outputs=outputs, fingerprint=fp, reason=stale, force=force, records=run.records,
+        baseline=run.baseline, open_failures=tuple((str(p), str(e)) for p, e in run.failures),
+        n_records=len(run.records) + sum(1 for p, _ in run.failures
+                                         if Path(p).parent.name == "records"),
+        t0_wall=t0_wall)
 
-    run_ctx = Context("run", rig=run.rig, settings=settings, baseline=list(run.baseline))
-    failures: list[tuple[str, str]] = [(str(p), str(e)) for p, e in run.failures]
-    warnings: list[tuple[str, str]] = []
-    rec_outputs = _record_outputs(outputs)
-    cache_dir = out / "cache"
-    n_cached = 0
-    contacts: dict[str, dict[str, np.ndarray]] = {}
-    with _catch_write_failure(out) as caught, ResultsWriter(out) as writer:
-        for k, rec in enumerate(run.records):
-            src = Path(rec.source)
-            name, key = src.name, f"{src.parent.name}/{src.name}"
-            rec_fp = fp.record(key)
-            entry = None if force or not rec_outputs else load_cache(
-                cache_path(cache_dir, key), rec_fp, rec_outputs, name)
+
+def _failed(run_path: Path, out: Path, settings: ProcessSettings, message: str,
+            elapsed_s: float = 0.0) -> RunResults:
+    return RunResults(str(run_path), str(out), "failed", message=message,
+                      provenance={"settings": settings.to_dict(),
+                                  "settings_hash": settings.settings_hash()},
+                      elapsed_s=elapsed_s)
+
+
+def assemble_run(plan: RunPlan, *, jobs: int = 1, progress: Progress | None = None
+                 ) -> RunResults:
+    """Process a planned run's records (``jobs`` > 1: on a local pool) and write its results.
+
+    Records whose cache entry is fresh are read from it; the others, and the eccentricity,
+    are computed. A results set that cannot be written is a ``"failed"`` result (one line:
+    the file and why; the earlier set untouched).
+    """
+    out = Path(plan.out_dir)
+    n = len(plan.records)
+    cached = [load_cached(plan, i) for i in range(n)]
+    todo = [i for i in range(n) if cached[i] is None and record_outputs(plan.outputs)]
+    n_units = len(todo) + (1 if plan.wants_eccentricity else 0)
+    with catch_write_failure(out) as caught, RunAssembler(plan, progress) as asm:
+        for i in range(n):
+            entry = cached[i]
+            cached[i] = None
             if entry is not None:
-                _keep_contacts(entry[1], contacts)
-                writer.add_windows(*entry)
-                n_cached += 1
-            else:
-                rctx = Context("record", run_ctx, raw_record=rec)
-                try:
-                    rows, arrays = _record_rows(rctx, name, outputs)
-                except RubexpError as exc:
-                    failures.append((rec.source, str(exc)))
-                    rows = []
-                except Exception as exc:  # noqa: BLE001 - one bad record never stops the run
-                    failures.append((rec.source, _internal(exc)))
-                    rows = []
-                else:
-                    _keep_contacts(arrays, contacts)
-                    writer.add_windows(rows, arrays)
-                    if rec_outputs:
-                        _save_cache_quietly(cache_path(cache_dir, key), rec_fp, rec_outputs,
-                                            rows, arrays, warnings,
-                                            writer.projected_bytes(k + 1, len(run.records)))
-            if progress is not None:
-                progress(k + 1, len(run.records), name)
-
-        run_level: dict[str, Any] = {"rig": run.rig.name}
-        if "regime" in outputs:
-            from rubexp.pipeline.regime_pass import reassess_regimes
-
-            floor = reassess_regimes(writer.rows, contacts, run.rig, settings)
-            run_level["accelerometer_noise_floor_m_s2"] = floor
-        if "eccentricity" in outputs:
-            ecc = run_ctx.get("eccentricity")
-            failures.extend(ecc.failures)
-            warnings.extend(ecc.warnings)
-            run_level["eccentricity"] = _ecc_dict(ecc)
-        from rubexp.results import results_frame
-
-        trans, trans_warn = _transitions(results_frame(writer.rows), outputs,
-                                         str(out / "results.csv"))
-        warnings.extend(trans_warn)
-        if trans is not None:
-            run_level["transitions"] = trans
-        prov = {
-            "rubexp_version": rubexp.__version__,
-            "run_dir": str(run_path),
-            "settings": settings.to_dict(),
-            "settings_hash": settings_hash,
-            "outputs": list(outputs),
-            "products": sorted(set(run_ctx.computed)),
-            "inputs": dict(fp.files),
-            "fingerprint": fp.run,
-            "fingerprint_parts": fp.parts(),
-            "input_hash": fp.run,
-            "rig": run.rig.name,
-            "rig_parameters": run.rig.to_dict(),
-            "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-            "n_records": len(run.records) + sum(
-                1 for p, _ in run.failures if Path(p).parent.name == "records"),
-            "n_failed": len(failures),
-            "n_cached": n_cached,
-            "failures": failures,
-            "warnings": warnings,
-            "reason": stale,
-            "eccentricity": run_level.get("eccentricity"),
-        }
-        res = writer.commit(
-            run_dir=run_path, run_level=run_level, provenance=prov, status="processed",
-            failures=tuple(failures), warnings=tuple(warnings),
-            message=f"{len(writer.rows)} rows, {len(failures)} failed"
-                    + (f", {n_cached} from cache" if n_cached else ""),
-            computed=tuple(run_ctx.computed), n_cached=n_cached)
+                # written now when every record before it is; else read again when it is due
+                # (so that memory holds no more than the records in flight)
+                asm.add(entry if asm.n_done == i else RecordOutcome(i, cached=True,
+                                                                     deferred=True))
+            elif not record_outputs(plan.outputs):  # the record adds nothing
+                asm.add(RecordOutcome(i))
+        if min(jobs, n_units) > 1:
+            ecc = _on_pool(plan, todo, asm, min(jobs, n_units))
+        else:
+            for i in todo:
+                asm.add(compute_record(plan.task(i)))
+            ecc = (compute_eccentricity(plan.rig, plan.settings, plan.baseline)
+                   if plan.wants_eccentricity else None)
+        res = asm.finish(ecc)
     if caught:  # no space, read-only, permission, or not a results folder: nothing replaced
-        return failed(caught[0])
-    if report:
-        res = _report(res, outputs, force=force)
-    return res.replace(elapsed_s=time.perf_counter() - t0)
-
-
-def _keep_contacts(arrays: Mapping[str, Mapping[str, np.ndarray]],
-                   into: dict[str, dict[str, np.ndarray]]) -> None:
-    for key, named in arrays.items():
-        if "contact_noise" in named:
-            into[key] = {k: np.asarray(v) for k, v in named.items() if k.startswith("contact_")}
-
-
-@contextlib.contextmanager
-def _catch_write_failure(out: Path) -> Iterator[list[str]]:
-    """Turn a results set that could not be written (an ``OSError``: no space, read-only,
-    permission; a ``ResultsError``: the folder is not a results folder) into one line in
-    the yielded list, instead of an exception."""
-    caught: list[str] = []
-    try:
-        yield caught
-    except ResultsError as exc:
-        caught.append(str(exc))
-    except OSError as exc:
-        caught.append(writer_failure(exc, out))
-
-
-def _save_cache_quietly(path: Path, fingerprint: str, outputs: tuple[str, ...],
-                        rows: list[dict[str, Any]], arrays: dict[str, dict[str, np.ndarray]],
-                        warnings: list[tuple[str, str]], reserve_bytes: int = 0) -> None:
-    """The cache only saves time: a failure to write it is a warning, not an error, and it
-    is not written when it would take the space the rest of the results set needs
-    (``reserve_bytes``)."""
-    def warn(why: str) -> None:
-        if not any(w[0] == str(path.parent) for w in warnings):
-            warnings.append((str(path.parent), f"cache not written: {why}"))
-
-    free = free_bytes(path.parent)
-    entry_bytes = sum(np.asarray(a).nbytes for named in arrays.values() for a in named.values())
-    if free is not None and free - entry_bytes < reserve_bytes:
-        warn(f"low disk space: the {free / 1e6:.1f} MB free are kept for the results set "
-             f"(about {reserve_bytes / 1e6:.1f} MB needed)")
-        return
-    try:
-        save_cache(path, fingerprint, outputs, rows, arrays)
-    except OSError as exc:
-        warn(os_error_message(exc).split(": ", 1)[-1])
-
-
-def _report(res: RunResults, outputs: tuple[str, ...], *, force: bool) -> RunResults:
-    """Draw the report of ``res`` unless a whole, fresh one is there already; a report that
-    cannot be written (no space, read-only) is a failure of this call, the results stay."""
-    from rubexp.report.summary import make_report, report_staleness
-
-    try:
-        if force or report_staleness(res) is not None:
-            make_report(res, redraw=force)
-    except OSError as exc:
-        where = Path(res.out_dir) / "report"
-        return res.replace(failures=(*res.failures, (str(where), "report not written: "
-                                                     + os_error_message(exc))))
+        return _failed(Path(plan.run_dir), out, plan.settings, caught[0])
     return res
+
+
+def _on_pool(plan: RunPlan, todo: list[int], asm: RunAssembler, n_workers: int
+             ) -> EccentricityOutcome | None:
+    """Compute records ``todo`` (and the eccentricity) on a local pool, adding each outcome
+    to ``asm`` as it arrives; returns the eccentricity."""
+    from rubexp.pipeline.executors import ExecutorSpec
+    from rubexp.pipeline.task_pool import Task, TaskQueue, run_tasks
+
+    ecc: list[EccentricityOutcome] = []
+    queue = TaskQueue()
+    if plan.wants_eccentricity:  # first: the baseline records are a longer unit
+        queue.push(Task(compute_eccentricity, (plan.rig, plan.settings, plan.baseline),
+                        "eccentricity", (0,)))
+    for i in todo:
+        queue.push(Task(compute_record, (plan.task(i),), i, (1, i)))
+
+    def done(task: Task, result: Any) -> None:
+        if task.tag == "eccentricity":
+            ecc.append(result)
+        else:
+            asm.add(result)
+
+    def lost(task: Task, why: str = CRASHED) -> None:
+        if task.tag == "eccentricity":
+            ecc.append(eccentricity_failed(plan, why))
+        else:
+            asm.add(RecordOutcome(task.tag, failure=(plan.records[task.tag].source, why)))
+
+    spec = ExecutorSpec(kind="process", jobs=n_workers, import_main=False)
+    run_tasks(queue, spec, done, lost, lost)
+    return ecc[0] if ecc else None

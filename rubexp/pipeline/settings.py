@@ -35,6 +35,11 @@ class ProcessSettings:
     window_s: float = _setting(2.0, "s", "window length for records whose speed changes "
                                "(ramps)")
     window_step_s: float = _setting(1.0, "s", "window step for ramps")
+    segment_s: float = _setting(
+        60.0, "s", "longest stretch analysed as one window: a longer record (after settle_s) "
+        "is analysed in consecutive segments of at most this length, each read as a slice "
+        "of the file with the padding its filters need to settle (memory follows the "
+        "segment, not the record); at least window_s")
     ramp_threshold: float = _setting(
         0.05, "", "relative speed change across a record above which it is analysed in "
         "windows")
@@ -81,6 +86,11 @@ class ProcessSettings:
         check_number(self.settle_s, "settle_s", error=SettingsError, nonnegative=True)
         check_number(self.window_s, "window_s", error=SettingsError, positive=True)
         check_number(self.window_step_s, "window_step_s", error=SettingsError, positive=True)
+        check_number(self.segment_s, "segment_s", error=SettingsError, positive=True)
+        if self.segment_s < self.window_s:
+            raise SettingsError(f"{self.segment_s:g} s is shorter than window_s = "
+                                f"{self.window_s:g} s", field="segment_s",
+                                expected="a segment at least one window long")
         check_number(self.ramp_threshold, "ramp_threshold", error=SettingsError, positive=True)
         check_number(self.highpass_fraction, "highpass_fraction", error=SettingsError,
                      positive=True, maximum=0.9)

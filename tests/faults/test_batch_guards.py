@@ -19,6 +19,7 @@ from click.testing import CliRunner
 from test_batch_fakes import make_campaign
 
 import rubexp.pipeline.batch as batch
+import rubexp.pipeline.batch_records as batch_records
 from rubexp.cli import main
 from rubexp.pipeline.batch import OUT_MARKER, run_batch
 from rubexp.pipeline.executors import ExecutorSpec
@@ -103,7 +104,7 @@ def test_an_interrupt_before_the_first_run_ended_says_so(
     def interrupted(*_a: object, **_k: object) -> None:
         raise KeyboardInterrupt  # Ctrl-C while the first run is processed
 
-    monkeypatch.setattr(batch, "process_one", interrupted)
+    monkeypatch.setattr(batch_records, "plan_task", interrupted)  # the first task of a run
     res = _invoke(str(tmp_path), "--serial")
     assert res.exit_code == 130, res.output
     assert "no run directories" not in res.output

@@ -261,10 +261,10 @@ def test_the_cache_yields_the_space_the_results_need(tiny_run: Path, tmp_path: P
     not written (it only saves time) so that the results set fits; the run says so. With the
     issue's 8-10 MB free, the cache of the bundled sample (8.4 MB) used to take the space the
     results needed."""
-    import rubexp.pipeline.process as process
+    import rubexp.pipeline.assemble as assemble
 
     run = copy_run(tiny_run, tmp_path / "run")
-    monkeypatch.setattr(process, "free_bytes", lambda _p: 1_000_000)
+    monkeypatch.setattr(assemble, "free_bytes", lambda _p: 1_000_000)
     res = process_run(run)
     assert res.status == "processed" and not res.failures
     warned = [m for s, m in res.warnings if s == str(run / "results" / "cache")]

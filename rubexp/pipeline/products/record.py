@@ -9,6 +9,7 @@ import numpy as np
 
 from rubexp._validate import RecordError
 from rubexp.pipeline.graph import Context, product
+from rubexp.record import Segment
 
 __all__ = ["Speed", "Windows", "MIN_REVOLUTIONS", "SHORT_REVOLUTIONS"]
 
@@ -102,29 +103,56 @@ class Windows:
 
 @product("windows", "record", needs=("record", "speed"))
 def _windows(ctx: Context) -> Windows:
-    """One window for a steady record (after settling); sliding windows for a ramp."""
+    """One window for a steady record (after settling); sliding windows for a ramp.
+
+    A segment of a long record (:mod:`rubexp.pipeline.segments`) is judged on its core: a
+    steady core is one window, a ramp's windows are those of the record's own grid (from
+    ``settle_s``, every ``window_step_s``) that start in the core.
+    """
     rec = ctx["record"]
     st = ctx.settings
     fs = rec.sample_rate_hz
     n = rec.n_samples
-    i0 = min(int(round(st.settle_s * fs)), n - 1)
-    sp = ctx["speed"].speed_hz[i0:]
+    seg = rec.segment
+    if seg is None:
+        i0, i1 = min(int(round(st.settle_s * fs)), n - 1), n
+    else:
+        i0, i1 = seg.core_start, seg.core_stop
+    sp = ctx["speed"].speed_hz[i0:i1]
     lo, hi = np.percentile(sp, [5, 95])
     mid = max(0.5 * (lo + hi), 1e-9)
     need_s = MIN_REVOLUTIONS / mid
-    revs = (n - i0) / fs * mid
-    if (n - i0) / fs < 0.98 * need_s:  # 2 % slack: a record of exactly 2 nominal turns passes
-        raise RecordError(f"too short for the analysis: {(n - i0) / fs:.3g} s analysed "
+    revs = (i1 - i0) / fs * mid
+    if (i1 - i0) / fs < 0.98 * need_s:  # 2 % slack: a record of exactly 2 nominal turns passes
+        raise RecordError(f"too short for the analysis: {(i1 - i0) / fs:.3g} s analysed "
                           f"({revs:.2g} revolutions)", source=rec.source, field="n_samples",
                           expected=f"at least {MIN_REVOLUTIONS} revolutions "
                                    f"({need_s:.3g} s at {mid:.3g} Hz) after settle_s")
     is_ramp = bool((hi - lo) / mid > st.ramp_threshold) or rec.extra.get(
         "sweep_direction") == "ramp"
     if not is_ramp:
-        return Windows(((i0, n),), False, revs)
+        return Windows(((i0, i1),), False, revs)
     w = int(round(st.window_s * fs))
     step = int(round(st.window_step_s * fs))
+    if seg is not None:
+        return Windows(_grid_windows(seg, w, step, n, st.settle_s * fs) or ((i0, i1),), True,
+                       w / fs * mid)
     if w >= n - i0:
         return Windows(((i0, n),), True, revs)
     starts = range(i0, n - w + 1, step)
     return Windows(tuple((s, s + w) for s in starts), True, w / fs * mid)
+
+
+def _grid_windows(seg: Segment, w: int, step: int, n: int, settle: float
+                  ) -> tuple[tuple[int, int], ...]:
+    """A segment's ramp windows: those of the record's grid that start in its core (slice
+    samples; each within the slice and the record)."""
+    g0 = min(int(round(settle)), seg.parent_n_samples - 1)
+    first, last = seg.offset + seg.core_start, seg.offset + seg.core_stop
+    m0 = max(0, -(-(first - g0) // step))
+    out = []
+    for s in range(g0 + m0 * step, last, step):
+        if s + w > seg.parent_n_samples or s - seg.offset + w > n:
+            break
+        out.append((s - seg.offset, s - seg.offset + w))
+    return tuple(out)

@@ -1,0 +1,144 @@
+"""Run tasks on an executor, recovering from worker deaths; tasks may add tasks as they finish.
+
+One loop drives any :class:`concurrent.futures.Executor` opened from an
+:class:`~rubexp.pipeline.executors.ExecutorSpec` (serial, the guarded local pool, Dask). A
+:class:`Task` is a module-level function and its (picklable) arguments; the queue hands out
+the task of lowest ``priority`` first, and the callbacks may put new tasks into it (a run's
+records after its plan, its assembly after its records). At most ``max_in_flight`` tasks are
+submitted at once, so a crashed local pool takes down only those: they are run again, each
+alone on a fresh pool, so that only the task that kills its worker is reported as crashed
+and no other is lost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import heapq
+import itertools
+from collections import deque
+from collections.abc import Callable, Iterable
+from concurrent.futures import FIRST_COMPLETED, Future, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from typing import Any
+
+from rubexp.pipeline.executors import ExecutorHandle, ExecutorSpec, open_executor
+
+__all__ = ["Task", "TaskQueue", "run_tasks", "is_crash"]
+
+
+@dataclass(frozen=True)
+class Task:
+    """``fn(*args)`` to run on a worker; ``tag`` tells the callbacks what it was."""
+
+    fn: Callable[..., Any]
+    args: tuple[Any, ...]
+    tag: Any = None
+    priority: tuple[Any, ...] = field(default=(), compare=False)
+
+
+class TaskQueue:
+    """Tasks by ``priority`` (then first in, first out)."""
+
+    def __init__(self, tasks: Iterable[Task] = ()) -> None:
+        self._heap: list[tuple[tuple[Any, ...], int, Task]] = []
+        self._seq = itertools.count()
+        for t in tasks:
+            self.push(t)
+
+    def push(self, task: Task) -> None:
+        """Queue ``task``."""
+        heapq.heappush(self._heap, (task.priority, next(self._seq), task))
+
+    def pop(self) -> Task:
+        """The next task (lowest priority first)."""
+        return heapq.heappop(self._heap)[2]
+
+    def __len__(self) -> int:
+        return len(self._heap)
+
+
+def is_crash(exc: BaseException) -> bool:
+    """Whether a task's exception means its worker died: a local pool breaks as a whole; Dask
+    gives up on the tasks of a worker that died (KilledWorker), innocent ones included when
+    they were queued on it."""
+    return isinstance(exc, BrokenProcessPool) or type(exc).__name__ == "KilledWorker"
+
+
+Done = Callable[[Task, Any], None]
+Failed = Callable[[Task, str], None]
+
+
+def _drive(handle: ExecutorHandle, queue: TaskQueue, done: Done, error: Failed) -> list[Task]:
+    """Run tasks from ``queue`` on one open executor; returns the tasks lost to worker deaths.
+
+    After a local pool breaks nothing more is submitted to it (the rest stays queued).
+    """
+    in_flight: dict[Future[Any], Task] = {}
+    lost: list[Task] = []
+    while len(queue) or in_flight:
+        broken = bool(lost) and handle.breaks_on_crash
+        while len(queue) and not broken and len(in_flight) < handle.max_in_flight:
+            task = queue.pop()
+            try:
+                in_flight[handle.executor.submit(task.fn, *task.args)] = task
+            except BrokenProcessPool:
+                lost.append(task)
+                broken = True
+        if not in_flight:
+            break
+        finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+        for fut in finished:
+            task = in_flight.pop(fut)
+            exc = fut.exception()
+            if exc is None:
+                done(task, fut.result())
+            elif is_crash(exc):
+                lost.append(task)
+            else:
+                error(task, f"executor error {type(exc).__name__}: {exc}")
+    return lost
+
+
+def run_tasks(queue: TaskQueue, spec: ExecutorSpec, done: Done, crashed: Callable[[Task], None],
+              error: Failed) -> str:
+    """Run every task of ``queue`` (and those the callbacks add) on executors of ``spec``.
+
+    Parameters
+    ----------
+    queue : TaskQueue
+        The tasks; ``done`` and ``crashed`` may push more.
+    spec : ExecutorSpec
+        Where to run them.
+    done : callable
+        ``done(task, result)`` for each task that returned.
+    crashed : callable
+        ``crashed(task)`` for a task that killed its worker even when run alone.
+    error : callable
+        ``error(task, message)`` for a task the executor failed otherwise (it raised).
+
+    Returns
+    -------
+    str
+        The executor's description.
+    """
+    suspects: deque[Task] = deque()
+    description = spec.describe()
+    alone = dataclasses.replace(spec, jobs=1) if spec.kind == "process" else spec
+    while len(queue) or suspects:
+        if len(queue):
+            with open_executor(spec) as handle:
+                description = handle.description
+                suspects.extend(_drive(handle, queue, done, error))
+        # Tasks lost when a worker died are run again one at a time (a local pool: on a fresh
+        # one-worker pool after each crash), so only the task that kills its worker fails.
+        if suspects:
+            with open_executor(alone) as handle:
+                one = dataclasses.replace(handle, max_in_flight=1)
+                while suspects:
+                    task = suspects.popleft()
+                    if _drive(one, TaskQueue([task]), done, error):
+                        crashed(task)
+                        if handle.breaks_on_crash:
+                            break
+    return description
