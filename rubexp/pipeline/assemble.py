@@ -32,6 +32,7 @@ import numpy as np
 import rubexp
 from rubexp._validate import RubexpError
 from rubexp.atomic import free_bytes, os_error_message
+from rubexp.pipeline.blas import single_threaded_blas
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
 from rubexp.pipeline.fingerprint import RunFingerprint
 from rubexp.pipeline.graph import Context
@@ -115,9 +116,11 @@ class EccentricityOutcome:
 
 def compute_eccentricity(rig: Rig, settings: ProcessSettings,
                          baseline: tuple[Record, ...]) -> EccentricityOutcome:
-    """The eccentricity from the stator-free baseline records (else the rig's value)."""
+    """The eccentricity from the stator-free baseline records (else the rig's value), with
+    BLAS on one thread (:mod:`rubexp.pipeline.blas`)."""
     ctx = Context("run", rig=rig, settings=settings, baseline=list(baseline))
-    result = ctx.get("eccentricity")
+    with single_threaded_blas():
+        result = ctx.get("eccentricity")
     return EccentricityOutcome(result, tuple(ctx.computed))
 
 
@@ -250,6 +253,10 @@ class RunAssembler:
 
     def finish(self, eccentricity: EccentricityOutcome | None = None) -> RunResults:
         """The run-level steps and the swap of the set; returns the :class:`RunResults`."""
+        with single_threaded_blas():
+            return self._finish(eccentricity)
+
+    def _finish(self, eccentricity: EccentricityOutcome | None) -> RunResults:
         plan = self.plan
         if self._next != len(plan.records):
             raise RuntimeError(f"{len(plan.records) - self._next} records not assembled")

@@ -23,6 +23,7 @@ import numpy as np
 
 from rubexp._validate import RubexpError
 from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
+from rubexp.pipeline.blas import single_threaded_blas
 from rubexp.pipeline.graph import Context
 from rubexp.pipeline.products import OUTPUT_PRODUCTS
 from rubexp.pipeline.segments import MAX_ATTEMPTS, needed_pad, pad_samples, segment_cores
@@ -87,11 +88,15 @@ class RecordOutcome:
 
 
 def compute_record(task: RecordTask) -> RecordOutcome:
-    """Process one record (never raises for a bad record: its failure is in the outcome)."""
+    """Process one record (never raises for a bad record: its failure is in the outcome).
+
+    BLAS runs on one thread meanwhile, wherever this runs (:mod:`rubexp.pipeline.blas`).
+    """
     run_ctx = Context("run", rig=task.rig, settings=task.settings, baseline=[])
     rec = task.record
     try:
-        rows, arrays = record_rows(run_ctx, rec, task.name, task.outputs)
+        with single_threaded_blas():
+            rows, arrays = record_rows(run_ctx, rec, task.name, task.outputs)
     except RubexpError as exc:
         return RecordOutcome(task.index, failure=(rec.source, str(exc)),
                              computed=tuple(run_ctx.computed))

@@ -25,6 +25,7 @@ import rubexp.io.hdf5  # noqa: F401
 import rubexp.io.ingest  # noqa: F401
 import rubexp.io.quality  # noqa: F401
 import rubexp.pipeline.assemble  # noqa: F401
+import rubexp.pipeline.blas  # noqa: F401
 import rubexp.pipeline.record_work  # noqa: F401
 import rubexp.pipeline.regime_pass  # noqa: F401
 import rubexp.signal.filters  # noqa: F401

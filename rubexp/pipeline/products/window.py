@@ -137,7 +137,11 @@ def _runout(ctx: Context) -> dict[str, Any]:
          needs=("record", "rotor_spectrum", "stator_spectrum", "relative_spectrum",
                 "rotor_orbit", "stator_orbit", "relative_orbit", "stretch"))
 def _spectra(ctx: Context) -> dict[str, np.ndarray]:
-    """Arrays for results.h5: full spectra and orbits of rotor, stator, relative."""
+    """Arrays for results.h5: full spectra and orbits of rotor, stator, relative.
+
+    In the single precision results.h5 stores them in (7 digits: plenty for plots), and
+    copied out of the window's arrays, so that a record's windows hold only what is stored.
+    """
     out: dict[str, np.ndarray] = {}
     f_keep = 1.5 * ctx.rig.lowpass_hz  # nothing survives the low-pass above this
     fs = ctx["record"].sample_rate_hz
@@ -148,10 +152,15 @@ def _spectra(ctx: Context) -> dict[str, np.ndarray]:
         spec = ctx[f"{key}_spectrum"]
         if spec is not None:
             keep = np.abs(spec.freq_hz) <= f_keep
-            out[f"{key}_spectrum_freq_hz"] = np.asarray(spec.freq_hz)[keep]
-            out[f"{key}_spectrum_amplitude_m"] = np.asarray(spec.amplitude)[keep]
+            out[f"{key}_spectrum_freq_hz"] = _stored(np.asarray(spec.freq_hz)[keep])
+            out[f"{key}_spectrum_amplitude_m"] = _stored(np.asarray(spec.amplitude)[keep])
         z = window_slice(ctx, ctx[f"{key}_orbit"], None if key == "rotor" else stretch)
         if z is not None:
-            out[f"{key}_orbit_m"] = z[::q]
+            out[f"{key}_orbit_m"] = _stored(z[::q])
     out["orbit_sample_rate_hz"] = np.asarray(fs / q)
     return out
+
+
+def _stored(a: np.ndarray) -> np.ndarray:
+    """``a`` as results.h5 stores it (complex64 or float32), in an array of its own."""
+    return np.array(a, dtype=np.complex64 if np.iscomplexobj(a) else np.float32)
