@@ -57,8 +57,8 @@ def segment_cores(n_samples: int, sample_rate_hz: float, settings: ProcessSettin
     if span <= longest:
         return None
     k = math.ceil(span / longest)
-    size = math.ceil(span / k)
-    return tuple((i0 + j * size, min(n_samples, i0 + (j + 1) * size)) for j in range(k))
+    edges = [i0 + (j * span) // k for j in range(k + 1)]  # lengths differ by one at most
+    return tuple(zip(edges[:-1], edges[1:], strict=True))
 
 
 def _speed_floor_hz(settings: ProcessSettings) -> float:

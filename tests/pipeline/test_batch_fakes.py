@@ -128,3 +128,19 @@ def make_campaign(root: Path, n_runs: int = 5, n_records: int = 3) -> list[Path]
     (root / ".hidden" / "records").mkdir(parents=True)
     (root / ".hidden" / "rig.toml").write_text("name = 'x'\n", encoding="utf-8")
     return runs
+
+
+@dataclass(frozen=True)
+class CrashingBackend:
+    """A record backend that kills the pool worker reading it (``os._exit``, as a segfault
+    in a reader would); in the test process itself it raises instead."""
+
+    def read_channel(self, name: str) -> Any:
+        import multiprocessing
+
+        if multiprocessing.parent_process() is not None:
+            os._exit(3)
+        raise RuntimeError("CrashingBackend read in the test process")
+
+    def read_truth(self) -> None:
+        return None
