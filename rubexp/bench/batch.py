@@ -1,5 +1,11 @@
 """Benchmark of batch reprocessing (``rubexp bench batch``): pool speed-up and Dask overhead.
 
+0. Unequal runs: the case-1 sample (74 records) and the first 8 records of the case-2 sample
+   (simulated runs of the same sizes when the samples are missing), with 1 and with 2
+   workers, on the local pool, on a Dask LocalCluster the batch starts (its start-up timed
+   too) and on an existing Dask cluster (``--scheduler``: started and warmed up before).
+   Records are the unit of work, so the long run no longer holds one worker while the
+   other idles. Target: 2 workers >= 1.7x one, pool and Dask.
 1. The sample campaign (``data_samples/choi1994-case1`` and ``-case2`` when present, else the
    same two cases simulated here, stepped up and down) and scaled-up copies of it (hard-linked
    run directories, so every copy has its own ``results/``) are processed with ``force=True``
@@ -82,7 +88,60 @@ def _time(root: Path, spec: ExecutorSpec, repeats: int, **kw: Any) -> tuple[floa
     return best, res
 
 
-def run(sizes: Sequence[int] = (2, 20), repeats: int = 1,
+def _unequal_campaign(work: Path) -> Path:
+    """One run of all of the case-1 sample's records and one of 8 of case-2's."""
+    from rubexp.bench.process import make_sweep_run
+
+    samples = _sample_runs(work)
+    root = work / "unequal"
+    make_sweep_run(samples[0], root / "long", None, baseline=True)
+    n_short = min(8, sum(1 for _ in (samples[1] / "records").iterdir()))
+    make_sweep_run(samples[1], root / "short", n_short, baseline=True)
+    return root
+
+
+def unequal_rows(root: Path, repeats: int = 2, dask: bool = True
+                 ) -> list[tuple[str, float, float]]:
+    """Table 0: ``(executor, wall with 1 worker, wall with 2 workers)`` for the unequal
+    campaign under ``root`` (best of ``repeats``, force, no campaign table)."""
+    rows = []
+    warm = ExecutorSpec(jobs=2)
+    _time(root, warm, 1, only=("speed",))  # the pool's server and imports out of the timing
+    one, _ = _time(root, ExecutorSpec(jobs=1), repeats)
+    two, _ = _time(root, ExecutorSpec(jobs=2), repeats)
+    rows.append(("local pool", one, two))
+    if dask:
+        one, _ = _time(root, ExecutorSpec(kind="dask", jobs=1), repeats)
+        two, _ = _time(root, ExecutorSpec(kind="dask", jobs=2), repeats)
+        rows.append(("dask LocalCluster (start-up timed)", one, two))
+        import logging
+
+        import distributed
+
+        walls = []
+        for n in (1, 2):
+            with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                          dashboard_address=None, memory_limit="2GiB",
+                                          silence_logs=logging.ERROR) as cluster:
+                spec = ExecutorSpec(kind="dask", scheduler=cluster.scheduler_address)
+                _time(root, spec, 1, only=("speed",))  # the workers' imports
+                walls.append(_time(root, spec, repeats)[0])
+        rows.append(("dask cluster (--scheduler, warm)", walls[0], walls[1]))
+    return rows
+
+
+def format_unequal(rows: Sequence[tuple[str, float, float]], label: str) -> str:
+    """Table 0 as text, with the verdict on 1.7x."""
+    out = [f"Table 0: unequal runs ({label}), force, best of 2",
+           f"{'executor':<36} {'1 worker s':>10} {'2 workers s':>11} {'speed-up':>9}"]
+    for name, one, two in rows:
+        verdict = "MET" if one / two >= 1.7 else "NOT met"
+        out.append(f"{name:<36} {one:>10.2f} {two:>11.2f} {one / two:>8.2f}x  "
+                   f"(target 1.7x: {verdict})")
+    return "\n".join(out)
+
+
+def run(sizes: Sequence[int] = (2,), repeats: int = 1,
         overhead_sizes: tuple[int, int] = (20, 200), dask: bool = True) -> str:
     """Run the benchmark and return its tables.
 
@@ -102,7 +161,7 @@ def run(sizes: Sequence[int] = (2, 20), repeats: int = 1,
     """
     jobs = default_jobs()
     specs = [("serial", ExecutorSpec(kind="serial")),
-             (f"pool x{jobs} spawn", ExecutorSpec(jobs=jobs)),
+             (f"pool x{jobs} spawn", ExecutorSpec(jobs=jobs, mp_context="spawn")),
              (f"pool x{jobs} forkserver", ExecutorSpec(jobs=jobs, mp_context="forkserver"))]
     if dask:
         specs.append((f"dask local x{jobs}", ExecutorSpec(kind="dask", jobs=jobs)))
@@ -110,6 +169,11 @@ def run(sizes: Sequence[int] = (2, 20), repeats: int = 1,
            ""]
     with tempfile.TemporaryDirectory(prefix="rubexp-bench-batch-") as tmp:
         work = Path(tmp)
+        unequal = _unequal_campaign(work)
+        n_long = sum(1 for _ in (unequal / "long" / "records").iterdir())
+        n_short = sum(1 for _ in (unequal / "short" / "records").iterdir())
+        out += [format_unequal(unequal_rows(unequal, dask=dask),
+                               f"{n_long} + {n_short} records"), ""]
         samples = _sample_runs(work)
         n_rec = sum(len(list((s / "records").iterdir())) for s in samples)
         out.append(f"sample campaign: {len(samples)} runs, {n_rec} records "

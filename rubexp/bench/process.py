@@ -1,12 +1,21 @@
-"""Benchmark of processing (``rubexp bench process``): end-to-end cost, and time against error.
+"""Benchmark of processing (``rubexp bench process``): the main job against reading the data.
 
-Table 1: wall time of a 40-record sweep (the first 40 records of ``data_samples/choi1994-case1``,
-else a simulated sweep), every row in one process after a warm-up run, best of 3, fresh output
-per repeat, ``force=True``: (a) the baseline ``read_run`` + every channel in SI + one
-``numpy.fft.fft`` per channel; (b) the full :func:`~rubexp.pipeline.process.process_run`;
-(c) ``only="whirl"``; (d) ``only="regime"``; (e) the full run again without ``force`` (up to
-date); (f) the full run with ``baseline/`` (eccentricity fit). Table 1b: (a)-(e) again in a
-child process whose BLAS runs on one thread.
+Table 1: the README's main job, ``process_run`` of the whole case-1 sample (74 records and
+11 baseline records; a simulated sweep of the same shape when the sample is missing), against
+the floor measured in the same run: ``read_run`` + every channel of every record and baseline
+record in SI + one ``numpy.fft.fft`` per channel. Every row is timed in this process after a
+warm-up (imports, the pool's server, compiled kernels, the font cache), best of 3, the jobs
+taking turns within each repeat, ``force=True`` and a fresh output per repeat: (a) the
+floor; (b) ``jobs=1``; (c) ``jobs=N`` (the CPUs available); (d) (c) with the report drawn;
+(e) ``--only whirl``; (f) the run again without ``force`` (up to date). Targets: (c) within
+5x the floor, (b) / (c) at least 1.7 on two cores.
+
+Table 1b: the same main job as a command (``rubexp process RUN --force --no-report``) in a
+fresh process, with ``--jobs 1`` and ``--jobs N``: what a user waits for, imports and the
+start of the pool included.
+
+Table 1c: where the time of (b) goes (:mod:`rubexp.bench._profile`): each product's self time
+and each step around them.
 
 Table 2: time against error on simulated case-1 and case-2 run-ups (3-17 Hz, the paper's
 backward-whirl triggers, ``truth_detail="full"``), 4 s records cut to their last 0.5-4 s so
@@ -24,6 +33,8 @@ from __future__ import annotations
 
 import math
 import shutil
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -37,29 +48,29 @@ from rubexp.bench._accuracy_tables import table2 as _table2
 from rubexp.bench._accuracy_tables import tail_run
 
 __all__ = ["ThroughputRow", "make_sweep_run", "throughput_rows", "format_throughput",
-           "tail_run", "run", "N_SWEEP_RECORDS", "TARGET_RATIO"]
+           "tail_run", "run", "TARGET_RATIO", "TARGET_SPEEDUP", "cli_rows"]
 
 _SAMPLES = Path(__file__).resolve().parents[2] / "data_samples"
-#: Records in the Table 1 sweep.
-N_SWEEP_RECORDS = 40
-#: The issue's target: full pipeline within this factor of the read + FFT baseline.
-TARGET_RATIO = 4.0
+#: The issue's targets: the main job within this factor of the read + FFT floor, and the
+#: speed-up of N jobs over one on two cores.
+TARGET_RATIO = 5.0
+TARGET_SPEEDUP = 1.7
 #: Best of this many repeats per Table 1 row.
 REPEATS = 3
 
-BASELINE_JOB = "(a) read_run + si + 1 FFT/channel"
-FULL_JOB = "(b) process_run (full)"
-WHIRL_JOB = "(c) process_run --only whirl"
-REGIME_JOB = "(d) process_run --only regime"
-AGAIN_JOB = "(e) full again, no force (up to date)"
-WITH_BASELINE_JOB = "(f) full + baseline/ (eccentricity fit)"
+BASELINE_JOB = "(a) floor: read_run + si + 1 FFT/channel"
+SERIAL_JOB = "(b) process_run jobs=1"
+FULL_JOB = "(c) process_run jobs=N"
+REPORT_JOB = "(d) (c) + the report drawn"
+WHIRL_JOB = "(e) (c) --only whirl"
+AGAIN_JOB = "(f) (c) again, no force (up to date)"
 
 
 # --- Table 1: end-to-end cost -----------------------------------------------------------
 @dataclass(frozen=True)
 class ThroughputRow:
     """One Table 1 row: ``job``, its best wall time ``wall_s`` (s), ``ratio`` to the
-    baseline's, ``records_per_s`` of the sweep, and the last repeat's status ``note``."""
+    floor's, ``records_per_s`` of the run, and the last repeat's status ``note``."""
 
     job: str
     wall_s: float
@@ -68,22 +79,24 @@ class ThroughputRow:
     note: str = ""
 
 
-def make_sweep_run(source_run: str | Path, dst: str | Path, n_records: int, *,
+def make_sweep_run(source_run: str | Path, dst: str | Path, n_records: int | None = None, *,
                    baseline: bool = False) -> Path:
-    """A run directory with ``rig.toml`` and the first ``n_records`` records of ``source_run``.
+    """A run directory with ``rig.toml`` and the first ``n_records`` records of
+    ``source_run`` (all when None).
 
     Records are hard-linked where possible (copied otherwise); ``baseline/`` comes along when
     ``baseline`` is True. ``dst`` must not exist.
     """
     src, out = Path(source_run), Path(dst)
     files = sorted(p for p in (src / "records").iterdir()
-                   if p.is_file() and not p.name.startswith("."))[:n_records]
-    if len(files) < n_records:
+                   if p.is_file() and not p.name.startswith("."))
+    n = len(files) if n_records is None else n_records
+    if len(files) < n:
         raise SettingsError(f"only {len(files)} records", source=src / "records",
-                            field="n_records", expected=f"at least {n_records}")
+                            field="n_records", expected=f"at least {n}")
     (out / "records").mkdir(parents=True)
     shutil.copy2(src / "rig.toml", out / "rig.toml")
-    pairs = [(p, out / "records" / p.name) for p in files]
+    pairs = [(p, out / "records" / p.name) for p in files[:n]]
     if baseline and (src / "baseline").is_dir():
         (out / "baseline").mkdir()
         pairs += [(p, out / "baseline" / p.name) for p in sorted((src / "baseline").iterdir())
@@ -100,46 +113,52 @@ def _read_and_fft(run_dir: Path) -> str:
     from rubexp.io import read_run
 
     run = read_run(run_dir)
-    for rec in run.records:
+    for rec in (*run.records, *run.baseline):
         for name in rec.channels:
             np.fft.fft(rec.si(name))
-    return f"{len(run.records)} records"
+    return f"{len(run.records)} + {len(run.baseline)} records"
 
 
-def _process(run_dir: Path, out_dir: Path, *, only: str | None = None, force: bool = True
-             ) -> str:
+def _process(run_dir: Path, out_dir: Path, *, only: str | None = None, force: bool = True,
+             jobs: int | None = None, report: bool = False) -> str:
     from rubexp.pipeline.process import process_run
 
-    res = process_run(run_dir, out_dir=out_dir, only=only, force=force)
-    if res.status == "failed":
-        raise RubexpError(f"processing failed: {res.message}", source=run_dir)
-    return res.status + (f", {res.n_failed} failed" if res.n_failed else "")
+    res = process_run(run_dir, out_dir=out_dir, only=only, force=force, jobs=jobs,
+                      report=report)
+    if res.status == "failed" or res.failures:
+        raise RubexpError(f"processing failed: {res.message} {res.failures}", source=run_dir)
+    return res.status
 
 
 def throughput_rows(run_dir: str | Path, work_dir: str | Path, *, repeats: int = REPEATS,
-                    baseline_run_dir: str | Path | None = None) -> list[ThroughputRow]:
-    """Table 1: best-of-``repeats`` wall times of the baseline and the pipeline's jobs.
+                    jobs: int | None = None, report: bool = True) -> list[ThroughputRow]:
+    """Table 1: best-of-``repeats`` wall times of the floor and the pipeline's jobs.
 
     Parameters
     ----------
     run_dir : str or Path
-        The sweep to process (no ``baseline/``).
+        The run to process.
     work_dir : str or Path
         Scratch space for the output directories (a fresh one per job and repeat).
     repeats : int
         Repeats per job; the jobs take turns within each repeat, so that a slow spell of a
         shared machine does not fall on one job only.
-    baseline_run_dir : str or Path, optional
-        The same sweep with ``baseline/``: adds row (f).
+    jobs : int, optional
+        N of rows (c)-(f) (default: the CPUs available).
+    report : bool
+        Include row (d), the report drawn.
 
     Returns
     -------
     list of ThroughputRow
-        Rows (a)-(e), and (f) when asked; ``ratio`` is 1 for (a).
+        Rows (a)-(f); ``ratio`` is 1 for (a).
     """
+    from rubexp.pipeline.executors import default_jobs
+
     run_path, work = Path(run_dir), Path(work_dir)
+    n_jobs = jobs or default_jobs()
     n = sum(1 for p in (run_path / "records").iterdir() if p.is_file())
-    jobs: dict[str, Callable[[Path], tuple[str, float]]] = {}
+    table: dict[str, Callable[[Path], tuple[str, float]]] = {}
 
     def timed(fn: Callable[[], str]) -> tuple[str, float]:
         t0 = time.perf_counter()
@@ -147,107 +166,114 @@ def throughput_rows(run_dir: str | Path, work_dir: str | Path, *, repeats: int =
         return note, time.perf_counter() - t0
 
     def again(out: Path) -> tuple[str, float]:
-        _process(run_path, out, force=True)  # untimed: makes the output up to date
-        return timed(lambda: _process(run_path, out, force=False))
+        _process(run_path, out, jobs=n_jobs)  # untimed: makes the output up to date
+        return timed(lambda: _process(run_path, out, force=False, jobs=n_jobs))
 
-    jobs[BASELINE_JOB] = lambda out: timed(lambda: _read_and_fft(run_path))
-    jobs[FULL_JOB] = lambda out: timed(lambda: _process(run_path, out))
-    jobs[WHIRL_JOB] = lambda out: timed(lambda: _process(run_path, out, only="whirl"))
-    jobs[REGIME_JOB] = lambda out: timed(lambda: _process(run_path, out, only="regime"))
-    jobs[AGAIN_JOB] = again
-    if baseline_run_dir is not None:
-        bl = Path(baseline_run_dir)
-        jobs[WITH_BASELINE_JOB] = lambda out: timed(lambda: _process(bl, out))
-    best = {job: math.inf for job in jobs}
-    notes = {job: "" for job in jobs}
+    table[BASELINE_JOB] = lambda out: timed(lambda: _read_and_fft(run_path))
+    table[SERIAL_JOB] = lambda out: timed(lambda: _process(run_path, out, jobs=1))
+    table[FULL_JOB] = lambda out: timed(lambda: _process(run_path, out, jobs=n_jobs))
+    if report:
+        table[REPORT_JOB] = lambda out: timed(lambda: _process(run_path, out, jobs=n_jobs,
+                                                               report=True))
+    table[WHIRL_JOB] = lambda out: timed(lambda: _process(run_path, out, only="whirl",
+                                                          jobs=n_jobs))
+    table[AGAIN_JOB] = again
+    best = {job: math.inf for job in table}
+    notes = {job: "" for job in table}
     for k in range(max(int(repeats), 1)):
-        for i, (job, fn) in enumerate(jobs.items()):
+        for i, (job, fn) in enumerate(table.items()):
             note, wall = fn(work / f"out_{i}_{k}")
             best[job] = min(best[job], wall)
             notes[job] = note
     base = best[BASELINE_JOB]
     return [ThroughputRow(job, best[job], best[job] / base, n / best[job], notes[job])
-            for job in jobs]
+            for job in table]
 
 
 def format_throughput(rows: Sequence[ThroughputRow], n_records: int, source: str, *,
-                      repeats: int = REPEATS, title: str = "") -> str:
-    """Table 1 as text, with the verdict on the 4x target and on ``--only whirl``."""
+                      repeats: int = REPEATS, jobs: int | None = None, title: str = "") -> str:
+    """Table 1 as text, with the verdicts on the 5x floor and the N-job speed-up."""
+    from rubexp.pipeline.executors import default_jobs
+
     by = {r.job: r for r in rows}
-    lines = [f"Table 1{title}: end-to-end time of a {n_records}-record sweep ({source}), best of "
-             f"{repeats}, force=True, fresh output per repeat",
-             f"{'job':<42} {'wall s':>8} {'x base':>7} {'rec/s':>8}  note"]
-    lines += [f"{r.job:<42} {r.wall_s:>8.3f} {r.ratio:>7.2f} {r.records_per_s:>8.1f}  {r.note}"
+    n_jobs = jobs or default_jobs()
+    lines = [f"Table 1{title}: the main job on {source} ({n_records} records), best of "
+             f"{repeats}, force=True, fresh output per repeat, N = {n_jobs}",
+             f"{'job':<42} {'wall s':>8} {'x floor':>8} {'rec/s':>8}  note"]
+    lines += [f"{r.job:<42} {r.wall_s:>8.3f} {r.ratio:>8.2f} {r.records_per_s:>8.1f}  {r.note}"
               for r in rows]
-    full, whirl = by[FULL_JOB], by[WHIRL_JOB]
+    full, serial = by[FULL_JOB], by[SERIAL_JOB]
     met = "MET" if full.ratio <= TARGET_RATIO else "NOT met"
-    lines += ["", f"Target full <= {TARGET_RATIO:g}x baseline: {met} ({full.ratio:.2f}x). "
-              f"--only whirl costs {whirl.wall_s / full.wall_s:.0%} of the full run "
-              f"({whirl.ratio:.2f}x baseline)."]
+    speedup = serial.wall_s / full.wall_s
+    lines += ["", f"Target (c) <= {TARGET_RATIO:g}x the floor: {met} ({full.ratio:.2f}x); "
+              f"jobs=1 alone: {serial.ratio:.2f}x."]
+    lines.append(f"Speed-up (b) / (c) with {n_jobs} jobs: {speedup:.2f}x"
+                 + (f" (target >= {TARGET_SPEEDUP:g} on 2 cores: "
+                    f"{'MET' if speedup >= TARGET_SPEEDUP else 'NOT met'})"
+                    if n_jobs >= 2 else " (one CPU: no pool)"))
+    if REPORT_JOB in by:
+        rep = by[REPORT_JOB]
+        lines.append(f"With the report drawn: {rep.ratio:.2f}x the floor "
+                     f"({rep.wall_s - full.wall_s:.2f} s of drawing).")
     return "\n".join(lines)
 
 
-#: Environment of the single-threaded-BLAS child (Table 1b).
-_ONE_THREAD_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-
-
-def _child_rows(sweep: str, work: str) -> None:
-    """Entry point of the Table 1b child process: rows (a)-(e) as JSON on stdout."""
-    import dataclasses
-    import json
-
-    warm = Path(work) / "warm"
-    _process(warm, Path(work) / "warm_out_child")
-    rows = throughput_rows(sweep, Path(work) / "t1b")
-    print(json.dumps([dataclasses.asdict(r) for r in rows]))
-
-
-def _single_thread_rows(sweep: Path, work: Path) -> list[ThroughputRow]:
-    """Rows (a)-(e) measured in a child process whose BLAS runs on one thread."""
-    import json
-    import os
-    import subprocess
-    import sys
-
-    code = ("from rubexp.bench.process import _child_rows; "
-            f"_child_rows({str(sweep)!r}, {str(work)!r})")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env={**os.environ, **_ONE_THREAD_ENV}, check=False)
-    if proc.returncode != 0:
-        raise RubexpError(f"child benchmark failed: {proc.stderr.strip()[-500:]}",
-                          field="table 1b")
-    return [ThroughputRow(**d) for d in json.loads(proc.stdout.strip().splitlines()[-1])]
+def cli_rows(run_dir: Path, work: Path, jobs: Sequence[int], repeats: int = 2
+             ) -> list[tuple[int, float]]:
+    """Table 1b: ``rubexp process RUN --force --no-report -q --jobs J`` in fresh processes,
+    best of ``repeats`` wall times per ``J``."""
+    best = {j: math.inf for j in jobs}
+    for k in range(repeats):
+        for j in jobs:
+            out = work / f"cli_{j}_{k}"
+            t0 = time.perf_counter()
+            proc = subprocess.run([sys.executable, "-c", "from rubexp.cli import main; main()",
+                                   "process", str(run_dir), "--out", str(out), "--force",
+                                   "--no-report", "-q", "--jobs", str(j)],
+                                  capture_output=True, text=True, check=False)
+            wall = time.perf_counter() - t0
+            if proc.returncode != 0:
+                raise RubexpError(f"rubexp process failed: {proc.stderr.strip()[-500:]}",
+                                  field="table 1b")
+            best[j] = min(best[j], wall)
+    return [(j, best[j]) for j in jobs]
 
 
 def _sweep_source(work: Path) -> tuple[Path, str]:
     sample = _SAMPLES / "choi1994-case1"
     if (sample / "records").is_dir():
-        return sample, "data_samples/choi1994-case1, first 40 records"
+        return sample, "data_samples/choi1994-case1 with its baseline"
     from rubexp.rig import load_rig
     from rubexp.sim.sweeps import paper_triggers, simulate_run, speed_range
 
     rig = load_rig("choi1994-case1")
-    speeds = speed_range(2.0, 2.0 + 0.5 * (N_SWEEP_RECORDS // 2 - 1), 0.5)
-    out = simulate_run(rig, work / "sweep_source", speeds_hz=speeds, sweep="both",
-                       sample_rate_hz=4800.0, seed=5, baseline_speeds_hz=(4.0, 6.0, 16.0, 18.0),
-                       **paper_triggers(rig))
-    return out, "simulated case-1 sweep, 2 s records at 4.8 kHz"
+    out = simulate_run(rig, work / "sweep_source", speeds_hz=speed_range(2.0, 20.0, 0.5),
+                       sweep="both", sample_rate_hz=4800.0, seed=5, **paper_triggers(rig))
+    return out, "a simulated case-1 sweep (2-20 Hz up and down) with its baseline"
 
 
 def _table1(work: Path) -> str:
+    from rubexp.bench._profile import format_profile, profile_run
+    from rubexp.pipeline.executors import default_jobs
+
     source, label = _sweep_source(work)
-    sweep = make_sweep_run(source, work / "sweep", N_SWEEP_RECORDS)
-    with_bl = (make_sweep_run(source, work / "sweep_bl", N_SWEEP_RECORDS, baseline=True)
-               if (source / "baseline").is_dir() else None)
-    warm = make_sweep_run(source, work / "warm", 2, baseline=with_bl is not None)
-    _process(warm, work / "warm_out")  # imports, caches and compiled kernels out of the timing
-    rows = throughput_rows(sweep, work / "t1", baseline_run_dir=with_bl)
-    one = _single_thread_rows(sweep, work)
-    return "\n\n".join([
-        format_throughput(rows, N_SWEEP_RECORDS, label),
-        format_throughput(one, N_SWEEP_RECORDS, label,
-                          title="b (child process, BLAS on one thread: "
-                                + " ".join(f"{k}=1" for k in _ONE_THREAD_ENV) + ")")])
+    sweep = make_sweep_run(source, work / "sweep", baseline=True)
+    n = sum(1 for _ in (sweep / "records").iterdir())
+    warm = make_sweep_run(source, work / "warm", 4, baseline=True)
+    # imports, the pool's server, compiled kernels and the font cache out of the timing
+    _process(warm, work / "warm_out", jobs=default_jobs(), report=True)
+    rows = throughput_rows(sweep, work / "t1")
+    jobs = sorted({1, default_jobs()})
+    cli = cli_rows(sweep, work, jobs)
+    base = rows[0].wall_s
+    t1b = ["Table 1b: the main job as a command in a fresh process (rubexp process RUN "
+           "--force --no-report), best of 2",
+           f"{'--jobs':>6} {'wall s':>8} {'x floor':>8} {'speed-up':>9}"]
+    t1b += [f"{j:>6} {w:>8.3f} {w / base:>8.2f} {cli[0][1] / w:>9.2f}" for j, w in cli]
+    wall, prof = profile_run(sweep, work / "profiled")
+    return "\n\n".join([format_throughput(rows, n, label), "\n".join(t1b),
+                        format_profile(wall, prof, "Table 1c: where the time of (b) goes "
+                                       "(self times; products of the graph by name)")])
 
 
 # --- Table 2: time against error --------------------------------------------------------

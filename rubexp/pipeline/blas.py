@@ -34,6 +34,10 @@ _API: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("mkl_rt", (("MKL_Set_Num_Threads", "MKL_Get_Max_Threads"),)),
 )
 _controls: dict[str, tuple[Any, Any] | None] = {}
+#: The libraries found, and the number of imported modules when they were looked for: a
+#: library is loaded by an import, so they are looked for again only after new imports
+#: (reading the process's memory map takes milliseconds).
+_found: dict[str, Any] = {"modules": -1, "controls": []}
 
 
 def _loaded_libraries() -> list[str]:
@@ -76,12 +80,14 @@ def _control(path: str) -> tuple[Any, Any] | None:
 
 
 def _blas() -> list[tuple[Any, Any]]:
-    out = []
-    for path in _loaded_libraries():
-        c = _control(path)
-        if c is not None:
-            out.append(c)
-    return out
+    if _found["modules"] != len(sys.modules):
+        out = []
+        for path in _loaded_libraries():
+            c = _control(path)
+            if c is not None:
+                out.append(c)
+        _found.update(modules=len(sys.modules), controls=out)
+    return list(_found["controls"])
 
 
 def blas_thread_counts() -> list[int]:

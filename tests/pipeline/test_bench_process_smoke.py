@@ -38,13 +38,13 @@ def test_make_sweep_run_refuses_more_records_than_there_are(tmp_path: Path,
 
 def test_throughput_rows_have_the_jobs_and_columns(tmp_path: Path, two_record_run: Path
                                                    ) -> None:
-    rows = bench.throughput_rows(two_record_run, tmp_path, repeats=1)
-    assert [r.job for r in rows] == [bench.BASELINE_JOB, bench.FULL_JOB, bench.WHIRL_JOB,
-                                     bench.REGIME_JOB, bench.AGAIN_JOB]
+    rows = bench.throughput_rows(two_record_run, tmp_path, repeats=1, jobs=2, report=False)
+    assert [r.job for r in rows] == [bench.BASELINE_JOB, bench.SERIAL_JOB, bench.FULL_JOB,
+                                     bench.WHIRL_JOB, bench.AGAIN_JOB]
     assert [f.name for f in dataclasses.fields(bench.ThroughputRow)] == [
         "job", "wall_s", "ratio", "records_per_s", "note"]
     by = {r.job: r for r in rows}
-    # ratios are relative to the baseline row, records/s is the record count over wall time:
+    # ratios are relative to the floor row, records/s is the record count over wall time:
     # identities up to float rounding (1e-12 relative)
     assert by[bench.BASELINE_JOB].ratio == 1.0
     for r in rows:
@@ -53,9 +53,26 @@ def test_throughput_rows_have_the_jobs_and_columns(tmp_path: Path, two_record_ru
         assert r.records_per_s == pytest.approx(2 / r.wall_s, rel=1e-12)
     assert by[bench.FULL_JOB].note == "processed"
     assert by[bench.AGAIN_JOB].note == "skipped"  # the second run reuses the first
-    text = bench.format_throughput(rows, 2, "two records", repeats=1)
-    assert "Target full <= 4x baseline" in text
+    text = bench.format_throughput(rows, 2, "two records", repeats=1, jobs=2)
+    assert "Target (c) <= 5x the floor" in text and "Speed-up (b) / (c) with 2 jobs" in text
     assert all(r.job in text for r in rows)
+
+
+def test_the_profile_adds_up_to_the_wall_time(tmp_path: Path, two_record_run: Path) -> None:
+    from rubexp.bench._profile import format_profile, profile_run
+    from rubexp.pipeline import graph
+
+    before = dict(graph.PRODUCTS)
+    wall, rows = profile_run(two_record_run, tmp_path / "out")
+    assert graph.PRODUCTS == before  # the timers are gone again
+    # self times partition the wall time: they add up to it (to rounding) and none is < 0
+    assert sum(r.self_s for r in rows) == pytest.approx(wall, rel=1e-9)
+    assert all(r.self_s >= 0 for r in rows[:-1])
+    names = {r.what for r in rows}
+    assert {"product gear", "product stator_parts", "read channels from HDF5",
+            "results.h5 (windows)"} <= names
+    assert next(r for r in rows if r.what == "product gear").calls == 2  # once per record
+    assert "where the time goes" in format_profile(wall, rows, "t")
 
 
 def test_tail_run_keeps_the_last_samples_and_truth(tmp_path: Path, two_record_run: Path
