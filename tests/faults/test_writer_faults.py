@@ -36,6 +36,7 @@ from faults_common import (
 )
 
 import rubexp.atomic as atomic
+import rubexp.atomic.guarded as guarded
 from rubexp.pipeline.process import process_run
 from rubexp.results import check_results, read_json
 
@@ -60,7 +61,7 @@ def _fault(monkeypatch: pytest.MonkeyPatch, kind: str, at: int | None, code: int
     are left alone: a cache that cannot be written is only a warning); ``mkdir``: the
     staging folder.
     """
-    real_write, real_replace, real_mkdir = atomic._write_all, os.replace, os.mkdir
+    real_write, real_replace, real_mkdir = guarded._write_all, os.replace, os.mkdir
 
     def hit(what: str) -> bool:
         counted.append(what)
@@ -84,7 +85,7 @@ def _fault(monkeypatch: pytest.MonkeyPatch, kind: str, at: int | None, code: int
 
     with monkeypatch.context() as m:
         if kind == "write":
-            m.setattr(atomic, "_write_all", write_all)
+            m.setattr(guarded, "_write_all", write_all)
         elif kind == "replace":
             m.setattr(os, "replace", replace)
         else:
@@ -148,7 +149,7 @@ def test_writer_faults_at_random_points_leave_the_earlier_set(
 def test_guarded_file_keeps_write_errors_from_hdf5(tmp_path: Path,
                                                    monkeypatch: pytest.MonkeyPatch) -> None:
     """HDF5 never sees a failed write: the file can be closed, the error comes from check()."""
-    real = atomic._write_all
+    real = guarded._write_all
     calls = {"n": 0}
 
     def fails_after_10(fd: int, data: memoryview, offset: int) -> None:
@@ -157,7 +158,7 @@ def test_guarded_file_keeps_write_errors_from_hdf5(tmp_path: Path,
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         real(fd, data, offset)
 
-    monkeypatch.setattr(atomic, "_write_all", fails_after_10)
+    monkeypatch.setattr(guarded, "_write_all", fails_after_10)
     guard = atomic.GuardedFile(tmp_path / "x.h5")
     rng = np.random.default_rng(0)
     with h5py.File(guard, "w") as f:  # would print ignored errors, then crash on close
@@ -177,7 +178,7 @@ def test_a_signal_inside_hdf5_io_is_raised_after_it(tmp_path: Path,
                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     """A Ctrl-C landing in a callback HDF5 is waiting for is kept and raised by check(); on
     the old code it was a failed write for HDF5 (an 'internal error' or a crash)."""
-    real = atomic._write_all
+    real = guarded._write_all
     seen: dict[str, object] = {}
 
     def interrupted_once(fd: int, data: memoryview, offset: int) -> None:
@@ -189,7 +190,7 @@ def test_a_signal_inside_hdf5_io_is_raised_after_it(tmp_path: Path,
             raise seen["exc"]  # as Python's default handler would
         real(fd, data, offset)
 
-    monkeypatch.setattr(atomic, "_write_all", interrupted_once)
+    monkeypatch.setattr(guarded, "_write_all", interrupted_once)
     guard = atomic.GuardedFile(tmp_path / "x.h5")
     f = h5py.File(guard, "w")
     f.create_dataset("d", data=np.arange(10000.0))
@@ -283,7 +284,7 @@ def test_a_record_written_on_a_full_disk_is_an_error_and_no_file(
     OSError naming the temporary file, and neither the record nor a temporary is left."""
     from rubexp.io import hdf5
 
-    real = atomic._write_all
+    real = guarded._write_all
     calls = {"n": 0}
 
     def fails_after_3(fd: int, data: memoryview, offset: int) -> None:
@@ -292,13 +293,13 @@ def test_a_record_written_on_a_full_disk_is_an_error_and_no_file(
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
         real(fd, data, offset)
 
-    monkeypatch.setattr(atomic, "_write_all", fails_after_3)
+    monkeypatch.setattr(guarded, "_write_all", fails_after_3)
     target = tmp_path / "rec.h5"
     with pytest.raises(OSError) as info:
         hdf5.write(clean_record, target)
     assert info.value.errno == errno.ENOSPC
     assert list(tmp_path.iterdir()) == []
-    monkeypatch.setattr(atomic, "_write_all", real)
+    monkeypatch.setattr(guarded, "_write_all", real)
     hdf5.write(clean_record, target)  # with space again: written, and reads back
     from rubexp.io import read
 
