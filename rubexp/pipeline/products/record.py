@@ -22,43 +22,54 @@ def _record(ctx: Context) -> Any:
     return prepare(ctx.raw_record, ctx.rig)
 
 
-@product("channel_health", "record", needs=("record",))
+@product("prox_z", "record", needs=("record",))
+def _prox_z(ctx: Context) -> np.ndarray:
+    """The proximeters as one complex signal, spin frame, metres (each channel read once)."""
+    from rubexp.io.ingest import spin_frame
+
+    rec = ctx["record"]
+    return spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.rig.spin)
+
+
+@product("channel_health", "record", needs=("record", "prox_z", "stator_acc"))
 def _channel_health(ctx: Context) -> dict[str, str]:
     """The record's dead channels and why (:func:`rubexp.analysis.plausibility.dead_axes`):
-    ``{channel: problem}``, empty when every x/y pair is live."""
+    ``{channel: problem}``, empty when every x/y pair is live. Computed from the signals the
+    other products read (the spin frame only flips the sign of y: the rms is the channel's)."""
     from rubexp.analysis import plausibility as P
 
     rec = ctx["record"]
 
-    def rms(name: str) -> float:
-        r = P.ac_rms(rec.si(name))
+    def rms(name: str, part: np.ndarray) -> float:
+        r = P.ac_rms(part)
         # stored samples all equal (flagged while converting) stay so: the low-pass's
         # rounding is no motion
         flags = getattr(rec.backend, "flags", {}).get(name, ())
         return 0.0 if any(f.kind == "flat" for f in flags) else r
 
-    dead = P.dead_axes({n: rms(n) for n in ("prox_x", "prox_y")}, P.PROBE_FLOOR_M, "m")
-    if rec.has("acc_x") and rec.has("acc_y"):
-        dead.update(P.dead_axes({n: rms(n) for n in ("acc_x", "acc_y")}, P.ACC_FLOOR_M_S2,
-                                "m/s^2"))
+    z = ctx["prox_z"]
+    dead = P.dead_axes({"prox_x": rms("prox_x", z.real), "prox_y": rms("prox_y", z.imag)},
+                       P.PROBE_FLOOR_M, "m")
+    acc = ctx["stator_acc"]
+    if acc is not None:
+        dead.update(P.dead_axes({"acc_x": rms("acc_x", acc.real),
+                                 "acc_y": rms("acc_y", acc.imag)}, P.ACC_FLOOR_M_S2, "m/s^2"))
     return dead
 
 
-@product("rotor_orbit", "record", needs=("record", "channel_health"))
+@product("rotor_orbit", "record", needs=("record", "prox_z", "channel_health"))
 def _rotor_orbit(ctx: Context) -> np.ndarray:
     """Rotor orbit from the proximeters, spin frame, metres, mean removed.
 
     A dead proximeter fails the record: with one axis the orbit is a line, and a line has no
     whirl direction (forward and backward are the same spectrum's two halves).
     """
-    from rubexp.io.ingest import spin_frame
-
     rec = ctx["record"]
     for name in ("prox_x", "prox_y"):
         if name in ctx["channel_health"]:
             raise RecordError(ctx["channel_health"][name] + ": no orbit, so no whirl "
                               "direction", source=rec.source, field=f"channels/{name}")
-    z = spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.rig.spin)
+    z = ctx["prox_z"]
     return z - z.mean()
 
 
