@@ -284,7 +284,7 @@ def table2(work: Path) -> str:
             f"{', '.join(f'{f:g}' for f in ACCURACY_SPEEDS_HZ)} Hz (paper triggers, "
             f"{_SIM_RATE_HZ:g} Hz), last 0.5-4 s of 4 s records; * = defaults "
             f"({DEFAULT_LENGTH_S:g} s = sample record length = window_s); n = records scored, "
-            "excl = mostly partial rub, fail = too short (< 8 revolutions)", ""]
+            "excl = mostly partial rub, fail = too short (< 2 revolutions after settle_s)", ""]
     return "\n".join(head + a_lines + b_lines + [""] + c_lines)
 
 

@@ -231,25 +231,59 @@ def relative_stretch(ctx: Context) -> np.ndarray | None:
     error would be as large as what it holds: the stator is then its steady lines alone
     (integrated exactly, with no settling), and what is not a steady line is left out.
     """
-    stretch = ctx["stretch"]
-    if stretch.settled or ctx["windows"].ramp:  # a ramp's lines are not steady over it
-        return window_slice(ctx, ctx["relative_orbit"], stretch)
+    src = relative_source(ctx)
+    return None if src is None else window_slice(ctx, src, ctx["stretch"])
+
+
+def relative_source(ctx: Context) -> np.ndarray | None:
+    """The record-level relative orbit a window's stretch is cut from: the measured one where
+    the stator integration has settled (and for ramps), else the rotor orbit less the
+    stator's steady lines (see :func:`relative_stretch`)."""
+    if ctx["stretch"].settled or ctx["windows"].ramp:  # a ramp's lines are not steady over it
+        return ctx["relative_orbit"]
     parts = ctx["stator_parts"]
-    if parts is None:
-        return None
-    return window_slice(ctx, ctx["rotor_orbit"] - parts.lines, stretch)
+    return None if parts is None else ctx["rotor_orbit"] - parts.lines
 
 
 @product("contact_orbit", "window", needs=("record", "relative_orbit", "stretch",
                                            "acquisition_response", "stator_parts",
                                            "rotor_orbit", "windows"))
 def _contact_orbit(ctx: Context) -> np.ndarray | None:
-    """The relative orbit over the settled stretch, freed of the acquisition's low-pass."""
-    z = relative_stretch(ctx)
-    if z is None:
+    """The relative orbit over the settled stretch, freed of the acquisition's low-pass.
+
+    The low-pass is undone over the stretch with up to :data:`DECONVOLUTION_PAD_S` of the
+    orbit on either side, faded in and out by half-Hann tapers, and the stretch cut back out:
+    divided out over the stretch alone, the jump between its two ends (the FFT's period)
+    rang through its first and last tenth (relative radius 0.47-1.30 C on a steady rolling
+    record whose true radius is constant to 1e-4 C), which the contact judgement read as
+    noise far beyond the model's.
+    """
+    src = relative_source(ctx)
+    if src is None:
         return None
-    z = undo_acquisition(z, ctx["record"].sample_rate_hz, ctx["acquisition_response"])
+    stretch = ctx["stretch"]
+    i0, i1 = stretch.i0, stretch.i1
+    fs = ctx["record"].sample_rate_hz
+    pad = int(math.ceil(DECONVOLUTION_PAD_S * fs))
+    a, b = max(0, i0 - pad), min(src.shape[0], i1 + pad)
+    seg = src[a:b] - src[i0:i1].mean()
+    if i0 > a:
+        seg[: i0 - a] *= _rising(i0 - a)
+    if b > i1:
+        seg[i1 - a:] *= _rising(b - i1)[::-1]
+    z = undo_acquisition(seg, fs, ctx["acquisition_response"])[i0 - a: i1 - a]
     return z - z.mean()
+
+
+#: Orbit taken on either side of a stretch while the acquisition's low-pass is undone (s): its
+#: inverse, band-limited where ``|H| >= 0.3``, has died out within a few of the low-pass's
+#: periods (0.05 s at 100 Hz); twice that, so that the tapers' own spectra stay narrow.
+DECONVOLUTION_PAD_S = 0.1
+
+
+def _rising(n: int) -> np.ndarray:
+    """A half-Hann taper of ``n`` samples rising from 0 towards 1."""
+    return np.sin(0.5 * np.pi * (np.arange(n) + 0.5) / n) ** 2
 
 
 @product("features", "window",
