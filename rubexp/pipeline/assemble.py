@@ -272,10 +272,13 @@ class RunAssembler:
         fp = plan.fingerprint
         run_level: dict[str, Any] = {"rig": plan.rig.name}
         if "regime" in outputs:
-            from rubexp.pipeline.regime_pass import reassess_regimes
+            from rubexp.pipeline.regime_pass import calibrate_rolling, reassess_regimes
 
             floor = reassess_regimes(writer.rows, self.contacts, plan.rig, settings)
             run_level["accelerometer_noise_floor_m_s2"] = floor
+            ref, ref_warn = calibrate_rolling(writer.rows, settings, plan.run_dir)
+            self.warnings.extend(ref_warn)
+            run_level["rolling_reference"] = None if ref is None else ref.to_dict()
         if eccentricity is not None:
             ecc = eccentricity.result
             self.computed.extend(eccentricity.computed)

@@ -10,6 +10,20 @@ own floor and the run's. Then the contact is judged again from the window's stor
 statistics and the regime decided again; everything else of the window is as computed.
 Windows without a measured stator, or from runs of fewer than 4 stator windows, keep their
 own judgement.
+
+Then the run checks its rolling tests against its own contact radius
+(:func:`rolling_reference`). The rolling test ``|w| r = a Omega`` carries the stated
+tolerance of ``a`` (``contact_radius_tolerance``, 0.5 %), which dominates a window's slip
+uncertainty (its measured part is a few 0.01 %); but an error of ``a`` is the same in every
+window of the run, not a random one. Where the run has rolling windows (at least
+:data:`MIN_ROLLING`), their median slip is that error as this run shows it (its uncertainty
+the median's, from the windows' measured uncertainties and their scatter). Each full backward
+window's slip is taken against it too (``slip_vs_run``), with the measured uncertainty and the
+reference's in place of the tolerance; the regime stays the tolerance's decision, and its
+confidence is lowered when the two disagree (a 0.9 % slip, 1.8 tolerances from rolling but
+15 measured uncertainties, was called rolling at 0.88). A reference beyond ``K_SIGMA``
+tolerances is not used, with a warning: that is a wrong ``a`` in ``rig.toml`` (or a run that
+slips throughout), not an error within the stated one.
 """
 
 from __future__ import annotations
@@ -17,6 +31,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping, MutableMapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -24,15 +39,21 @@ import numpy as np
 from rubexp.analysis.classify import classify_regime
 from rubexp.analysis.contact import judge_contact
 from rubexp.analysis.features import RubFeatures
+from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.pipeline.caps import cap_confidence
 from rubexp.pipeline.products.regime import WindowContact
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.rig import Rig
 
-__all__ = ["MIN_WINDOWS", "run_accelerometer_floor", "reassess_regimes"]
+__all__ = ["MIN_WINDOWS", "MIN_ROLLING", "RollingReference", "run_accelerometer_floor",
+           "reassess_regimes", "rolling_reference", "calibrate_rolling"]
 
 #: Fewest stator windows for a run-level accelerometer floor.
 MIN_WINDOWS = 4
+#: Fewest rolling windows for the run to measure its contact radius's error.
+MIN_ROLLING = 3
+#: Standard error of a median of n normal values: this times sigma / sqrt(n).
+_MEDIAN_EFFICIENCY = math.sqrt(math.pi / 2)
 _FLOOR_PERCENTILE = 25.0
 
 
@@ -85,3 +106,109 @@ def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
         row.update({f"feature_{k}": v for k, v in f.to_dict().items()
                     if k not in ("speed_hz", "whirl_hz")})
     return floor
+
+
+@dataclass(frozen=True)
+class RollingReference:
+    """The slip of a run's rolling windows against the rig's contact radius.
+
+    Attributes
+    ----------
+    slip : float
+        Their median slip: the relative error of ``a`` (and of whatever else is common to
+        the run's rolling test) as this run shows it.
+    sigma : float
+        Its standard uncertainty.
+    n_windows : int
+        The rolling windows it rests on.
+    used : bool
+        False when it lies beyond ``K_SIGMA`` stated tolerances (then not applied).
+    """
+
+    slip: float
+    sigma: float
+    n_windows: int
+    used: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _measured_sigma(slip: float, sigma: float, tolerance: float) -> float:
+    """A window's slip uncertainty without the contact radius's stated tolerance."""
+    part = (1.0 - slip) * tolerance
+    return math.sqrt(max(sigma * sigma - part * part, 0.0))
+
+
+def _slip(row: Mapping[str, Any]) -> tuple[float, float]:
+    s, sig = row.get("feature_slip"), row.get("feature_slip_sigma")
+    try:
+        return float(s), float(sig)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan, math.nan
+
+
+def rolling_reference(rows: Sequence[Mapping[str, Any]], tolerance: float
+                      ) -> RollingReference | None:
+    """The run's rolling reference from its ``backward_rolling`` windows (None with fewer
+    than :data:`MIN_ROLLING`)."""
+    s, meas = [], []
+    for row in rows:
+        if row.get("regime") != "backward_rolling":
+            continue
+        x, sig = _slip(row)
+        if math.isfinite(x) and math.isfinite(sig) and sig > 0:
+            s.append(x)
+            meas.append(_measured_sigma(x, sig, tolerance))
+    if len(s) < MIN_ROLLING:
+        return None
+    a = np.asarray(s)
+    ref = float(np.median(a))
+    scatter = 1.4826 * float(np.median(np.abs(a - ref)))
+    sigma = _MEDIAN_EFFICIENCY * max(float(np.median(meas)), scatter) / math.sqrt(a.size)
+    return RollingReference(ref, sigma, int(a.size), abs(ref) <= K_SIGMA * tolerance)
+
+
+def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: ProcessSettings,
+                      source: str) -> tuple[RollingReference | None, list[tuple[str, str]]]:
+    """Check every full backward window's rolling test against the run's rolling reference
+    (``rows`` updated in place: ``confidence``, ``reasons``, ``slip_vs_run`` and
+    ``slip_vs_run_sigma``). Returns the reference and the warnings (``(source, message)``).
+
+    The regime stays the one the stated tolerance gives (the decision the user's rig file
+    allows); the reference only says how far to trust it: a window whose slip against the
+    run's own rolling windows decides otherwise keeps the complement of that decision's
+    confidence, one that agrees the smaller of the two.
+    """
+    tol = settings.contact_radius_tolerance
+    ref = rolling_reference(rows, tol)
+    if ref is None:
+        return None, []
+    if not ref.used:
+        return ref, [(source, f"the run's {ref.n_windows} rolling windows slip "
+                      f"{100 * ref.slip:+.2f} % against the contact radius of rig.toml, "
+                      f"beyond {K_SIGMA:g} x its tolerance ({100 * tol:g} %): check "
+                      "[rotor] contact_radius_mm; slips judged against the rig's value")]
+    for row in rows:
+        if row.get("regime") not in ("backward_rolling", "backward_slipping") \
+                or row.get("feature_contact_state") != "full":
+            continue
+        x, sig = _slip(row)
+        if not (math.isfinite(x) and math.isfinite(sig) and sig > 0):
+            continue
+        scale = (1.0 - x) / (1.0 - ref.slip)
+        slip = 1.0 - scale
+        sigma = math.hypot(_measured_sigma(x, sig, tol), ref.sigma) * scale
+        d = classify_regime(dataclasses.replace(_features(row), slip=slip, slip_sigma=sigma,
+                                                rolling_ratio=scale))
+        agree = d.regime == row["regime"]
+        conf = min(float(row["confidence"]), d.confidence if agree else 1.0 - d.confidence)
+        why = (f"against the run's {ref.n_windows} rolling windows (theirs "
+               f"{100 * ref.slip:+.2f} % +- {100 * ref.sigma:.2f} %) the slip is "
+               f"{100 * slip:+.2f} % +- {100 * sigma:.2f} %: "
+               + ("the same decision" if agree else f"{d.regime.replace('backward_', '')}"))
+        reasons = [r for r in str(row.get("reasons") or "").split("; ") if r]
+        row.update({"confidence": conf, "reasons": "; ".join((*reasons, why)),
+                    "slip_vs_run": slip, "slip_vs_run_sigma": sigma})
+        cap_confidence(row)
+    return ref, []
