@@ -98,6 +98,15 @@ def _watch_batch(pid: int, pidfd: int | None) -> None:
     os._exit(128 + signal.SIGKILL)
 
 
+def _unraisable(args: Any) -> None:
+    """``sys.unraisablehook`` of a worker: a :class:`WorkerStop` that cannot propagate ends
+    the worker (what it was doing is unwound by the process's end: its outputs are staged);
+    anything else is reported as Python would."""
+    if isinstance(args.exc_value, WorkerStop):
+        os._exit(128 + signal.SIGTERM)
+    sys.__unraisablehook__(args)
+
+
 def worker_init(batch_pid: int) -> None:
     """Set a pool worker up so that it never outlives its batch (the pool's initializer).
 
@@ -108,10 +117,14 @@ def worker_init(batch_pid: int) -> None:
       worker SIGTERM when it is gone, killed with SIGKILL included;
     * the parent's death (the forkserver, or the batch for ``spawn``) sends SIGTERM too
       (``PR_SET_PDEATHSIG`` on Linux), and the forkserver's liveness pipe is closed here so
-      that the server itself ends with the batch.
+      that the server itself ends with the batch;
+    * a stop that lands where Python cannot raise it (a weakref callback, a ``__del__``:
+      "Exception ignored in ...", a traceback on the user's terminal) ends the worker there,
+      silently.
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
+    sys.unraisablehook = _unraisable
     _close_forkserver_alive_fd()
     _set_parent_death_signal(signal.SIGTERM)
     pidfd = None

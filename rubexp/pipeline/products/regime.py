@@ -281,6 +281,17 @@ def _contact_orbit(ctx: Context) -> np.ndarray | None:
 DECONVOLUTION_PAD_S = 0.1
 
 
+def _stretch_speed_hz(ctx: Context, window_speed_hz: float) -> float:
+    """Mean shaft speed over the window's settled stretch (the window's when unknown)."""
+    inst = np.asarray(ctx["speed"].speed_hz, dtype=float)
+    stretch = ctx["stretch"]
+    if inst.ndim != 1 or inst.shape[0] < stretch.i1:
+        return window_speed_hz
+    v = inst[stretch.i0:stretch.i1]
+    v = v[np.isfinite(v)]
+    return float(v.mean()) if v.size else window_speed_hz
+
+
 def _rising(n: int) -> np.ndarray:
     """A half-Hann taper of ``n`` samples rising from 0 towards 1."""
     return np.sin(0.5 * np.pi * (np.arange(n) + 0.5) / n) ** 2
@@ -288,7 +299,7 @@ def _rising(n: int) -> np.ndarray:
 
 @product("features", "window",
          needs=("record", "whirl", "runout", "speed_summary", "contact", "relative_lines",
-                "stator_acc", "contact_orbit"))
+                "stator_acc", "contact_orbit", "speed", "stretch"))
 def _features(ctx: Context) -> RubFeatures:
     """The classifier's features for this window."""
     rig = ctx.rig
@@ -313,8 +324,12 @@ def _features(ctx: Context) -> RubFeatures:
             if c.state == "full":
                 radius = ar.radius_m
             if ar.whirl_hz < 0:
+                # the shaft speed over the same samples as the rate (a ramp's stretch may be
+                # a part of its window: the window's mean speed made a rolling window at the
+                # record's end slip by 2.3 %)
                 est = slip_estimate(
-                    ar.whirl_hz, ar.sigma_hz, ar.radius_m, ar.sigma_radius_m, speed,
+                    ar.whirl_hz, ar.sigma_hz, ar.radius_m, ar.sigma_radius_m,
+                    _stretch_speed_hz(ctx, speed),
                     rig.contact_radius_m, contact_radius_tolerance=st.contact_radius_tolerance,
                     corner_term=corner_tolerance_term(ar.whirl_hz, rig.lowpass_hz,
                                                       rig.effective_lowpass_order))
