@@ -140,3 +140,36 @@ def test_an_interrupted_pool_stops_its_workers_at_once() -> None:
     for pid in pids:
         with pytest.raises(ProcessLookupError):
             os.kill(pid, 0)
+
+
+def test_a_stop_python_cannot_raise_ends_the_worker_silently() -> None:
+    """A worker's SIGTERM landing in a ``__del__`` or weakref callback: Python cannot raise
+    the WorkerStop there and printed "Exception ignored in ..." with a traceback on the
+    user's terminal (seen on a full disk), then went on; the worker's hook ends it silently."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom rubexp.pipeline import workers\n{hook}"
+            "class A:\n    def __del__(self):\n        raise workers.WorkerStop\n"
+            "a = A()\ndel a\nprint('went on')\n")
+    hooked = subprocess.run([sys.executable, "-c", code.format(
+        hook="sys.unraisablehook = workers._unraisable\n")], capture_output=True, text=True,
+        timeout=60)
+    assert hooked.returncode == 128 + 15 and hooked.stderr == "" and hooked.stdout == ""
+    plain = subprocess.run([sys.executable, "-c", code.format(hook="")], capture_output=True,
+                           text=True, timeout=60)
+    assert "Exception ignored" in plain.stderr and plain.stdout == "went on\n"
+
+
+def test_the_worker_hook_reports_other_unraisable_errors_as_python_does(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+    import types
+
+    from rubexp.pipeline import workers
+
+    seen: list[object] = []
+    monkeypatch.setattr(sys, "__unraisablehook__", seen.append)
+    other = types.SimpleNamespace(exc_value=ValueError("x"))
+    workers._unraisable(other)
+    assert seen == [other]
