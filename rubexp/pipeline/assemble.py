@@ -356,14 +356,18 @@ def catch_write_failure(out: Path) -> Iterator[list[str]]:
         caught.append(writer_failure(exc, out))
 
 
-def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool) -> RunResults:
-    """Draw the report of ``res`` unless a whole, fresh one is there already; a report that
-    cannot be written (no space, read-only) is a failure of this call, the results stay."""
+def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs: int = 1
+                ) -> RunResults:
+    """Draw the report of ``res`` unless a whole, fresh one is there already (``jobs`` > 1:
+    its figures on a local pool); a report that cannot be written (no space, read-only) is a
+    failure of this call, the results stay."""
     from rubexp.report.summary import make_report, report_staleness
 
     try:
         if force or report_staleness(res) is not None:
-            make_report(res, redraw=force)
+            from rubexp.pipeline.executors import pool_map
+
+            make_report(res, redraw=force, map_fn=pool_map(jobs) if jobs > 1 else None)
     except OSError as exc:
         where = Path(res.out_dir) / "report"
         return res.replace(failures=(*res.failures, (str(where), "report not written: "

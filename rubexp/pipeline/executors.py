@@ -20,7 +20,7 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -33,7 +33,7 @@ __all__ = [
     "ExecutorKind", "ExecutorSpec", "ExecutorHandle", "SerialExecutor", "open_executor",
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
     "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
-    "PRELOAD",
+    "PRELOAD", "pool_map",
 ]
 
 ExecutorKind = Literal["serial", "process", "dask"]
@@ -442,3 +442,25 @@ def as_spec(
     if scheduler is not None or dask_local:
         return ExecutorSpec(kind="dask", jobs=jobs, scheduler=scheduler)
     return ExecutorSpec(kind="process", jobs=jobs)
+
+
+def pool_map(jobs: int) -> Callable[[Callable[[Any], Any], Iterable[Any]], list[Any]]:
+    """A ``map(function, items)`` that runs the items on a local pool of ``jobs`` guarded
+    workers, opened for the call and closed after it (in this process when there are fewer
+    than two items or jobs). A pool whose worker died is not trusted with the rest: the items
+    are then done here. ``function`` must be importable by the workers."""
+
+    def run(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        todo = list(items)
+        n = min(int(jobs), len(todo))
+        if n < 2:
+            return [fn(x) for x in todo]
+        from concurrent.futures import BrokenExecutor
+
+        try:
+            with open_executor(ExecutorSpec(kind="process", jobs=n, import_main=False)) as h:
+                return list(h.executor.map(fn, todo))
+        except BrokenExecutor:
+            return [fn(x) for x in todo]
+
+    return run

@@ -169,12 +169,12 @@ def process_run(
     t0 = time.perf_counter()
     n_jobs = resolve_jobs(jobs)
     planned = plan_run(run_dir, out_dir=out_dir, settings=settings, only=only, force=force,
-                       report=report, prestart=n_jobs > 1)
+                       report=report, prestart=n_jobs > 1, jobs=n_jobs)
     if isinstance(planned, RunResults):
         return planned.replace(elapsed_s=time.perf_counter() - t0)
     res = assemble_run(planned, jobs=n_jobs, progress=progress)
     if report and res.status != "failed":
-        res = draw_report(res, planned.outputs, force=force)
+        res = draw_report(res, planned.outputs, force=force, jobs=n_jobs)
     return res.replace(elapsed_s=time.perf_counter() - t0)
 
 
@@ -197,6 +197,7 @@ def plan_run(
     force: bool = False,
     report: bool | None = None,
     prestart: bool = False,
+    jobs: int = 1,
 ) -> RunPlan | RunResults:
     """The first step of :func:`process_run`: what to process, or the finished results.
 
@@ -204,7 +205,7 @@ def plan_run(
     when they are whole and fresh, a ``"failed"`` :class:`RunResults` when the run cannot be
     processed at all, and otherwise the :class:`~rubexp.pipeline.assemble.RunPlan`.
     ``prestart``: start the local pool's server while the run is being opened (its records
-    are to be processed on it).
+    are to be processed on it); ``jobs``: workers for a stale report's figures.
     """
     t0, t0_wall = time.perf_counter(), time.time()
     run_path = Path(run_dir)
@@ -239,7 +240,7 @@ def plan_run(
             stale = str(exc)
         else:
             if report:
-                res = draw_report(res, outputs, force=False)
+                res = draw_report(res, outputs, force=False, jobs=jobs)
             return res.replace(elapsed_s=time.perf_counter() - t0)
     if prestart and sum(1 for k in fp.files if k.startswith("records/")) > 1:
         from rubexp.pipeline.executors import prestart_pool

@@ -37,8 +37,9 @@ class ReportRun:
 def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
                figures: Iterable[str] | str | None = None,
                records: Sequence[str] | None = None, dpi: float = 150.0,
-               progress: Progress | None = None) -> ReportRun:
-    """Draw the report of a run (see the module notes for when it processes first).
+               progress: Progress | None = None, jobs: int | None = None) -> ReportRun:
+    """Draw the report of a run (see the module notes for when it processes first); its
+    figures on ``jobs`` worker processes (default: the CPUs available; 1: here).
 
     Raises
     ------
@@ -58,7 +59,7 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
     wanted = set(outputs_for(names)) | {o for o in before if o in OUTPUTS}
     only = tuple(o for o in OUTPUTS if o in wanted) or OUTPUTS
     res = process_run(run_dir, out_dir=out_dir, settings=settings, only=only,
-                      progress=progress)
+                      progress=progress, jobs=jobs)
     note = ""
     if res.status == "processed":
         how = "the settings recorded in provenance.json" if recorded else "the default settings"
@@ -69,5 +70,13 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
 
         return ReportRun(res, ReportResult(str(out / "report"), "failed",
                                            message=res.message), note)
-    rep = make_report(res, figures, records=records, dpi=dpi)
+    from rubexp.pipeline.process import resolve_jobs
+
+    n_jobs = resolve_jobs(jobs)
+    if n_jobs > 1:
+        from rubexp.pipeline.executors import pool_map
+
+        rep = make_report(res, figures, records=records, dpi=dpi, map_fn=pool_map(n_jobs))
+    else:
+        rep = make_report(res, figures, records=records, dpi=dpi)
     return ReportRun(res, rep, note)

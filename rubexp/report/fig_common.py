@@ -144,8 +144,10 @@ def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
         for k, ext in enumerate(FIGURE_FORMATS):
             path = out / f"{name}.{ext}"
             with atomic_path(path) as tmp:
-                # vector formats embed their rasterized (dense) artists at print resolution
-                fig.savefig(tmp, format=ext, dpi=dpi if ext == "png" else max(dpi, PDF_DPI))
+                # vector formats embed their rasterized (dense) artists at print resolution;
+                # no creation date in a PDF: the same inputs give the same bytes
+                fig.savefig(tmp, format=ext, dpi=dpi if ext == "png" else max(dpi, PDF_DPI),
+                            metadata={"CreationDate": None} if ext == "pdf" else None)
             if k == 0:
                 # the layout is solved once: the next format keeps the same positions
                 fig.set_layout_engine("none")

@@ -14,7 +14,7 @@ import dataclasses
 import hashlib
 import json
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -30,7 +30,7 @@ from rubexp.results import RunResults, file_digest, read_json, write_json
 from rubexp.rig import Rig
 
 __all__ = ["ReportResult", "make_report", "report_staleness", "render_summary_html",
-           "TABLE_COLUMNS", "REPORT_DIR", "MANIFEST"]
+           "TABLE_COLUMNS", "REPORT_DIR", "MANIFEST", "draw_saved"]
 
 REPORT_DIR = "report"
 MANIFEST = "manifest.json"
@@ -159,6 +159,7 @@ def make_report(
     dpi: float = 150.0,
     keep_figures: bool = False,
     redraw: bool = False,
+    map_fn: Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]] | None = None,
 ) -> ReportResult:
     """Write the report of ``results`` under ``<results>/report/``.
 
@@ -179,6 +180,11 @@ def make_report(
         figure is then drawn.
     redraw : bool
         Draw every asked figure even when a fresh one is on disk (``--force``).
+    map_fn : callable, optional
+        A ``map(function, items)`` that runs elsewhere (a process pool's ``map``): the
+        figures to draw are then drawn by it, each by :func:`draw_saved` from the results
+        set on disk, which must be the one ``results`` was read from or written as. Default:
+        drawn here, one after the other.
 
     Returns
     -------
@@ -210,8 +216,11 @@ def make_report(
     fig_entries: dict[str, Any] = {}
     paths: dict[str, tuple[str, str]] = {}
     kept: dict[str, FigureData] = {}
+    fig_notes: dict[str, list[str]] = {}
+    keys: dict[str, str] = {}
+    todo: list[str] = []
     for name in resolve_figures(None):
-        key = _figure_key(name, results, rig, dpi)
+        key = keys[name] = _figure_key(name, results, rig, dpi)
         drawable = set(FIGURE_NEEDS[name]) <= have
         old = old_figs.get(name)
         fresh = (isinstance(old, Mapping) and old.get("key") == key and all(
@@ -221,30 +230,40 @@ def make_report(
         redo = keep_figures or redraw or not fresh or (name == "orbits" and bool(records))
         if name in asked and drawable and redo:
             if name != "theory" and table.empty:
-                notes.append(f"{name}: no results to draw")
+                fig_notes[name] = ["no results to draw"]
                 continue
             shared = None if keep_figures or name not in RIG_ONLY else theory_cache.fetch(
                 key, report_dir, name)
             if shared is not None:  # drawn for this rig before: the same figure, copied
-                png, pdf = report_dir / f"{name}.png", report_dir / f"{name}.pdf"
-                paths[name] = (str(png), str(pdf))
-                notes.extend(f"{name}: {n}" for n in shared)
-                fig_entries[name] = {"key": key, "png": file_digest(png),
-                                     "pdf": file_digest(pdf)}
+                paths[name] = (str(report_dir / f"{name}.png"), str(report_dir / f"{name}.pdf"))
+                fig_notes[name] = list(shared)
                 continue
+            todo.append(name)
+        elif fresh and drawable:
+            fig_entries[name] = old
+    if keep_figures or map_fn is None or len(todo) < 2:
+        drawn: list[tuple[str, str, str, tuple[str, ...]]] = []
+        for name in todo:
             data = draw_figure(name, inputs)
-            png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
-            paths[name] = (str(png), str(pdf))
-            notes.extend(f"{name}: {n}" for n in data.notes)
-            fig_entries[name] = {"key": key, "png": file_digest(png), "pdf": file_digest(pdf)}
-            if name in RIG_ONLY:
-                theory_cache.store(key, report_dir, name, data.notes)
+            png_path, pdf_path = save_figure(data.figure, report_dir, name, dpi=dpi)
+            drawn.append((name, str(png_path), str(pdf_path), tuple(data.notes)))
             if keep_figures:
                 kept[name] = data
             else:
                 data.figure.clear()
-        elif fresh and drawable:
-            fig_entries[name] = old
+    else:  # each figure drawn by a worker from the results on disk (the same set)
+        jobs = [(name, results.out_dir, float(dpi), tuple(records or ())) for name in todo]
+        drawn = list(map_fn(draw_saved, jobs))
+    for name, png, pdf, fnotes in drawn:
+        paths[name] = (png, pdf)
+        fig_notes[name] = list(fnotes)
+        if name in RIG_ONLY:
+            theory_cache.store(keys[name], report_dir, name, tuple(fnotes))
+    for name in paths:
+        fig_entries[name] = {"key": keys[name], "png": file_digest(report_dir / f"{name}.png"),
+                             "pdf": file_digest(report_dir / f"{name}.pdf")}
+    fig_entries = {n: fig_entries[n] for n in resolve_figures(None) if n in fig_entries}
+    notes.extend(f"{n}: {m}" for n in resolve_figures(None) for m in fig_notes.get(n, ()))
     trans_table, trans_csv = _transition_table(theory_rig, results, report_dir)
     pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
             if n in fig_entries}
@@ -265,6 +284,25 @@ def make_report(
     return ReportResult(str(report_dir), "written", paths, str(summary), trans_csv,
                         f"{len(paths)} figure(s) drawn, {len(fig_entries)} in the summary",
                         tuple(notes), kept)
+
+
+def draw_saved(job: tuple[str, str, float, tuple[str, ...]]
+               ) -> tuple[str, str, str, tuple[str, ...]]:
+    """Draw and save one figure of the results set in ``out_dir`` (what a worker of
+    :func:`make_report`'s ``map_fn`` runs): ``job`` is ``(name, out_dir, dpi, records)``;
+    returns ``(name, png path, pdf path, notes)``."""
+    from rubexp.results import read_results
+
+    name, out_dir, dpi, records = job
+    results = read_results(out_dir)
+    rig = run_rig(results)
+    theory_rig, ecc_m, _ = _theory_rig(results, rig)
+    inputs = ReportInputs(theory_rig, results.table, results.arrays, ecc_m, records,
+                          results.run_level)
+    data = draw_figure(name, inputs)
+    png, pdf = save_figure(data.figure, Path(out_dir) / REPORT_DIR, name, dpi=dpi)
+    data.figure.clear()
+    return name, str(png), str(pdf), tuple(data.notes)
 
 
 def _transition_table(rig: Rig, results: RunResults, report_dir: Path

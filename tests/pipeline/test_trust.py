@@ -239,8 +239,8 @@ def test_a_report_cut_short_is_drawn_again(run_dir: Path, monkeypatch: pytest.Mo
         return real(*args, **kwargs)
 
     monkeypatch.setattr(summary, "save_figure", dies_on_the_third)
-    with pytest.raises(KeyboardInterrupt):
-        process_run(run_dir, report=True)
+    with pytest.raises(KeyboardInterrupt):  # in this process (workers do not see the patch;
+        process_run(run_dir, report=True, jobs=1)  # kills of a pool: tests/faults/test_kills)
     monkeypatch.setattr(summary, "save_figure", real)
     report = run_dir / "results" / "report"
     assert not (report / "manifest.json").exists()

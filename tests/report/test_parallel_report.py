@@ -1,0 +1,51 @@
+"""Figures drawn on a pool are the figures drawn here, to the byte.
+
+``make_report(map_fn=...)`` has each figure drawn by a worker from the results set on disk
+(:func:`rubexp.report.summary.draw_saved`); ``rubexp process`` does so with its jobs. The PDFs
+carry no creation date, so a report's bytes depend on its inputs only.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import rubexp
+from rubexp.pipeline.executors import pool_map
+from rubexp.report.summary import MANIFEST, REPORT_DIR, make_report
+
+
+@pytest.fixture(scope="module")
+def small_results(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    run = rubexp.simulate_run("choi1994-case1", tmp_path_factory.mktemp("par") / "run",
+                              speeds_hz=[3.0, 5.0, 12.0], sweep="up", baseline=False, seed=2)
+    res = rubexp.process_run(run, jobs=1)
+    assert res.status == "processed" and res.n_failed == 0
+    return Path(res.out_dir)
+
+
+def _files(out: Path) -> dict[str, object]:
+    man = json.loads((out / REPORT_DIR / MANIFEST).read_text())
+    return dict(man["files"])
+
+
+def test_a_report_drawn_on_a_pool_is_the_serial_one_to_the_byte(small_results: Path) -> None:
+    res = rubexp.read_results(small_results)
+    serial = make_report(res, redraw=True)
+    a = _files(small_results)
+    again = make_report(res, redraw=True)
+    assert _files(small_results) == a  # the same inputs, the same bytes (no PDF dates)
+    pooled = make_report(res, redraw=True, map_fn=pool_map(2))
+    assert set(pooled.figures) == set(serial.figures) and len(pooled.figures) >= 4
+    assert _files(small_results) == a
+    assert pooled.notes == serial.notes == again.notes
+
+
+def test_pool_map_runs_short_lists_here() -> None:
+    calls: list[int] = []
+    run = pool_map(4)
+    assert run(calls.append, [1]) == [None] and calls == [1]  # a local function: here
+    assert pool_map(1)(abs, [-1, -2, 3]) == [1, 2, 3]
+    assert pool_map(2)(abs, [-1, -2, 3]) == [1, 2, 3]  # on two workers
