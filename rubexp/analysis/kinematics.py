@@ -48,6 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = ["K_SIGMA", "FULL_CONTACT_FRACTION", "LOWPASS_CORNER_TOLERANCE", "OrbitLines",
            "orbit_lines", "SlipEstimate", "slip_estimate", "phi", "white_floor",
            "lowband_noise", "corner_tolerance_term", "undo_acquisition", "integrated_noise",
+           "undo_acquisition_over", "DECONVOLUTION_PAD_S",
            "AngularRate", "angular_rate", "quiet_floor", "noise_path_factor"]
 
 #: Standard uncertainties a statistic must lie beyond its physical value to reject it.
@@ -275,6 +276,40 @@ def undo_acquisition(z: NDArray[np.complex128], sample_rate_hz: float,
     out = np.zeros_like(spec)
     out[keep] = spec[keep] / h[keep]
     return np.fft.ifft(out)
+
+
+#: Orbit taken on either side of a stretch while the acquisition's low-pass is undone (s): its
+#: inverse, band-limited where ``|H| >= 0.3``, has died out within a few of the low-pass's
+#: periods (0.05 s at 100 Hz); twice that, so that the tapers' own spectra stay narrow.
+DECONVOLUTION_PAD_S = 0.1
+
+
+def undo_acquisition_over(z: NDArray[np.complex128], i0: int, i1: int, sample_rate_hz: float,
+                          response: Callable[[NDArray[np.float64]], NDArray[np.complex128]]
+                          ) -> NDArray[np.complex128]:
+    """Samples ``i0:i1`` of ``z`` with the acquisition's response divided out
+    (:func:`undo_acquisition`), mean removed.
+
+    The division is done over the stretch with up to :data:`DECONVOLUTION_PAD_S` of ``z`` on
+    either side, faded in and out by half-Hann tapers, and the stretch cut back out: divided
+    out over the stretch alone, the jump between its two ends (the FFT's period) rang through
+    its first and last tenth (relative radius 0.47-1.30 C on a steady rolling record whose
+    true radius is constant to 1e-4 C).
+    """
+    pad = int(math.ceil(DECONVOLUTION_PAD_S * sample_rate_hz))
+    a, b = max(0, i0 - pad), min(z.shape[0], i1 + pad)
+    seg = z[a:b] - z[i0:i1].mean()
+    if i0 > a:
+        seg[: i0 - a] *= _rising(i0 - a)
+    if b > i1:
+        seg[i1 - a:] *= _rising(b - i1)[::-1]
+    out = undo_acquisition(seg, sample_rate_hz, response)[i0 - a: i1 - a]
+    return out - out.mean()
+
+
+def _rising(n: int) -> NDArray[np.float64]:
+    """A half-Hann taper of ``n`` samples rising from 0 towards 1."""
+    return np.sin(0.5 * np.pi * (np.arange(n) + 0.5) / n) ** 2
 
 
 def orbit_lines(z: ArrayLike, sample_rate_hz: float, *, f_min_hz: float, f_max_hz: float,

@@ -208,8 +208,7 @@ def make_report(
         if missing:
             notes.append(f"{name}: not drawn, the results lack {', '.join(missing)}")
     table = results.table
-    inputs = ReportInputs(theory_rig, table, results.arrays, ecc_m, tuple(records or ()),
-                          results.run_level)
+    inputs = _inputs(results, theory_rig, ecc_m, tuple(records or ()))
     man = read_json(report_dir / MANIFEST) or {}
     old_figs: dict[str, Any] = dict(man.get("figures", {})) if isinstance(
         man.get("figures"), Mapping) else {}
@@ -244,13 +243,10 @@ def make_report(
     if keep_figures or map_fn is None or len(todo) < 2:
         drawn: list[tuple[str, str, str, tuple[str, ...]]] = []
         for name in todo:
-            data = draw_figure(name, inputs)
-            png_path, pdf_path = save_figure(data.figure, report_dir, name, dpi=dpi)
-            drawn.append((name, str(png_path), str(pdf_path), tuple(data.notes)))
+            data, done = _draw_one(name, inputs, report_dir, dpi, keep=keep_figures)
+            drawn.append(done)
             if keep_figures:
                 kept[name] = data
-            else:
-                data.figure.clear()
     else:  # each figure drawn by a worker from the results on disk (the same set)
         jobs = [(name, results.out_dir, float(dpi), tuple(records or ())) for name in todo]
         drawn = list(map_fn(draw_saved, jobs))
@@ -295,14 +291,25 @@ def draw_saved(job: tuple[str, str, float, tuple[str, ...]]
 
     name, out_dir, dpi, records = job
     results = read_results(out_dir)
-    rig = run_rig(results)
-    theory_rig, ecc_m, _ = _theory_rig(results, rig)
-    inputs = ReportInputs(theory_rig, results.table, results.arrays, ecc_m, records,
-                          results.run_level)
+    theory_rig, ecc_m, _ = _theory_rig(results, run_rig(results))
+    return _draw_one(name, _inputs(results, theory_rig, ecc_m, records),
+                     Path(out_dir) / REPORT_DIR, dpi)[1]
+
+
+def _inputs(results: RunResults, theory_rig: Rig, ecc_m: float | None,
+            records: tuple[str, ...]) -> ReportInputs:
+    return ReportInputs(theory_rig, results.table, results.arrays, ecc_m, records,
+                        results.run_level)
+
+
+def _draw_one(name: str, inputs: ReportInputs, report_dir: Path, dpi: float, *,
+              keep: bool = False) -> tuple[FigureData, tuple[str, str, str, tuple[str, ...]]]:
+    """Draw figure ``name`` and save it in both formats; its figure is cleared unless kept."""
     data = draw_figure(name, inputs)
-    png, pdf = save_figure(data.figure, Path(out_dir) / REPORT_DIR, name, dpi=dpi)
-    data.figure.clear()
-    return name, str(png), str(pdf), tuple(data.notes)
+    png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
+    if not keep:
+        data.figure.clear()
+    return data, (name, str(png), str(pdf), tuple(data.notes))
 
 
 def _transition_table(rig: Rig, results: RunResults, report_dir: Path

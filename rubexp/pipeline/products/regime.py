@@ -28,7 +28,7 @@ from rubexp.analysis.kinematics import (
     noise_path_factor,
     orbit_lines,
     slip_estimate,
-    undo_acquisition,
+    undo_acquisition_over,
     white_floor,
 )
 from rubexp.analysis.whirl import choose_whirl, harmonic_amplitudes_mm
@@ -249,52 +249,22 @@ def relative_source(ctx: Context) -> np.ndarray | None:
                                            "acquisition_response", "stator_parts",
                                            "rotor_orbit", "windows"))
 def _contact_orbit(ctx: Context) -> np.ndarray | None:
-    """The relative orbit over the settled stretch, freed of the acquisition's low-pass.
-
-    The low-pass is undone over the stretch with up to :data:`DECONVOLUTION_PAD_S` of the
-    orbit on either side, faded in and out by half-Hann tapers, and the stretch cut back out:
-    divided out over the stretch alone, the jump between its two ends (the FFT's period)
-    rang through its first and last tenth (relative radius 0.47-1.30 C on a steady rolling
-    record whose true radius is constant to 1e-4 C), which the contact judgement read as
-    noise far beyond the model's.
-    """
+    """The relative orbit over the settled stretch, freed of the acquisition's low-pass
+    (:func:`~rubexp.analysis.kinematics.undo_acquisition_over`: with tapered orbit on either
+    side, so that the stretch's ends do not ring)."""
     src = relative_source(ctx)
     if src is None:
         return None
     stretch = ctx["stretch"]
-    i0, i1 = stretch.i0, stretch.i1
-    fs = ctx["record"].sample_rate_hz
-    pad = int(math.ceil(DECONVOLUTION_PAD_S * fs))
-    a, b = max(0, i0 - pad), min(src.shape[0], i1 + pad)
-    seg = src[a:b] - src[i0:i1].mean()
-    if i0 > a:
-        seg[: i0 - a] *= _rising(i0 - a)
-    if b > i1:
-        seg[i1 - a:] *= _rising(b - i1)[::-1]
-    z = undo_acquisition(seg, fs, ctx["acquisition_response"])[i0 - a: i1 - a]
-    return z - z.mean()
+    return undo_acquisition_over(src, stretch.i0, stretch.i1, ctx["record"].sample_rate_hz,
+                                 ctx["acquisition_response"])
 
 
-#: Orbit taken on either side of a stretch while the acquisition's low-pass is undone (s): its
-#: inverse, band-limited where ``|H| >= 0.3``, has died out within a few of the low-pass's
-#: periods (0.05 s at 100 Hz); twice that, so that the tapers' own spectra stay narrow.
-DECONVOLUTION_PAD_S = 0.1
-
-
-def _stretch_speed_hz(ctx: Context, window_speed_hz: float) -> float:
-    """Mean shaft speed over the window's settled stretch (the window's when unknown)."""
-    inst = np.asarray(ctx["speed"].speed_hz, dtype=float)
+def _stretch_speed_hz(ctx: Context) -> float:
+    """Mean shaft speed over the window's settled stretch (``speed_summary`` takes the
+    window's)."""
     stretch = ctx["stretch"]
-    if inst.ndim != 1 or inst.shape[0] < stretch.i1:
-        return window_speed_hz
-    v = inst[stretch.i0:stretch.i1]
-    v = v[np.isfinite(v)]
-    return float(v.mean()) if v.size else window_speed_hz
-
-
-def _rising(n: int) -> np.ndarray:
-    """A half-Hann taper of ``n`` samples rising from 0 towards 1."""
-    return np.sin(0.5 * np.pi * (np.arange(n) + 0.5) / n) ** 2
+    return float(np.mean(ctx["speed"].speed_hz[stretch.i0:stretch.i1]))
 
 
 @product("features", "window",
@@ -329,7 +299,7 @@ def _features(ctx: Context) -> RubFeatures:
                 # record's end slip by 2.3 %)
                 est = slip_estimate(
                     ar.whirl_hz, ar.sigma_hz, ar.radius_m, ar.sigma_radius_m,
-                    _stretch_speed_hz(ctx, speed),
+                    _stretch_speed_hz(ctx),
                     rig.contact_radius_m, contact_radius_tolerance=st.contact_radius_tolerance,
                     corner_term=corner_tolerance_term(ar.whirl_hz, rig.lowpass_hz,
                                                       rig.effective_lowpass_order))
