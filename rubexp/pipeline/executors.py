@@ -273,7 +273,12 @@ class GuardedProcessPool(ProcessPoolExecutor):
                 if p.is_alive():
                     p.kill()
                     p.join(1.0)
+        manager = getattr(self, "_executor_manager_thread", None)
         self.shutdown(wait=False, cancel_futures=True)
+        if manager is not None:
+            # let the pool's manager thread close its wake-up pipe now: closed while the
+            # interpreter's exit hook wakes it, the pipe's write failed (EBADF, a traceback)
+            manager.join(grace_s)
 
 
 #: What the forkserver imports once for every worker: the batch and the record processing
