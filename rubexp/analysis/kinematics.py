@@ -49,7 +49,7 @@ __all__ = ["K_SIGMA", "FULL_CONTACT_FRACTION", "LOWPASS_CORNER_TOLERANCE", "Orbi
            "orbit_lines", "SlipEstimate", "slip_estimate", "phi", "white_floor",
            "lowband_noise", "corner_tolerance_term", "undo_acquisition", "integrated_noise",
            "undo_acquisition_over", "DECONVOLUTION_PAD_S",
-           "AngularRate", "angular_rate", "quiet_floor", "noise_path_factor"]
+           "AngularRate", "angular_rate", "block_rates", "quiet_floor", "noise_path_factor"]
 
 #: Standard uncertainties a statistic must lie beyond its physical value to reject it.
 K_SIGMA = 3.0
@@ -416,6 +416,21 @@ def angular_rate(z: ArrayLike, sample_rate_hz: float, bandwidth_hz: float) -> An
     rho = np.abs(zz)
     return AngularRate(float(coef[1]) / (2 * math.pi), sig_slope / (2 * math.pi),
                        float(np.median(rho)), float(np.std(rho)) / math.sqrt(n_eff))
+
+
+def block_rates(z: ArrayLike, sample_rate_hz: float, block: int) -> NDArray[np.float64]:
+    """Angular rate (Hz) of the orbit ``z`` in consecutive blocks of ``block`` samples: the
+    slope of its unwrapped angle fitted over each block (a partial rub's contact point turns
+    at the whirl while at the bore and does something else between impacts)."""
+    zz = np.asarray(z, dtype=np.complex128)
+    block = max(int(block), 8)
+    m = zz.shape[0] // block
+    if m < 1:
+        return np.zeros(0)
+    theta = np.unwrap(np.angle(zz[:m * block])).reshape(m, block)
+    t = (np.arange(block) - 0.5 * (block - 1)) / float(sample_rate_hz)
+    slope = (theta - theta.mean(axis=1, keepdims=True)) @ t / float(t @ t)
+    return np.asarray(slope / (2 * math.pi), dtype=float)
 
 
 def corner_tolerance_term(freq_hz: float, lowpass_hz: float, order: int) -> float:

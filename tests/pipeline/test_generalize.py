@@ -4,10 +4,10 @@ The generalization suite (rubexp.bench.generalize: 10 rigs drawn over the physic
 fixed seed, each swept up and down with taps) and one test per bullet of the issue's first
 list, each of which failed on the code before the kinematic rules (commit 8cf0b01).
 
-The suite's bars are what the rules reach on it today (measured: 96.0 % of windows right,
+The suite's bars are what the rules reach on it today (measured: 96.5 % of windows right,
 every rig 85 % or more, no wrong answer with confidence above 0.8, mean confidence of wrong
-answers 0.34 against 0.77 for right ones, whirl right on 98.8 % of the windows whose truth is
-one whirl line); the issue asks for 97 %, 90 % per rig and every one-line whirl: not met yet.
+answers 0.37 against 0.94 for right ones, whirl right on every window whose truth is one
+whirl line); the issue asks for 97 % and 90 % per rig: not met yet.
 """
 
 from __future__ import annotations
@@ -62,7 +62,10 @@ def test_suite_whirl(suite: pd.DataFrame) -> None:
 
     one = whirl_one_line(suite)
     assert len(one) >= 150
-    assert one["whirl_ok"].mean() >= 0.98
+    # the issue's bar: every one-line whirl (98.8 % before the whirl was chosen as the motion
+    # at the clearance: tests/pipeline/test_whirl_choice.py)
+    assert one["whirl_ok"].all(), one.loc[~one["whirl_ok"], ["rig", "record", "whirl_hz",
+                                                            "true_whirl_hz"]]
     # the direction is never wrong where the whirl is one line
     assert (np.sign(one["whirl_hz"]) == np.sign(one["true_whirl_hz"])).mean() >= 0.99
 

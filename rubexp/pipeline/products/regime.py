@@ -21,8 +21,11 @@ from rubexp.analysis.classify import classify_regime
 from rubexp.analysis.contact import ContactState, RadiusStats, judge_contact, radius_stats
 from rubexp.analysis.features import RubFeatures, impulsiveness
 from rubexp.analysis.kinematics import (
+    K_SIGMA,
+    AngularRate,
     OrbitLines,
     angular_rate,
+    block_rates,
     corner_tolerance_term,
     lowband_noise,
     noise_path_factor,
@@ -104,15 +107,68 @@ def _direction(lines: OrbitLines, k: int) -> tuple[float, float]:
             abs(fwd - bwd) / sig if sig > 0 else math.inf)
 
 
+@product("contact_rate", "window", needs=("record", "contact_orbit"))
+def _contact_rate(ctx: Context) -> AngularRate | None:
+    """The relative orbit's mean angular rate and median radius over the settled stretch
+    (:func:`~rubexp.analysis.kinematics.angular_rate`): where the rotor is at the bore, the
+    rate at which the contact point travels round it."""
+    z = ctx["contact_orbit"]
+    if z is None:
+        return None
+    return angular_rate(z, ctx["record"].sample_rate_hz, ctx.rig.lowpass_hz)
+
+
+def _contact_point_rate(ctx: Context, line_hz: float, line_sigma_hz: float, duration_s: float
+                        ) -> tuple[float, float] | None:
+    """The rate at which the contact point turns round the bore (the relative orbit's mean
+    angular rate over the stretch, :func:`~rubexp.analysis.kinematics.angular_rate`), when
+    the whirl line ``line_hz`` lies outside the interquartile range of the orbit's angular
+    rates over blocks of two shaft revolutions by more than ``K_SIGMA`` joint uncertainties
+    and one frequency bin: that line is then not the motion at the clearance. None when it
+    is (or the rate is not defined)."""
+    z = ctx["contact_orbit"]
+    ar = ctx["contact_rate"]
+    speed = ctx["speed_summary"]["speed_hz"]
+    if z is None or ar is None or not speed > 0 or not math.isfinite(ar.whirl_hz):
+        return None
+    fs = ctx["record"].sample_rate_hz
+    rates = block_rates(z, fs, int(2.0 * fs / speed))
+    if rates.size < 3:
+        return None
+    q25, q75 = (float(v) for v in np.percentile(rates, [25, 75]))
+    apart = max(q25 - line_hz, line_hz - q75, 0.0)
+    if apart <= max(K_SIGMA * math.hypot(line_sigma_hz, ar.sigma_hz), 1.0 / duration_s):
+        return None
+    return float(ar.whirl_hz), float(ar.sigma_hz)
+
+
+def _rate_direction(z: np.ndarray, fs: float, whirl_hz: float) -> float:
+    """Directivity ``(F - B) / (F + B)`` of the orbit ``z`` at ``+-|whirl_hz|`` (least-squares
+    amplitudes of the two lines)."""
+    t = np.arange(z.shape[0]) / fs
+    w = 2 * math.pi * abs(whirl_hz)
+    fwd = abs(complex(np.mean(z * np.exp(-1j * w * t))))
+    bwd = abs(complex(np.mean(z * np.exp(1j * w * t))))
+    return (fwd - bwd) / (fwd + bwd) if fwd + bwd > 0 else 0.0
+
+
 @product("whirl", "window", needs=("record", "rotor_spectrum", "speed_summary",
-                                   "relative_lines", "contact"))
+                                   "relative_lines", "contact", "contact_orbit",
+                                   "contact_rate", "rotor_orbit", "stretch", "windows",
+                                   "relative_orbit", "stator_parts"))
 def _whirl(ctx: Context) -> dict[str, Any]:
     """The whirl (signed) with its uncertainty and directivity; the 1X and the X/3, X/2, 2X
     and 3X lines of the rotor.
 
-    From the relative orbit when the rotor reaches the clearance; when it never does (or no
-    stator is measured) from the rotor orbit, which the proximeters measure without the
-    stator integration's noise.
+    From the relative orbit when the rotor reaches the clearance: its strongest line, unless
+    that line is not the motion that carries the contact round the bore
+    (:func:`_contact_point_rate`: an impact-driven partial rub can ring a coupled mode louder
+    than it whirls); the whirl is then the contact point's rate (``whirl_source = "rate"``).
+    When the rotor never reaches the clearance (or no stator is measured) from the rotor
+    orbit, which the proximeters measure without the stator integration's noise, unless the
+    relative orbit's whirl line is one the stator carries and the rotor does not
+    (:func:`_free_relative_line`: a stator ringing at its natural frequency opens and closes
+    the gap as much as the rotor's motion does).
     """
     spec = ctx["rotor_spectrum"]
     speed = ctx["speed_summary"]["speed_hz"]
@@ -122,10 +178,19 @@ def _whirl(ctx: Context) -> dict[str, Any]:
     if lines is not None and len(lines) and contact is not None and contact.state.state != "none":
         k = lines.whirl_index()
         whirl = float(lines.freq_hz[k])
+        sigma = lines.sigma_freq_hz(k)
         directivity, dz = _direction(lines, k)
-        row = {"whirl_hz": whirl, "whirl_sigma_hz": lines.sigma_freq_hz(k),
+        row = {"whirl_hz": whirl, "whirl_sigma_hz": sigma,
                "whirl_amplitude_mm": abs(complex(lines.amp_m[k])) * 1e3,
                "directivity": directivity, "direction_z": dz, "whirl_source": "relative"}
+        rate = _contact_point_rate(ctx, whirl, sigma, lines.duration_s)
+        if rate is not None:
+            z = ctx["contact_orbit"]
+            row.update(whirl_hz=rate[0], whirl_sigma_hz=rate[1],
+                       whirl_amplitude_mm=float(np.median(np.abs(z))) * 1e3,
+                       directivity=_rate_direction(z, ctx["record"].sample_rate_hz, rate[0]),
+                       direction_z=math.nan, whirl_source="rate")
+            whirl = rate[0]
     else:
         peak = choose_whirl(spec, speed, ctx.rig.clearance_m, min_whirl_hz=st.min_whirl_hz,
                             min_clearance_fraction=st.whirl_min_clearance_fraction).peak
@@ -134,9 +199,59 @@ def _whirl(ctx: Context) -> dict[str, Any]:
                "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
                "directivity": float(peak.directivity), "direction_z": math.nan,
                "whirl_source": "rotor"}
+        k = _free_relative_line(ctx, lines, contact)
+        if k is not None and abs(float(lines.freq_hz[k]) - whirl) > 1.0 / lines.duration_s:
+            # the stator carries a line the rotor does not: the gap opens and closes with it
+            whirl = float(lines.freq_hz[k])
+            amp = abs(complex(lines.amp_m[k]))
+            sig = _free_line_sigma(ctx, lines, contact, k)
+            directivity, dz = _direction(lines, k)
+            row = {"whirl_hz": whirl,
+                   "whirl_sigma_hz": math.sqrt(6.0) / (2 * math.pi * lines.duration_s) * sig
+                   / amp,
+                   "whirl_amplitude_mm": amp * 1e3, "directivity": directivity,
+                   "direction_z": dz, "whirl_source": "relative"}
     row["whirl_ratio"] = whirl / speed if speed > 0 else math.nan
     row.update(harmonic_amplitudes_mm(spec, speed, ctx["record"].sample_rate_hz))
     return row
+
+
+def _free_line_sigma(ctx: Context, lines: OrbitLines, contact: WindowContact, k: int) -> float:
+    """Standard uncertainty of line ``k``'s amplitude with the stator's integrated
+    accelerometer noise at its frequency: a line of white acceleration noise (per-sample
+    floor ``a``) fitted over ``N`` samples has amplitude ``a / sqrt(N)``, integrated exactly
+    ``/ (2 pi f)^2`` and gain-corrected. The residual's floor beside a line holds none of it
+    below the residual path's high-pass (nor any where the stator is its lines alone)."""
+    n = max(lines.duration_s * ctx["record"].sample_rate_hz, 1.0)
+    w2 = (2 * math.pi * float(lines.freq_hz[k])) ** 2
+    g = max(float(lines.gain[k]), 1e-12)
+    stator = contact.acc_floor / (math.sqrt(n) * w2 * g)
+    return math.hypot(float(lines.sigma_amp_m[k]), stator)
+
+
+def _free_relative_line(ctx: Context, lines: OrbitLines | None,
+                        contact: WindowContact | None) -> int | None:
+    """Away from the clearance, the relative orbit's whirl line where it is the stator's: the
+    strongest line that stands ``K_SIGMA`` above its noise with the stator's integrated
+    noise in it (:func:`_free_line_sigma`), when the stator's own motion at that frequency
+    stands ``K_SIGMA`` above that integrated noise too (a line the rotor orbit carries, such
+    as the proximeters' runout, is the rotor's whatever the stator does); else None."""
+    if lines is None or contact is None or not len(lines):
+        return None
+    for k in range(len(lines)):
+        sig = _free_line_sigma(ctx, lines, contact, k)
+        if abs(complex(lines.amp_m[k])) < K_SIGMA * sig:
+            continue
+        stator = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]) - relative_stretch(ctx)
+        f = float(lines.freq_hz[k])
+        t = np.arange(stator.shape[0]) / ctx["record"].sample_rate_hz
+        w = np.hanning(stator.shape[0])
+        amp = abs(complex(np.sum(w * stator * np.exp(-2j * math.pi * f * t)))) / float(w.sum())
+        # Hann's noise gain is 1.5 / N against a plain fit's 1 / N
+        if amp / max(float(lines.gain[k]), 1e-12) >= K_SIGMA * math.sqrt(1.5) * sig:
+            return k
+        return None
+    return None
 
 
 @dataclass(frozen=True)
@@ -269,7 +384,7 @@ def _stretch_speed_hz(ctx: Context) -> float:
 
 @product("features", "window",
          needs=("record", "whirl", "runout", "speed_summary", "contact", "relative_lines",
-                "stator_acc", "contact_orbit", "speed", "stretch"))
+                "stator_acc", "contact_rate", "speed", "stretch"))
 def _features(ctx: Context) -> RubFeatures:
     """The classifier's features for this window."""
     rig = ctx.rig
@@ -285,10 +400,10 @@ def _features(ctx: Context) -> RubFeatures:
     slip = sigma_slip = radius = rate = rate_sigma = nan
     if lines is not None and len(lines):
         radius = lines.coherent_radius_m
-    if c is not None and ctx["contact_orbit"] is not None:
+    ar = ctx["contact_rate"]
+    if c is not None and ar is not None:
         # were the orbit at the bore all the time, its mean angular rate and median radius are
         # exact for any variation of the whirl (a chirp in a run-up, stick-slip): the slip
-        ar = angular_rate(ctx["contact_orbit"], ctx["record"].sample_rate_hz, rig.lowpass_hz)
         if math.isfinite(ar.whirl_hz) and ar.whirl_hz * whirl > 0:
             rate, rate_sigma = ar.whirl_hz, ar.sigma_hz
             if c.state == "full":
