@@ -242,7 +242,10 @@ def _free_relative_line(ctx: Context, lines: OrbitLines | None,
         sig = _free_line_sigma(ctx, lines, contact, k)
         if abs(complex(lines.amp_m[k])) < K_SIGMA * sig:
             continue
-        stator = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]) - relative_stretch(ctx)
+        rotor, rel = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]), relative_stretch(ctx)
+        if rotor is None or rel is None:
+            return None
+        stator = rotor - rel
         f = float(lines.freq_hz[k])
         t = np.arange(stator.shape[0]) / ctx["record"].sample_rate_hz
         w = np.hanning(stator.shape[0])
