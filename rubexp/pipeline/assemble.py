@@ -46,6 +46,7 @@ from rubexp.pipeline.record_work import (
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.record import Record
 from rubexp.results import ResultsError, ResultsWriter, RunResults, results_frame, writer_failure
+from rubexp.results.packed import PackedArray
 from rubexp.rig import Rig
 
 __all__ = ["RunPlan", "EccentricityOutcome", "RunAssembler", "compute_eccentricity",
@@ -247,8 +248,8 @@ class RunAssembler:
                 self.warnings.append((str(path.parent), f"cache not written: {why}"))
 
         free = free_bytes(path.parent)
-        entry_bytes = sum(np.asarray(a).nbytes for named in out.arrays.values()
-                          for a in named.values())
+        entry_bytes = sum((a if isinstance(a, PackedArray) else np.asarray(a)).nbytes
+                          for named in out.arrays.values() for a in named.values())
         if free is not None and free - entry_bytes < reserve_bytes:
             warn(f"low disk space: the {free / 1e6:.1f} MB free are kept for the results set "
                  f"(about {reserve_bytes / 1e6:.1f} MB needed)")

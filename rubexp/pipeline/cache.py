@@ -28,6 +28,7 @@ import numpy as np
 
 from rubexp.atomic import TMP_SUFFIX, writer_tag
 from rubexp.pipeline.fingerprint import CACHE_VERSION
+from rubexp.results.packed import unpack
 
 __all__ = ["CacheEntry", "cache_path", "load_cache", "save_cache"]
 
@@ -107,7 +108,7 @@ def save_cache(path: Path, fingerprint: str, outputs: Sequence[str],
     payload: dict[str, np.ndarray] = {_META: np.asarray(json.dumps(meta, default=_plain))}
     for group, named in arrays.items():
         for name, arr in named.items():
-            payload[f"a/{group}/{name}"] = np.asarray(arr)
+            payload[f"a/{group}/{name}"] = unpack(arr)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{writer_tag()}{TMP_SUFFIX}")
     try:

@@ -31,6 +31,7 @@ from rubexp.pipeline.products import OUTPUT_PRODUCTS
 from rubexp.pipeline.segments import MAX_ATTEMPTS, needed_pad, pad_samples, segment_cores
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.record import Record
+from rubexp.results.packed import pack_arrays
 from rubexp.rig import Rig
 
 __all__ = ["RecordTask", "RecordOutcome", "compute_record", "record_rows", "record_outputs",
@@ -99,6 +100,7 @@ def compute_record(task: RecordTask) -> RecordOutcome:
     try:
         with single_threaded_blas():
             rows, arrays = record_rows(run_ctx, rec, task.name, task.outputs)
+            arrays = pack_arrays(arrays)  # compressed here, not in the one writer
     except RubexpError as exc:
         return RecordOutcome(task.index, failure=(rec.source, str(exc)),
                              computed=tuple(run_ctx.computed))

@@ -44,6 +44,7 @@ from rubexp.results._set import (
     check_results,
     results_frame,
 )
+from rubexp.results.packed import DEFLATE_LEVEL, PackedArray, pack_array, stored_dtype
 
 __all__ = ["RESULT_ENTRIES", "ResultsWriter", "foreign_entries", "writer_failure",
            "clean_leftovers"]
@@ -169,14 +170,20 @@ class ResultsWriter:
             g = grp.require_group(name)
             self.keys.append(name)
             for key, arr in named.items():
-                a = np.asarray(arr)
+                packed = pack_array(arr)
+                if isinstance(packed, PackedArray):
+                    # the worker's chunk as HDF5's shuffle + deflate filters would write it
+                    d = g.create_dataset(key, shape=packed.shape, dtype=np.dtype(packed.dtype),
+                                         chunks=packed.shape, compression="gzip",
+                                         compression_opts=DEFLATE_LEVEL, shuffle=True)
+                    d.id.write_direct_chunk((0,) * len(packed.shape), packed.data)
+                    continue
+                a = np.asarray(packed)
                 if a.ndim == 0:
                     g.attrs[key] = a.item()
                     continue
-                # single precision is plenty for plots (7 digits); light gzip keeps it fast
-                a = a.astype(np.complex64 if np.iscomplexobj(a) else np.float32)
-                g.create_dataset(key, data=a, compression="gzip", compression_opts=1,
-                                 shuffle=True)
+                # single precision is plenty for plots (7 digits); small arrays stored plain
+                g.create_dataset(key, data=a.astype(stored_dtype(a)))
         self._guard.check()
 
     def commit(self, *, run_dir: str | Path, run_level: Mapping[str, Any],
