@@ -51,7 +51,7 @@ __all__ = [
     "ContactForces", "FrictionEstimate", "derivative", "stator_coefficients", "stator_force",
     "lowpass_correction", "undo_lowpass", "contact_forces", "slip_velocity",
     "window_force_columns", "friction_coefficient", "FORCE_COLUMNS",
-    "SLIP_SIGMAS", "SLIDING_REGIMES",
+    "SLIP_SIGMAS", "SLIDING_REGIMES", "quasi_static_stator",
 ]
 
 #: Columns :func:`window_force_columns` returns (contract columns first).
@@ -417,3 +417,76 @@ def friction_coefficient(kinetic_ratios: Sequence[float], stds: Sequence[float],
             k = float(student_t.ppf(0.975, n - 1))
     se = math.hypot(se, sys_std)
     return FrictionEstimate(est, est - k * se, est + k * se, n, se, sys_std, rv, regs)
+
+
+def quasi_static_stator(z_rotor_m: ArrayLike, sample_rate_hz: float, rig: Rig,
+                        highpass_hz: float) -> NDArray[np.complex128]:
+    """The stator's motion below the integration high-pass, from the rotor's force balance.
+
+    Below ``highpass_hz`` the accelerometers measure nothing (the double integration removes
+    it), yet a partial rub's contact force varies slowly (its impacts drift round the bore)
+    and a soft stator follows it: on a fresh rig that motion reached 0.13 C, spread the
+    measured relative radius to 1.2 C and passed for noise. Where nothing else acts on the
+    rotor at those frequencies, the contact force balances the rotor's dynamic stiffness
+    (``F = -D_r z_r`` on the stator) and moves the stator by ``z_s = F / D_s``:
+    ``z_s = -(D_r / D_s) z_r``. The estimate is used where the integration's band gain
+    (:func:`rubexp.signal.integrate.integration_gain` at ``highpass_hz``) leaves the stator
+    out, and only in the stator's stiffness-controlled band (up to half its natural
+    frequency, a half-cosine to zero at ``f_s / sqrt 2``): there ``|D_s| >= K_s / 2``, so a
+    few % error in the rig's stator frequency changes the estimate by a few % (near the
+    stator's resonance it would be amplified by one over its loss factor).
+
+    Parameters
+    ----------
+    z_rotor_m : array_like
+        The rotor orbit (complex, spin frame), m.
+    sample_rate_hz : float
+    rig : Rig
+    highpass_hz : float
+        The stator integration's high-pass (its lines' path).
+
+    Returns
+    -------
+    complex ndarray
+        The stator's quasi-static motion (same samples, zero-mean before its fades), m;
+        zero where the record is shorter than the two fades.
+    """
+    from rubexp.signal.integrate import integration_gain
+    from rubexp.theory.stiffness import stiffness_polynomials
+
+    fs = check_number(sample_rate_hz, "sample_rate_hz", positive=True)
+    z = np.asarray(z_rotor_m, dtype=np.complex128)
+    n = z.shape[0]
+    if n < 4:
+        return np.zeros(n, dtype=np.complex128)
+    f_s = math.sqrt(rig.stator_stiffness_n_m / rig.stator_mass_kg) / (2 * math.pi)
+    # extended at both ends by reflections tapered to zero (as the integration is): the
+    # FFT's period has no jump; the ends settle over 3 periods of the band's lower edge
+    # (the high-pass, or half the stator's natural frequency when that is lower)
+    x = z - z.mean()
+    npad = int(min(n - 1, math.ceil(2.0 * fs / min(highpass_hz, 0.5 * f_s))))
+    ramp = np.sin(0.5 * np.pi * np.arange(npad) / npad) ** 2
+    ext = np.concatenate((x[1:npad + 1][::-1] * ramp, x, x[-npad - 1:-1][::-1] * ramp[::-1]))
+    f = np.fft.fftfreq(ext.shape[0], 1.0 / fs)
+    w = 2 * np.pi * f
+    dr, ds, _ = stiffness_polynomials(rig)
+    d_r = dr[0] + dr[1] * w + dr[2] * w**2
+    d_s = ds[0] + ds[1] * w + ds[2] * w**2
+    af = np.abs(f)
+    lo, hi = 0.5 * f_s, f_s / math.sqrt(2.0)
+    stiff = np.where(af <= lo, 1.0, np.where(af >= hi, 0.0,
+                                             0.5 * (1 + np.cos(np.pi * (af - lo) / (hi - lo)))))
+    weight = (1.0 - integration_gain(af, highpass_hz, None)) * stiff
+    weight[0] = 0.0
+    zs = np.fft.ifft(-(d_r / d_s) * weight * np.fft.fft(ext))[npad:npad + n]
+    # faded in and out over the ends' settling (3 periods of the band's lower edge): where
+    # the estimate has not settled it is left out, smoothly (a step would ring through the
+    # low-pass's inverse), so no stretch needs trimming for it
+    settle = int(math.ceil(1.5 * npad))
+    if 2 * settle >= n:
+        return np.zeros(n, dtype=np.complex128)
+    fade = np.ones(n)
+    up = np.sin(0.5 * np.pi * np.arange(settle) / settle) ** 2
+    fade[:settle], fade[n - settle:] = up, up[::-1]
+    zs = zs - zs.mean()
+    return np.asarray(zs * fade, dtype=np.complex128)

@@ -64,6 +64,11 @@ class ProcessSettings:
         "is the whirl (a whirl across the clearance)")
     use_baseline_eccentricity: bool = _setting(
         True, "", "fit the eccentricity from baseline/ records when present")
+    quasi_static_stator: bool = _setting(
+        True, "", "estimate the stator's motion below the integration high-pass from the "
+        "rotor's force balance, z_s = -(D_r / D_s) z_r, in the stator's stiffness-controlled "
+        "band (below f_s / sqrt 2); off where something else moves the rotor slowly (a "
+        "drifting proximeter, a foundation) or the rig's masses and frequencies are not known")
     gear_repair_tolerance: float = _setting(
         0.25, "", "relative tolerance on tooth-interval ratios when missing or extra gear "
         "pulses are repaired")
@@ -105,6 +110,8 @@ class ProcessSettings:
                      nonnegative=True, maximum=0.3)
         check_number(self.whirl_min_clearance_fraction, "whirl_min_clearance_fraction",
                      error=SettingsError, positive=True)
+        validate_type(self.quasi_static_stator, bool, "quasi_static_stator",
+                      error=SettingsError)
         validate_type(self.use_baseline_eccentricity, bool, "use_baseline_eccentricity",
                       error=SettingsError)
         check_number(self.gear_repair_tolerance, "gear_repair_tolerance", error=SettingsError,

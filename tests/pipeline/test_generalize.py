@@ -4,10 +4,9 @@ The generalization suite (rubexp.bench.generalize: 10 rigs drawn over the physic
 fixed seed, each swept up and down with taps) and one test per bullet of the issue's first
 list, each of which failed on the code before the kinematic rules (commit 8cf0b01).
 
-The suite's bars are what the rules reach on it today (measured: 96.5 % of windows right,
-every rig 85 % or more, no wrong answer with confidence above 0.8, mean confidence of wrong
-answers 0.37 against 0.94 for right ones, whirl right on every window whose truth is one
-whirl line); the issue asks for 97 % and 90 % per rig: not met yet.
+The suite's bars are the issue's (measured: 97.0 % of windows right, every rig 90 % or more,
+no wrong answer with confidence above 0.8, mean confidence of wrong answers 0.38 against 0.94
+for right ones, whirl right on every window whose truth is one whirl line).
 """
 
 from __future__ import annotations
@@ -39,8 +38,10 @@ def test_suite_regimes(suite: pd.DataFrame) -> None:
 
     table = per_rig_table(suite).set_index("rig")
     assert table.loc["all", "windows"] >= 180
-    assert table.loc["all", "regime_ok"] >= 0.95
-    assert (table.drop(index="all")["regime_ok"] >= 0.85).all(), table
+    # the issue's bars (96.5 % and 85 % before the stator's quasi-static motion was
+    # estimated: tests/analysis/test_quasi_static.py)
+    assert table.loc["all", "regime_ok"] >= 0.97
+    assert (table.drop(index="all")["regime_ok"] >= 0.90).all(), table
     # every regime of the paper occurs in the suite, so every rule is exercised
     assert set(suite["true_regime"]) == {"no_rub", "partial_rub", "forward_whirl",
                                          "backward_rolling", "backward_slipping"}

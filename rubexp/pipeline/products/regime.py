@@ -360,7 +360,7 @@ def relative_source(ctx: Context) -> np.ndarray | None:
     if ctx["stretch"].settled or ctx["windows"].ramp:  # a ramp's lines are not steady over it
         return ctx["relative_orbit"]
     parts = ctx["stator_parts"]
-    return None if parts is None else ctx["rotor_orbit"] - parts.lines
+    return None if parts is None else ctx["rotor_orbit"] - parts.steady
 
 
 @product("contact_orbit", "window", needs=("record", "relative_orbit", "stretch",

@@ -35,6 +35,9 @@ class StatorParts:
     #: the acceleration left after its lines (m/s^2): noise, impacts, transients
     acc_residual: np.ndarray
     settling_samples_end: int = -1
+    #: the stator's motion below the lines' high-pass, from the rotor's force balance
+    #: (:func:`rubexp.analysis.forces.quasi_static_stator`; None: not estimated, a ramp)
+    quasi_static: np.ndarray | None = None
 
     @property
     def settling_end(self) -> int:
@@ -43,8 +46,13 @@ class StatorParts:
             self.settling_samples_end
 
     @property
+    def steady(self) -> np.ndarray:
+        """The steady lines and the quasi-static motion (what needs no settling)."""
+        return self.lines if self.quasi_static is None else self.lines + self.quasi_static
+
+    @property
     def total(self) -> np.ndarray:
-        z = self.lines + self.residual
+        z = self.steady + self.residual
         return z - z.mean()
 
 
@@ -92,7 +100,8 @@ def _stator_acc(ctx: Context) -> np.ndarray | None:
     return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.rig.spin)
 
 
-@product("stator_parts", "record", needs=("record", "stator_acc", "speed", "windows"))
+@product("stator_parts", "record", needs=("record", "stator_acc", "speed", "windows",
+                                          "rotor_orbit"))
 def _stator_parts(ctx: Context) -> StatorParts | None:
     """The stator's displacement, lines and residual apart (see the module notes).
 
@@ -110,8 +119,14 @@ def _stator_parts(ctx: Context) -> StatorParts | None:
     speed = ctx["speed"].speed_hz
     lp = ctx.rig.lowpass_hz
     if not ctx["windows"].ramp:
+        from rubexp.analysis.forces import quasi_static_stator
+
         lines, resid, acc_res, hp_res = _integrate(acc, speed, fs, st, lp)
-        return StatorParts(lines, resid, hp_res, settling_samples(fs, hp_res), acc_res)
+        hp, _ = highpasses(speed, st, acc.shape[0] / fs)
+        qs = (quasi_static_stator(ctx["rotor_orbit"], fs, ctx.rig, hp)
+              if st.quasi_static_stator else None)
+        return StatorParts(lines, resid, hp_res, settling_samples(fs, hp_res), acc_res,
+                           quasi_static=qs)
     n = acc.shape[0]
     block = max(int(round(st.window_step_s * fs)), 1)
     lines = np.empty(n, dtype=complex)
