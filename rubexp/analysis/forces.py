@@ -451,6 +451,8 @@ def quasi_static_stator(z_rotor_m: ArrayLike, sample_rate_hz: float, rig: Rig,
         The stator's quasi-static motion (same samples, zero-mean before its fades), m;
         zero where the record is shorter than the two fades.
     """
+    from scipy import fft as _fft
+
     from rubexp.signal.integrate import integration_gain
     from rubexp.theory.stiffness import stiffness_polynomials
 
@@ -467,7 +469,8 @@ def quasi_static_stator(z_rotor_m: ArrayLike, sample_rate_hz: float, rig: Rig,
     npad = int(min(n - 1, math.ceil(2.0 * fs / min(highpass_hz, 0.5 * f_s))))
     ramp = np.sin(0.5 * np.pi * np.arange(npad) / npad) ** 2
     ext = np.concatenate((x[1:npad + 1][::-1] * ramp, x, x[-npad - 1:-1][::-1] * ramp[::-1]))
-    f = np.fft.fftfreq(ext.shape[0], 1.0 / fs)
+    m = _fft.next_fast_len(ext.shape[0])  # zeros after the tapered end: still no jump
+    f = _fft.fftfreq(m, 1.0 / fs)
     w = 2 * np.pi * f
     dr, ds, _ = stiffness_polynomials(rig)
     d_r = dr[0] + dr[1] * w + dr[2] * w**2
@@ -478,7 +481,7 @@ def quasi_static_stator(z_rotor_m: ArrayLike, sample_rate_hz: float, rig: Rig,
                                              0.5 * (1 + np.cos(np.pi * (af - lo) / (hi - lo)))))
     weight = (1.0 - integration_gain(af, highpass_hz, None)) * stiff
     weight[0] = 0.0
-    zs = np.fft.ifft(-(d_r / d_s) * weight * np.fft.fft(ext))[npad:npad + n]
+    zs = _fft.ifft(-(d_r / d_s) * weight * _fft.fft(ext, m))[npad:npad + n]
     # faded in and out over the ends' settling (3 periods of the band's lower edge): where
     # the estimate has not settled it is left out, smoothly (a step would ring through the
     # low-pass's inverse), so no stretch needs trimming for it
