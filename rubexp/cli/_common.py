@@ -167,9 +167,17 @@ def terminate_as_interrupt() -> Iterator[None]:
         _pending.clear()
 
 
+#: Seconds the output may take to flush when a signal ends the process outside a command's
+#: work (a reader that stopped reading leaves the pipe full, and a flush would wait forever).
+_FLUSH_LIMIT_S = 2.0
+
+
 def _exit_quietly(signum: int, _frame: Any) -> None:
     # outside a command's work (parsing, after it, the interpreter's teardown) there is
     # nothing to unwind: end now, with the output so far, as the signal would
+    timer = threading.Timer(_FLUSH_LIMIT_S, os._exit, args=(128 + signum,))
+    timer.daemon = True
+    timer.start()
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             stream.flush()

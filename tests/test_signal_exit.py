@@ -1,0 +1,64 @@
+"""A signal outside a command's work ends the process even when its output cannot be written.
+
+Outside a command's work (parsing, after it, the teardown) SIGTERM ends the process at once,
+after flushing what was printed (``rubexp.cli._common._exit_quietly``). A reader that stopped
+reading (a test that waits for the process, a pager closed) leaves the pipes full, and that
+flush waited forever: the process never ended. The flush now has 2 s.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+CHILD = textwrap.dedent("""
+    import fcntl, os, signal, sys
+    from rubexp.cli._common import _exit_quietly
+    signal.signal(signal.SIGTERM, _exit_quietly)
+    # fill the stdout pipe to the brim, then leave unflushed text in sys.stdout's buffer
+    fl = fcntl.fcntl(1, fcntl.F_GETFL)
+    fcntl.fcntl(1, fcntl.F_SETFL, fl | os.O_NONBLOCK)
+    try:
+        while True:
+            os.write(1, b"x" * 4096)
+    except BlockingIOError:
+        pass
+    fcntl.fcntl(1, fcntl.F_SETFL, fl)
+    sys.stdout.write("pending")
+    os.write(READY_FD, b"ready")  # tell the test, then block writing to a full stderr
+    while True:
+        os.write(2, b"y" * 65536)
+""")
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals and pipes")
+def test_sigterm_ends_a_process_whose_pipes_are_full() -> None:
+    r, w = os.pipe()
+    # block-buffered stdout (any value of PYTHONUNBUFFERED, "0" too, makes it unbuffered)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    proc = subprocess.Popen([sys.executable, "-c", CHILD.replace("READY_FD", str(w))],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, pass_fds=(w,),
+                            env=env)
+    os.close(w)
+    try:
+        assert os.read(r, 5) == b"ready"
+        time.sleep(0.5)  # the child is blocked on its full stderr now
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGTERM)
+        rc = proc.wait(timeout=20)
+        assert time.monotonic() - t0 < 10.0
+        assert rc == 128 + signal.SIGTERM
+    finally:
+        os.close(r)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        assert proc.stdout is not None and proc.stderr is not None
+        proc.stdout.close()
+        proc.stderr.close()
