@@ -453,35 +453,34 @@ def quasi_static_stator(z_rotor_m: ArrayLike, sample_rate_hz: float, rig: Rig,
     """
     from scipy import fft as _fft
 
-    from rubexp.signal.integrate import integration_gain
-    from rubexp.theory.stiffness import stiffness_polynomials
+    from rubexp.signal.integrate import integration_gain, reflect_tapered, taper_ramp
+    from rubexp.theory.stiffness import dynamic_stiffness
 
     fs = check_number(sample_rate_hz, "sample_rate_hz", positive=True)
     z = np.asarray(z_rotor_m, dtype=np.complex128)
     n = z.shape[0]
     if n < 4:
         return np.zeros(n, dtype=np.complex128)
-    f_s = math.sqrt(rig.stator_stiffness_n_m / rig.stator_mass_kg) / (2 * math.pi)
+    f_s = rig.stator_natural_frequency_hz
     # extended at both ends by reflections tapered to zero (as the integration is): the
     # FFT's period has no jump; the ends settle over 3 periods of the band's lower edge
     # (the high-pass, or half the stator's natural frequency when that is lower)
-    x = z - z.mean()
     npad = int(min(n - 1, math.ceil(2.0 * fs / min(highpass_hz, 0.5 * f_s))))
-    ramp = np.sin(0.5 * np.pi * np.arange(npad) / npad) ** 2
-    ext = np.concatenate((x[1:npad + 1][::-1] * ramp, x, x[-npad - 1:-1][::-1] * ramp[::-1]))
+    ext = reflect_tapered(z - z.mean(), npad)
     m = _fft.next_fast_len(ext.shape[0])  # zeros after the tapered end: still no jump
     f = _fft.fftfreq(m, 1.0 / fs)
-    w = 2 * np.pi * f
-    dr, ds, _ = stiffness_polynomials(rig)
-    d_r = dr[0] + dr[1] * w + dr[2] * w**2
-    d_s = ds[0] + ds[1] * w + ds[2] * w**2
     af = np.abs(f)
     lo, hi = 0.5 * f_s, f_s / math.sqrt(2.0)
     stiff = np.where(af <= lo, 1.0, np.where(af >= hi, 0.0,
                                              0.5 * (1 + np.cos(np.pi * (af - lo) / (hi - lo)))))
     weight = (1.0 - integration_gain(af, highpass_hz, None)) * stiff
     weight[0] = 0.0
-    zs = _fft.ifft(-(d_r / d_s) * weight * _fft.fft(ext, m))[npad:npad + n]
+    d = dynamic_stiffness(rig, f)
+    # only where weighted: D_s is 0 at an undamped stator's resonance, outside the band
+    h = np.zeros(m, dtype=np.complex128)
+    band = weight > 0
+    h[band] = -(d.rotor[band] / d.stator[band]) * weight[band]
+    zs = _fft.ifft(h * _fft.fft(ext, m))[npad:npad + n]
     # faded in and out over the ends' settling (3 periods of the band's lower edge): where
     # the estimate has not settled it is left out, smoothly (a step would ring through the
     # low-pass's inverse), so no stretch needs trimming for it
@@ -489,7 +488,7 @@ def quasi_static_stator(z_rotor_m: ArrayLike, sample_rate_hz: float, rig: Rig,
     if 2 * settle >= n:
         return np.zeros(n, dtype=np.complex128)
     fade = np.ones(n)
-    up = np.sin(0.5 * np.pi * np.arange(settle) / settle) ** 2
+    up = taper_ramp(settle)
     fade[:settle], fade[n - settle:] = up, up[::-1]
     zs = zs - zs.mean()
     return np.asarray(zs * fade, dtype=np.complex128)

@@ -36,7 +36,8 @@ from scipy.integrate import cumulative_trapezoid
 from rubexp._validate import RubexpError, check_number
 from rubexp.signal.filters import as_signal, highpass_zero_phase, lowpass_zero_phase
 
-__all__ = ["double_integrate", "double_integrate_td", "integration_gain", "settling_samples"]
+__all__ = ["double_integrate", "double_integrate_td", "integration_gain", "settling_samples",
+           "reflect_tapered", "taper_ramp"]
 
 
 def settling_samples(sample_rate_hz: float, highpass_hz: float) -> int:
@@ -114,16 +115,28 @@ def double_integrate(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: floa
     return integrate_rows(arr[np.newaxis, :], fs, hp, lp)[0]
 
 
+def taper_ramp(n: int) -> NDArray[np.float64]:
+    """``n`` samples of a half-cosine (``sin^2``) rising from 0 towards 1."""
+    return np.asarray(np.sin(0.5 * np.pi * np.arange(n) / max(n, 1)) ** 2, dtype=float)
+
+
+def reflect_tapered(x: NDArray, npad: int) -> NDArray:
+    """``x`` (along its last axis) extended at both ends by ``npad`` samples of its even
+    reflection tapered to zero (:func:`taper_ramp`): the periodic extension an FFT sees is
+    continuous. ``npad`` must be below the length."""
+    ramp = taper_ramp(npad)
+    left = x[..., 1: npad + 1][..., ::-1] * ramp
+    right = x[..., -npad - 1: -1][..., ::-1] * ramp[::-1]
+    return np.concatenate((left, x, right), axis=-1)
+
+
 def integrate_rows(x: NDArray, fs: float, hp: float, lp: float | None) -> NDArray:
     """:func:`double_integrate` of each row of a 2-D array (checked arguments; the rows are
     independent records of one length: a batch of noise realisations costs one FFT call)."""
     n = x.shape[1]
     x = x - x.mean(axis=1, keepdims=True)
     npad = int(min(n - 1, np.ceil(2.0 * fs / hp)))
-    ramp = np.sin(0.5 * np.pi * np.arange(npad) / npad) ** 2
-    left = x[:, 1: npad + 1][:, ::-1] * ramp
-    right = x[:, -npad - 1: -1][:, ::-1] * ramp[::-1]
-    ext = np.concatenate((left, x, right), axis=1)
+    ext = reflect_tapered(x, npad)
     m = _fft.next_fast_len(ext.shape[1])
     complex_in = np.iscomplexobj(ext)
     if complex_in:

@@ -144,11 +144,11 @@ def _contact_point_rate(ctx: Context, line_hz: float, line_sigma_hz: float, dura
 
 def _rate_direction(z: np.ndarray, fs: float, whirl_hz: float) -> float:
     """Directivity ``(F - B) / (F + B)`` of the orbit ``z`` at ``+-|whirl_hz|`` (least-squares
-    amplitudes of the two lines)."""
-    t = np.arange(z.shape[0]) / fs
-    w = 2 * math.pi * abs(whirl_hz)
-    fwd = abs(complex(np.mean(z * np.exp(-1j * w * t))))
-    bwd = abs(complex(np.mean(z * np.exp(1j * w * t))))
+    amplitudes of the two lines: the unwindowed full spectrum)."""
+    from rubexp.signal.spectrum import full_spectrum
+
+    spec = full_spectrum(z, fs, window="boxcar", remove_mean=False)
+    fwd, bwd = spec.forward(whirl_hz), spec.backward(whirl_hz)
     return (fwd - bwd) / (fwd + bwd) if fwd + bwd > 0 else 0.0
 
 
@@ -199,12 +199,12 @@ def _whirl(ctx: Context) -> dict[str, Any]:
                "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
                "directivity": float(peak.directivity), "direction_z": math.nan,
                "whirl_source": "rotor"}
-        k = _free_relative_line(ctx, lines, contact)
-        if k is not None and abs(float(lines.freq_hz[k]) - whirl) > 1.0 / lines.duration_s:
+        free = _free_relative_line(ctx, lines, contact)
+        if free is not None and abs(float(lines.freq_hz[free[0]]) - whirl) > 1.0 / lines.duration_s:
             # the stator carries a line the rotor does not: the gap opens and closes with it
+            k, sig = free
             whirl = float(lines.freq_hz[k])
             amp = abs(complex(lines.amp_m[k]))
-            sig = _free_line_sigma(ctx, lines, contact, k)
             directivity, dz = _direction(lines, k)
             row = {"whirl_hz": whirl,
                    "whirl_sigma_hz": math.sqrt(6.0) / (2 * math.pi * lines.duration_s) * sig
@@ -230,30 +230,28 @@ def _free_line_sigma(ctx: Context, lines: OrbitLines, contact: WindowContact, k:
 
 
 def _free_relative_line(ctx: Context, lines: OrbitLines | None,
-                        contact: WindowContact | None) -> int | None:
+                        contact: WindowContact | None) -> tuple[int, float] | None:
     """Away from the clearance, the relative orbit's whirl line where it is the stator's: the
     strongest line that stands ``K_SIGMA`` above its noise with the stator's integrated
     noise in it (:func:`_free_line_sigma`), when the stator's own motion at that frequency
     stands ``K_SIGMA`` above that integrated noise too (a line the rotor orbit carries, such
-    as the proximeters' runout, is the rotor's whatever the stator does); else None."""
+    as the proximeters' runout, is the rotor's whatever the stator does). Returns the line's
+    index and amplitude uncertainty, else None."""
+    from rubexp.signal.spectrum import full_spectrum
+
     if lines is None or contact is None or not len(lines):
         return None
-    for k in range(len(lines)):
-        sig = _free_line_sigma(ctx, lines, contact, k)
-        if abs(complex(lines.amp_m[k])) < K_SIGMA * sig:
-            continue
-        rotor, rel = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]), relative_stretch(ctx)
-        if rotor is None or rel is None:
-            return None
-        stator = rotor - rel
-        f = float(lines.freq_hz[k])
-        t = np.arange(stator.shape[0]) / ctx["record"].sample_rate_hz
-        w = np.hanning(stator.shape[0])
-        amp = abs(complex(np.sum(w * stator * np.exp(-2j * math.pi * f * t)))) / float(w.sum())
-        # Hann's noise gain is 1.5 / N against a plain fit's 1 / N
-        if amp / max(float(lines.gain[k]), 1e-12) >= K_SIGMA * math.sqrt(1.5) * sig:
-            return k
+    sigmas = [_free_line_sigma(ctx, lines, contact, k) for k in range(len(lines))]
+    k = next((k for k, sig in enumerate(sigmas)
+              if abs(complex(lines.amp_m[k])) >= K_SIGMA * sig), None)
+    rotor, rel = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]), relative_stretch(ctx)
+    if k is None or rotor is None or rel is None:
         return None
+    stator = full_spectrum(rotor - rel, ctx["record"].sample_rate_hz, window="hann")
+    amp = abs(complex(stator.line(float(lines.freq_hz[k]))))
+    # Hann's noise gain is 1.5 / N against a plain fit's 1 / N
+    if amp / max(float(lines.gain[k]), 1e-12) >= K_SIGMA * math.sqrt(1.5) * sigmas[k]:
+        return k, sigmas[k]
     return None
 
 

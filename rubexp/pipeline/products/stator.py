@@ -80,13 +80,14 @@ def settling_samples(sample_rate_hz: float, residual_highpass_hz: float) -> int:
 
 
 def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: ProcessSettings,
-               lowpass_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+               lowpass_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """The integration's parts, and its lines' and residual path's high-passes."""
     from rubexp.signal.integrate_lines import double_integrate_lines
 
     hp, hp_res = highpasses(speed_hz, st, acc.shape[0] / fs)
     p = double_integrate_lines(acc, fs, highpass_hz=hp, lowpass_hz=lowpass_hz,
                                residual_highpass_hz=hp_res, parts=True)
-    return p.lines, p.residual, p.acc_residual, hp_res
+    return p.lines, p.residual, p.acc_residual, hp, hp_res
 
 
 @product("stator_acc", "record", needs=("record",))
@@ -121,8 +122,7 @@ def _stator_parts(ctx: Context) -> StatorParts | None:
     if not ctx["windows"].ramp:
         from rubexp.analysis.forces import quasi_static_stator
 
-        lines, resid, acc_res, hp_res = _integrate(acc, speed, fs, st, lp)
-        hp, _ = highpasses(speed, st, acc.shape[0] / fs)
+        lines, resid, acc_res, hp, hp_res = _integrate(acc, speed, fs, st, lp)
         qs = (quasi_static_stator(ctx["rotor_orbit"], fs, ctx.rig, hp)
               if st.quasi_static_stator else None)
         return StatorParts(lines, resid, hp_res, settling_samples(fs, hp_res), acc_res,
@@ -138,7 +138,7 @@ def _stator_parts(ctx: Context) -> StatorParts | None:
         _, hp_res = highpasses(speed[b0:b1], st, n / fs)
         pad = int(round(max(0.5 * st.window_s, 3.0 / hp_res) * fs))
         j0, j1 = max(0, b0 - pad), min(n, b1 + pad)
-        zl, zr, ar, _ = _integrate(acc[j0:j1], speed[j0:j1], fs, st, lp)
+        zl, zr, ar, _, _ = _integrate(acc[j0:j1], speed[j0:j1], fs, st, lp)
         lines[b0:b1] = zl[b0 - j0: b1 - j0]
         resid[b0:b1] = zr[b0 - j0: b1 - j0]
         acc_res[b0:b1] = ar[b0 - j0: b1 - j0]
