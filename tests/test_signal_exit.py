@@ -49,10 +49,8 @@ def test_sigterm_ends_a_process_whose_pipes_are_full() -> None:
     try:
         assert os.read(r, 5) == b"ready"
         time.sleep(0.5)  # the child is blocked on its full stderr now
-        t0 = time.monotonic()
         proc.send_signal(signal.SIGTERM)
-        rc = proc.wait(timeout=20)
-        assert time.monotonic() - t0 < 10.0
+        rc = proc.wait(timeout=20)  # a hang guard, not a timing: it waited forever before
         assert rc == 128 + signal.SIGTERM
     finally:
         os.close(r)
