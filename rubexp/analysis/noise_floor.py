@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 from rubexp._validate import check_number
 
 __all__ = ["acc_noise_density", "run_noise_density", "noise_floor_m", "noise_runout_bound_m",
-           "settled_bound_m"]
+           "settled_bound_m", "compute_unit_bound"]
 
 
 def acc_noise_density(acc_m_s2: ArrayLike, sample_rate_hz: float, highpass_hz: float,
@@ -137,9 +137,19 @@ SETTLED_PERIODS = 3.0
 
 @functools.lru_cache(maxsize=2048)
 def _unit_bound(k_periods: int, k_band: int) -> float:
+    """:func:`compute_unit_bound`, from the shipped table when it holds the point
+    (:mod:`rubexp.analysis.noise_table`: the same value, computed when rubexp was built)."""
+    from rubexp.analysis.noise_table import lookup
+
+    got = lookup(k_periods, k_band)
+    return compute_unit_bound(k_periods, k_band) if got is None else got
+
+
+def compute_unit_bound(k_periods: int, k_band: int) -> float:
     """:func:`noise_runout_bound_m` of unit density at a 1 Hz high-pass, for a window of
     ``GRID_STEP ** k_periods`` periods settled on both sides and a band of
-    ``min(20, 2 GRID_STEP ** k_band)`` high-passes."""
+    ``min(20, 2 GRID_STEP ** k_band)`` high-passes (a grid point of
+    :func:`settled_bound_m`)."""
     periods = GRID_STEP ** k_periods
     band = 20.0 if k_band < 0 else min(20.0, 2.0 * GRID_STEP ** k_band)
     fs = 2.5 * band

@@ -16,7 +16,10 @@ import scipy.signal  # noqa: F401
 import rubexp.analysis.classify  # noqa: F401
 import rubexp.analysis.eccentricity  # noqa: F401
 import rubexp.analysis.features  # noqa: F401
+import rubexp.analysis.forces  # noqa: F401
 import rubexp.analysis.kinematics  # noqa: F401
+import rubexp.analysis.noise_floor  # noqa: F401
+import rubexp.analysis.noise_table  # noqa: F401
 import rubexp.analysis.phase  # noqa: F401
 import rubexp.analysis.transitions  # noqa: F401
 import rubexp.analysis.whirl  # noqa: F401
@@ -33,5 +36,6 @@ import rubexp.signal.integrate_lines  # noqa: F401
 import rubexp.signal.spectrum  # noqa: F401
 import rubexp.signal.speed  # noqa: F401
 import rubexp.signal.speed_estimate  # noqa: F401
+import rubexp.theory  # noqa: F401
 
 __all__: list[str] = []
