@@ -20,7 +20,7 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -287,14 +287,14 @@ PRELOAD: tuple[str, ...] = ("rubexp.pipeline.batch", "rubexp.pipeline.process",
                             "rubexp.pipeline.worker_imports")
 
 
-def prestart_pool() -> None:
-    """Start the local pool's forkserver now (it imports :data:`PRELOAD` in the background),
-    so that a pool opened a little later forks its workers at once. A no-op when the server
-    runs already; its workers get one thread per numeric library, as in
+def prestart_pool(extra: Sequence[str] = ()) -> None:
+    """Start the local pool's forkserver now (it imports :data:`PRELOAD` and ``extra`` in
+    the background), so that a pool opened a little later forks its workers at once. A no-op
+    when the server runs already; its workers get one thread per numeric library, as in
     :func:`open_executor`."""
     from multiprocessing import forkserver
 
-    multiprocessing.get_context("forkserver").set_forkserver_preload(list(PRELOAD))
+    multiprocessing.get_context("forkserver").set_forkserver_preload([*PRELOAD, *extra])
     saved = _one_thread_per_worker()
     try:
         with _main_not_imported():
@@ -395,14 +395,25 @@ def _open_dask(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
     # A task whose worker dies is retried `allowed-failures` times before KilledWorker. The
     # batch loop retries such tasks itself, one at a time, so the scheduler of a LocalCluster
     # (which runs in this process and reads this setting) need not.
-    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+    config: dict[str, Any] = {"distributed.scheduler.allowed-failures": 0}
+    if spec.scheduler is None:
+        # the LocalCluster's workers fork from the local pool's forkserver, which has rubexp,
+        # its numeric libraries and distributed imported (with spawn each worker imported
+        # them again: 1-2 s of every batch on a LocalCluster)
+        prestart_pool(("distributed",))
+        config["distributed.worker.multiprocessing-method"] = "forkserver"
+        # the workers' statistical profiler samples the task thread every 10 ms (for the
+        # dashboard, which a LocalCluster of a batch does not open)
+        config["distributed.worker.profile.enabled"] = False
+    with dask.config.set(config):
         try:
             if spec.scheduler is None:
-                cluster = distributed.LocalCluster(
-                    n_workers=spec.n_workers, threads_per_worker=1, processes=True,
-                    memory_limit=spec.memory_limit, dashboard_address=None,
-                    silence_logs=logging.ERROR,
-                )
+                with _main_not_imported():
+                    cluster = distributed.LocalCluster(
+                        n_workers=spec.n_workers, threads_per_worker=1, processes=True,
+                        memory_limit=spec.memory_limit, dashboard_address=None,
+                        silence_logs=logging.ERROR,
+                    )
                 client = distributed.Client(cluster, set_as_default=False)
             else:
                 client = distributed.Client(spec.scheduler, set_as_default=False,
