@@ -68,10 +68,12 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
     """
     from rubexp._validate import SettingsError
-    from rubexp.pipeline.executors import default_jobs, prestart_pool
+    from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
 
     if (jobs or default_jobs()) > 1:
-        prestart_pool()  # the workers' server imports the stack while this process does
+        # the workers' server imports the stack while this process does (and matplotlib
+        # when the report is to be drawn)
+        prestart_pool(REPORT_PRELOAD if not no_report and not only else ())
     from rubexp.pipeline.process import process_run, resolve_outputs
     from rubexp.pipeline.settings import ProcessSettings
 

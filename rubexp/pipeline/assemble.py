@@ -366,9 +366,10 @@ def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs:
 
     try:
         if force or report_staleness(res) is not None:
-            from rubexp.pipeline.executors import pool_map
+            from rubexp.pipeline.executors import REPORT_PRELOAD, pool_map
 
-            make_report(res, redraw=force, map_fn=pool_map(jobs) if jobs > 1 else None)
+            make_report(res, redraw=force,
+                        map_fn=pool_map(jobs, REPORT_PRELOAD) if jobs > 1 else None)
     except OSError as exc:
         where = Path(res.out_dir) / "report"
         return res.replace(failures=(*res.failures, (str(where), "report not written: "

@@ -33,6 +33,7 @@ __all__ = [
     "ExecutorKind", "ExecutorSpec", "ExecutorHandle", "SerialExecutor", "open_executor",
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
     "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
+    "REPORT_PRELOAD",
     "PRELOAD", "pool_map",
 ]
 
@@ -287,6 +288,10 @@ PRELOAD: tuple[str, ...] = ("rubexp.pipeline.batch", "rubexp.pipeline.process",
                             "rubexp.pipeline.worker_imports")
 
 
+#: What the forkserver imports besides :data:`PRELOAD` when a report is to be drawn.
+REPORT_PRELOAD: tuple[str, ...] = ("rubexp.report.worker_imports",)
+
+
 def prestart_pool(extra: Sequence[str] = ()) -> None:
     """Start the local pool's forkserver now (it imports :data:`PRELOAD` and ``extra`` in
     the background), so that a pool opened a little later forks its workers at once. A no-op
@@ -460,11 +465,13 @@ def as_spec(
     return ExecutorSpec(kind="process", jobs=jobs)
 
 
-def pool_map(jobs: int) -> Callable[[Callable[[Any], Any], Iterable[Any]], list[Any]]:
+def pool_map(jobs: int, preload: Sequence[str] = ()
+             ) -> Callable[[Callable[[Any], Any], Iterable[Any]], list[Any]]:
     """A ``map(function, items)`` that runs the items on a local pool of ``jobs`` guarded
     workers, opened for the call and closed after it (in this process when there are fewer
     than two items or jobs). A pool whose worker died is not trusted with the rest: the items
-    are then done here. ``function`` must be importable by the workers."""
+    are then done here. ``function`` must be importable by the workers; ``preload``: modules
+    the pool's server imports besides :data:`PRELOAD` when it is not running yet."""
 
     def run(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
         todo = list(items)
@@ -473,6 +480,8 @@ def pool_map(jobs: int) -> Callable[[Callable[[Any], Any], Iterable[Any]], list[
             return [fn(x) for x in todo]
         from concurrent.futures import BrokenExecutor
 
+        if preload:
+            prestart_pool(preload)
         try:
             with open_executor(ExecutorSpec(kind="process", jobs=n, import_main=False)) as h:
                 return list(h.executor.map(fn, todo))

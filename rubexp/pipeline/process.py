@@ -243,9 +243,11 @@ def plan_run(
                 res = draw_report(res, outputs, force=False, jobs=jobs)
             return res.replace(elapsed_s=time.perf_counter() - t0)
     if prestart and sum(1 for k in fp.files if k.startswith("records/")) > 1:
-        from rubexp.pipeline.executors import prestart_pool
+        from rubexp.pipeline.executors import REPORT_PRELOAD, prestart_pool
 
-        prestart_pool()  # the pool's server imports while the run is opened
+        # the pool's server imports while the run is opened (matplotlib too when the
+        # report's figures are to be drawn on it)
+        prestart_pool(REPORT_PRELOAD if report else ())
     try:
         run = read_run(run_path)
     except RubexpError as exc:

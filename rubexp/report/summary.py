@@ -248,6 +248,8 @@ def make_report(
             if keep_figures:
                 kept[name] = data
     else:  # each figure drawn by a worker from the results on disk (the same set)
+        # the costliest first, so that the workers end together
+        todo.sort(key=lambda n: DRAW_ORDER.index(n) if n in DRAW_ORDER else len(DRAW_ORDER))
         jobs = [(name, results.out_dir, float(dpi), tuple(records or ())) for name in todo]
         drawn = list(map_fn(draw_saved, jobs))
     for name, png, pdf, fnotes in drawn:
@@ -282,15 +284,37 @@ def make_report(
                         tuple(notes), kept)
 
 
+#: The figures from the costliest to draw to the cheapest (case 1: orbits 1.4 s, cascade
+#: 1.1 s, runout 0.9 s ... polar 0.2 s), the order in which workers are given them.
+DRAW_ORDER: tuple[str, ...] = ("orbits", "cascade", "runout", "forces", "whirl", "theory",
+                               "bode", "polar")
+
+#: The results set a worker read last: ``(its files' names, sizes and times, the set)``.
+_LAST_READ: list[tuple[tuple[Any, ...], RunResults]] = []
+
+
+def _read_once(out_dir: str) -> RunResults:
+    """The results set in ``out_dir``, read again only when one of its files changed
+    (a worker draws several figures of the same set)."""
+    from rubexp.results import read_results
+
+    folder = Path(out_dir)
+    stamp = (str(folder.resolve()), *sorted((p.name, p.stat().st_size, p.stat().st_mtime_ns)
+                                            for p in folder.iterdir() if p.is_file()))
+    if _LAST_READ and _LAST_READ[0][0] == stamp:
+        return _LAST_READ[0][1]
+    results = read_results(out_dir)
+    _LAST_READ[:] = [(stamp, results)]
+    return results
+
+
 def draw_saved(job: tuple[str, str, float, tuple[str, ...]]
                ) -> tuple[str, str, str, tuple[str, ...]]:
     """Draw and save one figure of the results set in ``out_dir`` (what a worker of
     :func:`make_report`'s ``map_fn`` runs): ``job`` is ``(name, out_dir, dpi, records)``;
     returns ``(name, png path, pdf path, notes)``."""
-    from rubexp.results import read_results
-
     name, out_dir, dpi, records = job
-    results = read_results(out_dir)
+    results = _read_once(out_dir)
     theory_rig, ecc_m, _ = _theory_rig(results, run_rig(results))
     return _draw_one(name, _inputs(results, theory_rig, ecc_m, records),
                      Path(out_dir) / REPORT_DIR, dpi)[1]

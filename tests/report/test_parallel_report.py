@@ -49,3 +49,40 @@ def test_pool_map_runs_short_lists_here() -> None:
     assert run(calls.append, [1]) == [None] and calls == [1]  # a local function: here
     assert pool_map(1)(abs, [-1, -2, 3]) == [1, 2, 3]
     assert pool_map(2)(abs, [-1, -2, 3]) == [1, 2, 3]  # on two workers
+
+
+def test_workers_are_given_every_figure_costliest_first() -> None:
+    from rubexp.report.summary import DRAW_ORDER
+    from rubexp.vocabulary import FIGURES
+
+    assert sorted(DRAW_ORDER) == sorted(FIGURES)
+    given: list[str] = []
+
+    def record_map(fn, items):  # the order the pool would hand the figures out in
+        items = list(items)
+        given.extend(job[0] for job in items)
+        return [fn(job) for job in items]
+
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run = rubexp.simulate_run("choi1994-case1", Path(tmp) / "run", speeds_hz=[5.0, 12.0],
+                                  sweep="up", baseline=False, seed=3)
+        res = rubexp.process_run(run, jobs=1)
+        make_report(res, redraw=True, map_fn=record_map)
+    assert given == sorted(given, key=DRAW_ORDER.index) and len(given) >= 4
+
+
+def test_a_worker_reads_a_results_set_again_only_when_it_changed(small_results: Path) -> None:
+    from rubexp.report import summary
+
+    first = summary._read_once(str(small_results))
+    assert summary._read_once(str(small_results)) is first
+    prov = small_results / "provenance.json"
+    text = prov.read_text()
+    try:
+        prov.write_text(text + " ")  # a rewritten file (size and time change): read again
+        assert summary._read_once(str(small_results)) is not first
+    finally:
+        prov.write_text(text)
+        summary._LAST_READ.clear()
