@@ -28,6 +28,7 @@ from rubexp.report.fig_common import (
     theory_line_style,
 )
 from rubexp.report.fig_whirl import WHIRL_LABELS, whirl_theory_lines
+from rubexp.results import WindowStore
 from rubexp.rig import Rig
 
 __all__ = ["WindowArrays", "read_window_arrays", "choose_orbit_windows", "plot_cascade",
@@ -85,18 +86,23 @@ def read_window_arrays(store: Mapping[str, Mapping[str, np.ndarray]], results: p
         raise RubexpError("no per-window arrays (process with the spectra output)",
                           field="results.h5")
     wanted = None if windows is None else {(str(r), int(w)) for r, w in windows}
+
+    def selected(key: str) -> bool:
+        return "_" in key and key.split("_")[0] in prefixes and key.split("_")[1] in kinds
+
+    rows = [row for _, row in results.iterrows()
+            if wanted is None or (str(row["record"]), int(row["window"])) in wanted]
+    names = [f"{row['record']}/window_{int(row['window'])}" for row in rows]
+    if isinstance(store, WindowStore):  # only the arrays asked for, the file opened once
+        read = store.read_selected(names, selected)
+    else:
+        read = {n: dict(store[n]) for n in names if n in store}
     out: list[WindowArrays] = []
-    for _, row in results.iterrows():
+    for row, name in zip(rows, names, strict=True):
         rec, k = str(row["record"]), int(row["window"])
-        if wanted is not None and (rec, k) not in wanted:
+        if name not in read:
             continue
-        name = f"{rec}/window_{k}"
-        if name not in store:
-            continue
-        named = store[name]
-        arrays = {key: np.asarray(v) for key, v in named.items()
-                  if "_" in key and key.split("_")[0] in prefixes
-                  and key.split("_")[1] in kinds}
+        arrays = {key: np.asarray(v) for key, v in read[name].items() if selected(key)}
         values = {c: float(pd.to_numeric(row.get(c, np.nan), errors="coerce"))
                   for c in ROW_VALUES}
         out.append(WindowArrays(rec, k, float(row["speed_hz"]), str(row.get("regime", "")),

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -133,6 +133,28 @@ class WindowStore(Mapping[str, Mapping[str, np.ndarray]]):
             out = {k: g[k][...] for k in names if k in g}
             out.update({k: np.asarray(g.attrs[k]) for k in names if k in g.attrs})
         return out
+
+    def read_selected(self, keys: Sequence[str], select: Callable[[str], bool]
+                      ) -> dict[str, dict[str, np.ndarray]]:
+        """The arrays and attributes whose names ``select`` accepts, of each window of
+        ``keys`` held here (absent ones left out), read with the file opened once."""
+        held = [k for k in keys if k in self]
+        if not held or self.h5_path is None:
+            return {}
+        import h5py
+
+        out: dict[str, dict[str, np.ndarray]] = {}
+        with h5py.File(self.h5_path, "r") as f:
+            records = f["records"]
+            for key in held:
+                g = records[key]
+                got = {k: g[k][...] for k in g if select(k)}
+                got.update({k: np.asarray(v) for k, v in g.attrs.items() if select(k)})
+                out[key] = got
+        return out
+
+    def __contains__(self, key: object) -> bool:
+        return self.h5_path is not None and key in self._keys
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._keys)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import rubexp
@@ -86,3 +87,26 @@ def test_a_worker_reads_a_results_set_again_only_when_it_changed(small_results: 
     finally:
         prov.write_text(text)
         summary._LAST_READ.clear()
+
+
+def test_window_arrays_read_selectively_are_those_of_the_full_read(small_results: Path
+                                                                   ) -> None:
+    from rubexp.report.fig_spectra import read_window_arrays
+    from rubexp.results import WindowStore
+
+    res = rubexp.read_results(small_results)
+    store = res.arrays
+    assert isinstance(store, WindowStore)
+    full = {k: dict(store[k]) for k in store}  # the plain Mapping path, every array
+    assert "no such window" not in store and next(iter(store)) in store
+    for prefixes, kinds in ((("rotor",), ("spectrum",)), (("rotor", "stator", "relative"),
+                                                          ("orbit",))):
+        fast = read_window_arrays(store, res.table, prefixes=prefixes, kinds=kinds)
+        plain = read_window_arrays(full, res.table, prefixes=prefixes, kinds=kinds)
+        assert [w.key for w in fast] == [w.key for w in plain] and len(fast) == len(res.table)
+        for a, b in zip(fast, plain, strict=True):
+            assert sorted(a.arrays) == sorted(b.arrays) and a.arrays
+            assert all(k.split("_")[0] in prefixes for k in a.arrays)
+            for k in a.arrays:
+                assert np.array_equal(a.arrays[k], b.arrays[k])
+            assert a.values == pytest.approx(b.values, nan_ok=True)
