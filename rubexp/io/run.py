@@ -29,7 +29,7 @@ from rubexp.io.registry import detect, read
 from rubexp.record import Record
 from rubexp.rig import Rig, load_rig
 
-__all__ = ["Run", "read_run", "record_files"]
+__all__ = ["Run", "read_run", "record_files", "open_baseline"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,13 +111,27 @@ def _open_folder(folder: Path) -> tuple[list[Record], list[tuple[Path, RecordErr
     return records, failures
 
 
-def read_run(run_dir: str | Path) -> Run:
+def open_baseline(run_dir: str | Path
+                  ) -> tuple[tuple[Record, ...], tuple[tuple[Path, RecordError], ...]]:
+    """The run's ``baseline/`` records (sorted as :func:`read_run` sorts them) and the files
+    of it that failed to open; both empty when the folder is absent."""
+    folder = Path(run_dir) / "baseline"
+    if not folder.is_dir():
+        return (), ()
+    records, failures = _open_folder(folder)
+    return tuple(records), tuple(failures)
+
+
+def read_run(run_dir: str | Path, *, baseline: tuple[tuple[Record, ...], tuple[
+        tuple[Path, RecordError], ...]] | None = None) -> Run:
     """Open a run directory lazily.
 
     Parameters
     ----------
     run_dir : str or Path
         Holds ``rig.toml``, ``records/`` and optionally ``baseline/``.
+    baseline : (records, failures), optional
+        The baseline as :func:`open_baseline` opened it already (default: opened here).
 
     Returns
     -------
@@ -141,9 +155,6 @@ def read_run(run_dir: str | Path) -> Run:
         raise RecordError("missing folder", source=path, field="records/",
                           expected="a records/ folder with one record per file")
     records, failures = _open_folder(rec_dir)
-    baseline: list[Record] = []
-    if (path / "baseline").is_dir():
-        baseline, base_failures = _open_folder(path / "baseline")
-        failures += base_failures
-    return Run(path=path, rig=rig, records=tuple(records), baseline=tuple(baseline),
-               failures=tuple(failures))
+    base, base_failures = open_baseline(path) if baseline is None else baseline
+    return Run(path=path, rig=rig, records=tuple(records), baseline=tuple(base),
+               failures=(*failures, *base_failures))

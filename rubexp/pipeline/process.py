@@ -168,11 +168,13 @@ def process_run(
     """
     t0 = time.perf_counter()
     n_jobs = resolve_jobs(jobs)
-    planned = plan_run(run_dir, out_dir=out_dir, settings=settings, only=only, force=force,
-                       report=report, prestart=n_jobs > 1, jobs=n_jobs)
-    if isinstance(planned, RunResults):
-        return planned.replace(elapsed_s=time.perf_counter() - t0)
-    res = assemble_run(planned, jobs=n_jobs, progress=progress)
+    with EarlyEccentricity(enabled=n_jobs > 1) as early:
+        planned = plan_run(run_dir, out_dir=out_dir, settings=settings, only=only,
+                           force=force, report=report, prestart=n_jobs > 1, jobs=n_jobs,
+                           early=early)
+        if isinstance(planned, RunResults):
+            return planned.replace(elapsed_s=time.perf_counter() - t0)
+        res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
     if report and res.status != "failed":
         res = draw_report(res, planned.outputs, force=force, jobs=n_jobs)
     return res.replace(elapsed_s=time.perf_counter() - t0)
@@ -198,6 +200,7 @@ def plan_run(
     report: bool | None = None,
     prestart: bool = False,
     jobs: int = 1,
+    early: EarlyEccentricity | None = None,
 ) -> RunPlan | RunResults:
     """The first step of :func:`process_run`: what to process, or the finished results.
 
@@ -205,7 +208,8 @@ def plan_run(
     when they are whole and fresh, a ``"failed"`` :class:`RunResults` when the run cannot be
     processed at all, and otherwise the :class:`~rubexp.pipeline.assemble.RunPlan`.
     ``prestart``: start the local pool's server while the run is being opened (its records
-    are to be processed on it); ``jobs``: workers for a stale report's figures.
+    are to be processed on it); ``jobs``: workers for a stale report's figures; ``early``:
+    where the eccentricity is fitted while the records are opened (:class:`EarlyEccentricity`).
     """
     t0, t0_wall = time.perf_counter(), time.time()
     run_path = Path(run_dir)
@@ -219,6 +223,7 @@ def plan_run(
         return _failed(run_path, out, settings, message, time.perf_counter() - t0)
 
     from rubexp.io import read_run
+    from rubexp.io.run import open_baseline
     from rubexp.rig import load_rig
 
     if not run_path.is_dir():
@@ -249,7 +254,12 @@ def plan_run(
         # report's figures are to be drawn on it)
         prestart_pool(REPORT_PRELOAD if report else ())
     try:
-        run = read_run(run_path)
+        baseline = None
+        if early is not None and early.enabled and "eccentricity" in outputs:
+            # the baseline first: its fit runs on a worker while the records are opened here
+            baseline = open_baseline(run_path)
+            early.submit(rig, settings, baseline[0])
+        run = read_run(run_path, baseline=baseline)
     except RubexpError as exc:
         return failed(str(exc))
     except OSError as exc:
@@ -274,19 +284,20 @@ def _failed(run_path: Path, out: Path, settings: ProcessSettings, message: str,
                       elapsed_s=elapsed_s)
 
 
-def assemble_run(plan: RunPlan, *, jobs: int = 1, progress: Progress | None = None
-                 ) -> RunResults:
+def assemble_run(plan: RunPlan, *, jobs: int = 1, progress: Progress | None = None,
+                 early: EarlyEccentricity | None = None) -> RunResults:
     """Process a planned run's records (``jobs`` > 1: on a local pool) and write its results.
 
-    Records whose cache entry is fresh are read from it; the others, and the eccentricity,
-    are computed. A results set that cannot be written is a ``"failed"`` result (one line:
-    the file and why; the earlier set untouched).
+    Records whose cache entry is fresh are read from it; the others, and the eccentricity
+    (unless ``early`` fitted it already), are computed. A results set that cannot be written
+    is a ``"failed"`` result (one line: the file and why; the earlier set untouched).
     """
+    ecc_early = early is not None and early.submitted and plan.wants_eccentricity
     out = Path(plan.out_dir)
     n = len(plan.records)
     cached = [load_cached(plan, i) for i in range(n)]
     todo = [i for i in range(n) if cached[i] is None and record_outputs(plan.outputs)]
-    n_units = len(todo) + (1 if plan.wants_eccentricity else 0)
+    n_units = len(todo) + (1 if plan.wants_eccentricity and not ecc_early else 0)
     with catch_write_failure(out) as caught, RunAssembler(plan, progress) as asm:
         for i in range(n):
             entry = cached[i]
@@ -299,28 +310,31 @@ def assemble_run(plan: RunPlan, *, jobs: int = 1, progress: Progress | None = No
             elif not record_outputs(plan.outputs):  # the record adds nothing
                 asm.add(RecordOutcome(i))
         if min(jobs, n_units) > 1:
-            ecc = _on_pool(plan, todo, asm, min(jobs, n_units))
+            ecc = _on_pool(plan, todo, asm, min(jobs, n_units), eccentricity=not ecc_early)
         else:
             for i in todo:
                 asm.add(compute_record(plan.task(i)))
             ecc = (compute_eccentricity(plan.rig, plan.settings, plan.baseline)
-                   if plan.wants_eccentricity else None)
+                   if plan.wants_eccentricity and not ecc_early else None)
+        if ecc_early:
+            assert early is not None
+            ecc = early.outcome(plan)
         res = asm.finish(ecc)
     if caught:  # no space, read-only, permission, or not a results folder: nothing replaced
         return _failed(Path(plan.run_dir), out, plan.settings, caught[0])
     return res
 
 
-def _on_pool(plan: RunPlan, todo: list[int], asm: RunAssembler, n_workers: int
-             ) -> EccentricityOutcome | None:
-    """Compute records ``todo`` (and the eccentricity) on a local pool, adding each outcome
-    to ``asm`` as it arrives; returns the eccentricity."""
+def _on_pool(plan: RunPlan, todo: list[int], asm: RunAssembler, n_workers: int, *,
+             eccentricity: bool = True) -> EccentricityOutcome | None:
+    """Compute records ``todo`` (and the eccentricity, when asked for) on a local pool,
+    adding each outcome to ``asm`` as it arrives; returns the eccentricity."""
     from rubexp.pipeline.executors import ExecutorSpec
     from rubexp.pipeline.task_pool import Task, TaskQueue, run_tasks
 
     ecc: list[EccentricityOutcome] = []
     queue = TaskQueue()
-    if plan.wants_eccentricity:  # first: the baseline records are a longer unit
+    if plan.wants_eccentricity and eccentricity:  # first: the baseline is a longer unit
         queue.push(Task(compute_eccentricity, (plan.rig, plan.settings, plan.baseline),
                         "eccentricity", (0,)))
     for i in todo:
@@ -341,3 +355,55 @@ def _on_pool(plan: RunPlan, todo: list[int], asm: RunAssembler, n_workers: int
     spec = ExecutorSpec(kind="process", jobs=n_workers, import_main=False)
     run_tasks(queue, spec, done, lost, lost)
     return ecc[0] if ecc else None
+
+
+class EarlyEccentricity:
+    """The eccentricity fitted on a worker of its own while the run's records are opened.
+
+    Opening the records (their metadata) takes this process about 0.3 s for the case-1
+    sample, during which a pool would have nothing to do: the baseline is opened first and
+    its fit (:func:`~rubexp.pipeline.assemble.compute_eccentricity`) submitted to a
+    one-worker pool, which ends with the context. Disabled (``enabled=False``) it does
+    nothing and the eccentricity is computed with the records as before. The outcome is the
+    same either way; a worker that died on it or an error gives the eccentricity's failure.
+    """
+
+    def __init__(self, *, enabled: bool) -> None:
+        self.enabled = enabled
+        self._stack: Any = None
+        self._future: Any = None
+
+    @property
+    def submitted(self) -> bool:
+        """Whether the fit was given to the worker."""
+        return self._future is not None
+
+    def __enter__(self) -> EarlyEccentricity:
+        import contextlib
+
+        self._stack = contextlib.ExitStack()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        # the exception goes on to the pool's context (interrupted: its worker is stopped)
+        self._stack.__exit__(*exc)
+
+    def submit(self, rig: Any, settings: ProcessSettings, baseline: tuple[Any, ...]) -> None:
+        """Fit the eccentricity from ``baseline`` on the worker (once)."""
+        from rubexp.pipeline.executors import ExecutorSpec, open_executor
+
+        if self._future is not None or self._stack is None:
+            return
+        handle = self._stack.enter_context(open_executor(
+            ExecutorSpec(kind="process", jobs=1, import_main=False)))
+        self._future = handle.executor.submit(compute_eccentricity, rig, settings, baseline)
+
+    def outcome(self, plan: RunPlan) -> EccentricityOutcome:
+        """The fit's outcome (waits for it)."""
+        from rubexp.pipeline.task_pool import is_crash
+
+        exc = self._future.exception()
+        if exc is None:
+            return self._future.result()  # type: ignore[no-any-return]
+        why = CRASHED if is_crash(exc) else f"executor error {type(exc).__name__}: {exc}"
+        return eccentricity_failed(plan, why)

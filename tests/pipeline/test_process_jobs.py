@@ -88,6 +88,35 @@ def test_a_record_that_kills_its_worker_fails_alone(tiny: Path) -> None:
     assert len(res.table) == 5 and bad.source.split("/")[-1] not in set(res.table["record"])
 
 
+def test_the_eccentricity_fitted_while_the_records_open_is_the_serial_one(
+        tiny: Path, serial_set: dict[str, bytes]) -> None:
+    from rubexp.pipeline.process import EarlyEccentricity
+
+    with EarlyEccentricity(enabled=True) as early:
+        plan = plan_run(tiny, out_dir=tiny / "early", jobs=2, early=early)
+        assert isinstance(plan, RunPlan) and early.submitted and plan.baseline
+        res = assemble_run(plan, jobs=2, early=early)
+    assert res.status == "processed" and res.ok
+    assert _bytes(tiny / "early") == serial_set
+    with EarlyEccentricity(enabled=False) as off:  # disabled: computed with the records
+        plan = plan_run(tiny, out_dir=tiny / "early_off", jobs=2, early=off)
+        assert isinstance(plan, RunPlan) and not off.submitted
+
+
+def test_an_eccentricity_fit_that_kills_its_worker_fails_alone(tiny: Path) -> None:
+    from rubexp.pipeline.process import EarlyEccentricity
+
+    plan = plan_run(tiny, out_dir=tiny / "ecc_crash", force=True)
+    assert isinstance(plan, RunPlan) and plan.baseline
+    bad = dataclasses.replace(plan.baseline[0], backend=CrashingBackend())
+    with EarlyEccentricity(enabled=True) as early:  # four baselines: the fit reads them
+        early.submit(plan.rig, plan.settings, (bad, *plan.baseline, plan.baseline[-1]))
+        res = assemble_run(plan, jobs=2, early=early)
+    assert res.status == "processed" and len(res.table) == 6
+    assert any("eccentricity: the worker process died" in msg for _, msg in res.failures), \
+        res.failures
+
+
 _SCRIPT = """
 import sys
 from rubexp.pipeline.process import process_run
