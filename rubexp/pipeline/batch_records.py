@@ -5,8 +5,10 @@ The tasks of a run (all on the batch's executor: serial, the local pool or Dask,
 
 1. its plan (:func:`plan_task`): fingerprints, freshness (an up-to-date run ends here:
    skipped, its report drawn when asked), the run opened, cached records found;
-2. one task per record to compute (:func:`~rubexp.pipeline.record_work.compute_record`)
-   and one for the eccentricity from its baseline records;
+2. one task per record to compute (:func:`~rubexp.pipeline.record_work.compute_record`;
+   on Dask, chunks of consecutive records, :func:`record_chunks`, each record of a chunk
+   that killed its worker tried again alone) and one for the eccentricity from its baseline
+   records;
 3. once all of them are back, its assembly (:func:`assemble_task`): the results set written
    in record order, the run-level steps, the report.
 
@@ -39,7 +41,12 @@ from rubexp.pipeline.assemble import (
 )
 from rubexp.pipeline.batch_result import RunOutcome, outcome_from_result
 from rubexp.pipeline.executors import ExecutorSpec
-from rubexp.pipeline.record_work import RecordOutcome, compute_record, internal_error
+from rubexp.pipeline.record_work import (
+    RecordOutcome,
+    compute_record,
+    compute_records,
+    internal_error,
+)
 from rubexp.pipeline.task_pool import Task, TaskQueue, run_tasks
 
 __all__ = ["RunJob", "plan_task", "assemble_task", "run_record_batch"]
@@ -50,6 +57,34 @@ _CRASH_ECC = ("the worker process died while fitting the eccentricity from the b
               "records (crash, os._exit or kill)")
 # which task goes first: a run's assembly, its eccentricity, its records, the next plan
 _ASSEMBLE, _ECC, _RECORD, _PLAN = range(4)
+#: On Dask, records go in chunks of at most this many records and this much signal, at
+#: least eight chunks a run: the scheduler and client cost the batch's process about 7 ms of
+#: CPU per task, as much as a fifth of a short record's processing (the local pool: 0.3 ms).
+CHUNK_RECORDS = 4
+CHUNK_SECONDS = 10.0
+MIN_CHUNKS = 8
+
+
+def record_chunks(durations_s: Sequence[float], todo: Sequence[int], chunked: bool
+                  ) -> list[tuple[int, ...]]:
+    """``todo`` (record indices) in consecutive chunks (see :data:`CHUNK_RECORDS`); one
+    record a chunk when ``chunked`` is False."""
+    if not chunked:
+        return [(i,) for i in todo]
+    most = max(1, min(CHUNK_RECORDS, len(todo) // MIN_CHUNKS))
+    chunks: list[tuple[int, ...]] = []
+    cur: list[int] = []
+    length = 0.0
+    for i in todo:
+        d = float(durations_s[i]) if i < len(durations_s) else 0.0
+        if cur and (len(cur) >= most or length + d > CHUNK_SECONDS):
+            chunks.append(tuple(cur))
+            cur, length = [], 0.0
+        cur.append(i)
+        length += d
+    if cur:
+        chunks.append(tuple(cur))
+    return chunks
 
 
 @dataclass(frozen=True)
@@ -148,6 +183,16 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
     queue = TaskQueue(Task(plan_task, (s.job,), ("plan", s.index), (_PLAN, s.index))
                       for s in states)
 
+    def push_records(st: _State, chunk: tuple[int, ...]) -> None:
+        assert st.plan is not None
+        if len(chunk) == 1:
+            i = chunk[0]
+            queue.push(Task(compute_record, (st.plan.task(i),), ("record", st.index, i),
+                            (_RECORD, st.index, i)))
+        else:
+            queue.push(Task(compute_records, (tuple(st.plan.task(i) for i in chunk),),
+                            ("records", st.index, chunk), (_RECORD, st.index, chunk[0])))
+
     def assemble(st: _State) -> None:
         assert st.plan is not None
         outs = [st.outcomes[i] for i in sorted(st.outcomes)]
@@ -165,10 +210,10 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
             st.pending += 1
             queue.push(Task(compute_eccentricity, (plan.rig, plan.settings, plan.baseline),
                             ("eccentricity", st.index), (_ECC, st.index)))
-        for i in todo:
-            st.pending += 1
-            queue.push(Task(compute_record, (plan.task(i),), ("record", st.index, i),
-                            (_RECORD, st.index, i)))
+        durations = [_duration_s(r) for r in plan.records]
+        for chunk in record_chunks(durations, todo, chunked=spec.kind == "dask"):
+            st.pending += len(chunk)
+            push_records(st, chunk)
         if not st.pending:
             assemble(st)
 
@@ -188,6 +233,9 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
             planned(st, result)
         elif kind == "assemble":
             done_run(result)
+        elif kind == "records":
+            for i, outcome in zip(rest[0], result, strict=True):
+                arrived(st, "record", i, outcome)
         else:
             arrived(st, kind, rest[0] if rest else None, result)
 
@@ -200,12 +248,28 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
         assert st.plan is not None
         if kind == "eccentricity":
             arrived(st, kind, None, eccentricity_failed(st.plan, why))
+        elif kind == "records":
+            for i in rest[0]:
+                arrived(st, "record", i, RecordOutcome(i, failure=(st.plan.records[i].source,
+                                                                   why)))
         else:
             i = rest[0]
             arrived(st, kind, i, RecordOutcome(i, failure=(st.plan.records[i].source, why)))
 
     def crashed(task: Task) -> None:
-        failed(task, {"record": _CRASH_RECORD, "eccentricity": _CRASH_ECC}.get(task.tag[0],
+        kind, index, *rest = task.tag
+        if kind == "records":  # one of them kills its worker: each again on its own
+            for i in rest[0]:
+                push_records(states[index], (i,))
+            return
+        failed(task, {"record": _CRASH_RECORD, "eccentricity": _CRASH_ECC}.get(kind,
                                                                              _CRASH_RUN))
 
     return run_tasks(queue, spec, done, crashed, failed)
+
+
+def _duration_s(record: Any) -> float:
+    try:
+        return float(record.duration_s)
+    except (AttributeError, TypeError, ValueError, RubexpError):
+        return 0.0

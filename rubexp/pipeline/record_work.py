@@ -34,8 +34,8 @@ from rubexp.record import Record
 from rubexp.results.packed import pack_arrays
 from rubexp.rig import Rig
 
-__all__ = ["RecordTask", "RecordOutcome", "compute_record", "record_rows", "record_outputs",
-           "internal_error"]
+__all__ = ["RecordTask", "RecordOutcome", "compute_record", "compute_records", "record_rows",
+           "record_outputs", "internal_error"]
 
 Rows = list[dict[str, Any]]
 Arrays = dict[str, dict[str, np.ndarray]]
@@ -210,3 +210,10 @@ def _window_rows(rctx: Context, name: str, outputs: tuple[str, ...], *, first: i
     flags = [f for fl in getattr(prepared.backend, "flags", {}).values() for f in fl]
     mark_quality(rows, flags, rctx.get("channel_health"))
     return rows, arrays
+
+
+def compute_records(tasks: tuple[RecordTask, ...]) -> tuple[RecordOutcome, ...]:
+    """:func:`compute_record` of each task, in order: one unit of work for a scheduler whose
+    cost per task is high (Dask: about 7 ms of the scheduler's and client's CPU per task,
+    in the process that runs the batch)."""
+    return tuple(compute_record(t) for t in tasks)

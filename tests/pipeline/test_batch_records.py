@@ -95,3 +95,58 @@ def test_a_record_whose_worker_died_fails_alone_and_its_run_is_assembled(
     assert len(table) == 5
     assert short.status == "processed" and short.n_failed == 0
     assert res.exit_code == 1
+
+
+def test_records_go_to_dask_in_chunks_of_consecutive_records() -> None:
+    chunks = batch_records.record_chunks
+    todo = list(range(40))
+    got = chunks([2.0] * 40, todo, chunked=True)
+    assert [i for c in got for i in c] == todo  # every record once, in order
+    assert max(map(len, got)) == batch_records.CHUNK_RECORDS
+    assert chunks([2.0] * 40, todo, chunked=False) == [(i,) for i in todo]
+    assert chunks([2.0] * 8, list(range(8)), chunked=True) == [(i,) for i in range(8)]
+    long = chunks([6.0] * 40, todo, chunked=True)  # no more than CHUNK_SECONDS of signal
+    assert all(6.0 * len(c) <= batch_records.CHUNK_SECONDS for c in long)
+    assert chunks([600.0] * 40, todo, chunked=True) == [(i,) for i in todo]
+
+
+def test_a_chunk_that_kills_its_worker_is_tried_record_by_record(
+        unequal: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """On Dask records go in chunks; the driver reports every task holding the long run's
+    third record as a worker that died even alone: its chunk is split, the record fails
+    alone, its chunk-mates are processed."""
+    seen: list[Any] = []
+
+    def driver(queue: TaskQueue, spec: ExecutorSpec, done: Any, crashed: Any, error: Any
+               ) -> str:
+        while len(queue):
+            task: Task = queue.pop()
+            seen.append(task.tag)
+            kind, run, *rest = task.tag
+            if run == 0 and ((kind == "record" and rest[0] == 2)
+                             or (kind == "records" and 2 in rest[0])):
+                crashed(task)
+            else:
+                done(task, task.fn(*task.args))
+        return "inline"
+
+    monkeypatch.setattr(batch_records, "run_tasks", driver)
+    monkeypatch.setattr(batch_records, "MIN_CHUNKS", 2)
+    run_batch(unequal, out_dir=tmp_path / "serial", executor=SERIAL)
+    res = run_batch(unequal, out_dir=tmp_path / "out", executor=ExecutorSpec(kind="dask"))
+    assert ("records", 0, (0, 1, 2)) in seen and ("record", 0, 2) in seen
+    long, short = res.outcomes
+    assert long.n_records == 6 and long.n_failed == 1
+    assert long.failures[0] == (read_run(unequal / "long").records[2].source,
+                                "the worker process died while processing this record "
+                                "(crash, os._exit or kill)")
+    table = pd.read_csv(tmp_path / "out" / "long" / "results.csv")
+    full = pd.read_csv(tmp_path / "serial" / "long" / "results.csv")
+    third = Path(long.failures[0][0]).name
+    assert len(table) == 5 and third not in set(table["record"])
+    pd.testing.assert_frame_equal(  # the chunk-mates: the rows of the serial batch
+        table.drop(columns=["confidence"]).reset_index(drop=True),
+        full[full["record"] != third].drop(columns=["confidence"]).reset_index(drop=True),
+        check_exact=False, rtol=1e-9)
+    assert short.n_failed == 0 and _set(tmp_path / "out" / "short") == _set(
+        tmp_path / "serial" / "short")
