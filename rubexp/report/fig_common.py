@@ -134,6 +134,8 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width_in: float = 7.0,
 def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
                 ) -> tuple[Path, Path]:
     """Save ``name.png`` and ``name.pdf`` in ``out_dir`` atomically; return their paths."""
+    from matplotlib.layout_engine import PlaceHolderLayoutEngine
+
     from rubexp.atomic import atomic_path
     from rubexp.report.style import FIGURE_FORMATS
 
@@ -141,16 +143,26 @@ def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
     paths = []
     rasterize_dense(fig)
     with report_style():
-        for k, ext in enumerate(FIGURE_FORMATS):
+        engine = fig.get_layout_engine()
+        if engine is not None and not isinstance(engine, PlaceHolderLayoutEngine):
+            # the layout solved once, at the PNG's resolution (as savefig would), and the
+            # engine then removed: a figure with any engine (even "none") is drawn twice by
+            # each savefig, once to lay it out; without, each format is one pass (21 % less)
+            dpi0 = fig.dpi
+            fig.set_dpi(dpi)
+            engine.execute(fig)
+            fig.set_dpi(dpi0)
+        fig.set_layout_engine(None)
+        for ext in FIGURE_FORMATS:
             path = out / f"{name}.{ext}"
             with atomic_path(path) as tmp:
                 # vector formats embed their rasterized (dense) artists at print resolution;
                 # no creation date in a PDF: the same inputs give the same bytes
-                fig.savefig(tmp, format=ext, dpi=dpi if ext == "png" else max(dpi, PDF_DPI),
-                            metadata={"CreationDate": None} if ext == "pdf" else None)
-            if k == 0:
-                # the layout is solved once: the next format keeps the same positions
-                fig.set_layout_engine("none")
+                if ext == "png":  # zlib level 3: a third faster than 6, files no larger
+                    fig.savefig(tmp, format=ext, dpi=dpi, pil_kwargs={"compress_level": 3})
+                else:
+                    fig.savefig(tmp, format=ext, dpi=max(dpi, PDF_DPI),
+                                metadata={"CreationDate": None} if ext == "pdf" else None)
             paths.append(path)
     return paths[0], paths[1]
 
