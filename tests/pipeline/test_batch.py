@@ -141,7 +141,11 @@ def test_a_crashing_worker_loses_no_other_run(tmp_path: Path) -> None:
     assert len(status) == 7
     assert status["run_002"].status == "failed"
     assert "worker process died" in status["run_002"].reason
-    assert all(o.status == "processed" for name, o in status.items() if name != "run_002")
+    # as on Dask: a bystander in flight when the pool broke is run again alone; when its
+    # results were written before it was lost it is found up to date (skipped), not lost
+    assert all(o.status in ("processed", "skipped")
+               for name, o in status.items() if name != "run_002")
+    assert sum(o.status == "processed" for o in status.values()) >= 3  # 4 in flight at most
     assert res.exit_code == 1
     for r in runs:
         assert (r / "results" / "results.csv").is_file() == (r.name != "run_002")
