@@ -3,7 +3,8 @@
 0. Unequal runs: the case-1 sample (74 records) and the first 8 records of the case-2 sample
    (simulated runs of the same sizes when the samples are missing), with 1 and with 2
    workers, on the local pool, on a Dask LocalCluster the batch starts (its start-up timed
-   too) and on an existing Dask cluster (``--scheduler``: started and warmed up before).
+   too; its workers fork from the pool's server, started first as ``--dask-local`` starts
+   it) and on an existing Dask cluster (``--scheduler``: started and warmed up before).
    Records are the unit of work, so the long run no longer holds one worker while the
    other idles. Target: 2 workers >= 1.7x one, pool and Dask.
 1. The sample campaign (``data_samples/choi1994-case1`` and ``-case2`` when present, else the
@@ -105,6 +106,13 @@ def unequal_rows(root: Path, repeats: int = 2, dask: bool = True
     """Table 0: ``(executor, wall with 1 worker, wall with 2 workers)`` for the unequal
     campaign under ``root`` (best of ``repeats``, force, no campaign table)."""
     rows = []
+    if dask:
+        # the pool's server as `rubexp batch --dask-local` starts it, with distributed
+        # imported: its LocalCluster's workers fork from it (started here without, by the
+        # local pool's rows, each Dask worker would import distributed itself, 0.3-0.5 s)
+        from rubexp.pipeline.executors import prestart_pool
+
+        prestart_pool(("distributed",))
     warm = ExecutorSpec(jobs=2)
     _time(root, warm, 1, only=("speed",))  # the pool's server and imports out of the timing
     one, _ = _time(root, ExecutorSpec(jobs=1), repeats)

@@ -33,7 +33,7 @@ __all__ = [
     "ExecutorKind", "ExecutorSpec", "ExecutorHandle", "SerialExecutor", "open_executor",
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
     "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
-    "REPORT_PRELOAD",
+    "REPORT_PRELOAD", "pool_server_age_s",
     "PRELOAD", "pool_map",
 ]
 
@@ -292,6 +292,23 @@ PRELOAD: tuple[str, ...] = ("rubexp.pipeline.batch", "rubexp.pipeline.process",
 REPORT_PRELOAD: tuple[str, ...] = ("rubexp.report.worker_imports",)
 
 
+#: When this process first started (or found) the pool's forkserver (``time.monotonic()``).
+_SERVER_SINCE: list[float] = []
+
+
+def pool_server_age_s() -> float | None:
+    """Seconds since this process started the local pool's forkserver (None: not yet).
+
+    A server younger than its preload (about a second here) is still importing: a worker
+    asked of it now waits for that."""
+    return time.monotonic() - _SERVER_SINCE[0] if _SERVER_SINCE else None
+
+
+def _server_started() -> None:
+    if not _SERVER_SINCE:
+        _SERVER_SINCE.append(time.monotonic())
+
+
 def prestart_pool(extra: Sequence[str] = ()) -> None:
     """Start the local pool's forkserver now (it imports :data:`PRELOAD` and ``extra`` in
     the background), so that a pool opened a little later forks its workers at once. A no-op
@@ -301,6 +318,7 @@ def prestart_pool(extra: Sequence[str] = ()) -> None:
 
     multiprocessing.get_context("forkserver").set_forkserver_preload([*PRELOAD, *extra])
     saved = _one_thread_per_worker()
+    _server_started()
     try:
         with _main_not_imported():
             forkserver.ensure_running()
@@ -342,6 +360,7 @@ def open_executor(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
             # The server imports the processing stack once; workers fork from it (no HDF5
             # file is open in the server, so this is not the h5py + fork hazard).
             ctx.set_forkserver_preload(list(PRELOAD))
+            _server_started()
         saved = _one_thread_per_worker()
         try:
             pool = GuardedProcessPool(max_workers=spec.n_workers, mp_context=ctx,

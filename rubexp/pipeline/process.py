@@ -168,7 +168,7 @@ def process_run(
     """
     t0 = time.perf_counter()
     n_jobs = resolve_jobs(jobs)
-    with EarlyEccentricity(enabled=n_jobs > 1) as early:
+    with EarlyEccentricity(enabled=n_jobs > 1 and _server_ready()) as early:
         planned = plan_run(run_dir, out_dir=out_dir, settings=settings, only=only,
                            force=force, report=report, prestart=n_jobs > 1, jobs=n_jobs,
                            early=early)
@@ -178,6 +178,20 @@ def process_run(
     if report and res.status != "failed":
         res = draw_report(res, planned.outputs, force=force, jobs=n_jobs)
     return res.replace(elapsed_s=time.perf_counter() - t0)
+
+
+#: A pool server this old has its preload imported (this machine: about 1 s, 2 s loaded).
+SERVER_BOOT_S = 3.0
+
+
+def _server_ready() -> bool:
+    """Whether the pool's server is up (started more than :data:`SERVER_BOOT_S` ago): a
+    worker asked of a server that is still importing blocks this process until it is done,
+    and the records are better opened meanwhile."""
+    from rubexp.pipeline.executors import pool_server_age_s
+
+    age = pool_server_age_s()
+    return age is not None and age > SERVER_BOOT_S
 
 
 def resolve_jobs(jobs: int | None) -> int:
@@ -363,7 +377,9 @@ class EarlyEccentricity:
     Opening the records (their metadata) takes this process about 0.3 s for the case-1
     sample, during which a pool would have nothing to do: the baseline is opened first and
     its fit (:func:`~rubexp.pipeline.assemble.compute_eccentricity`) submitted to a
-    one-worker pool, which ends with the context. Disabled (``enabled=False``) it does
+    one-worker pool, which ends with the context. Used once the pool's server is up (a
+    worker asked of a server still importing would hold this process until it is, instead
+    of opening the records meanwhile). Disabled (``enabled=False``) it does
     nothing and the eccentricity is computed with the records as before. The outcome is the
     same either way; a worker that died on it or an error gives the eccentricity's failure.
     """

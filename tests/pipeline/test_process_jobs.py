@@ -137,3 +137,17 @@ def test_a_script_without_a_main_guard_is_not_run_again_by_the_workers(
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.split("\n") == ["processed 6", ""], proc.stdout
     assert "Traceback" not in proc.stderr
+
+
+def test_the_early_fit_is_used_once_the_pool_server_is_up(monkeypatch: pytest.MonkeyPatch
+                                                          ) -> None:
+    import time
+
+    from rubexp.pipeline import executors, process
+
+    monkeypatch.setattr(executors, "_SERVER_SINCE", [])
+    assert not process._server_ready()  # no server yet: the records are opened first
+    monkeypatch.setattr(executors, "_SERVER_SINCE", [time.monotonic()])
+    assert not process._server_ready()  # still importing its preload
+    monkeypatch.setattr(executors, "_SERVER_SINCE", [time.monotonic() - 10.0])
+    assert process._server_ready()
