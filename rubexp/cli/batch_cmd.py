@@ -66,6 +66,13 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     SIGTERM stops the workers and prints what finished; a rerun resumes. Exit code 0: all
     done; 1: some runs or records failed; 2: usage error; 130/143: interrupted.
     """
+    from rubexp.pipeline.executors import REPORT_PRELOAD, prestart_pool
+
+    if not serial and scheduler is None and (jobs is None or jobs > 0):
+        # the workers' server (a LocalCluster's too) imports the stack while this process
+        # does, as for `rubexp process`
+        prestart_pool((("distributed",) if dask_local else ()) + (REPORT_PRELOAD if report
+                                                                   else ()))
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch
     from rubexp.pipeline.executors import as_spec, check_dask_available
