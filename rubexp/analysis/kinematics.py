@@ -115,12 +115,14 @@ class OrbitLines:
             return math.inf
         return float(np.sqrt(np.sum((np.abs(self.amp_m) * self.sigma_amp_m) ** 2)) / r)
 
-    def sigma_freq_hz(self, k: int = 0) -> float:
-        """Cramer-Rao standard uncertainty of line ``k``'s frequency."""
+    def sigma_freq_hz(self, k: int = 0, sigma_amp_m: float | None = None) -> float:
+        """Cramer-Rao standard uncertainty of line ``k``'s frequency (with the amplitude
+        uncertainty ``sigma_amp_m`` instead of the fit's, when given)."""
         a = abs(complex(self.amp_m[k]))
         if a == 0 or self.duration_s <= 0:
             return math.inf
-        return math.sqrt(6.0) / (2 * math.pi * self.duration_s) * float(self.sigma_amp_m[k]) / a
+        sig = float(self.sigma_amp_m[k]) if sigma_amp_m is None else float(sigma_amp_m)
+        return math.sqrt(6.0) / (2 * math.pi * self.duration_s) * sig / a
 
     def whirl_index(self) -> int:
         """The strongest line that stands out of its own noise floor (``|A| >= K_SIGMA
@@ -296,20 +298,17 @@ def undo_acquisition_over(z: NDArray[np.complex128], i0: int, i1: int, sample_ra
     its first and last tenth (relative radius 0.47-1.30 C on a steady rolling record whose
     true radius is constant to 1e-4 C).
     """
+    from rubexp.signal.integrate import taper_ramp
+
     pad = int(math.ceil(DECONVOLUTION_PAD_S * sample_rate_hz))
     a, b = max(0, i0 - pad), min(z.shape[0], i1 + pad)
     seg = z[a:b] - z[i0:i1].mean()
     if i0 > a:
-        seg[: i0 - a] *= _rising(i0 - a)
+        seg[: i0 - a] *= taper_ramp(i0 - a, centred=True)
     if b > i1:
-        seg[i1 - a:] *= _rising(b - i1)[::-1]
+        seg[i1 - a:] *= taper_ramp(b - i1, centred=True)[::-1]
     out = undo_acquisition(seg, sample_rate_hz, response)[i0 - a: i1 - a]
     return out - out.mean()
-
-
-def _rising(n: int) -> NDArray[np.float64]:
-    """A half-Hann taper of ``n`` samples rising from 0 towards 1."""
-    return np.sin(0.5 * np.pi * (np.arange(n) + 0.5) / n) ** 2
 
 
 def orbit_lines(z: ArrayLike, sample_rate_hz: float, *, f_min_hz: float, f_max_hz: float,

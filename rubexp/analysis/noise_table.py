@@ -83,16 +83,11 @@ def tabulate(jobs: int = 1) -> dict[str, list[float]]:
         # the longest windows first, so that the pool ends together
         order = sorted(points, key=lambda p: -p[0])
         with ProcessPoolExecutor(jobs) as pool:
-            got = dict(zip(order, pool.map(_point, order, chunksize=4), strict=True))
+            values = pool.map(compute_unit_bound, *zip(*order, strict=True), chunksize=4)
+            got = dict(zip(order, values, strict=True))
     else:
         got = {p: compute_unit_bound(*p) for p in points}
     return {str(b): [got[(k, b)] for k in K_PERIODS] for b in K_BANDS}
-
-
-def _point(p: tuple[int, int]) -> float:
-    from rubexp.analysis.noise_floor import compute_unit_bound
-
-    return compute_unit_bound(*p)
 
 
 def write_table(path: str | Path, jobs: int = 1) -> Path:

@@ -29,6 +29,8 @@ from typing import Any, NoReturn, TypeVar
 
 import click
 
+from rubexp.pipeline.workers import hard_exit_later
+
 T = TypeVar("T")
 
 __all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed",
@@ -126,10 +128,7 @@ def _on_signal(signum: int, frame: Any) -> None:
     for name in _SIGNALS:  # a second signal must not break the unwinding
         if hasattr(signal, name):
             signal.signal(getattr(signal, name), signal.SIG_IGN)
-    timer = threading.Timer(_UNWIND_LIMIT_S, os._exit, args=(128 + signum,))
-    timer.daemon = True
-    timer.start()
-    _timers.append(timer)
+    _timers.append(hard_exit_later(128 + signum, _UNWIND_LIMIT_S))
     exc: KeyboardInterrupt = KeyboardInterrupt() if signum == signal.SIGINT \
         else Terminated(signum)
     _pending.append(exc)
@@ -175,9 +174,7 @@ _FLUSH_LIMIT_S = 2.0
 def _exit_quietly(signum: int, _frame: Any) -> None:
     # outside a command's work (parsing, after it, the interpreter's teardown) there is
     # nothing to unwind: end now, with the output so far, as the signal would
-    timer = threading.Timer(_FLUSH_LIMIT_S, os._exit, args=(128 + signum,))
-    timer.daemon = True
-    timer.start()
+    hard_exit_later(128 + signum, _FLUSH_LIMIT_S)
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             stream.flush()

@@ -68,7 +68,7 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     """
     from rubexp.pipeline.executors import REPORT_PRELOAD, prestart_pool
 
-    if not serial and scheduler is None and (jobs is None or jobs > 0):
+    if not serial and scheduler is None:
         # the workers' server (a LocalCluster's too) imports the stack while this process
         # does, as for `rubexp process`
         prestart_pool((("distributed",) if dask_local else ()) + (REPORT_PRELOAD if report

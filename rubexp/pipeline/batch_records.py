@@ -76,7 +76,7 @@ def record_chunks(durations_s: Sequence[float], todo: Sequence[int], chunked: bo
     cur: list[int] = []
     length = 0.0
     for i in todo:
-        d = float(durations_s[i]) if i < len(durations_s) else 0.0
+        d = float(durations_s[i])
         if cur and (len(cur) >= most or length + d > CHUNK_SECONDS):
             chunks.append(tuple(cur))
             cur, length = [], 0.0
@@ -210,7 +210,7 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
             st.pending += 1
             queue.push(Task(compute_eccentricity, (plan.rig, plan.settings, plan.baseline),
                             ("eccentricity", st.index), (_ECC, st.index)))
-        durations = [_duration_s(r) for r in plan.records]
+        durations = [r.duration_s for r in plan.records]
         for chunk in record_chunks(durations, todo, chunked=spec.kind == "dask"):
             st.pending += len(chunk)
             push_records(st, chunk)
@@ -236,7 +236,7 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
         elif kind == "records":
             for i, outcome in zip(rest[0], result, strict=True):
                 arrived(st, "record", i, outcome)
-        else:
+        else:  # a record, the eccentricity
             arrived(st, kind, rest[0] if rest else None, result)
 
     def failed(task: Task, why: str) -> None:
@@ -248,13 +248,9 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
         assert st.plan is not None
         if kind == "eccentricity":
             arrived(st, kind, None, eccentricity_failed(st.plan, why))
-        elif kind == "records":
-            for i in rest[0]:
-                arrived(st, "record", i, RecordOutcome(i, failure=(st.plan.records[i].source,
-                                                                   why)))
-        else:
-            i = rest[0]
-            arrived(st, kind, i, RecordOutcome(i, failure=(st.plan.records[i].source, why)))
+            return
+        for i in rest[0] if kind == "records" else rest[:1]:
+            arrived(st, "record", i, RecordOutcome(i, failure=(st.plan.records[i].source, why)))
 
     def crashed(task: Task) -> None:
         kind, index, *rest = task.tag
@@ -266,10 +262,3 @@ def run_record_batch(jobs: Sequence[RunJob], spec: ExecutorSpec,
                                                                              _CRASH_RUN))
 
     return run_tasks(queue, spec, done, crashed, failed)
-
-
-def _duration_s(record: Any) -> float:
-    try:
-        return float(record.duration_s)
-    except (AttributeError, TypeError, ValueError, RubexpError):
-        return 0.0

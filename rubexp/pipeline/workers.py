@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-__all__ = ["STOP_GRACE_S", "WorkerStop", "worker_init"]
+__all__ = ["STOP_GRACE_S", "WorkerStop", "worker_init", "hard_exit_later"]
 
 
 # --- workers that never outlive their batch -------------------------------------------------
@@ -33,17 +33,21 @@ class WorkerStop(BaseException):
     staging folder is removed on the way out); the worker then exits."""
 
 
-def _hard_exit_later(code: int, delay_s: float) -> None:
+def hard_exit_later(code: int, delay_s: float) -> threading.Timer:
+    """End this process with ``code`` in ``delay_s`` seconds, whatever it is doing then
+    (a daemon timer: unwinding or flushing that hangs cannot keep the process alive); the
+    timer is returned, to be cancelled when the process may live on."""
     t = threading.Timer(delay_s, os._exit, args=(code,))
     t.daemon = True
     t.start()
+    return t
 
 
 def _on_sigterm(signum: int, frame: Any) -> None:
     if _state["stopping"]:
         return
     _state["stopping"] = True
-    _hard_exit_later(128 + signum, STOP_GRACE_S)  # in case unwinding hangs in C code
+    hard_exit_later(128 + signum, STOP_GRACE_S)  # in case unwinding hangs in C code
     if not _state["busy"]:
         os._exit(128 + signum)
     from rubexp.atomic import defer_interrupt

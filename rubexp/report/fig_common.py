@@ -162,7 +162,7 @@ def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
                     fig.savefig(tmp, format=ext, dpi=dpi, pil_kwargs={"compress_level": 3})
                 else:
                     fig.savefig(tmp, format=ext, dpi=max(dpi, PDF_DPI),
-                                metadata={"CreationDate": None} if ext == "pdf" else None)
+                                metadata={"CreationDate": None})
             paths.append(path)
     return paths[0], paths[1]
 

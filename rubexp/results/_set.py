@@ -110,29 +110,17 @@ class WindowStore(Mapping[str, Mapping[str, np.ndarray]]):
         self._keys = tuple(keys)
 
     def __getitem__(self, key: str) -> Mapping[str, np.ndarray]:
-        if key not in self._keys or self.h5_path is None:
+        if key not in self:
             raise KeyError(key)
-        import h5py
-
-        with h5py.File(self.h5_path, "r") as f:
-            g = f["records"][key]
-            out: dict[str, np.ndarray] = {k: g[k][...] for k in g}
-            out.update({k: np.asarray(v) for k, v in g.attrs.items()})
-        return out
+        return self.read_selected([key], lambda name: True)[key]
 
     def read(self, key: str, names: Sequence[str] | None = None) -> dict[str, np.ndarray]:
         """Only ``names`` of one window (all when None)."""
         if names is None:
             return dict(self[key])
-        if key not in self._keys or self.h5_path is None:
+        if key not in self:
             raise KeyError(key)
-        import h5py
-
-        with h5py.File(self.h5_path, "r") as f:
-            g = f["records"][key]
-            out = {k: g[k][...] for k in names if k in g}
-            out.update({k: np.asarray(g.attrs[k]) for k in names if k in g.attrs})
-        return out
+        return self.read_selected([key], set(names).__contains__)[key]
 
     def read_selected(self, keys: Sequence[str], select: Callable[[str], bool]
                       ) -> dict[str, dict[str, np.ndarray]]:

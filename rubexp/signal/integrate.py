@@ -115,9 +115,11 @@ def double_integrate(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: floa
     return integrate_rows(arr[np.newaxis, :], fs, hp, lp)[0]
 
 
-def taper_ramp(n: int) -> NDArray[np.float64]:
-    """``n`` samples of a half-cosine (``sin^2``) rising from 0 towards 1."""
-    return np.asarray(np.sin(0.5 * np.pi * np.arange(n) / max(n, 1)) ** 2, dtype=float)
+def taper_ramp(n: int, *, centred: bool = False) -> NDArray[np.float64]:
+    """``n`` samples of a half-cosine (``sin^2``) rising from 0 towards 1 (sampled at the
+    middle of each of ``n`` equal steps when ``centred``: it starts above 0)."""
+    k = np.arange(n) + (0.5 if centred else 0.0)
+    return np.asarray(np.sin(0.5 * np.pi * k / max(n, 1)) ** 2, dtype=float)
 
 
 def reflect_tapered(x: NDArray, npad: int) -> NDArray:

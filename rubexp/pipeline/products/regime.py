@@ -206,9 +206,7 @@ def _whirl(ctx: Context) -> dict[str, Any]:
             whirl = float(lines.freq_hz[k])
             amp = abs(complex(lines.amp_m[k]))
             directivity, dz = _direction(lines, k)
-            row = {"whirl_hz": whirl,
-                   "whirl_sigma_hz": math.sqrt(6.0) / (2 * math.pi * lines.duration_s) * sig
-                   / amp,
+            row = {"whirl_hz": whirl, "whirl_sigma_hz": lines.sigma_freq_hz(k, sig),
                    "whirl_amplitude_mm": amp * 1e3, "directivity": directivity,
                    "direction_z": dz, "whirl_source": "relative"}
     row["whirl_ratio"] = whirl / speed if speed > 0 else math.nan
