@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from rubexp._validate import SettingsError
@@ -26,17 +26,21 @@ def test_steady_and_ramp_values() -> None:
 @settings(max_examples=40, deadline=None)
 @given(st.lists(st.floats(0.1, 5.0), min_size=1, max_size=6),
        st.lists(st.floats(0.0, 30.0), min_size=7, max_size=7), st.floats(-3.0, 0.0))
+@example([1.0, 0.1, 3.0, 5.0, 4.669921875], [0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0], 0.0)
 def test_angle_is_integral_of_speed(gaps: list[float], speeds: list[float],
                                     t_first: float) -> None:
     times = t_first + np.concatenate(([0.0], np.cumsum(gaps)))
     prof = SpeedProfile.piecewise(times, speeds[: len(times)])
     t = np.linspace(times[0] - 2.0, times[-1] + 2.0, 20001)
-    # trapezoid of a piecewise-linear function is exact on knot-aligned grids only; on this
-    # fine grid its error is below (dt^2 / 8) * max jump of slope * n_knots ~ 1e-6 rev
-    f = prof.speed_hz(t)
-    rev = np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(t))))
+    # the trapezoid rule is exact for a piecewise-linear function on a grid holding its knots
+    # (off them it errs by up to (dt^2 / 8) |jump of slope| at each knot: 4e-5 rev for a
+    # 10 Hz step over 0.1 s), so the reference is integrated on the grid with the knots added
+    grid = np.union1d(t, times)
+    f = prof.speed_hz(grid)
+    rev = np.concatenate(([0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(grid))))
+    rev = rev[np.searchsorted(grid, t)]
     ang = prof.angle_rad(t)
-    np.testing.assert_allclose(ang - ang[0], 2 * math.pi * rev, atol=2 * math.pi * 1e-5)
+    np.testing.assert_allclose(ang - ang[0], 2 * math.pi * rev, atol=2 * math.pi * 1e-9)
     # angle is zero at t = 0 by definition
     assert prof.angle_rad(0.0) == pytest.approx(0.0, abs=1e-12)
 
