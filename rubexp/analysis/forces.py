@@ -36,6 +36,7 @@ slipping backward, and there ``T = mu N`` with the kinetic coefficient ``mu``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -159,11 +160,27 @@ def undo_lowpass(x: ArrayLike, sample_rate_hz: float, lowpass_hz: float, order: 
     from scipy import fft as _fft
 
     m = _fft.next_fast_len(ext.shape[0])
-    freq = _fft.fftfreq(m, 1.0 / sample_rate_hz)
-    g = lowpass_correction(freq, lowpass_hz, order, digital_sos=digital_sos,
-                           sample_rate_hz=sample_rate_hz, max_gain=max_gain)
+    sos_key = None if digital_sos is None else (np.asarray(digital_sos, dtype=float).tobytes(),)
+    g = _fft_grid_correction(m, float(sample_rate_hz), float(lowpass_hz), int(order),
+                             sos_key, float(max_gain))
     out = _fft.ifft(_fft.fft(ext, m) * g)[pad:pad + n]
     return np.asarray(out)
+
+
+@functools.lru_cache(maxsize=32)
+def _fft_grid_correction(m: int, sample_rate_hz: float, lowpass_hz: float, order: int,
+                         sos_key: tuple[bytes] | None, max_gain: float
+                         ) -> NDArray[np.complex128]:
+    """:func:`lowpass_correction` on the grid of an ``m``-point FFT (read-only): records of
+    one length share their grid, and the responses over it cost more than the FFTs."""
+    from scipy import fft as _fft
+
+    sos = None if sos_key is None else np.frombuffer(sos_key[0], dtype=float).reshape(-1, 6)
+    freq = _fft.fftfreq(m, 1.0 / sample_rate_hz)
+    g = lowpass_correction(freq, lowpass_hz, order, digital_sos=sos,
+                           sample_rate_hz=sample_rate_hz, max_gain=max_gain)
+    g.setflags(write=False)
+    return g
 
 
 @dataclass(frozen=True, eq=False)

@@ -203,14 +203,21 @@ def _draw_cascade(windows: Sequence[WindowArrays], rig: Rig, who: str,
         freq_limit_hz = min(freq_limit_hz, rig.lowpass_hz)
     scale = cascade_scale_hz_per_mm(usable, who) if usable else 1.0
     measured: dict[str, np.ndarray] = {"speed_hz": speeds, "scale_hz_per_mm": np.array([scale])}
+    areas = []  # under each spectrum, white over the grid: one collection for all
     for w in sorted(usable, key=lambda w: w.speed_hz, reverse=True):
         f = np.asarray(w.arrays[f"{who}_spectrum_freq_hz"], dtype=float)
         a = np.asarray(w.arrays[f"{who}_spectrum_amplitude_m"], dtype=float) * _MM
         sel = np.abs(f) <= freq_limit_hz
         measured[w.key] = np.column_stack([f[sel], a[sel]])
         y = w.speed_hz + scale * a[sel]
-        ax.fill_between(f[sel], w.speed_hz, y, facecolor="white", edgecolor="none", zorder=3)
+        areas.append(np.concatenate([np.column_stack([f[sel], np.full(y.shape, w.speed_hz)]),
+                                     np.column_stack([f[sel], y])[::-1]]))
         ax.plot(f[sel], y, color="black", linewidth=0.7, gid=f"measured:{w.key}", zorder=4)
+    if areas:
+        from matplotlib.collections import PolyCollection
+
+        ax.add_collection(PolyCollection(areas, facecolors="white", edgecolors="none",
+                                         zorder=3), autolim=False)
     theory: dict[str, np.ndarray] = {}
     labels = {**WHIRL_LABELS, "1x": "1X"}
     for i, (key, xy) in enumerate(lines_sw.items()):

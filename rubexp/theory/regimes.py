@@ -16,6 +16,8 @@ low edge of the top (unbounded) rolling band (``C w_rs- / a``), then slips.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
@@ -208,6 +210,13 @@ def transitions(rig: Rig, criterion: Criterion = "receptance",
     if criterion == "friction" and mu is None:
         raise RubexpError("the friction criterion needs a friction coefficient",
                           source=rig.source, field="friction_coefficient")
+    # a copy: the result holds lists, and the figures ask for one rig's transitions a dozen
+    # times (each direction of each theory line) at 25 ms each
+    return copy.deepcopy(_transitions(rig, criterion, mu))
+
+
+@functools.lru_cache(maxsize=64)
+def _transitions(rig: Rig, criterion: Criterion, mu: float | None) -> Transitions:
     plus, minus = crossing_frequencies(rig)
     to_speed = rig.clearance_m / rig.contact_radius_m  # Omega = C |w| / a
 

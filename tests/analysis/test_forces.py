@@ -101,6 +101,37 @@ def test_undo_lowpass_restores_the_lines_of_a_filtered_record() -> None:
     assert np.max(np.abs(back[mid] - want[mid])) <= 2.4e-6
 
 
+
+def test_undo_lowpass_grid_correction_is_the_uncached_one() -> None:
+    """The correction over an FFT grid is computed once per grid and filter and is exactly
+    :func:`lowpass_correction` there (read-only, so no caller can change it for the next);
+    another sample rate or digital filter is another grid."""
+    from scipy import fft as sfft
+
+    from rubexp.signal.filters import butterworth_sos
+
+    fs, n = 4800.0, 2000
+    rng = np.random.default_rng(3)
+    z = rng.normal(size=n) + 1j * rng.normal(size=n)
+    sos = butterworth_sos(fs, 100.0, 4, "lowpass")
+    F._fft_grid_correction.cache_clear()
+    a = F.undo_lowpass(z, fs, 100.0, 4, digital_sos=sos)
+    b = F.undo_lowpass(z, fs, 100.0, 4, digital_sos=sos)
+    info = F._fft_grid_correction.cache_info()
+    assert (info.misses, info.hits) == (1, 1)
+    np.testing.assert_array_equal(a, b)
+    pad = max(16, n // 8)
+    m = sfft.next_fast_len(n + 2 * pad)
+    g = F._fft_grid_correction(m, fs, 100.0, 4, (sos.tobytes(),), 2.0)
+    want = F.lowpass_correction(sfft.fftfreq(m, 1 / fs), 100.0, 4, digital_sos=sos,
+                                sample_rate_hz=fs)
+    np.testing.assert_array_equal(g, want)
+    assert not g.flags.writeable
+    F.undo_lowpass(z, 2 * fs, 100.0, 4, digital_sos=sos)
+    F.undo_lowpass(z, fs, 100.0, 4)
+    assert F._fft_grid_correction.cache_info().misses == 3
+
+
 # --- contact frame and kinematics -----------------------------------------------------------
 def _whirl(n: int = 4000, fs: float = 4000.0, whirl_hz: float = -15.0, radius: float = 1e-3,
            normal: float = 10.0, tangential: float = 2.0) -> tuple[np.ndarray, np.ndarray]:

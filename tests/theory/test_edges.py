@@ -186,3 +186,25 @@ def test_cli_theory_at_an_edge_and_beyond(tmp_path: Path) -> None:
         res = CliRunner().invoke(main, ["theory", str(p)])
         assert res.exit_code == 1 and key in res.output and "Traceback" not in res.output
         assert res.exception is None or isinstance(res.exception, SystemExit)
+
+
+def test_transitions_are_remembered_per_rig_and_handed_out_as_copies() -> None:
+    """Asked again for the same rig, ``transitions`` returns an equal result without
+    recomputing it, and a caller that edits its lists does not change the next answer; a
+    rig with another value is computed afresh."""
+    import dataclasses
+
+    from rubexp.theory import regimes
+
+    rig = load_rig("choi1994-case1")
+    regimes._transitions.cache_clear()
+    first = theory.transitions(rig)
+    first.rolling_whirl_bands_hz.clear()
+    again = theory.transitions(rig)
+    assert regimes._transitions.cache_info().hits == 1
+    assert again.rolling_whirl_bands_hz and again.to_dict() != first.to_dict()
+    fresh = regimes._transitions.__wrapped__(rig, "receptance", rig.friction_coefficient)
+    assert again.to_dict() == fresh.to_dict()
+    stiffer = dataclasses.replace(rig, clearance_m=rig.clearance_m * 1.5)
+    assert theory.transitions(stiffer).to_dict() != again.to_dict()
+    assert regimes._transitions.cache_info().misses == 2
