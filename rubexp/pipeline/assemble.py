@@ -366,7 +366,8 @@ def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs:
 
     try:
         if force or report_staleness(res) is not None:
-            from rubexp.pipeline.executors import REPORT_PRELOAD, pool_map
+            from rubexp.pipeline.executors import REPORT_PRELOAD
+            from rubexp.pipeline.task_pool import pool_map
 
             make_report(res, redraw=force,
                         map_fn=pool_map(jobs, REPORT_PRELOAD) if jobs > 1 else None)

@@ -20,7 +20,7 @@ import os
 import re
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -34,7 +34,7 @@ __all__ = [
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
     "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
     "REPORT_PRELOAD", "pool_server_age_s",
-    "PRELOAD", "pool_map",
+    "PRELOAD",
 ]
 
 ExecutorKind = Literal["serial", "process", "dask"]
@@ -482,29 +482,3 @@ def as_spec(
     if scheduler is not None or dask_local:
         return ExecutorSpec(kind="dask", jobs=jobs, scheduler=scheduler)
     return ExecutorSpec(kind="process", jobs=jobs)
-
-
-def pool_map(jobs: int, preload: Sequence[str] = ()
-             ) -> Callable[[Callable[[Any], Any], Iterable[Any]], list[Any]]:
-    """A ``map(function, items)`` that runs the items on a local pool of ``jobs`` guarded
-    workers, opened for the call and closed after it (in this process when there are fewer
-    than two items or jobs). A pool whose worker died is not trusted with the rest: the items
-    are then done here. ``function`` must be importable by the workers; ``preload``: modules
-    the pool's server imports besides :data:`PRELOAD` when it is not running yet."""
-
-    def run(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
-        todo = list(items)
-        n = min(int(jobs), len(todo))
-        if n < 2:
-            return [fn(x) for x in todo]
-        from concurrent.futures import BrokenExecutor
-
-        if preload:
-            prestart_pool(preload)
-        try:
-            with open_executor(ExecutorSpec(kind="process", jobs=n, import_main=False)) as h:
-                return list(h.executor.map(fn, todo))
-        except BrokenExecutor:
-            return [fn(x) for x in todo]
-
-    return run

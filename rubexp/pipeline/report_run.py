@@ -74,7 +74,8 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
 
     n_jobs = resolve_jobs(jobs)
     if n_jobs > 1:
-        from rubexp.pipeline.executors import REPORT_PRELOAD, pool_map
+        from rubexp.pipeline.executors import REPORT_PRELOAD
+        from rubexp.pipeline.task_pool import pool_map
 
         rep = make_report(res, figures, records=records, dpi=dpi,
                           map_fn=pool_map(n_jobs, REPORT_PRELOAD))

@@ -7,7 +7,8 @@ the task of lowest ``priority`` first, and the callbacks may put new tasks into 
 records after its plan, its assembly after its records). At most ``max_in_flight`` tasks are
 submitted at once, so a crashed local pool takes down only those: they are run again, each
 alone on a fresh pool, so that only the task that kills its worker is reported as crashed
-and no other is lost.
+and no other is lost. :func:`pool_map` is the plain ``map`` of the same kind (the report's
+figures): what a broken pool had not finished is done in the calling process.
 """
 
 from __future__ import annotations
@@ -16,15 +17,15 @@ import dataclasses
 import heapq
 import itertools
 from collections import deque
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from typing import Any
 
-from rubexp.pipeline.executors import ExecutorHandle, ExecutorSpec, open_executor
+from rubexp.pipeline.executors import ExecutorHandle, ExecutorSpec, open_executor, prestart_pool
 
-__all__ = ["Task", "TaskQueue", "run_tasks", "is_crash"]
+__all__ = ["Task", "TaskQueue", "run_tasks", "is_crash", "pool_map"]
 
 
 @dataclass(frozen=True)
@@ -142,3 +143,46 @@ def run_tasks(queue: TaskQueue, spec: ExecutorSpec, done: Done, crashed: Callabl
                         if handle.breaks_on_crash:
                             break
     return description
+
+
+def pool_map(jobs: int, preload: Sequence[str] = ()
+             ) -> Callable[[Callable[[Any], Any], Iterable[Any]], list[Any]]:
+    """A ``map(function, items)`` that runs the items on a local pool of ``jobs`` guarded
+    workers, opened for the call and closed after it (in this process when there are fewer
+    than two items or jobs). A pool whose worker died is not trusted with the rest: the items
+    it had not finished are then done here (those it had are kept). An exception raised by
+    ``function`` is raised as by ``map``. ``function`` must be importable by the workers;
+    ``preload``: modules the pool's server imports besides
+    :data:`~rubexp.pipeline.executors.PRELOAD` when it is not running yet."""
+
+    def run(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        todo = list(items)
+        n = min(int(jobs), len(todo))
+        if n < 2:
+            return [fn(x) for x in todo]
+        from concurrent.futures import BrokenExecutor
+
+        if preload:
+            prestart_pool(preload)
+        futures: list[Future[Any]] = []
+        try:
+            with open_executor(ExecutorSpec(kind="process", jobs=n, import_main=False)) as h:
+                futures = [h.executor.submit(fn, x) for x in todo]
+                return [f.result() for f in futures]
+        except BrokenExecutor:
+            done = [_finished(f) for f in futures]
+            done += [_UNFINISHED] * (len(todo) - len(done))
+            return [fn(x) if r is _UNFINISHED else r for r, x in zip(done, todo, strict=True)]
+
+    return run
+
+
+_UNFINISHED = object()
+
+
+def _finished(future: Future[Any]) -> Any:
+    """The result of a future that completed, else :data:`_UNFINISHED` (broken, cancelled,
+    failed or pending)."""
+    if not future.done() or future.cancelled():
+        return _UNFINISHED
+    return future.result() if future.exception() is None else _UNFINISHED

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 import rubexp
-from rubexp.pipeline.executors import pool_map
+from rubexp.pipeline.task_pool import pool_map
 from rubexp.report.summary import MANIFEST, REPORT_DIR, make_report
 
 
@@ -50,6 +50,40 @@ def test_pool_map_runs_short_lists_here() -> None:
     assert run(calls.append, [1]) == [None] and calls == [1]  # a local function: here
     assert pool_map(1)(abs, [-1, -2, 3]) == [1, 2, 3]
     assert pool_map(2)(abs, [-1, -2, 3]) == [1, 2, 3]  # on two workers
+
+
+
+def _log_or_die(item: tuple[int, int, str]) -> int:
+    """Log ``value pid``; item 2 kills the pool worker that runs it (not the test process),
+    once every other item is logged and half a second has passed (their results delivered,
+    so that which items the broken pool had finished is known)."""
+    import os
+    import time
+
+    value, parent_pid, log = item
+    with open(log, "a", encoding="utf-8") as fh:
+        fh.write(f"{value} {os.getpid()}\n")
+    if value == 2 and os.getpid() != parent_pid:
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and len(Path(log).read_text().splitlines()) < 6:
+            time.sleep(0.02)
+        time.sleep(0.5)
+        os._exit(3)  # a worker dying as in a segfault or the OOM killer
+    return value * 10
+
+
+def test_pool_map_redoes_here_only_what_a_dead_worker_left(tmp_path: Path) -> None:
+    """A worker dies on item 2 after the others are done: the answer is still whole and in
+    order, item 2 alone is done again in this process, no item a worker finished is."""
+    import os
+
+    log = tmp_path / "calls.txt"
+    items = [(i, os.getpid(), str(log)) for i in range(6)]
+    assert pool_map(2)(_log_or_die, items) == [0, 10, 20, 30, 40, 50]
+    calls = [tuple(map(int, ln.split())) for ln in log.read_text().splitlines()]
+    here = [v for v, pid in calls if pid == os.getpid()]
+    assert here == [2]  # the old map redid all six here
+    assert sorted(v for v, pid in calls if pid != os.getpid()) == [0, 1, 2, 3, 4, 5]
 
 
 def test_workers_are_given_every_figure_costliest_first() -> None:
