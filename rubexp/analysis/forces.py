@@ -171,14 +171,11 @@ def undo_lowpass(x: ArrayLike, sample_rate_hz: float, lowpass_hz: float, order: 
 def _fft_grid_correction(m: int, sample_rate_hz: float, lowpass_hz: float, order: int,
                          sos_key: tuple[bytes] | None, max_gain: float
                          ) -> NDArray[np.complex128]:
-    """:func:`lowpass_correction` on the grid of an ``m``-point FFT (read-only): records of
-    one length share their grid, and the responses over it cost more than the FFTs."""
-    from scipy import fft as _fft
-
+    """:func:`lowpass_correction` over an ``m``-point FFT's grid (read-only; records of one
+    length share it, and the responses cost more than the FFTs)."""
     sos = None if sos_key is None else np.frombuffer(sos_key[0], dtype=float).reshape(-1, 6)
-    freq = _fft.fftfreq(m, 1.0 / sample_rate_hz)
-    g = lowpass_correction(freq, lowpass_hz, order, digital_sos=sos,
-                           sample_rate_hz=sample_rate_hz, max_gain=max_gain)
+    g = lowpass_correction(np.fft.fftfreq(m, 1.0 / sample_rate_hz), lowpass_hz, order,
+                           digital_sos=sos, sample_rate_hz=sample_rate_hz, max_gain=max_gain)
     g.setflags(write=False)
     return g
 
