@@ -11,6 +11,7 @@ disk is whole and drawn from these results; a report cut short by a kill is redr
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import math
@@ -106,14 +107,40 @@ def _results_id(results: RunResults) -> str:
 #: Figures that depend on the rig alone (and the eccentricity the theory uses): drawn once
 #: per rig and shared between reports (:mod:`rubexp.report.theory_cache`).
 RIG_ONLY: frozenset[str] = frozenset({"theory"})
+#: Figures drawn from the run-level eccentricity fit alone (its baseline vectors) and the
+#: rig's name (:func:`~rubexp.report.figures.draw_figure` hands them nothing else): kept
+#: when the rub records change and the baseline does not.
+FIT_ONLY: frozenset[str] = frozenset({"bode", "polar"})
+
+
+@functools.lru_cache(maxsize=1)
+def code_id() -> str:
+    """A digest of rubexp's source (every module) and matplotlib's version: a figure or a
+    cached theory page drawn by other code is never taken for a fresh one (a development
+    checkout changes its code without changing its version)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        mpl = version("matplotlib")
+    except PackageNotFoundError:  # pragma: no cover - matplotlib is a core dependency
+        mpl = "?"
+    h = hashlib.sha256(f"{rubexp.__version__} matplotlib {mpl}".encode())
+    root = Path(rubexp.__file__).parent
+    for path in sorted(root.rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
 
 
 def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
-    """The inputs of figure ``name``: for ``theory`` the rig the theory is evaluated for
-    (with the eccentricity the run measured), else the results."""
-    base = {"figure": name, "dpi": dpi, "version": rubexp.__version__}
+    """The inputs of figure ``name`` and the code that draws it: for ``theory`` the rig the
+    theory is evaluated for (with the eccentricity the run measured), for ``bode`` and
+    ``polar`` the eccentricity fit and the rig's name, else the results."""
+    base: dict[str, Any] = {"figure": name, "dpi": dpi, "code": code_id()}
     if name in RIG_ONLY:
         base["rig"] = _theory_rig(results, rig)[0].to_dict()
+    elif name in FIT_ONLY:
+        base["fit"] = results.run_level.get("eccentricity")
+        base["rig_name"] = rig.name
     else:
         base["results"] = _results_id(results)
     return hashlib.sha256(json.dumps(base, sort_keys=True, default=str).encode()).hexdigest()

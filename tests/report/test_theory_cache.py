@@ -74,3 +74,32 @@ def test_the_theory_key_follows_the_eccentricity_the_theory_uses(full_results) -
         "eccentricity": {**ecc, "eccentricity_mm": ecc["eccentricity_mm"] * 1.1}})
     assert summary._figure_key("theory", full_results, rig, 40) != summary._figure_key(
         "theory", other, rig, 40)
+
+
+def test_the_fit_figures_are_kept_when_only_the_rub_records_change(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A rub record removed from a run: its results change, its eccentricity fit does not
+    (the stator-free baseline is the same), so the Bode and polar plots on disk are kept,
+    byte for byte, while the figures of the records are drawn again; a figure drawn by other
+    code is not kept."""
+    import rubexp
+    from rubexp.pipeline.process import process_run
+
+    run = rubexp.simulate_run("choi1994-case1", tmp_path / "run", speeds_hz=[3.0, 9.0, 14.0],
+                              sweep="up", baseline=True, seed=5)
+    first = process_run(run, report=True, jobs=1)
+    assert first.status == "processed" and first.eccentricity
+    report = Path(first.out_dir) / summary.REPORT_DIR
+    bode = (report / "bode.png").read_bytes()
+    seen = _drawn(monkeypatch)
+    rub = sorted((run / "records").iterdir())
+    rub[-1].unlink()
+    again = process_run(run, report=True, jobs=1)
+    assert again.status == "processed" and again.table.shape[0] < first.table.shape[0]
+    assert again.run_level.get("eccentricity") == first.run_level.get("eccentricity")
+    assert "whirl" in seen and "cascade" in seen
+    assert "bode" not in seen and "polar" not in seen
+    assert (report / "bode.png").read_bytes() == bode
+    assert summary.report_staleness(again) is None
+    monkeypatch.setattr(summary, "code_id", lambda: "other code")
+    assert summary.report_staleness(again) == "figure whirl not drawn from these results"
