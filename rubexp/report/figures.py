@@ -32,8 +32,8 @@ from rubexp.report.fig_common import FigureData, new_figure, report_style
 from rubexp.rig import Rig
 from rubexp.vocabulary import FIGURES, OUTPUTS
 
-__all__ = ["FIGURES", "FIGURE_NEEDS", "ReportInputs", "outputs_for", "resolve_figures",
-           "draw_figure", "plot_theory"]
+__all__ = ["FIGURES", "FIGURE_NEEDS", "FIGURE_COLUMNS", "ReportInputs", "outputs_for",
+           "resolve_figures", "figure_table", "draw_figure", "plot_theory"]
 
 #: Processing outputs each figure needs (see the module table).
 FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
@@ -47,6 +47,19 @@ FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
     "theory": (),
 }
 assert tuple(FIGURE_NEEDS) == FIGURES, "FIGURE_NEEDS must name every figure, in order"
+
+_SWEEP = ("record", "t_start_s", "sweep_direction")  # the sweep direction of each row
+#: The results-table columns of the figures drawn from the table alone (with the rig and the
+#: run's eccentricity and friction): each is handed only these, so that a change to the
+#: other columns leaves it as it is (its key in the report's manifest hashes these).
+FIGURE_COLUMNS: dict[str, tuple[str, ...]] = {
+    "whirl": ("speed_hz", "whirl_hz", "regime", *_SWEEP),
+    "runout": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "rotor_runout_mm",
+               "stator_runout_mm", "stator_noise_floor_mm", "whirl_amplitude_mm",
+               "x1_forward_mm"),
+    "forces": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "normal_force_n", "friction_ratio",
+               "normal_force_p5_n", "normal_force_p95_n", "kinetic_friction_ratio"),
+}
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,6 +116,16 @@ def outputs_for(figures: Iterable[str] | str | None) -> tuple[str, ...]:
     return tuple(o for o in OUTPUTS if o in need)
 
 
+def figure_table(name: str, results: pd.DataFrame) -> pd.DataFrame:
+    """The columns of ``results`` that figure ``name`` is drawn from
+    (:data:`FIGURE_COLUMNS`, those the table has, in its order); the whole table for the
+    others."""
+    if name not in FIGURE_COLUMNS:
+        return results
+    wanted = set(FIGURE_COLUMNS[name])
+    return results[[c for c in results.columns if c in wanted]]
+
+
 def plot_theory(rig: Rig) -> FigureData:
     """The rig's theory page (paper Figs. 2-6): dynamic stiffness, receptance, N and T, runout.
 
@@ -144,15 +167,18 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
         from rubexp.report.fig_whirl import plot_whirl
 
         est = (inputs.friction or {}).get("estimate")
-        return plot_whirl(inputs.results, inputs.rig, friction_coefficient=est)
+        return plot_whirl(figure_table(name, inputs.results), inputs.rig,
+                          friction_coefficient=est)
     if name == "runout":
         from rubexp.report.fig_runout import plot_runout
 
-        return plot_runout(inputs.results, inputs.rig, eccentricity_m=inputs.eccentricity_m)
+        return plot_runout(figure_table(name, inputs.results), inputs.rig,
+                           eccentricity_m=inputs.eccentricity_m)
     if name == "forces":
         from rubexp.report.fig_forces import plot_forces
 
-        return plot_forces(inputs.results, inputs.rig, eccentricity_m=inputs.eccentricity_m,
+        return plot_forces(figure_table(name, inputs.results), inputs.rig,
+                           eccentricity_m=inputs.eccentricity_m,
                            friction=inputs.friction)
     if name in ("bode", "polar"):
         from rubexp.report.fig_bently import plot_bode, plot_polar

@@ -25,7 +25,14 @@ import pandas as pd
 import rubexp
 from rubexp.report import theory_cache
 from rubexp.report.fig_common import FigureData, save_figure
-from rubexp.report.figures import FIGURE_NEEDS, ReportInputs, draw_figure, resolve_figures
+from rubexp.report.figures import (
+    FIGURE_COLUMNS,
+    FIGURE_NEEDS,
+    ReportInputs,
+    draw_figure,
+    figure_table,
+    resolve_figures,
+)
 from rubexp.report.summary_html import TABLE_COLUMNS, render_summary_html
 from rubexp.results import RunResults, file_digest, read_json, write_json
 from rubexp.rig import Rig
@@ -134,13 +141,23 @@ def code_id() -> str:
 def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
     """The inputs of figure ``name`` and the code that draws it: for ``theory`` the rig the
     theory is evaluated for (with the eccentricity the run measured), for ``bode`` and
-    ``polar`` the eccentricity fit and the rig's name, else the results."""
+    ``polar`` the eccentricity fit and the rig's name, for the figures of
+    :data:`~rubexp.report.figures.FIGURE_COLUMNS` their columns of the table with that rig
+    and the run's friction, else the results."""
     base: dict[str, Any] = {"figure": name, "dpi": dpi, "code": code_id()}
     if name in RIG_ONLY:
         base["rig"] = _theory_rig(results, rig)[0].to_dict()
     elif name in FIT_ONLY:
         base["fit"] = results.run_level.get("eccentricity")
         base["rig_name"] = rig.name
+    elif name in FIGURE_COLUMNS:
+        theory_rig, ecc_m, _ = _theory_rig(results, rig)
+        cols = figure_table(name, results.table)
+        base.update(rig=theory_rig.to_dict(), eccentricity_m=ecc_m,
+                    friction=results.run_level.get("friction_coefficient"),
+                    dtypes=[(c, str(t)) for c, t in cols.dtypes.items()],
+                    table=hashlib.sha256(cols.to_csv(index=False, float_format="%.17g")
+                                         .encode()).hexdigest())
     else:
         base["results"] = _results_id(results)
     return hashlib.sha256(json.dumps(base, sort_keys=True, default=str).encode()).hexdigest()
