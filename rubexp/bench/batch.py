@@ -128,9 +128,11 @@ def unequal_rows(root: Path, repeats: int = 2, dask: bool = True
 
         walls = []
         for n in (1, 2):
+            # CRITICAL: a worker's heartbeat racing the scheduler's close at the end logs an
+            # ERROR with a traceback (seen once in the middle of this table)
             with distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                           dashboard_address=None, memory_limit="2GiB",
-                                          silence_logs=logging.ERROR) as cluster:
+                                          silence_logs=logging.CRITICAL) as cluster:
                 spec = ExecutorSpec(kind="dask", scheduler=cluster.scheduler_address)
                 _time(root, spec, 1, only=("speed",))  # the workers' imports
                 walls.append(_time(root, spec, repeats)[0])
