@@ -167,7 +167,7 @@ def undo_lowpass(x: ArrayLike, sample_rate_hz: float, lowpass_hz: float, order: 
     return np.asarray(out)
 
 
-@functools.lru_cache(maxsize=32)
+@functools.lru_cache(maxsize=8)  # a 60 s segment's grid at 4.8 kHz is 4.6 MB
 def _fft_grid_correction(m: int, sample_rate_hz: float, lowpass_hz: float, order: int,
                          sos_key: tuple[bytes] | None, max_gain: float
                          ) -> NDArray[np.complex128]:
