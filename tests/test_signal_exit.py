@@ -60,3 +60,27 @@ def test_sigterm_ends_a_process_whose_pipes_are_full() -> None:
         assert proc.stdout is not None and proc.stderr is not None
         proc.stdout.close()
         proc.stderr.close()
+
+
+def test_a_signal_lost_in_a_weakref_callback_still_interrupts_quietly(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """SIGTERM landing in a weakref callback (seen once in tests/faults/test_kills.py: the
+    command printed "Exception ignored in ... Traceback ... Terminated: 15" and ended with
+    exit code 0, its work done as if no signal had come): nothing is printed, and the
+    command is interrupted when its work returns."""
+    import weakref
+
+    from rubexp.cli._common import Terminated, _on_signal, terminate_as_interrupt
+
+    class Thing:
+        pass
+
+    with pytest.raises(Terminated) as caught:
+        with terminate_as_interrupt():
+            thing = Thing()
+            weakref.finalize(thing, lambda: _on_signal(signal.SIGTERM, None))
+            del thing  # the callback raises Terminated where Python can only print it
+            done = True
+    assert done and caught.value.signum == signal.SIGTERM
+    assert capsys.readouterr().err == ""
+    assert signal.getsignal(signal.SIGTERM) is not _on_signal  # handlers put back

@@ -148,17 +148,30 @@ def check_interrupt() -> None:
 def terminate_as_interrupt() -> Iterator[None]:
     """While inside, SIGINT raises KeyboardInterrupt and SIGTERM and SIGHUP raise
     :class:`Terminated` (main thread only), each once; a signal landing inside the results
-    writer's HDF5 I/O is raised when that returns; the unwinding may take 15 s."""
+    writer's HDF5 I/O is raised when that returns, one landing where Python cannot raise it
+    (a weakref callback) at the next :func:`check_interrupt` or at the end of the block;
+    the unwinding may take 15 s."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     sigs = [getattr(signal, n) for n in _SIGNALS if hasattr(signal, n)]
     saved = {s: signal.getsignal(s) for s in sigs}
+    saved_hook = sys.unraisablehook
+
+    def unraisable(args: Any) -> None:
+        # the interruption raised where Python can only print it (a weakref callback, a
+        # __del__): not printed (a traceback) but kept, and raised below or between records
+        if not any(args.exc_value is exc for exc in _pending):
+            saved_hook(args)
+
     for s in sigs:
         signal.signal(s, _on_signal)
+    sys.unraisablehook = unraisable
     try:
         yield
+        check_interrupt()  # a signal came and its exception was lost: interrupted all the same
     finally:
+        sys.unraisablehook = saved_hook
         for s, h in saved.items():
             signal.signal(s, h)
         while _timers:  # unwound in time
