@@ -160,20 +160,21 @@ def undo_lowpass(x: ArrayLike, sample_rate_hz: float, lowpass_hz: float, order: 
     from scipy import fft as _fft
 
     m = _fft.next_fast_len(ext.shape[0])
-    sos_key = None if digital_sos is None else (np.asarray(digital_sos, dtype=float).tobytes(),)
-    g = _fft_grid_correction(m, float(sample_rate_hz), float(lowpass_hz), int(order),
-                             sos_key, float(max_gain))
+    sos = None if digital_sos is None else np.asarray(digital_sos, dtype=float).tobytes()
+    g = _fft_grid_correction(m, float(sample_rate_hz), float(lowpass_hz), int(order), sos,
+                             float(max_gain))
     out = _fft.ifft(_fft.fft(ext, m) * g)[pad:pad + n]
     return np.asarray(out)
 
 
 @functools.lru_cache(maxsize=8)  # a 60 s segment's grid at 4.8 kHz is 4.6 MB
 def _fft_grid_correction(m: int, sample_rate_hz: float, lowpass_hz: float, order: int,
-                         sos_key: tuple[bytes] | None, max_gain: float
+                         sos_bytes: bytes | None, max_gain: float
                          ) -> NDArray[np.complex128]:
     """:func:`lowpass_correction` over an ``m``-point FFT's grid (read-only; records of one
-    length share it, and the responses cost more than the FFTs)."""
-    sos = None if sos_key is None else np.frombuffer(sos_key[0], dtype=float).reshape(-1, 6)
+    length share it, and the responses cost more than the FFTs; the digital filter's
+    second-order sections as bytes, to be hashable)."""
+    sos = None if sos_bytes is None else np.frombuffer(sos_bytes, dtype=float).reshape(-1, 6)
     g = lowpass_correction(np.fft.fftfreq(m, 1.0 / sample_rate_hz), lowpass_hz, order,
                            digital_sos=sos, sample_rate_hz=sample_rate_hz, max_gain=max_gain)
     g.setflags(write=False)

@@ -343,8 +343,8 @@ def _read_once(out_dir: str) -> RunResults:
     from rubexp.results import read_results
 
     folder = Path(out_dir)
-    stamp = (str(folder.resolve()), *sorted((p.name, p.stat().st_size, p.stat().st_mtime_ns)
-                                            for p in folder.iterdir() if p.is_file()))
+    stats = [(p.name, p.stat()) for p in folder.iterdir() if p.is_file()]
+    stamp = (str(folder.resolve()), *sorted((n, st.st_size, st.st_mtime_ns) for n, st in stats))
     if _LAST_READ and _LAST_READ[0][0] == stamp:
         return _LAST_READ[0][1]
     results = read_results(out_dir)

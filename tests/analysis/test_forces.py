@@ -101,7 +101,6 @@ def test_undo_lowpass_restores_the_lines_of_a_filtered_record() -> None:
     assert np.max(np.abs(back[mid] - want[mid])) <= 2.4e-6
 
 
-
 def test_undo_lowpass_grid_correction_is_the_uncached_one() -> None:
     """The correction over an FFT grid is computed once per grid and filter and is exactly
     :func:`lowpass_correction` there (read-only, so no caller can change it for the next);
@@ -122,7 +121,7 @@ def test_undo_lowpass_grid_correction_is_the_uncached_one() -> None:
     np.testing.assert_array_equal(a, b)
     pad = max(16, n // 8)
     m = sfft.next_fast_len(n + 2 * pad)
-    g = F._fft_grid_correction(m, fs, 100.0, 4, (sos.tobytes(),), 2.0)
+    g = F._fft_grid_correction(m, fs, 100.0, 4, sos.tobytes(), 2.0)
     want = F.lowpass_correction(sfft.fftfreq(m, 1 / fs), 100.0, 4, digital_sos=sos,
                                 sample_rate_hz=fs)
     np.testing.assert_array_equal(g, want)

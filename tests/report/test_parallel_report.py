@@ -52,7 +52,6 @@ def test_pool_map_runs_short_lists_here() -> None:
     assert pool_map(2)(abs, [-1, -2, 3]) == [1, 2, 3]  # on two workers
 
 
-
 def _log_or_die(item: tuple[int, int, str]) -> int:
     """Log ``value pid``; item 2 kills the pool worker that runs it (not the test process),
     once every other item is logged and half a second has passed (their results delivered,

@@ -239,17 +239,20 @@ def _free_relative_line(ctx: Context, lines: OrbitLines | None,
 
     if lines is None or contact is None or not len(lines):
         return None
-    sigmas = [_free_line_sigma(ctx, lines, contact, k) for k in range(len(lines))]
-    k = next((k for k, sig in enumerate(sigmas)
-              if abs(complex(lines.amp_m[k])) >= K_SIGMA * sig), None)
+    for k in range(len(lines)):  # the first line above its noise (the others not needed)
+        sig = _free_line_sigma(ctx, lines, contact, k)
+        if abs(complex(lines.amp_m[k])) >= K_SIGMA * sig:
+            break
+    else:
+        return None
     rotor, rel = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]), relative_stretch(ctx)
-    if k is None or rotor is None or rel is None:
+    if rotor is None or rel is None:
         return None
     stator = full_spectrum(rotor - rel, ctx["record"].sample_rate_hz, window="hann")
     amp = abs(complex(stator.line(float(lines.freq_hz[k]))))
     # Hann's noise gain is 1.5 / N against a plain fit's 1 / N
-    if amp / max(float(lines.gain[k]), 1e-12) >= K_SIGMA * math.sqrt(1.5) * sigmas[k]:
-        return k, sigmas[k]
+    if amp / max(float(lines.gain[k]), 1e-12) >= K_SIGMA * math.sqrt(1.5) * sig:
+        return k, sig
     return None
 
 
