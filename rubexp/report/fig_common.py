@@ -27,6 +27,7 @@ __all__ = [
     "DIRECTION_FILL",
     "new_figure",
     "report_style",
+    "paused_gc",
     "theory_line_style",
     "save_figure",
     "contiguous_bands",
@@ -113,6 +114,26 @@ def report_style() -> Iterator[None]:
 
     with matplotlib.rc_context(RC):  # type: ignore[arg-type]  # RC keys are valid rc names
         yield
+
+
+@contextlib.contextmanager
+def paused_gc() -> Iterator[None]:
+    """Python's cyclic garbage collector off in a block, as it was after it.
+
+    Drawing a figure allocates a hundred thousand small objects (artists, transforms, text
+    layouts), and each few hundred set off a collection that walks every object tracked:
+    about 5 % of a report's CPU, for no garbage, as a figure's cycles are only freed once
+    it is cleared (after the block). Reference counting still frees everything else at once.
+    """
+    import gc
+
+    was_on = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_on:
+            gc.enable()
 
 
 def new_figure(nrows: int = 1, ncols: int = 1, *, width_in: float = 7.0,

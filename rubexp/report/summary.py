@@ -24,7 +24,7 @@ import pandas as pd
 
 import rubexp
 from rubexp.report import theory_cache
-from rubexp.report.fig_common import FigureData, save_figure
+from rubexp.report.fig_common import FigureData, paused_gc, save_figure
 from rubexp.report.figures import (
     FIGURE_COLUMNS,
     FIGURE_NEEDS,
@@ -373,8 +373,9 @@ def _inputs(results: RunResults, theory_rig: Rig, ecc_m: float | None,
 def _draw_one(name: str, inputs: ReportInputs, report_dir: Path, dpi: float, *,
               keep: bool = False) -> tuple[FigureData, tuple[str, str, str, tuple[str, ...]]]:
     """Draw figure ``name`` and save it in both formats; its figure is cleared unless kept."""
-    data = draw_figure(name, inputs)
-    png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
+    with paused_gc():
+        data = draw_figure(name, inputs)
+        png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
     if not keep:
         data.figure.clear()
     return data, (name, str(png), str(pdf), tuple(data.notes))

@@ -143,3 +143,43 @@ def test_window_arrays_read_selectively_are_those_of_the_full_read(small_results
             for k in a.arrays:
                 assert np.array_equal(a.arrays[k], b.arrays[k])
             assert a.values == pytest.approx(b.values, nan_ok=True)
+
+
+def test_a_figure_is_drawn_with_the_collector_paused_and_it_is_restored_after() -> None:
+    import gc
+
+    from rubexp.report.fig_common import paused_gc
+
+    assert gc.isenabled()
+    with paused_gc():
+        assert not gc.isenabled()
+    assert gc.isenabled()
+    with pytest.raises(ZeroDivisionError), paused_gc():
+        1 / 0  # noqa: B018 - an error while drawing
+    assert gc.isenabled()
+    gc.disable()  # a caller that had it off keeps it off
+    try:
+        with paused_gc():
+            pass
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+
+
+def test_make_report_draws_its_figures_with_the_collector_paused(
+        small_results: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import gc
+
+    from rubexp.report import summary
+
+    seen: list[bool] = []
+    real = summary.save_figure
+
+    def spy(*args: object, **kwargs: object) -> object:
+        seen.append(gc.isenabled())
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(summary, "save_figure", spy)
+    make_report(rubexp.read_results(small_results), figures=["whirl", "bode"], redraw=True)
+    assert seen == [False, False]
+    assert gc.isenabled()
