@@ -11,11 +11,17 @@ from typing import Any
 
 import numpy as np
 
+from rubexp._validate import RubexpError
+
 __all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm"]
 
 #: Harmonic orders reported beside the 1X: label used in column names, order of the speed.
 HARMONIC_ORDERS: tuple[tuple[str, float], ...] = (
     ("1", 1.0), ("1_3", 1 / 3), ("1_2", 0.5), ("2", 2.0), ("3", 3.0))
+
+
+#: Runout lines (2X, 3X ...) passed over at most when choosing an out-of-contact whirl.
+_MAX_RUNOUT_LINES = 8
 
 
 @dataclass(frozen=True)
@@ -27,9 +33,20 @@ class WhirlChoice:
 
 
 def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz: float,
-                 min_clearance_fraction: float) -> WhirlChoice:
+                 min_clearance_fraction: float, out_of_contact: bool = False) -> WhirlChoice:
     """The whirl of a rotor orbit: its strongest line, unless that is the 1X and a
     non-synchronous line spans at least ``min_clearance_fraction`` of the clearance.
+
+    Out of contact (``out_of_contact``: the stator is measured and the rotor never reaches
+    the clearance) a line within half a bin of a whole multiple of the speed from 2X up is
+    passed over. A
+    rotor that touches nothing responds at 1X to its unbalance (and at its natural
+    frequencies when disturbed); what its probes show at 2X, 3X ... is mostly their track's
+    runout (mechanical and electrical), which is the same at every speed and so rivals the
+    motion at slow roll. Two probes 90 degrees apart see an n-lobed track as a line at +-nX
+    (n even) or as a circle at +nX or -nX (n odd, the sense alternating with n): a pattern
+    turning with the shaft, not a whirl of the rotor about its centre. In contact they stay
+    candidates: a rolling whirl at -(a/C) X falls on a multiple when a/C is whole.
 
     Parameters
     ----------
@@ -45,12 +62,26 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
         Amplitude, as a fraction of ``C``, from which a line beside a dominant 1X is the whirl
         (near the coupled resonance the unbalance response can dwarf a rolling whirl).
     """
-    peak = spec.dominant(f_min_hz=min_whirl_hz)
     # the 1X line with its window main lobe (+-3 bins) and a 3 % speed tolerance
     half = 3 * spec.bin_hz + 0.03 * speed_hz
     sync_band = (speed_hz - half, speed_hz + half)
+    peak = spec.dominant(f_min_hz=min_whirl_hz)
+    runout: list[float] = []  # the runout lines passed over (each with its main lobe)
+    while out_of_contact and speed_hz > 0 and len(runout) < _MAX_RUNOUT_LINES:
+        n = round(abs(peak.whirl_hz) / speed_hz)
+        # a track's line lies at n times the window's mean speed (known to 1e-4 or better):
+        # its interpolated peak within half a bin of it; a line of the rotor's own (a free
+        # whirl at a natural frequency) sits there by chance only
+        if n < 2 or abs(abs(peak.whirl_hz) - n * speed_hz) > 0.5 * spec.bin_hz:
+            break
+        runout.append(math.copysign(n * speed_hz, peak.whirl_hz))
+        try:
+            peak = spec.dominant(f_min_hz=min_whirl_hz, exclude=runout)
+        except RubexpError:  # nothing left but runout: the strongest line stands
+            peak = spec.dominant(f_min_hz=min_whirl_hz)
+            break
     if speed_hz > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
-        other = spec.dominant(f_min_hz=min_whirl_hz, exclude=[sync_band])
+        other = spec.dominant(f_min_hz=min_whirl_hz, exclude=[sync_band, *runout])
         if other.amplitude >= min_clearance_fraction * clearance_m:
             return WhirlChoice(other, "non-synchronous line across the clearance beside the 1X")
         return WhirlChoice(peak, "1X dominant")

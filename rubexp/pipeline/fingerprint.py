@@ -30,7 +30,7 @@ from rubexp.rig import Rig
 __all__ = ["CACHE_VERSION", "RunFingerprint", "rig_hash", "hash_inputs", "fingerprint_run"]
 
 #: Bumped when cached products change meaning without a rubexp version change.
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 _FOLDERS = ("records", "baseline")
 
 

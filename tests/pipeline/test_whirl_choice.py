@@ -108,3 +108,70 @@ def test_a_ringing_stator_is_the_whirl_when_nothing_rubs(stator_um: float) -> No
     else:
         assert w["whirl_source"] == "rotor"
         assert abs(float(w["whirl_hz"]) - speed) <= 0.5
+
+
+def _measure_track(motion: Motion, speed_hz: float, seed: int, **track: object) -> Record:
+    from rubexp.sim.sensors import SensorSettings, measure
+
+    return measure(motion, load_rig("choi1994-case1"), SensorSettings(**track),  # type: ignore[arg-type]
+                   np.random.default_rng(seed), sample_rate_hz=FS, warmup_s=0.05,
+                   nominal_speed_hz=speed_hz)
+
+
+#: A probe track with no 1X runout and 2X (mechanical 2 um, electrical 3 um) and 3X (2 um):
+#: at slow roll these rival a small unbalance response.
+_TRACK = {"mechanical_runout_mm": (0.0, 0.002), "electrical_runout_mm": (0.0, 0.003, 0.002)}
+
+
+@pytest.mark.parametrize("phase_rad", [0.0, 1.3, 2.6, 4.4])
+def test_out_of_contact_the_runout_of_the_probe_track_is_no_whirl(phase_rad: float) -> None:
+    # slow roll, no rub: the rotor turns at 1X with 1.5 um; the probes' 2X and 3X track
+    # runout (+-2X lines of about 2.5 um each, a 2 um circle at 3X) is stronger than that
+    speed = 2.3
+    t = np.arange(int(5.05 * FS)) / FS
+    rotor = 1.5e-6 * np.exp(1j * (2 * math.pi * speed * t + phase_rad))
+    track = dict(_TRACK, mechanical_runout_phase_rad=(0.0, phase_rad),
+                 electrical_runout_phase_rad=(0.0, 2.0 - phase_rad, phase_rad + 1.0))
+    rec = _measure_track(_motion(rotor, np.zeros_like(rotor), speed, contact=False,
+                                 regime="no_rub", whirl_hz=speed), speed, 3, **track)
+    w = _whirl(rec)
+    assert w["whirl_source"] == "rotor"
+    assert abs(float(w["whirl_hz"]) - speed) <= 0.2  # the 1X (a bin of the 5 s window)
+    # the track's lines are there and stronger than the motion (what made this go wrong)
+    assert max(float(w["x2_forward_mm"]), float(w["x2_backward_mm"]),
+               float(w["x3_forward_mm"]), float(w["x3_backward_mm"])) > float(
+        w["x1_forward_mm"])
+
+
+def test_out_of_contact_a_free_whirl_beside_a_multiple_stays_the_whirl() -> None:
+    # no rub, a backward free whirl at -12.07 Hz (2.37X) with 20 um: not a multiple of the
+    # speed, so it is the whirl though the track's 2X and 3X lines are there too
+    speed, free_hz = 5.09, -12.07
+    t = np.arange(int(3.05 * FS)) / FS
+    rotor = 2e-6 * np.exp(2j * math.pi * speed * t) + 20e-6 * np.exp(
+        (2j * math.pi * free_hz - 2 * math.pi * 0.05) * t)
+    rec = _measure_track(_motion(rotor, np.zeros_like(rotor), speed, contact=False,
+                                 regime="no_rub", whirl_hz=free_hz), speed, 4, **_TRACK)
+    w = _whirl(rec)
+    assert abs(float(w["whirl_hz"]) - free_hz) <= 0.4
+
+
+def test_choose_whirl_passes_over_multiples_only_out_of_contact() -> None:
+    from rubexp.analysis.whirl import choose_whirl
+    from rubexp.signal.spectrum import full_spectrum
+
+    fs, speed = 2000.0, 4.0
+    t = np.arange(int(4.0 * fs)) / fs
+    # 1X forward 1 um; a backward circle at exactly -3X with 3 um (a track's 3-lobe runout,
+    # or in contact a rolling whirl with a/C = 3)
+    z = 1e-6 * np.exp(2j * math.pi * speed * t) + 3e-6 * np.exp(-2j * math.pi * 3 * speed * t)
+    spec = full_spectrum(z, fs)
+    kw = {"min_whirl_hz": 0.5, "min_clearance_fraction": 0.05}
+    assert abs(choose_whirl(spec, speed, 1e-3, **kw).peak.whirl_hz + 3 * speed) < 0.05
+    assert abs(choose_whirl(spec, speed, 1e-3, out_of_contact=True, **kw).peak.whirl_hz
+               - speed) < 0.05
+    # a line 1.5 bins off the multiple is no runout line: it stays
+    off = -3 * speed - 1.5 / 4.0
+    z2 = 1e-6 * np.exp(2j * math.pi * speed * t) + 3e-6 * np.exp(2j * math.pi * off * t)
+    got = choose_whirl(full_spectrum(z2, fs), speed, 1e-3, out_of_contact=True, **kw)
+    assert abs(got.peak.whirl_hz - off) < 0.05

@@ -193,7 +193,9 @@ def _whirl(ctx: Context) -> dict[str, Any]:
             whirl = rate[0]
     else:
         peak = choose_whirl(spec, speed, ctx.rig.clearance_m, min_whirl_hz=st.min_whirl_hz,
-                            min_clearance_fraction=st.whirl_min_clearance_fraction).peak
+                            min_clearance_fraction=st.whirl_min_clearance_fraction,
+                            out_of_contact=contact is not None and contact.state.state == "none"
+                            ).peak
         whirl = float(peak.whirl_hz)
         row = {"whirl_hz": whirl, "whirl_sigma_hz": spec.bin_hz / math.sqrt(12.0),
                "whirl_amplitude_mm": float(peak.amplitude) * 1e3,
