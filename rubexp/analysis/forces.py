@@ -406,8 +406,8 @@ def friction_coefficient(kinetic_ratios: Sequence[float], stds: Sequence[float],
     Birge ratio ``sqrt(chi^2 / (n - 1))`` when the windows scatter more than their
     uncertainties say; the 95 % interval is 1.96 of it (Student's t with ``n - 1`` degrees
     of freedom once the scatter sets it), with ``systematic_std``, common to the windows
-    and so not averaged down, added in quadrature. The windows' uncertainties are upper
-    bounds, so the interval is conservative when they set it.
+    and so not averaged down, added in quadrature, and cut off at zero. The windows'
+    uncertainties are upper bounds, so the interval is conservative when they set it.
     """
     from scipy.stats import t as student_t
 
@@ -431,7 +431,9 @@ def friction_coefficient(kinetic_ratios: Sequence[float], stds: Sequence[float],
             se *= birge
             k = float(student_t.ppf(0.975, n - 1))
     se = math.hypot(se, sys_std)
-    return FrictionEstimate(est, est - k * se, est + k * se, n, se, sys_std, rv, regs)
+    # a friction coefficient is not negative: the interval's part below zero holds no
+    # possible value (cut off, the interval still covers the true one as often)
+    return FrictionEstimate(est, max(0.0, est - k * se), est + k * se, n, se, sys_std, rv, regs)
 
 
 def quasi_static_stator(z_rotor_m: ArrayLike, sample_rate_hz: float, rig: Rig,

@@ -260,6 +260,9 @@ def test_friction_coefficient_weighted_mean_and_interval() -> None:
     # a common systematic part (the probe's runout over C) adds in quadrature, undiminished
     sys_ = F.friction_coefficient(x, [0.001] * 5, systematic_std=0.01)
     assert sys_.std == pytest.approx(math.hypot(wide.std, 0.01))
+    # one light window (seen on a fresh rig: 0.084 +- 0.29): no negative coefficient
+    light = F.friction_coefficient([0.084], [0.295])
+    assert light.low == 0.0 and light.high == pytest.approx(0.084 + 1.96 * 0.295, abs=1e-3)
 
 
 def test_friction_interval_covers_as_stated() -> None:
