@@ -39,14 +39,13 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
 
     Out of contact (``out_of_contact``: the stator is measured and the rotor never reaches
     the clearance) a line within half a bin of a whole multiple of the speed from 2X up is
-    passed over. A
-    rotor that touches nothing responds at 1X to its unbalance (and at its natural
-    frequencies when disturbed); what its probes show at 2X, 3X ... is mostly their track's
-    runout (mechanical and electrical), which is the same at every speed and so rivals the
-    motion at slow roll. Two probes 90 degrees apart see an n-lobed track as a line at +-nX
-    (n even) or as a circle at +nX or -nX (n odd, the sense alternating with n): a pattern
-    turning with the shaft, not a whirl of the rotor about its centre. In contact they stay
-    candidates: a rolling whirl at -(a/C) X falls on a multiple when a/C is whole.
+    passed over. A rotor that touches nothing responds at 1X to its unbalance (and at its
+    natural frequencies when disturbed); what its probes show at 2X, 3X ... is mostly their
+    track's runout (mechanical and electrical), which is the same at every speed and so
+    rivals the motion at slow roll. Two probes 90 degrees apart see an n-lobed track as a
+    line at +-nX (n even) or as a circle at +nX or -nX (n odd, the sense alternating with n):
+    a pattern turning with the shaft, not a whirl of the rotor about its centre. In contact
+    they stay candidates: a rolling whirl at -(a/C) X falls on a multiple when a/C is whole.
 
     Parameters
     ----------
@@ -82,10 +81,19 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
             break
     if speed_hz > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
         other = spec.dominant(f_min_hz=min_whirl_hz, exclude=[sync_band, *runout])
+        passed = _passed_over(runout, speed_hz)
         if other.amplitude >= min_clearance_fraction * clearance_m:
-            return WhirlChoice(other, "non-synchronous line across the clearance beside the 1X")
-        return WhirlChoice(peak, "1X dominant")
-    return WhirlChoice(peak, "strongest line")
+            return WhirlChoice(other, "non-synchronous line across the clearance beside the 1X"
+                               + passed)
+        return WhirlChoice(peak, "1X dominant" + passed)
+    return WhirlChoice(peak, "strongest line" + _passed_over(runout, speed_hz))
+
+
+def _passed_over(runout: list[float], speed_hz: float) -> str:
+    if not runout:
+        return ""
+    orders = ", ".join(f"{f / speed_hz:+.0f}X" for f in runout)
+    return f" (track runout at {orders} passed over)"
 
 
 def harmonic_amplitudes_mm(spec: Any, speed_hz: float, sample_rate_hz: float

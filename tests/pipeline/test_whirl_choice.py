@@ -168,8 +168,9 @@ def test_choose_whirl_passes_over_multiples_only_out_of_contact() -> None:
     spec = full_spectrum(z, fs)
     kw = {"min_whirl_hz": 0.5, "min_clearance_fraction": 0.05}
     assert abs(choose_whirl(spec, speed, 1e-3, **kw).peak.whirl_hz + 3 * speed) < 0.05
-    assert abs(choose_whirl(spec, speed, 1e-3, out_of_contact=True, **kw).peak.whirl_hz
-               - speed) < 0.05
+    out = choose_whirl(spec, speed, 1e-3, out_of_contact=True, **kw)
+    assert abs(out.peak.whirl_hz - speed) < 0.05
+    assert out.reason == "1X dominant (track runout at -3X passed over)"
     # a line 1.5 bins off the multiple is no runout line: it stays
     off = -3 * speed - 1.5 / 4.0
     z2 = 1e-6 * np.exp(2j * math.pi * speed * t) + 3e-6 * np.exp(2j * math.pi * off * t)
