@@ -6,7 +6,8 @@
    too; its workers fork from the pool's server, started first as ``--dask-local`` starts
    it) and on an existing Dask cluster (``--scheduler``: started and warmed up before).
    Records are the unit of work, so the long run no longer holds one worker while the
-   other idles. Target: 2 workers >= 1.7x one, pool and Dask.
+   other idles. Target: 2 workers >= 1.7x one, pool and Dask; beside it the machine's own
+   parallel ceiling in the same run (:mod:`rubexp.bench._ceiling`).
 1. The sample campaign (``data_samples/choi1994-case1`` and ``-case2`` when present, else the
    same two cases simulated here, stepped up and down) and scaled-up copies of it (hard-linked
    run directories, so every copy has its own ``results/``) are processed with ``force=True``
@@ -29,6 +30,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from rubexp.bench._ceiling import parallel_ceiling
 from rubexp.pipeline.batch import discover_runs, run_batch
 from rubexp.pipeline.executors import ExecutorSpec, default_jobs
 
@@ -140,14 +142,20 @@ def unequal_rows(root: Path, repeats: int = 2, dask: bool = True
     return rows
 
 
-def format_unequal(rows: Sequence[tuple[str, float, float]], label: str) -> str:
-    """Table 0 as text, with the verdict on 1.7x."""
+def format_unequal(rows: Sequence[tuple[str, float, float]], label: str,
+                   ceiling: float | None = None) -> str:
+    """Table 0 as text, with the verdict on 1.7x; ``ceiling``: the machine's parallel
+    ceiling on 2 workers measured in the same run
+    (:func:`~rubexp.bench._ceiling.parallel_ceiling`)."""
     out = [f"Table 0: unequal runs ({label}), force, best of 2",
            f"{'executor':<36} {'1 worker s':>10} {'2 workers s':>11} {'speed-up':>9}"]
     for name, one, two in rows:
         verdict = "MET" if one / two >= 1.7 else "NOT met"
         out.append(f"{name:<36} {one:>10.2f} {two:>11.2f} {one / two:>8.2f}x  "
                    f"(target 1.7x: {verdict})")
+    if ceiling is not None:
+        out.append(f"{'machine ceiling (reference task)':<36} {'':>10} {'':>11} "
+                   f"{ceiling:>8.2f}x  (a perfectly parallel numpy task, this run)")
     return "\n".join(out)
 
 
@@ -182,8 +190,9 @@ def run(sizes: Sequence[int] = (2,), repeats: int = 1,
         unequal = _unequal_campaign(work)
         n_long = sum(1 for _ in (unequal / "long" / "records").iterdir())
         n_short = sum(1 for _ in (unequal / "short" / "records").iterdir())
-        out += [format_unequal(unequal_rows(unequal, dask=dask),
-                               f"{n_long} + {n_short} records"), ""]
+        table0 = unequal_rows(unequal, dask=dask)
+        out += [format_unequal(table0, f"{n_long} + {n_short} records",
+                               ceiling=parallel_ceiling(2)), ""]
         samples = _sample_runs(work)
         n_rec = sum(len(list((s / "records").iterdir())) for s in samples)
         out.append(f"sample campaign: {len(samples)} runs, {n_rec} records "

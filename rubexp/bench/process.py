@@ -8,7 +8,8 @@ warm-up (imports, the pool's server, compiled kernels, the font cache), best of 
 taking turns within each repeat, ``force=True`` and a fresh output per repeat: (a) the
 floor; (b) ``jobs=1``; (c) ``jobs=N`` (the CPUs available); (d) (c) with the report drawn;
 (e) ``--only whirl``; (f) the run again without ``force`` (up to date). Targets: (c) within
-5x the floor, (b) / (c) at least 1.7 on two cores.
+5x the floor, (b) / (c) at least 1.7 on two cores, shown beside the machine's own parallel
+ceiling measured after the rows (:mod:`rubexp.bench._ceiling`).
 
 Table 1b: the same main job as a command (``rubexp process RUN --force --no-report``) in a
 fresh process, with ``--jobs 1`` and ``--jobs N``: what a user waits for, imports and the
@@ -191,8 +192,11 @@ def throughput_rows(run_dir: str | Path, work_dir: str | Path, *, repeats: int =
 
 
 def format_throughput(rows: Sequence[ThroughputRow], n_records: int, source: str, *,
-                      repeats: int = REPEATS, jobs: int | None = None, title: str = "") -> str:
-    """Table 1 as text, with the verdicts on the 5x floor and the N-job speed-up."""
+                      repeats: int = REPEATS, jobs: int | None = None, title: str = "",
+                      ceiling: float | None = None) -> str:
+    """Table 1 as text, with the verdicts on the 5x floor and the N-job speed-up;
+    ``ceiling``: the machine's parallel ceiling measured in the same run
+    (:func:`~rubexp.bench._ceiling.parallel_ceiling`)."""
     from rubexp.pipeline.executors import default_jobs
 
     by = {r.job: r for r in rows}
@@ -211,6 +215,10 @@ def format_throughput(rows: Sequence[ThroughputRow], n_records: int, source: str
                  + (f" (target >= {TARGET_SPEEDUP:g} on 2 cores: "
                     f"{'MET' if speedup >= TARGET_SPEEDUP else 'NOT met'})"
                     if n_jobs >= 2 else " (one CPU: no pool)"))
+    if ceiling is not None and n_jobs >= 2:
+        lines.append(f"Machine ceiling in this run: a perfectly parallel reference task "
+                     f"(numpy FFTs, no I/O) {ceiling:.2f}x on {n_jobs} workers; (b) / (c) is "
+                     f"{100 * speedup / ceiling:.0f} % of it.")
     if REPORT_JOB in by:
         rep = by[REPORT_JOB]
         lines.append(f"With the report drawn: {rep.ratio:.2f}x the floor "
@@ -253,6 +261,7 @@ def _sweep_source(work: Path) -> tuple[Path, str]:
 
 
 def _table1(work: Path) -> str:
+    from rubexp.bench._ceiling import parallel_ceiling
     from rubexp.bench._profile import format_profile, profile_run
     from rubexp.pipeline.executors import default_jobs
 
@@ -263,6 +272,7 @@ def _table1(work: Path) -> str:
     # imports, the pool's server, compiled kernels and the font cache out of the timing
     _process(warm, work / "warm_out", jobs=default_jobs(), report=True)
     rows = throughput_rows(sweep, work / "t1")
+    ceiling = parallel_ceiling(default_jobs())
     jobs = sorted({1, default_jobs()})
     cli = cli_rows(sweep, work, jobs)
     base = rows[0].wall_s
@@ -271,7 +281,7 @@ def _table1(work: Path) -> str:
            f"{'--jobs':>6} {'wall s':>8} {'x floor':>8} {'speed-up':>9}"]
     t1b += [f"{j:>6} {w:>8.3f} {w / base:>8.2f} {cli[0][1] / w:>9.2f}" for j, w in cli]
     wall, prof = profile_run(sweep, work / "profiled")
-    return "\n\n".join([format_throughput(rows, n, label), "\n".join(t1b),
+    return "\n\n".join([format_throughput(rows, n, label, ceiling=ceiling), "\n".join(t1b),
                         format_profile(wall, prof, "Table 1c: where the time of (b) goes "
                                        "(self times; products of the graph by name)")])
 

@@ -56,6 +56,27 @@ def test_throughput_rows_have_the_jobs_and_columns(tmp_path: Path, two_record_ru
     text = bench.format_throughput(rows, 2, "two records", repeats=1, jobs=2)
     assert "Target (c) <= 5x the floor" in text and "Speed-up (b) / (c) with 2 jobs" in text
     assert all(r.job in text for r in rows)
+    assert "Machine ceiling" not in text
+    speedup = by[bench.SERIAL_JOB].wall_s / by[bench.FULL_JOB].wall_s
+    with_ceiling = bench.format_throughput(rows, 2, "two records", repeats=1, jobs=2,
+                                           ceiling=1.6)
+    assert (f"1.60x on 2 workers; (b) / (c) is {100 * speedup / 1.6:.0f} % of it"
+            in with_ceiling)
+
+
+def test_the_machine_ceiling_is_a_ratio_of_the_same_work() -> None:
+    from rubexp.bench._ceiling import parallel_ceiling, reference_task
+    from rubexp.bench.batch import format_unequal
+
+    assert reference_task(3) == reference_task(3)  # a fixed amount of the same work
+    assert parallel_ceiling(1) == 1.0  # one worker: nothing to compare
+    # two workers: a ratio of two wall times of the same tasks, finite and positive (its
+    # size depends on the machine's load and is what the benchmark reports, not tested)
+    c = parallel_ceiling(2, tasks_per_worker=1, repeats=1)
+    assert 0 < c < float("inf")
+    text = format_unequal([("local pool", 3.8, 2.0)], "74 + 8 records", ceiling=1.75)
+    assert "1.90x  (target 1.7x: MET)" in text
+    assert "machine ceiling (reference task)" in text and "1.75x" in text
 
 
 def test_the_profile_adds_up_to_the_wall_time(tmp_path: Path, two_record_run: Path) -> None:
