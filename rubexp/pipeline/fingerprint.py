@@ -8,10 +8,11 @@ Results are fresh only while their fingerprint matches. The parts:
   CSV record's ``.toml`` metadata is part of it); symbolic links are followed, so the bytes
   hashed are the bytes read;
 * the **baseline** set: names and contents of ``baseline/``;
-* the **settings** hash and the **rubexp version**.
+* the **settings** hash, the **rubexp version** and a digest of rubexp's **code**.
 
 A record's fingerprint (the key of its cached products) covers the record, the rig, the
-baseline set, the settings and the version; the run's covers all of its records as well.
+baseline set, the settings, the version and the code; the run's covers all of its records
+as well.
 """
 
 from __future__ import annotations
@@ -102,6 +103,9 @@ class RunFingerprint:
         rubexp version.
     files : dict
         sha256 of each input file (``records/<name>``, ``baseline/<name>``).
+    code : str
+        Digest of rubexp's source (:func:`rubexp._source.source_digest`): a checkout whose
+        code changed under the same version does not reuse what older code made.
     """
 
     run: str
@@ -110,6 +114,7 @@ class RunFingerprint:
     settings: str
     version: str
     files: Mapping[str, str]
+    code: str = ""
 
     def record(self, key: str) -> str:
         """Fingerprint of record ``key`` (``records/<name>``): its file and the files sharing
@@ -119,14 +124,14 @@ class RunFingerprint:
         own = {k: v for k, v in self.files.items()
                if k.startswith(folder + "/") and _stem(k.split("/", 1)[1]) == stem}
         return _sha256_bytes(_canonical({
-            "cache": CACHE_VERSION, "version": self.version, "rig": self.rig,
-            "baseline": self.baseline, "settings": self.settings, "record": key,
-            "files": own}))
+            "cache": CACHE_VERSION, "version": self.version, "code": self.code,
+            "rig": self.rig, "baseline": self.baseline, "settings": self.settings,
+            "record": key, "files": own}))
 
     def parts(self) -> dict[str, str]:
         """The named parts (for provenance, and to say what changed)."""
         return {"rig": self.rig, "baseline": self.baseline, "settings": self.settings,
-                "version": self.version,
+                "version": self.version, "code": self.code,
                 "records": _sha256_bytes(_canonical({k: v for k, v in self.files.items()
                                                      if k.startswith("records/")}))}
 
@@ -137,14 +142,16 @@ def fingerprint_run(run_dir: str | Path, rig: Rig, settings_hash: str) -> RunFin
     baseline = _sha256_bytes(_canonical({k: v for k, v in files.items()
                                          if k.startswith("baseline/")}))
     rh = rig_hash(rig)
-    version = rubexp.__version__
-    run = _sha256_bytes(_canonical({"cache": CACHE_VERSION, "version": version, "rig": rh,
-                                    "settings": settings_hash, "files": files}))
-    return RunFingerprint(run, rh, baseline, settings_hash, version, files)
+    from rubexp._source import source_digest
+
+    version, code = rubexp.__version__, source_digest()
+    run = _sha256_bytes(_canonical({"cache": CACHE_VERSION, "version": version, "code": code,
+                                    "rig": rh, "settings": settings_hash, "files": files}))
+    return RunFingerprint(run, rh, baseline, settings_hash, version, files, code)
 
 
 def what_changed(old: Mapping[str, Any], new: Mapping[str, str]) -> str:
     """A short phrase naming the fingerprint parts that differ (``"rig, settings"``)."""
-    changed = [k for k in ("version", "rig", "settings", "records", "baseline")
+    changed = [k for k in ("version", "code", "rig", "settings", "records", "baseline")
                if old.get(k) != new.get(k)]
     return ", ".join(changed) if changed else "inputs"

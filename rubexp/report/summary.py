@@ -131,11 +131,9 @@ def code_id() -> str:
         mpl = version("matplotlib")
     except PackageNotFoundError:  # pragma: no cover - matplotlib is a core dependency
         mpl = "?"
-    h = hashlib.sha256(f"{rubexp.__version__} matplotlib {mpl}".encode())
-    root = Path(rubexp.__file__).parent
-    for path in sorted(root.rglob("*.py")):
-        h.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
-    return h.hexdigest()
+    from rubexp._source import source_digest
+
+    return hashlib.sha256(f"{source_digest()} matplotlib {mpl}".encode()).hexdigest()
 
 
 def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:

@@ -50,7 +50,7 @@ def test_full_run_writes_contract_outputs(run_dir: Path) -> None:
         assert key in prov
     # every record and baseline file hashed; the rig by its parsed values
     assert set(prov["inputs"]) == set(before) - {"rig.toml"}
-    assert set(prov["fingerprint_parts"]) == {"rig", "baseline", "settings", "version",
+    assert set(prov["fingerprint_parts"]) == {"rig", "baseline", "settings", "version", "code",
                                               "records"}
     with h5py.File(out / "results.h5") as f:
         assert f.attrs["rubexp_format"] == "results"
@@ -260,3 +260,23 @@ def test_report_keeps_the_run_settings(run_dir: Path) -> None:
     prov = json.loads((run_dir / "results" / "provenance.json").read_text())
     assert prov["settings"]["clearance_tolerance"] == 0.05
     assert (run_dir / "results" / "report" / "summary.html").is_file()
+
+
+def test_results_and_caches_made_by_other_code_are_not_reused(
+        run_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A checkout changes its code without changing its version: what the old code made is
+    stale (the reason says "code"), and no record is taken from the per-record cache."""
+    import rubexp._source
+
+    first = process_run(run_dir, only="whirl")
+    assert first.status == "processed"
+    assert process_run(run_dir, only="whirl").status == "skipped"
+    assert is_up_to_date(run_dir, only="whirl")
+    monkeypatch.setattr(rubexp._source, "source_digest", lambda: "other code")
+    assert not is_up_to_date(run_dir, only="whirl")
+    again = process_run(run_dir, only="whirl")
+    assert again.status == "processed" and again.n_cached == 0
+    prov = json.loads((run_dir / "results" / "provenance.json").read_text())
+    assert prov["fingerprint_parts"]["code"] == "other code"
+    # the same code again: fresh, and its records cached
+    assert process_run(run_dir, only="whirl").status == "skipped"
