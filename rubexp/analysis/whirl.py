@@ -64,7 +64,7 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
     # the 1X line with its window main lobe (+-3 bins) and a 3 % speed tolerance
     half = 3 * spec.bin_hz + 0.03 * speed_hz
     sync_band = (speed_hz - half, speed_hz + half)
-    peak = spec.dominant(f_min_hz=min_whirl_hz)
+    peak = strongest = spec.dominant(f_min_hz=min_whirl_hz)
     runout: list[float] = []  # the runout lines passed over (each with its main lobe)
     while out_of_contact and speed_hz > 0 and len(runout) < _MAX_RUNOUT_LINES:
         n = round(abs(peak.whirl_hz) / speed_hz)
@@ -77,23 +77,17 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
         try:
             peak = spec.dominant(f_min_hz=min_whirl_hz, exclude=runout)
         except RubexpError:  # nothing left but runout: the strongest line stands
-            peak = spec.dominant(f_min_hz=min_whirl_hz)
+            peak = strongest
             break
+    passed = "" if not runout else " (track runout at {} passed over)".format(
+        ", ".join(f"{f / speed_hz:+.0f}X" for f in runout))
     if speed_hz > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
         other = spec.dominant(f_min_hz=min_whirl_hz, exclude=[sync_band, *runout])
-        passed = _passed_over(runout, speed_hz)
         if other.amplitude >= min_clearance_fraction * clearance_m:
             return WhirlChoice(other, "non-synchronous line across the clearance beside the 1X"
                                + passed)
         return WhirlChoice(peak, "1X dominant" + passed)
-    return WhirlChoice(peak, "strongest line" + _passed_over(runout, speed_hz))
-
-
-def _passed_over(runout: list[float], speed_hz: float) -> str:
-    if not runout:
-        return ""
-    orders = ", ".join(f"{f / speed_hz:+.0f}X" for f in runout)
-    return f" (track runout at {orders} passed over)"
+    return WhirlChoice(peak, "strongest line" + passed)
 
 
 def harmonic_amplitudes_mm(spec: Any, speed_hz: float, sample_rate_hz: float

@@ -190,9 +190,9 @@ def run(sizes: Sequence[int] = (2,), repeats: int = 1,
         unequal = _unequal_campaign(work)
         n_long = sum(1 for _ in (unequal / "long" / "records").iterdir())
         n_short = sum(1 for _ in (unequal / "short" / "records").iterdir())
-        table0 = unequal_rows(unequal, dask=dask)
-        out += [format_unequal(table0, f"{n_long} + {n_short} records",
-                               ceiling=parallel_ceiling(2)), ""]
+        out += [format_unequal(unequal_rows(unequal, dask=dask),
+                               f"{n_long} + {n_short} records", ceiling=parallel_ceiling(2)),
+                ""]
         samples = _sample_runs(work)
         n_rec = sum(len(list((s / "records").iterdir())) for s in samples)
         out.append(f"sample campaign: {len(samples)} runs, {n_rec} records "

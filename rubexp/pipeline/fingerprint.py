@@ -30,7 +30,8 @@ from rubexp.rig import Rig
 
 __all__ = ["CACHE_VERSION", "RunFingerprint", "rig_hash", "hash_inputs", "fingerprint_run"]
 
-#: Bumped when cached products change meaning without a rubexp version change.
+#: The per-record cache's layout. A change of code is in the fingerprint already
+#: (:func:`rubexp._source.source_digest`): bump this only when the cache files change form.
 CACHE_VERSION = 3
 _FOLDERS = ("records", "baseline")
 
@@ -114,7 +115,7 @@ class RunFingerprint:
     settings: str
     version: str
     files: Mapping[str, str]
-    code: str = ""
+    code: str
 
     def record(self, key: str) -> str:
         """Fingerprint of record ``key`` (``records/<name>``): its file and the files sharing
