@@ -46,7 +46,7 @@ from rubexp.pipeline.record_work import (
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.record import Record
 from rubexp.results import ResultsError, ResultsWriter, RunResults, results_frame, writer_failure
-from rubexp.results.packed import PackedArray
+from rubexp.results.packed import PackedArray, unpack
 from rubexp.rig import Rig
 
 __all__ = ["RunPlan", "EccentricityOutcome", "RunAssembler", "compute_eccentricity",
@@ -165,11 +165,11 @@ def _transitions(table: Any, outputs: tuple[str, ...], source: str
         return None, [(source, f"measured transitions: {exc}")]
 
 
-def _keep_contacts(arrays: Mapping[str, Mapping[str, np.ndarray]],
+def _keep_contacts(arrays: Mapping[str, Mapping[str, np.ndarray | PackedArray]],
                    into: dict[str, dict[str, np.ndarray]]) -> None:
     for key, named in arrays.items():
         if "contact_noise" in named:
-            into[key] = {k: np.asarray(v) for k, v in named.items() if k.startswith("contact_")}
+            into[key] = {k: unpack(v) for k, v in named.items() if k.startswith("contact_")}
 
 
 class RunAssembler:

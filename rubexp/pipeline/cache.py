@@ -28,11 +28,11 @@ import numpy as np
 
 from rubexp.atomic import TMP_SUFFIX, writer_tag
 from rubexp.pipeline.fingerprint import CACHE_VERSION
-from rubexp.results.packed import unpack
+from rubexp.results.packed import PackedArray, unpack
 
 __all__ = ["CacheEntry", "cache_path", "load_cache", "save_cache"]
 
-CacheEntry = tuple[list[dict[str, Any]], dict[str, dict[str, np.ndarray]]]
+CacheEntry = tuple[list[dict[str, Any]], dict[str, dict[str, np.ndarray | PackedArray]]]
 _META = "meta"
 _KEY = re.compile(r"^a/(?P<group>[^/]+/window_\d+)/(?P<name>[A-Za-z0-9_]+)$")
 _ALLOWED_KINDS = "biufc"
@@ -68,7 +68,7 @@ def load_cache(path: Path, fingerprint: str, outputs: Sequence[str], record_name
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z[_META][()]))
-            arrays: dict[str, dict[str, np.ndarray]] = {}
+            arrays: dict[str, dict[str, np.ndarray | PackedArray]] = {}
             for key in z.files:
                 if key == _META:
                     continue
@@ -100,7 +100,7 @@ def load_cache(path: Path, fingerprint: str, outputs: Sequence[str], record_name
 
 def save_cache(path: Path, fingerprint: str, outputs: Sequence[str],
                rows: Sequence[Mapping[str, Any]],
-               arrays: Mapping[str, Mapping[str, np.ndarray]]) -> None:
+               arrays: Mapping[str, Mapping[str, np.ndarray | PackedArray]]) -> None:
     """Write one record's rows and arrays (atomically)."""
     meta = {"cache_version": CACHE_VERSION, "fingerprint": fingerprint,
             "outputs": sorted(outputs), "rows": [dict(r) for r in rows],

@@ -31,14 +31,15 @@ from rubexp.pipeline.products import OUTPUT_PRODUCTS
 from rubexp.pipeline.segments import MAX_ATTEMPTS, needed_pad, pad_samples, segment_cores
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.record import Record
-from rubexp.results.packed import pack_arrays
+from rubexp.results.packed import PackedArray, pack_arrays
 from rubexp.rig import Rig
 
 __all__ = ["RecordTask", "RecordOutcome", "compute_record", "compute_records", "record_rows",
            "record_outputs", "internal_error"]
 
 Rows = list[dict[str, Any]]
-Arrays = dict[str, dict[str, np.ndarray]]
+#: A record's window arrays: computed ones, then packed for the writer (large arrays).
+Arrays = dict[str, dict[str, np.ndarray | PackedArray]]
 
 
 def record_outputs(outputs: tuple[str, ...]) -> tuple[str, ...]:

@@ -159,7 +159,7 @@ class ResultsWriter:
         return int(1.25 * (rest + 64 * 1024) + (1 << 20))
 
     def add_windows(self, rows: Sequence[Mapping[str, Any]],
-                    arrays: Mapping[str, Mapping[str, np.ndarray]]) -> None:
+                    arrays: Mapping[str, Mapping[str, np.ndarray | PackedArray]]) -> None:
         """Add one record's rows and its per-window arrays (written to disk now; an
         ``OSError`` when that failed)."""
         assert self._guard is not None

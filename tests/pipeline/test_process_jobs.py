@@ -151,3 +151,24 @@ def test_the_early_fit_is_used_once_the_pool_server_is_up(monkeypatch: pytest.Mo
     assert not process._server_ready()  # still importing its preload
     monkeypatch.setattr(executors, "_SERVER_SINCE", [time.monotonic() - 10.0])
     assert process._server_ready()
+
+
+def test_contact_arrays_a_worker_packed_are_kept_as_numbers() -> None:
+    """Whatever their size, the contact arrays the regime reassessment is handed are numbers
+    (today's are at most 8 values, never packed; a packed one gave a 0-d object array)."""
+    import numpy as np
+
+    from rubexp.pipeline.assemble import _keep_contacts
+    from rubexp.results.packed import PackedArray, pack_array
+
+    lows = np.linspace(0.9e-3, 1.0e-3, 3000)
+    packed = pack_array(lows)
+    assert isinstance(packed, PackedArray)
+    kept: dict[str, dict[str, np.ndarray]] = {}
+    _keep_contacts({"r.h5/window_000": {"contact_noise": np.array([1e-6, 2e-6]),
+                                        "contact_block_low_m": packed,
+                                        "orbit": pack_array(lows + 0j)}}, kept)
+    got = kept["r.h5/window_000"]
+    assert set(got) == {"contact_noise", "contact_block_low_m"}
+    assert got["contact_block_low_m"].dtype == np.float32
+    np.testing.assert_allclose(got["contact_block_low_m"], lows, rtol=1e-6)
