@@ -61,6 +61,7 @@ FORCE_COLUMNS: tuple[str, ...] = (
     "normal_force_p5_n",
     "normal_force_p95_n", "slip_ratio", "kinetic_friction_ratio", "slip_fraction",
     "contact_samples", "slip_samples", "slip_velocity_noise_m_s", "full_contact",
+    "kinetic_friction_ratio_std",
 )
 #: A sample slides when its slip speed exceeds this many standard deviations of the slip
 #: speed's noise (a normal noise exceeds 4 sigma on 6e-5 of the samples: a few of a window).
@@ -300,6 +301,19 @@ def window_force_columns(cf: ContactForces, speed_hz: float, rig: Rig, *,
       off by its stiffness times the displacement error, the integration's error being at
       low frequency). 0.01-0.04 on case 1's sliding windows, 0.17 where the integration's
       high-pass took out a genuine sub-synchronous stator motion (a box rig);
+    * ``kinetic_friction_ratio_std``: the kinetic ratio's standard uncertainty, three parts
+      added in quadrature: ``friction_ratio_std``; the ratio's own sampling error (the
+      kinetic ratio is the mean of the sliding samples' ``sign(V) T / N`` weighted by
+      ``|V| N``, with one independent value per ``fs / (2 band)`` samples); and the bound of
+      a wrong slip direction, ``2 sum(w |r|) / sum(w)`` over the samples whose ``T`` is
+      against the slip measured (``r < 0``): were all of them measured with the wrong
+      direction, the ratio would be that much higher. Where the slip is resolved the last two
+      are nearly 0 (0.001 on fresh rigs' slipping windows, against 0.02-0.03 of
+      ``friction_ratio_std``). Where the slip reverses with the beat and its speed is barely
+      resolved, part of the samples kept take the wrong direction and the ratio comes out low
+      (a fresh rig: 0.131 against 0.183 with 21 % of the samples against the slip, a bound of
+      0.043; another: 0.062 against 0.080 at 18 %, a bound of 0.008), so such a window weighs
+      less in the run's coefficient and widens its interval;
     * ``full_contact``, ``tangential_force_n`` (mean, signed), ``contact_samples``,
       ``slip_fraction`` (of the contact samples), ``slip_samples``.
     """
@@ -323,11 +337,19 @@ def window_force_columns(cf: ContactForces, speed_hz: float, rig: Rig, *,
     slide = m & (n_all > 0) & (np.abs(v_all) > SLIP_SIGMAS * sigma)
     s = int(np.count_nonzero(slide))
     need = MIN_INDEPENDENT * cf.sample_rate_hz / (2 * cf.band_hz)
-    kinetic = math.nan
+    kinetic = kinetic_std = math.nan
     if full and s >= need:
-        vs = v_all[slide]
-        den = float(np.sum(np.abs(vs) * n_all[slide]))
-        kinetic = float(np.sum(vs * t_all[slide])) / den if den > 0 else math.nan
+        vs, ns, ts = v_all[slide], n_all[slide], t_all[slide]
+        w = np.abs(vs) * ns
+        den = float(np.sum(w))
+        if den > 0:
+            kinetic = float(np.sum(vs * ts)) / den
+            per_sample = np.sign(vs) * ts / ns  # N > 0 on every sliding sample
+            se = math.sqrt(float(np.sum((w * (per_sample - kinetic)) ** 2))
+                           * cf.sample_rate_hz / (2 * cf.band_hz)) / den
+            against = per_sample < 0  # T against the slip measured: its direction is not
+            sign_bound = 2 * float(np.sum(w[against] * -per_sample[against])) / den
+            kinetic_std = math.sqrt(ratio_std ** 2 + se ** 2 + sign_bound ** 2)
     out.update(
         normal_force_n=n_mean,
         friction_ratio=abs(t_mean) / n_mean if n_mean > 0 else math.nan,
@@ -336,7 +358,8 @@ def window_force_columns(cf: ContactForces, speed_hz: float, rig: Rig, *,
         normal_force_p95_n=float(np.percentile(n, 95)),
         slip_ratio=float(np.mean(v_all[m])) / a_omega if a_omega > 0 else math.nan,
         slip_fraction=s / k, kinetic_friction_ratio=kinetic, slip_samples=s,
-        slip_velocity_noise_m_s=sigma, full_contact=full, friction_ratio_std=ratio_std)
+        slip_velocity_noise_m_s=sigma, full_contact=full, friction_ratio_std=ratio_std,
+        kinetic_friction_ratio_std=kinetic_std)
     return out
 
 
@@ -386,9 +409,9 @@ class FrictionEstimate:
 #: How :func:`friction_coefficient` estimates (written beside the values in run.json).
 FRICTION_METHOD = ("weighted mean over the sliding windows (backward slipping, forward whirl) "
                    "of sum(V T) / sum(|V| N) on their sliding samples, weights "
-                   "1 / friction_ratio_std^2; 95 % interval from the windows' uncertainties, "
-                   "or from their scatter when it is larger (Birge ratio), and the slow-roll "
-                   "runout over C in common")
+                   "1 / kinetic_friction_ratio_std^2; 95 % interval from the windows' "
+                   "uncertainties, or from their scatter when it is larger (Birge ratio), "
+                   "and the slow-roll runout over C in common")
 #: Regimes whose contact slides, so that their friction is the kinetic coefficient.
 SLIDING_REGIMES: tuple[str, ...] = ("backward_slipping", "forward_whirl")
 #: Fewest independent samples (of the signals' bandwidth) a kinetic ratio is computed from.
@@ -401,13 +424,14 @@ def friction_coefficient(kinetic_ratios: Sequence[float], stds: Sequence[float],
     """The run's friction coefficient from its sliding windows' kinetic friction ratios.
 
     The inverse-variance weighted mean of the windows' values, with ``stds`` their
-    ``friction_ratio_std``: a window whose relative orbit is misplaced (the contact radius
-    scatters) weighs little. Its standard uncertainty is ``1 / sqrt(sum w)``, scaled up by the
-    Birge ratio ``sqrt(chi^2 / (n - 1))`` when the windows scatter more than their
-    uncertainties say; the 95 % interval is 1.96 of it (Student's t with ``n - 1`` degrees
-    of freedom once the scatter sets it), with ``systematic_std``, common to the windows
-    and so not averaged down, added in quadrature, and cut off at zero. The windows'
-    uncertainties are upper bounds, so the interval is conservative when they set it.
+    ``kinetic_friction_ratio_std``: a window whose relative orbit is misplaced (the contact
+    radius scatters) or whose slip is barely resolved weighs little. Its standard
+    uncertainty is ``1 / sqrt(sum w)``, scaled up by the Birge ratio ``sqrt(chi^2 / (n - 1))``
+    when the windows scatter more than their uncertainties say; the 95 % interval is 1.96 of
+    it (Student's t with ``n - 1`` degrees of freedom once the scatter sets it), with
+    ``systematic_std``, common to the windows and so not averaged down, added in quadrature,
+    and cut off at zero. The windows' uncertainties are upper bounds, so the interval is
+    conservative when they set it.
     """
     from scipy.stats import t as student_t
 

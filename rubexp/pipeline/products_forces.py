@@ -187,13 +187,21 @@ def noise_run_level(rows: list[dict[str, Any]], lowpass_hz: float) -> dict[str, 
             "confidence": 0.95}
 
 
+def _kinetic_std(row: Mapping[str, Any]) -> float:
+    v = row.get("kinetic_friction_ratio_std")
+    if isinstance(v, (int, float)) and math.isfinite(v):
+        return float(v)
+    return float(row.get("friction_ratio_std", math.nan))
+
+
 def friction_run_level(rows: Sequence[Mapping[str, Any]], rig: Any,
                        eccentricity: Mapping[str, Any] | None = None
                        ) -> tuple[dict[str, Any], list[tuple[str, str]]]:
     """``run.json["friction_coefficient"]`` from the rows of a run, and the warnings for it.
 
     The sliding windows (regimes :data:`rubexp.analysis.forces.SLIDING_REGIMES`) give their
-    ``kinetic_friction_ratio``; the baseline fit's slow-roll runout over C is the common
+    ``kinetic_friction_ratio`` and its ``kinetic_friction_ratio_std`` (``friction_ratio_std``
+    in results made before that column); the baseline fit's slow-roll runout over C is the common
     systematic part (``systematic_std`` None without a fit: the interval then leaves the
     probes' runout out, and no warning is given); a warning when ``rig.toml`` has a
     coefficient outside the estimate's whole interval.
@@ -206,7 +214,7 @@ def friction_run_level(rows: Sequence[Mapping[str, Any]], rig: Any,
     runout = float(slow_roll) * 1e-3 / rig.clearance_m if isinstance(
         slow_roll, (int, float)) and known else 0.0
     est = friction_coefficient([r.get("kinetic_friction_ratio", math.nan) for r in use],
-                               [r.get("friction_ratio_std", math.nan) for r in use],
+                               [_kinetic_std(r) for r in use],
                                systematic_std=runout, rig_value=rig.friction_coefficient)
     out = est.to_dict()
     if not known:  # no baseline fit: the probes' runout is not in the interval

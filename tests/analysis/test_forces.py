@@ -235,6 +235,62 @@ def test_friction_ratio_std_grows_with_the_contact_radius_scatter() -> None:
         assert col["friction_ratio_std"] == pytest.approx(want, rel=0.05)  # sample std
 
 
+def _wrong_direction(cf: F.ContactForces, sliding: np.ndarray, every: int = 4
+                     ) -> F.ContactForces:
+    """The window with the slip measured in the wrong direction on every ``every``-th
+    sliding sample (T, the true friction, as it was)."""
+    import dataclasses
+
+    v = cf.slip_velocity_m_s.copy()
+    idx = np.nonzero(sliding)[0][::every]
+    v[idx] = -v[idx]
+    return dataclasses.replace(cf, slip_velocity_m_s=v)
+
+
+def test_kinetic_ratio_std_bounds_a_wrongly_measured_slip_direction() -> None:
+    """Resolved slip: the kinetic ratio's uncertainty is the geometry's (its sampling error
+    and the direction bound nearly 0). A quarter of the sliding samples with the slip's
+    direction measured wrong: the ratio comes out about half as large, and the bound of
+    the samples whose T is against the slip measured makes up the difference, so the
+    uncertainty covers mu."""
+    cf, sliding = _stick_slip()
+    good = F.window_force_columns(cf, SPEED_SS, RIG_SS)
+    assert good["kinetic_friction_ratio_std"] == pytest.approx(good["friction_ratio_std"],
+                                                               rel=0.02)
+    bad = F.window_force_columns(_wrong_direction(cf, sliding), SPEED_SS, RIG_SS)
+    low = 0.3 - bad["kinetic_friction_ratio"]
+    assert 0.1 < low < 0.2
+    assert bad["friction_ratio_std"] < 0.05 < low  # the geometry does not see it
+    assert bad["kinetic_friction_ratio_std"] >= 0.95 * low
+    assert bad["kinetic_friction_ratio_std"] < 1.5 * low
+
+
+def test_run_friction_interval_covers_mu_despite_windows_of_wrong_slip_direction() -> None:
+    """Three windows of resolved slip and two, of much smaller geometry error, whose slip
+    direction is wrong on a sixth of their samples: weighted by ``friction_ratio_std``
+    alone the two would pull the run's coefficient 30 % low with an interval that misses
+    mu; weighted by ``kinetic_friction_ratio_std`` it stays within 5 % and covers mu."""
+    from rubexp.pipeline.products_forces import friction_run_level
+
+    rows = []
+    for seed in range(5):
+        if seed < 3:
+            cf, _ = _stick_slip(seed=seed)
+        else:  # a contact radius 4 times steadier: a 4 times smaller geometry error
+            cf, sliding = _stick_slip(seed=seed, radius_scatter_m=1.25e-6)
+            cf = _wrong_direction(cf, sliding, every=6)
+        col = F.window_force_columns(cf, SPEED_SS, RIG_SS)
+        col.update(regime="backward_slipping")
+        rows.append(col)
+    assert rows[3]["friction_ratio_std"] < rows[0]["friction_ratio_std"] / 3
+    fc, _ = friction_run_level(rows, RIG_SS, {"slow_roll_mm": 0.0})
+    assert fc["estimate"] == pytest.approx(0.3, rel=0.05)
+    assert fc["low"] <= 0.3 <= fc["high"]
+    old = [{**r, "kinetic_friction_ratio_std": math.nan} for r in rows]  # results before
+    fc_old, _ = friction_run_level(old, RIG_SS, {"slow_roll_mm": 0.0})
+    assert fc_old["estimate"] < 0.8 * 0.3 and not fc_old["low"] <= 0.3 <= fc_old["high"]
+
+
 # --- the run's friction coefficient ----------------------------------------------------------
 def test_friction_coefficient_weighted_mean_and_interval() -> None:
     none = F.friction_coefficient([], [], rig_value=0.3)
