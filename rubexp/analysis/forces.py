@@ -347,7 +347,7 @@ def window_force_columns(cf: ContactForces, speed_hz: float, rig: Rig, *,
             per_sample = np.sign(vs) * ts / ns  # N > 0 on every sliding sample
             se = math.sqrt(float(np.sum((w * (per_sample - kinetic)) ** 2))
                            * cf.sample_rate_hz / (2 * cf.band_hz)) / den
-            against = per_sample < 0  # T against the slip measured: its direction is not
+            against = per_sample < 0  # T against the slip measured: direction unresolved
             sign_bound = 2 * float(np.sum(w[against] * -per_sample[against])) / den
             kinetic_std = math.sqrt(ratio_std ** 2 + se ** 2 + sign_bound ** 2)
     out.update(
