@@ -1,1 +1,2 @@
-"""Analysis: eccentricity (Jeffcott fit), features and rub-regime classification."""
+"""Analysis: eccentricity (Jeffcott fit), features, rub-regime classification, contact forces and
+the run's friction coefficient."""

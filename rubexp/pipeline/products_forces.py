@@ -199,14 +199,14 @@ def friction_run_level(rows: Sequence[Mapping[str, Any]], rig: Any,
                        ) -> tuple[dict[str, Any], list[tuple[str, str]]]:
     """``run.json["friction_coefficient"]`` from the rows of a run, and the warnings for it.
 
-    The sliding windows (regimes :data:`rubexp.analysis.forces.SLIDING_REGIMES`) give their
+    The sliding windows (regimes :data:`rubexp.analysis.friction.SLIDING_REGIMES`) give their
     ``kinetic_friction_ratio`` and its ``kinetic_friction_ratio_std`` (``friction_ratio_std``
     in results made before that column); the baseline fit's slow-roll runout over C is the common
     systematic part (``systematic_std`` None without a fit: the interval then leaves the
     probes' runout out, and no warning is given); a warning when ``rig.toml`` has a
     coefficient outside the estimate's whole interval.
     """
-    from rubexp.analysis.forces import SLIDING_REGIMES, friction_coefficient
+    from rubexp.analysis.friction import SLIDING_REGIMES, friction_coefficient
 
     use = [r for r in rows if r.get("regime") in SLIDING_REGIMES]
     slow_roll = (eccentricity or {}).get("slow_roll_mm")

@@ -16,6 +16,7 @@ import pytest
 
 from rubexp import theory
 from rubexp.analysis import forces as F
+from rubexp.analysis import friction as FR
 from rubexp.analysis import noise_floor as NF
 from rubexp.rig import load_rig
 
@@ -293,31 +294,31 @@ def test_run_friction_interval_covers_mu_despite_windows_of_wrong_slip_direction
 
 # --- the run's friction coefficient ----------------------------------------------------------
 def test_friction_coefficient_weighted_mean_and_interval() -> None:
-    none = F.friction_coefficient([], [], rig_value=0.3)
+    none = FR.friction_coefficient([], [], rig_value=0.3)
     assert (none.estimate, none.low, none.high, none.n_windows) == (None, None, None, 0)
     assert none.to_dict()["rig_value"] == 0.3
     # one window: its own uncertainty sets the interval; NaN and missing stds are left out
-    one = F.friction_coefficient([0.28, math.nan, 0.5], [0.02, 0.01, math.nan])
+    one = FR.friction_coefficient([0.28, math.nan, 0.5], [0.02, 0.01, math.nan])
     assert (one.estimate, one.n_windows) == (0.28, 1)
     assert (one.low, one.high) == pytest.approx((0.28 - 1.96 * 0.02, 0.28 + 1.96 * 0.02),
                                                 abs=1e-4)
     # a window with a scattered contact radius weighs little
-    two = F.friction_coefficient([0.118, 0.079], [0.048, 0.172])
+    two = FR.friction_coefficient([0.118, 0.079], [0.048, 0.172])
     assert two.systematic_std == 0.0
     w = np.array([1 / 0.048**2, 1 / 0.172**2])
     assert two.estimate == pytest.approx((w @ [0.118, 0.079]) / w.sum())
     assert two.std == pytest.approx(1 / math.sqrt(w.sum()))          # scatter within stds
     # windows scattering beyond their stds: the Birge ratio widens, Student's t at n - 1
     x = [0.30, 0.31, 0.29, 0.33, 0.27]
-    wide = F.friction_coefficient(x, [0.001] * 5)
+    wide = FR.friction_coefficient(x, [0.001] * 5)
     birge = math.sqrt(np.sum((np.array(x) - 0.30) ** 2 / 0.001**2) / 4)
     assert wide.std == pytest.approx(0.001 / math.sqrt(5) * birge)
     assert wide.high - wide.estimate == pytest.approx(2.776 * wide.std, rel=1e-3)
     # a common systematic part (the probe's runout over C) adds in quadrature, undiminished
-    sys_ = F.friction_coefficient(x, [0.001] * 5, systematic_std=0.01)
+    sys_ = FR.friction_coefficient(x, [0.001] * 5, systematic_std=0.01)
     assert sys_.std == pytest.approx(math.hypot(wide.std, 0.01))
     # one light window (seen on a fresh rig: 0.084 +- 0.29): no negative coefficient
-    light = F.friction_coefficient([0.084], [0.295])
+    light = FR.friction_coefficient([0.084], [0.295])
     assert light.low == 0.0 and light.high == pytest.approx(0.084 + 1.96 * 0.295, abs=1e-3)
 
 
@@ -329,7 +330,7 @@ def test_friction_interval_covers_as_stated() -> None:
     hits = 0
     for _ in range(2000):
         u = rng.uniform(0.005, 0.05, 6)
-        est = F.friction_coefficient(0.3 + u * rng.standard_normal(6), u)
+        est = FR.friction_coefficient(0.3 + u * rng.standard_normal(6), u)
         hits += est.low <= 0.3 <= est.high
     assert hits / 2000 >= 0.93
 

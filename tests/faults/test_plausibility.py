@@ -115,7 +115,7 @@ def test_runouts_beyond_the_clearance_are_flagged_and_kept_out(run_copy: Path) -
     assert not t[t["record"] != rec.name]["flag_implausible_runout"].any()
     (w,) = [w for w in res.warnings if "kept out of the friction fit" in w[1]]
     assert rec.name in w[1]
-    from rubexp.analysis.forces import SLIDING_REGIMES
+    from rubexp.analysis.friction import SLIDING_REGIMES
 
     usable = t[~t["flag_implausible_runout"] & t["regime"].isin(SLIDING_REGIMES)]
     fc = res.run_level["friction_coefficient"]
