@@ -266,6 +266,23 @@ def test_kinetic_ratio_std_bounds_a_wrongly_measured_slip_direction() -> None:
     assert bad["kinetic_friction_ratio_std"] < 1.5 * low
 
 
+@pytest.mark.parametrize("every", [0, 3, 6])
+def test_kinetic_ratio_and_its_std_are_those_of_the_mirrored_slip(every: int) -> None:
+    """A slip the other way round (V and T both of the other sign) is the same friction:
+    the kinetic ratio and its uncertainty, direction bound included, are unchanged."""
+    import dataclasses
+
+    cf, sliding = _stick_slip(seed=7)
+    if every:
+        cf = _wrong_direction(cf, sliding, every=every)
+    mirrored = dataclasses.replace(cf, slip_velocity_m_s=-cf.slip_velocity_m_s,
+                                   tangential_force_n=-cf.tangential_force_n)
+    a = F.window_force_columns(cf, SPEED_SS, RIG_SS)
+    b = F.window_force_columns(mirrored, SPEED_SS, RIG_SS)
+    for key in ("kinetic_friction_ratio", "kinetic_friction_ratio_std", "friction_ratio"):
+        assert b[key] == pytest.approx(a[key], rel=1e-12), key
+
+
 def test_run_friction_interval_covers_mu_despite_windows_of_wrong_slip_direction() -> None:
     """Three windows of resolved slip and two, of much smaller geometry error, whose slip
     direction is wrong on a sixth of their samples: weighted by ``friction_ratio_std``
