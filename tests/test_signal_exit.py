@@ -84,3 +84,32 @@ def test_a_signal_lost_in_a_weakref_callback_still_interrupts_quietly(
     assert done and caught.value.signum == signal.SIGTERM
     assert capsys.readouterr().err == ""
     assert signal.getsignal(signal.SIGTERM) is not _on_signal  # handlers put back
+
+
+HANGING_TEARDOWN = textwrap.dedent("""
+    import threading, time, click
+    from rubexp.cli._common import RubexpGroup
+
+    @click.group(cls=RubexpGroup)
+    def group():
+        pass
+
+    @group.command()
+    def work():
+        # a thread the interpreter's teardown waits for, and that never ends
+        threading.Thread(target=time.sleep, args=(3600,)).start()
+        raise KeyboardInterrupt  # as Ctrl-C, unwound by the command
+
+    group(["work"])
+""")
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX exit codes")
+def test_an_interrupted_command_ends_even_when_the_teardown_hangs() -> None:
+    """Once an interrupted command has unwound and said so, the interpreter's teardown has
+    5 s (``_TEARDOWN_LIMIT_S``): a SIGTERM'ed ``rubexp process`` once stayed alive for good
+    there (tests/faults/test_kills.py), its results already safe."""
+    proc = subprocess.run([sys.executable, "-c", HANGING_TEARDOWN], capture_output=True,
+                          text=True, timeout=60)  # a hang guard: it waited an hour before
+    assert proc.returncode == 128 + signal.SIGINT
+    assert "interrupted (SIGINT)" in proc.stderr and "Traceback" not in proc.stderr

@@ -194,11 +194,20 @@ def _exit_quietly(signum: int, _frame: Any) -> None:
     os._exit(128 + signum)
 
 
+#: Seconds the interpreter's teardown may take once an interrupted command has unwound: by
+#: then its results are whole or discarded, and what is left (joining the pools' threads,
+#: the exit handlers) must not keep the process alive. A teardown that hung there once, in
+#: tests/faults/test_kills.py, kept a SIGTERM'ed ``rubexp process`` alive for good.
+_TEARDOWN_LIMIT_S = 5.0
+
+
 def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
     name = getattr(exc, "signal_name", "SIGINT")
+    code = 128 + int(getattr(exc, "signum", signal.SIGINT))
     click.echo(f"interrupted ({name}): what was not finished was discarded, nothing half "
                "written was kept (run the command again to complete it)", err=True)
-    sys.exit(128 + int(getattr(exc, "signum", signal.SIGINT)))
+    hard_exit_later(code, _TEARDOWN_LIMIT_S)
+    sys.exit(code)
 
 
 class RubexpGroup(click.Group):
