@@ -113,3 +113,4 @@ def test_an_interrupted_command_ends_even_when_the_teardown_hangs() -> None:
                           text=True, timeout=60)  # a hang guard: it waited an hour before
     assert proc.returncode == 128 + signal.SIGINT
     assert "interrupted (SIGINT)" in proc.stderr and "Traceback" not in proc.stderr
+    assert "the teardown took over 5 s after the interruption" in proc.stderr

@@ -206,8 +206,25 @@ def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
     code = 128 + int(getattr(exc, "signum", signal.SIGINT))
     click.echo(f"interrupted ({name}): what was not finished was discarded, nothing half "
                "written was kept (run the command again to complete it)", err=True)
-    hard_exit_later(code, _TEARDOWN_LIMIT_S)
+    t = threading.Timer(_TEARDOWN_LIMIT_S, _end_teardown, args=(code,))
+    t.daemon = True
+    t.start()
     sys.exit(code)
+
+
+def _end_teardown(code: int) -> None:
+    """End a teardown that outlived :data:`_TEARDOWN_LIMIT_S`, saying so in one line (and,
+    with ``RUBEXP_DEBUG=1``, where every thread was)."""
+    hard_exit_later(code, _FLUSH_LIMIT_S)  # a full stderr pipe must not hold the end either
+    with contextlib.suppress(Exception):
+        sys.stderr.write(f"rubexp: the teardown took over {_TEARDOWN_LIMIT_S:g} s after the "
+                         "interruption and was cut short (the results were already safe)\n")
+        sys.stderr.flush()
+        if os.environ.get("RUBEXP_DEBUG"):
+            import faulthandler
+
+            faulthandler.dump_traceback(all_threads=True)
+    os._exit(code)
 
 
 class RubexpGroup(click.Group):
