@@ -114,3 +114,27 @@ def test_an_interrupted_command_ends_even_when_the_teardown_hangs() -> None:
     assert proc.returncode == 128 + signal.SIGINT
     assert "interrupted (SIGINT)" in proc.stderr and "Traceback" not in proc.stderr
     assert "the teardown took over 5 s after the interruption" in proc.stderr
+
+
+def test_an_interrupted_command_in_a_test_runner_leaves_the_process_alone() -> None:
+    """Only the program's own process is ended after its teardown's limit: a command
+    interrupted under click's CliRunner (which goes on after it) arms no such timer."""
+    import threading
+
+    import click
+    from click.testing import CliRunner
+
+    from rubexp.cli import _common
+
+    @click.group(cls=_common.RubexpGroup)
+    def group() -> None:
+        pass
+
+    @group.command()
+    def work() -> None:
+        raise KeyboardInterrupt
+
+    res = CliRunner().invoke(group, ["work"])
+    assert res.exit_code == 128 + signal.SIGINT and "interrupted (SIGINT)" in res.output
+    assert not any(getattr(t, "function", None) is _common._end_teardown
+                   for t in threading.enumerate())

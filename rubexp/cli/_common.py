@@ -199,6 +199,9 @@ def _exit_quietly(signum: int, _frame: Any) -> None:
 #: the exit handlers) must not keep the process alive. A teardown that hung there once, in
 #: tests/faults/test_kills.py, kept a SIGTERM'ed ``rubexp process`` alive for good.
 _TEARDOWN_LIMIT_S = 5.0
+#: Set when rubexp runs as the program (:meth:`RubexpGroup.__call__`), whose process ends
+#: when the command does.
+_AS_PROGRAM: list[bool] = []
 
 
 def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
@@ -206,9 +209,10 @@ def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
     code = 128 + int(getattr(exc, "signum", signal.SIGINT))
     click.echo(f"interrupted ({name}): what was not finished was discarded, nothing half "
                "written was kept (run the command again to complete it)", err=True)
-    t = threading.Timer(_TEARDOWN_LIMIT_S, _end_teardown, args=(code,))
-    t.daemon = True
-    t.start()
+    if _AS_PROGRAM:  # the process ends after this (not a test's CliRunner, which goes on)
+        t = threading.Timer(_TEARDOWN_LIMIT_S, _end_teardown, args=(code,))
+        t.daemon = True
+        t.start()
     sys.exit(code)
 
 
@@ -238,6 +242,7 @@ class RubexpGroup(click.Group):
             for name in _SIGNALS:
                 if hasattr(signal, name):
                     signal.signal(getattr(signal, name), _exit_quietly)
+            _AS_PROGRAM.append(True)
         return super().__call__(*args, **kwargs)
 
     def invoke(self, ctx: click.Context) -> Any:
