@@ -335,7 +335,8 @@ def window_force_columns(cf: ContactForces, speed_hz: float, rig: Rig, *,
     full = bool(in_full and np.min(n) > 0)
     slide = m & (n_all > 0) & (np.abs(v_all) > SLIP_SIGMAS * sigma)
     s = int(np.count_nonzero(slide))
-    need = MIN_INDEPENDENT * cf.sample_rate_hz / (2 * cf.band_hz)
+    per_value = cf.sample_rate_hz / (2 * cf.band_hz)  # samples per independent value
+    need = MIN_INDEPENDENT * per_value
     kinetic = kinetic_std = math.nan
     if full and s >= need:
         vs, ns, ts = v_all[slide], n_all[slide], t_all[slide]
@@ -344,8 +345,7 @@ def window_force_columns(cf: ContactForces, speed_hz: float, rig: Rig, *,
         if den > 0:
             kinetic = float(np.sum(vs * ts)) / den
             per_sample = np.sign(vs) * ts / ns  # N > 0 on every sliding sample
-            se = math.sqrt(float(np.sum((w * (per_sample - kinetic)) ** 2))
-                           * cf.sample_rate_hz / (2 * cf.band_hz)) / den
+            se = math.sqrt(float(np.sum((w * (per_sample - kinetic)) ** 2)) * per_value) / den
             against = per_sample < 0  # T against the slip measured: direction unresolved
             sign_bound = 2 * float(np.sum(w[against] * -per_sample[against])) / den
             kinetic_std = math.sqrt(ratio_std ** 2 + se ** 2 + sign_bound ** 2)

@@ -184,14 +184,23 @@ def terminate_as_interrupt() -> Iterator[None]:
 _FLUSH_LIMIT_S = 2.0
 
 
-def _exit_quietly(signum: int, _frame: Any) -> None:
-    # outside a command's work (parsing, after it, the interpreter's teardown) there is
-    # nothing to unwind: end now, with the output so far, as the signal would
-    hard_exit_later(128 + signum, _FLUSH_LIMIT_S)
+def _end_now(code: int, say: Callable[[], None] | None = None) -> NoReturn:
+    """End the process with ``code`` after ``say`` and a flush of the output so far, each
+    given :data:`_FLUSH_LIMIT_S` at most (a full pipe must not hold the end)."""
+    hard_exit_later(code, _FLUSH_LIMIT_S)
+    if say is not None:
+        with contextlib.suppress(Exception):
+            say()
     for stream in (sys.stdout, sys.stderr):
         with contextlib.suppress(Exception):
             stream.flush()
-    os._exit(128 + signum)
+    os._exit(code)
+
+
+def _exit_quietly(signum: int, _frame: Any) -> None:
+    # outside a command's work (parsing, after it, the interpreter's teardown) there is
+    # nothing to unwind: end now, with the output so far, as the signal would
+    _end_now(128 + signum)
 
 
 #: Seconds the interpreter's teardown may take once an interrupted command has unwound: by
@@ -219,16 +228,16 @@ def _interrupted(exc: KeyboardInterrupt) -> NoReturn:
 def _end_teardown(code: int) -> None:
     """End a teardown that outlived :data:`_TEARDOWN_LIMIT_S`, saying so in one line (and,
     with ``RUBEXP_DEBUG=1``, where every thread was)."""
-    hard_exit_later(code, _FLUSH_LIMIT_S)  # a full stderr pipe must not hold the end either
-    with contextlib.suppress(Exception):
+    def say() -> None:
         sys.stderr.write(f"rubexp: the teardown took over {_TEARDOWN_LIMIT_S:g} s after the "
                          "interruption and was cut short (the results were already safe)\n")
-        sys.stderr.flush()
         if os.environ.get("RUBEXP_DEBUG"):
             import faulthandler
 
+            sys.stderr.flush()
             faulthandler.dump_traceback(all_threads=True)
-    os._exit(code)
+
+    _end_now(code, say)
 
 
 class RubexpGroup(click.Group):
