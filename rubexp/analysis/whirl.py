@@ -13,7 +13,8 @@ import numpy as np
 
 from rubexp._validate import RubexpError
 
-__all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm"]
+__all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm",
+           "line_noise_mm"]
 
 #: Harmonic orders reported beside the 1X: label used in column names, order of the speed.
 HARMONIC_ORDERS: tuple[tuple[str, float], ...] = (
@@ -110,3 +111,37 @@ def harmonic_amplitudes_mm(spec: Any, speed_hz: float, sample_rate_hz: float
         row[f"x{label}_forward_mm"] = float(amps[2 * k])
         row[f"x{label}_backward_mm"] = float(amps[2 * k + 1])
     return row
+
+
+#: Bins beside each 1X line (each side, past its main lobe) whose median gives its noise.
+_NOISE_BINS = 16
+
+
+def line_noise_mm(spec: Any, speed_hz: float) -> float:
+    """Standard uncertainty (mm) of a line's amplitude at +1X or -1X: the rms of the complex
+    noise on one line, from the median amplitude of the bins beside both (``_NOISE_BINS`` on
+    each side of each, past the main lobe and a 3 % speed tolerance).
+
+    A line's value is the windowed DTFT at its frequency, so it carries the noise of one bin;
+    a bin of complex Gaussian noise of mean square ``s^2`` has a Rayleigh amplitude of median
+    ``s sqrt(ln 2)``. Other lines among the bins (a whirl, leakage) raise the estimate: the
+    uncertainty is then overstated, never understated. NaN without a speed or bins.
+    """
+    if not (speed_hz > 0) or not math.isfinite(speed_hz):
+        return math.nan
+    step = spec.bin_hz
+    guard = 3 + int(math.ceil(0.03 * speed_hz / step))
+    k = np.arange(-_NOISE_BINS - guard, _NOISE_BINS + guard + 1)
+    beside = k[np.abs(k) > guard]
+    f = spec.freq_hz
+    picks = []
+    for centre in (speed_hz, -speed_hz):
+        i = int(np.searchsorted(f, centre))
+        idx = i + beside
+        picks.append(idx[(idx >= 0) & (idx < f.size)])
+    idx = np.unique(np.concatenate(picks))
+    half = (guard + 0.5) * step  # keep the other 1X's lobe out too
+    idx = idx[(np.abs(f[idx] - speed_hz) > half) & (np.abs(f[idx] + speed_hz) > half)]
+    if idx.size == 0:
+        return math.nan
+    return float(np.median(np.abs(spec.spectrum[idx]))) / math.sqrt(math.log(2.0)) * 1e3

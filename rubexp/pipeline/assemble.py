@@ -34,7 +34,7 @@ from rubexp._validate import RubexpError
 from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline.blas import single_threaded_blas
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
-from rubexp.pipeline.caps import plausibility_warnings, plausible
+from rubexp.pipeline.caps import cap_confidence, plausibility_warnings, plausible
 from rubexp.pipeline.fingerprint import RunFingerprint
 from rubexp.pipeline.graph import Context
 from rubexp.pipeline.record_work import (
@@ -287,6 +287,8 @@ class RunAssembler:
             self.warnings.extend(ecc.warnings)
             run_level["eccentricity"] = _ecc_dict(ecc)
         out = Path(plan.out_dir)
+        if "whirl" in outputs:
+            run_level["spin_check"] = self._spin_check()
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
         trans, trans_warn = _transitions(results_frame(plausible(writer.rows)), outputs,
                                          str(out / "results.csv"))
@@ -330,6 +332,27 @@ class RunAssembler:
                     + (f", {n_cached} from cache" if n_cached else ""),
             computed=tuple(self.computed), n_cached=n_cached,
             elapsed_s=time.time() - plan.t0_wall)
+
+
+    def _spin_check(self) -> dict[str, Any] | None:
+        """The run's spin check (:mod:`rubexp.analysis.spin`): every row's
+        ``flag_spin_reversed``, and when the 1X whirls backward the confidence 0 and a
+        failure of ``rig.toml`` (exit 1: every direction the run reports is mirrored)."""
+        from rubexp.analysis.spin import spin_check
+
+        rows = self.writer.rows
+        check = spin_check(r for r in rows if not r.get("flag_implausible_runout"))
+        flipped = check is not None and check.reversed
+        for r in rows:
+            r["flag_spin_reversed"] = flipped
+            if flipped:
+                cap_confidence(r)
+        if check is None:
+            return None
+        if flipped:
+            self.failures.append((str(Path(self.plan.run_dir) / "rig.toml"),
+                                  check.message(self.plan.rig.spin)))
+        return check.to_dict()
 
 
 def eccentricity_failed(plan: RunPlan, why: str) -> EccentricityOutcome:

@@ -10,7 +10,9 @@ Some flags say they may not be, and cap it whatever the kinematics say:
   unknown, so the relative orbit, and the contact judged on it, may be wrong (the rotor's
   speed, whirl and runout are still measured);
 - runouts beyond what the rig allows (``flag_implausible_runout``): not rub but units or
-  calibration, so no regime is trusted at all.
+  calibration, so no regime is trusted at all;
+- a run whose 1X whirls backward (``flag_spin_reversed``, :mod:`rubexp.analysis.spin`): the
+  spin in ``rig.toml`` or the probes are the wrong way round, every direction is mirrored.
 """
 
 from __future__ import annotations
@@ -30,6 +32,8 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
     "flag_dead_channel": (0.5, "a dead accelerometer: the stator's motion on that axis is "
                                "unknown"),
     "flag_implausible_runout": (0.0, "runouts beyond what the rig allows"),
+    "flag_spin_reversed": (0.0, "the run's 1X whirls backward: the spin in rig.toml or the "
+                                "probes are the wrong way round, every direction mirrored"),
 }
 
 
@@ -98,5 +102,7 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
 
 
 def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    """The rows whose runouts the rig allows: what the run's fits may use."""
-    return [r for r in rows if not r.get("flag_implausible_runout")]
+    """The rows whose runouts the rig allows, of a run whose spin is right: what the run's
+    fits may use."""
+    return [r for r in rows
+            if not r.get("flag_implausible_runout") and not r.get("flag_spin_reversed")]

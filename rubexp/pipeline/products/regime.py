@@ -34,7 +34,7 @@ from rubexp.analysis.kinematics import (
     undo_acquisition_over,
     white_floor,
 )
-from rubexp.analysis.whirl import choose_whirl, harmonic_amplitudes_mm
+from rubexp.analysis.whirl import choose_whirl, harmonic_amplitudes_mm, line_noise_mm
 from rubexp.pipeline.graph import Context, product
 from rubexp.pipeline.products.window import window_slice
 
@@ -213,6 +213,7 @@ def _whirl(ctx: Context) -> dict[str, Any]:
                    "direction_z": dz, "whirl_source": "relative"}
     row["whirl_ratio"] = whirl / speed if speed > 0 else math.nan
     row.update(harmonic_amplitudes_mm(spec, speed, ctx["record"].sample_rate_hz))
+    row["x1_sigma_mm"] = line_noise_mm(spec, speed)  # for the run's spin check
     return row
 
 
