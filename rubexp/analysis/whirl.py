@@ -14,7 +14,7 @@ import numpy as np
 from rubexp._validate import RubexpError
 
 __all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm",
-           "line_noise_mm"]
+           "line_noise_mm", "stator_sense_mm"]
 
 #: Harmonic orders reported beside the 1X: label used in column names, order of the speed.
 HARMONIC_ORDERS: tuple[tuple[str, float], ...] = (
@@ -113,35 +113,58 @@ def harmonic_amplitudes_mm(spec: Any, speed_hz: float, sample_rate_hz: float
     return row
 
 
-#: Bins beside each 1X line (each side, past its main lobe) whose median gives its noise.
+#: Bins beside each line (each side, past its main lobe) whose median gives its noise.
 _NOISE_BINS = 16
 
 
-def line_noise_mm(spec: Any, speed_hz: float) -> float:
-    """Standard uncertainty (mm) of a line's amplitude at +1X or -1X: the rms of the complex
-    noise on one line, from the median amplitude of the bins beside both (``_NOISE_BINS`` on
-    each side of each, past the main lobe and a 3 % speed tolerance).
+def line_noise_mm(spec: Any, f_hz: float) -> float:
+    """Standard uncertainty (mm) of a line's amplitude at ``+f_hz`` or ``-f_hz`` (the 1X at
+    the shaft speed): the rms of the complex noise on one line, from the median amplitude of
+    the bins beside both (``_NOISE_BINS`` on each side of each, past the main lobe and a 3 %
+    tolerance on the frequency).
 
     A line's value is the windowed DTFT at its frequency, so it carries the noise of one bin;
     a bin of complex Gaussian noise of mean square ``s^2`` has a Rayleigh amplitude of median
     ``s sqrt(ln 2)``. Other lines among the bins (a whirl, leakage) raise the estimate: the
-    uncertainty is then overstated, never understated. NaN without a speed or bins.
+    uncertainty is then overstated, never understated. NaN without a frequency or bins.
     """
-    if not (speed_hz > 0) or not math.isfinite(speed_hz):
+    f0 = abs(float(f_hz))
+    if not (f0 > 0) or not math.isfinite(f0):
         return math.nan
     step = spec.bin_hz
-    guard = 3 + int(math.ceil(0.03 * speed_hz / step))
+    guard = 3 + int(math.ceil(0.03 * f0 / step))
     k = np.arange(-_NOISE_BINS - guard, _NOISE_BINS + guard + 1)
     beside = k[np.abs(k) > guard]
     f = spec.freq_hz
     picks = []
-    for centre in (speed_hz, -speed_hz):
+    for centre in (f0, -f0):
         i = int(np.searchsorted(f, centre))
         idx = i + beside
         picks.append(idx[(idx >= 0) & (idx < f.size)])
     idx = np.unique(np.concatenate(picks))
-    half = (guard + 0.5) * step  # keep the other 1X's lobe out too
-    idx = idx[(np.abs(f[idx] - speed_hz) > half) & (np.abs(f[idx] + speed_hz) > half)]
+    half = (guard + 0.5) * step  # keep the other line's lobe out too
+    idx = idx[(np.abs(f[idx] - f0) > half) & (np.abs(f[idx] + f0) > half)]
     if idx.size == 0:
         return math.nan
     return float(np.median(np.abs(spec.spectrum[idx]))) / math.sqrt(math.log(2.0)) * 1e3
+
+
+def stator_sense_mm(rotor_spec: Any, stator_spec: Any, min_whirl_hz: float) -> dict[str, float]:
+    """The stator's lines at the rotor orbit's strongest line ``f`` (signed, from
+    ``min_whirl_hz``) and at its mirror ``-f``, with their noise (mm): the columns
+    ``stator_same_sense_mm``, ``stator_other_sense_mm``, ``stator_sense_sigma_mm`` and
+    ``stator_sense_hz`` (``f``) for the run's stator sense check
+    (:func:`rubexp.analysis.spin.stator_sense_check`). NaN without a stator."""
+    out = dict.fromkeys(("stator_sense_hz", "stator_same_sense_mm", "stator_other_sense_mm",
+                         "stator_sense_sigma_mm"), math.nan)
+    if stator_spec is None:
+        return out
+    try:
+        f = float(rotor_spec.dominant(f_min_hz=min_whirl_hz).whirl_hz)
+    except RubexpError:  # no line above min_whirl_hz
+        return out
+    same, other = np.abs(np.asarray(stator_spec.line(np.array([f, -f])))) * 1e3
+    out.update(stator_sense_hz=f, stator_same_sense_mm=float(same),
+               stator_other_sense_mm=float(other),
+               stator_sense_sigma_mm=line_noise_mm(stator_spec, f))
+    return out

@@ -287,8 +287,7 @@ class RunAssembler:
             self.warnings.extend(ecc.warnings)
             run_level["eccentricity"] = _ecc_dict(ecc)
         out = Path(plan.out_dir)
-        if "whirl" in outputs:
-            run_level["spin_check"] = self._spin_check()
+        self._sense_checks(run_level)  # (none without the whirl's and the regime's columns)
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
         trans, trans_warn = _transitions(results_frame(plausible(writer.rows)), outputs,
                                          str(out / "results.csv"))
@@ -334,25 +333,30 @@ class RunAssembler:
             elapsed_s=time.time() - plan.t0_wall)
 
 
-    def _spin_check(self) -> dict[str, Any] | None:
-        """The run's spin check (:mod:`rubexp.analysis.spin`): every row's
-        ``flag_spin_reversed``, and when the 1X whirls backward the confidence 0 and a
-        failure of ``rig.toml`` (exit 1: every direction the run reports is mirrored)."""
-        from rubexp.analysis.spin import spin_check
+    def _sense_checks(self, run_level: dict[str, Any]) -> None:
+        """The run's sense checks (:mod:`rubexp.analysis.spin`) into ``run_level``: every
+        row's ``flag_spin_reversed`` and ``flag_stator_mirrored`` (where the outputs asked
+        for give the columns a check reads); where the rotor's 1X
+        whirls backward (a failure of ``rig.toml``) or the stator whirls against the rotor
+        (a failure of the records' accelerometers), confidence 0 and exit 1."""
+        from rubexp.analysis.spin import spin_check, stator_sense_check
 
         rows = self.writer.rows
-        check = spin_check(r for r in rows if not r.get("flag_implausible_runout"))
-        flipped = check is not None and check.reversed
-        for r in rows:
-            r["flag_spin_reversed"] = flipped
-            if flipped:
-                cap_confidence(r)
-        if check is None:
-            return None
-        if flipped:
-            self.failures.append((str(Path(self.plan.run_dir) / "rig.toml"),
-                                  check.message(self.plan.rig.spin)))
-        return check.to_dict()
+        sane = [r for r in rows if not r.get("flag_implausible_runout")]
+        run = Path(self.plan.run_dir)
+        for key, flag, check, where in (
+                ("spin_check", "flag_spin_reversed", spin_check(sane), run / "rig.toml"),
+                ("stator_sense_check", "flag_stator_mirrored", stator_sense_check(sane),
+                 run / "records")):
+            if check is None:  # not asked for (no flag: nothing was checked)
+                continue
+            for r in rows:
+                r[flag] = check.reversed
+                if check.reversed:
+                    cap_confidence(r)
+            run_level[key] = check.to_dict()
+            if check.reversed:
+                self.failures.append((str(where), check.message(self.plan.rig.spin)))
 
 
 def eccentricity_failed(plan: RunPlan, why: str) -> EccentricityOutcome:

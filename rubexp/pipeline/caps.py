@@ -12,7 +12,9 @@ Some flags say they may not be, and cap it whatever the kinematics say:
 - runouts beyond what the rig allows (``flag_implausible_runout``): not rub but units or
   calibration, so no regime is trusted at all;
 - a run whose 1X whirls backward (``flag_spin_reversed``, :mod:`rubexp.analysis.spin`): the
-  spin in ``rig.toml`` or the probes are the wrong way round, every direction is mirrored.
+  spin in ``rig.toml`` or the probes are the wrong way round, every direction is mirrored;
+  a run whose stator whirls against its rotor (``flag_stator_mirrored``): the accelerometers
+  are mirrored against the proximeters, the relative orbit is wrong.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
     "flag_implausible_runout": (0.0, "runouts beyond what the rig allows"),
     "flag_spin_reversed": (0.0, "the run's 1X whirls backward: the spin in rig.toml or the "
                                 "probes are the wrong way round, every direction mirrored"),
+    "flag_stator_mirrored": (0.0, "the run's stator whirls against its rotor: the "
+                                  "accelerometers are mirrored, the relative orbit is wrong"),
 }
 
 
@@ -104,5 +108,5 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
 def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     """The rows whose runouts the rig allows, of a run whose spin is right: what the run's
     fits may use."""
-    return [r for r in rows
-            if not r.get("flag_implausible_runout") and not r.get("flag_spin_reversed")]
+    return [r for r in rows if not any(r.get(f) for f in (
+        "flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored"))]

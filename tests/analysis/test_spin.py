@@ -47,8 +47,8 @@ def test_one_window_never_decides_two_clear_ones_do() -> None:
 
 def test_a_split_critical_does_not_outvote_the_rest() -> None:
     """Anisotropic supports: between the split criticals the 1X ellipse is backward. Three
-    such windows, however large, against twelve forward ones at 3 sigma stay well below."""
-    fwd = np.r_[np.full(3, 0.05), np.full(12, 0.06)]
+    such windows, however large, against twelve clear forward ones stay well below."""
+    fwd = np.r_[np.full(3, 0.05), np.full(12, 0.15)]
     bwd = np.r_[np.full(3, 5.0), np.full(12, 0.0)]
     check = spin_check(_rows(fwd, bwd, 0.02))
     assert check is not None and not check.reversed and check.z < 0
@@ -73,14 +73,16 @@ def test_mirroring_negates_z(n: int, seed: int) -> None:
     assert (a.n_forward, a.n_backward) == (m.n_backward, m.n_forward)
 
 
+@pytest.mark.parametrize("amp", [0.0, 2.0, 3.0, 4.0, 10.0])
 @pytest.mark.parametrize("n", [2, 8, 40])
-def test_false_alarm_rate_of_line_orbits_is_below_phi_minus_k(n: int) -> None:
-    """The least favourable correct spin: a line 1X orbit (F = B) in every window, measured
-    with complex Gaussian noise of rms sigma on each line. 4000 runs of n windows each: the
-    check must call fewer than 0.4 % reversed (Phi(-3) = 0.135 %; 0.4 % is 4 binomial
-    standard deviations above it)."""
-    rng = np.random.default_rng(20261215 + n)
-    runs, sigma, amp = 4000, 1.0, 2.0
+def test_false_alarm_rate_of_line_orbits_is_below_phi_minus_k(n: int, amp: float) -> None:
+    """The least favourable correct spin: a line 1X orbit (F = B = amp, in sigmas) in every
+    window, measured with complex Gaussian noise of rms sigma on each line, from no line to
+    a clear one (the window selection's edge at 3 sigma included). 4000 runs of n windows
+    each: the check must call fewer than 0.4 % reversed (Phi(-3) = 0.135 %; 0.4 % is 4
+    binomial standard deviations above it)."""
+    rng = np.random.default_rng(20261215 + n + int(10 * amp))
+    runs, sigma = 4000, 1.0
     noise = (rng.normal(size=(runs, n, 2)) + 1j * rng.normal(size=(runs, n, 2))) / math.sqrt(2)
     lines = np.abs(amp + sigma * noise)
     hits = sum(spin_check(_rows(lines[i, :, 0], lines[i, :, 1], sigma)).reversed  # type: ignore[union-attr]
@@ -132,6 +134,8 @@ def test_a_reversed_spin_fails_the_run_and_zeroes_its_confidence(mirrored_run: P
     good = process_run(case2_run_dir, out_dir=tmp_path / "good", report=False, jobs=1)
     assert good.ok and good.run_level["spin_check"]["reversed"] is False
     assert not good.table["flag_spin_reversed"].any()
+    assert good.run_level["stator_sense_check"]["reversed"] is False
+    assert not good.table["flag_stator_mirrored"].any()
     assert (good.table["x1_sigma_mm"] > 0).all()
 
     bad = process_run(mirrored_run, report=False, jobs=1)
@@ -140,6 +144,7 @@ def test_a_reversed_spin_fails_the_run_and_zeroes_its_confidence(mirrored_run: P
     assert where == str(mirrored_run / "rig.toml")
     assert "acquisition.spin = 'y_to_x'" in why and "'x_to_y'" in why
     assert bad.run_level["spin_check"]["reversed"] is True
+    assert bad.run_level["stator_sense_check"]["reversed"] is False  # both mirrored alike
     assert bad.table["flag_spin_reversed"].all()
     assert (bad.table["confidence"] == 0).all()
     assert bad.table["reasons"].str.contains("wrong way round").all()
@@ -151,3 +156,60 @@ def test_a_reversed_spin_fails_the_run_and_zeroes_its_confidence(mirrored_run: P
                                        "1"])
     assert result.exit_code == 1
     assert "acquisition.spin" in result.output
+
+
+def test_the_stator_sense_of_a_rubbing_rotor() -> None:
+    """A rotor rolling backward at -30 Hz drags the stator round at -30 Hz: its line there
+    wins over its mirror, and an accelerometer pair mirrored (conj) makes the mirror win."""
+    from rubexp.analysis.spin import stator_sense_check
+    from rubexp.analysis.whirl import stator_sense_mm
+
+    fs, n = 2000.0, 4000
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(11)
+    rotor = 1e-3 * np.exp(-2j * np.pi * 30.0 * t) + 2e-5 * np.exp(2j * np.pi * 10.0 * t)
+    stator = 3e-4 * np.exp(-2j * np.pi * 30.0 * t + 0.4j)
+    rows, mirrored = [], []
+    for _ in range(3):
+        noise = 1e-6 * (rng.normal(size=n) + 1j * rng.normal(size=n))
+        rs = full_spectrum(rotor, fs)
+        for out, z in ((rows, stator + noise), (mirrored, np.conj(stator) + noise)):
+            out.append(stator_sense_mm(rs, full_spectrum(z, fs), 1.0))
+    assert rows[0]["stator_sense_hz"] == pytest.approx(-30.0, abs=0.01)
+    assert rows[0]["stator_same_sense_mm"] == pytest.approx(0.3, rel=1e-3)
+    assert rows[0]["stator_other_sense_mm"] < 1e-3 * rows[0]["stator_same_sense_mm"]
+    ok, bad = stator_sense_check(rows), stator_sense_check(mirrored)
+    assert ok is not None and not ok.reversed and ok.n_forward == 3
+    assert bad is not None and bad.reversed and bad.n_backward == 3
+    assert "accelerometers" in bad.message("x_to_y")
+    assert math.isnan(stator_sense_mm(rs, None, 1.0)["stator_same_sense_mm"])
+
+
+def _negate(path: Path, channel: str) -> None:
+    import h5py
+
+    with h5py.File(path, "r+") as f:
+        ds = f[f"channels/{channel}"]
+        values, attrs = -ds[...].astype(np.float64), dict(ds.attrs)
+        del f[f"channels/{channel}"]
+        f.create_dataset(f"channels/{channel}", data=values).attrs.update(attrs)
+
+
+def test_mirrored_accelerometers_fail_the_records(case2_run_dir: Path, tmp_path: Path) -> None:
+    """acc_y wired reversed on every record (the stator's orbit mirrored against the rotor's):
+    the run fails its records with one line, every window flagged and at confidence 0, and
+    the rotor's spin, which is right, is not blamed."""
+    from rubexp.pipeline.process import process_run
+
+    run = tmp_path / "run"
+    shutil.copytree(case2_run_dir, run, ignore=shutil.ignore_patterns("results"))
+    for rec in sorted((run / "records").glob("*.h5")):
+        _negate(rec, "acc_y")
+    res = process_run(run, report=False, jobs=1)
+    assert not res.ok
+    (where, why), = [f for f in res.failures if f[0] == str(run / "records")]
+    assert "accelerometers' x and y are swapped or one is reversed" in why
+    assert res.run_level["stator_sense_check"]["reversed"] is True
+    assert res.run_level["spin_check"]["reversed"] is False
+    assert res.table["flag_stator_mirrored"].all() and not res.table["flag_spin_reversed"].any()
+    assert (res.table["confidence"] == 0).all()

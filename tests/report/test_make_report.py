@@ -129,7 +129,11 @@ def test_whirl_figure_computes_only_the_whirl_products(small_run: Path, tmp_path
     for products in (set(done.results.computed), set(prov["products"])):
         assert "whirl" in products
         assert "eccentricity" not in products and "spectra" not in products
-        assert not any("spectrum" in p and p != "rotor_spectrum" for p in products)
+        # the regimes drawn are checked against the stator's sense (rubexp.analysis.spin),
+        # read off the stator's spectrum at the rotor's line: no other spectrum is computed
+        assert "stator_sense" in products
+        assert not any("spectrum" in p and p not in ("rotor_spectrum", "stator_spectrum")
+                       for p in products)
     assert sorted(p.name for p in (run / "results" / "report").glob("*.p*")) == [
         "whirl.pdf", "whirl.png"]
 

@@ -29,9 +29,12 @@ OUTPUT_PRODUCTS: dict[str, tuple[str, ...]] = {
     "speed": ("speed_summary",),
     "whirl": ("speed_summary", "whirl"),
     "runout": ("speed_summary", "runout"),
-    "regime": ("speed_summary", "whirl", "runout", "regime"),
+    # with the stator's sense against the rotor's (the relative orbit's, which the regime
+    # is judged on: rubexp.analysis.spin)
+    "regime": ("speed_summary", "whirl", "runout", "regime", "stator_sense"),
     "eccentricity": ("eccentricity",),
     "spectra": ("spectra",),
     # the regime too: the run's friction coefficient comes from its sliding windows
-    "forces": ("speed_summary", "whirl", "runout", "regime", "forces", "stator_noise_floor"),
+    "forces": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "forces",
+               "stator_noise_floor"),
 }

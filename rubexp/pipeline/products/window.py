@@ -118,6 +118,16 @@ def _relative_spectrum(ctx: Context) -> Any:
     return _spectrum(ctx, ctx["relative_orbit"])
 
 
+@product("stator_sense", "window", needs=("rotor_spectrum", "stator_spectrum"))
+def _stator_sense(ctx: Context) -> dict[str, float]:
+    """The stator's lines at the rotor orbit's strongest line and at its mirror, with their
+    noise: what the run's stator sense check reads (:mod:`rubexp.analysis.spin`)."""
+    from rubexp.analysis.whirl import stator_sense_mm
+
+    return stator_sense_mm(ctx["rotor_spectrum"], ctx["stator_spectrum"],
+                           ctx.settings.min_whirl_hz)
+
+
 @product("runout", "window",
          needs=("rotor_orbit", "stator_orbit", "relative_orbit", "stretch"))
 def _runout(ctx: Context) -> dict[str, Any]:
