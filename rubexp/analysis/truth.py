@@ -61,7 +61,8 @@ def compare_with_truth(run_dir: str | Path, results: pd.DataFrame | None = None
     run = read_run(run_dir)
     truth = truth_table(run.records, results)
     df = results.merge(truth, on=["record", "window"], how="left")
-    df["speed_error_rel"] = (df["speed_hz"] - df["true_speed_hz"]) / df["true_speed_hz"]
-    df["whirl_error_hz"] = df["whirl_hz"] - df["true_whirl_hz"]
-    df["regime_ok"] = df["regime"] == df["true_regime"]
-    return df
+    errors = pd.DataFrame({  # added at once (a wide table added to column by column fragments)
+        "speed_error_rel": (df["speed_hz"] - df["true_speed_hz"]) / df["true_speed_hz"],
+        "whirl_error_hz": df["whirl_hz"] - df["true_whirl_hz"],
+        "regime_ok": df["regime"] == df["true_regime"]}, index=df.index)
+    return pd.concat([df, errors], axis=1)

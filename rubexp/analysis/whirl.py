@@ -12,9 +12,10 @@ from typing import Any
 import numpy as np
 
 from rubexp._validate import RubexpError
+from rubexp.analysis.kinematics import K_SIGMA
 
 __all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm",
-           "line_noise_mm", "stator_sense_mm"]
+           "line_noise_mm", "stator_sense_mm", "FREE_LINE_COLUMNS", "free_line"]
 
 #: Harmonic orders reported beside the 1X: label used in column names, order of the speed.
 HARMONIC_ORDERS: tuple[tuple[str, float], ...] = (
@@ -167,4 +168,69 @@ def stator_sense_mm(rotor_spec: Any, stator_spec: Any, min_whirl_hz: float) -> d
     out.update(stator_sense_hz=f, stator_same_sense_mm=float(same),
                stator_other_sense_mm=float(other),
                stator_sense_sigma_mm=line_noise_mm(stator_spec, f))
+    return out
+
+
+def _skirt(freq_hz: np.ndarray, amp: np.ndarray, centre_hz: float) -> tuple[float, float]:
+    """The band a line at ``centre_hz`` holds: from its peak bin (within 3 bins) outward
+    while the amplitude falls (its main lobe, its leakage and any spread of its own, such as
+    a speed that wanders within the window)."""
+    k = int(np.argmin(np.abs(freq_hz - centre_hz)))
+    lo, hi = max(k - 3, 0), min(k + 4, amp.size)
+    k = lo + int(np.argmax(amp[lo:hi]))
+    lo = hi = k
+    while lo > 0 and amp[lo - 1] < amp[lo]:
+        lo -= 1
+    while hi < amp.size - 1 and amp[hi + 1] < amp[hi]:
+        hi += 1
+    step = freq_hz[1] - freq_hz[0] if freq_hz.size > 1 else 0.0
+    return float(freq_hz[lo] - 0.5 * step), float(freq_hz[hi] + 0.5 * step)
+
+
+#: The columns of :func:`free_line`.
+FREE_LINE_COLUMNS = ("rotor_free_line_hz", "rotor_free_line_sigma_hz", "rotor_free_line_mm",
+                     "rotor_free_line_mirror_mm", "rotor_free_line_sigma_mm",
+                     "rotor_free_line_order")
+
+
+def free_line(spec: Any, speed_hz: float, min_whirl_hz: float) -> dict[str, float]:
+    """The rotor orbit's strongest line besides its 1X (either sense), for the run's check
+    that a rotor out of contact whirls only as a free rotor can
+    (:func:`rubexp.analysis.free_whirl.unexplained_whirl`).
+
+    The 1X is passed over with its main lobe and its skirt (the bins about it that fall
+    away from it), and a candidate that is no peak of its own (the edge of that skirt) gives
+    none. Columns (:data:`FREE_LINE_COLUMNS`): its signed frequency and Cramer-Rao uncertainty, its
+    amplitude in its own sense and at its mirror frequency, the line noise beside it (mm),
+    and ``rotor_free_line_order``: ``n`` when it lies within half a bin (or 3 of its own
+    sigma) of ``n`` times the speed (a line the shaft carries: runout, a harmonic), else 0.
+    NaN without a speed or a line.
+    """
+    out = dict.fromkeys(FREE_LINE_COLUMNS, math.nan)
+    if not (speed_hz > 0) or not math.isfinite(speed_hz):
+        return out
+    half = 3 * spec.bin_hz + 0.03 * speed_hz  # the 1X's main lobe and a 3 % tolerance
+    amp = spec.amplitude
+    bands = [(c - half, c + half) for c in (speed_hz, -speed_hz)]
+    bands += [_skirt(spec.freq_hz, amp, c) for c in (speed_hz, -speed_hz)]
+    try:
+        peak = spec.dominant(f_min_hz=min_whirl_hz, exclude=bands)
+    except RubexpError:
+        return out
+    f = float(peak.whirl_hz)
+    k = int(np.argmin(np.abs(spec.freq_hz - f)))
+    if amp[k] < max(amp[max(k - 1, 0)], amp[min(k + 1, amp.size - 1)]):
+        return out  # the edge of an excluded skirt, not a line of its own
+    own, mirror = ((peak.forward_amp, peak.backward_amp) if f >= 0 else
+                   (peak.backward_amp, peak.forward_amp))
+    sigma = line_noise_mm(spec, f)
+    duration = spec.n_samples / spec.sample_rate_hz
+    sigma_f = (math.sqrt(6.0) / (2 * math.pi * duration) * sigma / (own * 1e3)
+               if own > 0 else math.inf)
+    n = round(abs(f) / speed_hz)
+    order = n if n >= 1 and abs(abs(f) - n * speed_hz) <= max(0.5 * spec.bin_hz,
+                                                              K_SIGMA * sigma_f) else 0
+    out.update(rotor_free_line_hz=f, rotor_free_line_sigma_hz=sigma_f,
+               rotor_free_line_mm=float(own) * 1e3, rotor_free_line_mirror_mm=float(mirror) * 1e3,
+               rotor_free_line_sigma_mm=sigma, rotor_free_line_order=float(order))
     return out

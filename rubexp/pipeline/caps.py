@@ -14,7 +14,10 @@ Some flags say they may not be, and cap it whatever the kinematics say:
 - a run whose 1X whirls backward (``flag_spin_reversed``, :mod:`rubexp.analysis.spin`): the
   spin in ``rig.toml`` or the probes are the wrong way round, every direction is mirrored;
   a run whose stator whirls against its rotor (``flag_stator_mirrored``): the accelerometers
-  are mirrored against the proximeters, the relative orbit is wrong.
+  are mirrored against the proximeters, the relative orbit is wrong;
+- a window judged out of contact whose rotor whirls as no free rotor does
+  (``flag_unexplained_whirl``, :mod:`rubexp.analysis.free_whirl`): the contact may be
+  misjudged, so its ``no_rub`` is a coin toss.
 """
 
 from __future__ import annotations
@@ -38,6 +41,8 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
                                 "probes are the wrong way round, every direction mirrored"),
     "flag_stator_mirrored": (0.0, "the run's stator whirls against its rotor: the "
                                   "accelerometers are mirrored, the relative orbit is wrong"),
+    "flag_unexplained_whirl": (0.5, "out of contact, a whirl no free rotor makes: the contact "
+                                    "may be misjudged"),
 }
 
 

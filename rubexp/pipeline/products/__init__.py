@@ -30,11 +30,12 @@ OUTPUT_PRODUCTS: dict[str, tuple[str, ...]] = {
     "whirl": ("speed_summary", "whirl"),
     "runout": ("speed_summary", "runout"),
     # with the stator's sense against the rotor's (the relative orbit's, which the regime
-    # is judged on: rubexp.analysis.spin)
-    "regime": ("speed_summary", "whirl", "runout", "regime", "stator_sense"),
+    # is judged on: rubexp.analysis.spin) and the rotor's free line (what a window judged
+    # out of contact may whirl at: rubexp.analysis.free_whirl)
+    "regime": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "free_line"),
     "eccentricity": ("eccentricity",),
     "spectra": ("spectra",),
     # the regime too: the run's friction coefficient comes from its sliding windows
-    "forces": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "forces",
-               "stator_noise_floor"),
+    "forces": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "free_line",
+               "forces", "stator_noise_floor"),
 }

@@ -128,6 +128,16 @@ def _stator_sense(ctx: Context) -> dict[str, float]:
                            ctx.settings.min_whirl_hz)
 
 
+@product("free_line", "window", needs=("rotor_spectrum", "speed_summary"))
+def _free_line(ctx: Context) -> dict[str, float]:
+    """The rotor orbit's strongest line besides its 1X: what the run checks a window judged
+    out of contact against (:mod:`rubexp.analysis.free_whirl`)."""
+    from rubexp.analysis.whirl import free_line
+
+    return free_line(ctx["rotor_spectrum"], ctx["speed_summary"]["speed_hz"],
+                     ctx.settings.min_whirl_hz)
+
+
 @product("runout", "window",
          needs=("rotor_orbit", "stator_orbit", "relative_orbit", "stretch"))
 def _runout(ctx: Context) -> dict[str, Any]:

@@ -1,0 +1,82 @@
+"""Out of contact a rotor whirls only as a free rotor can: the check on ``no_rub`` windows (pure).
+
+A rotor that touches nothing is a linear system driven by its unbalance: its steady motion is
+the 1X, with what its probes read off the shaft's track at 2X, 3X ... (runout), and anything
+else is free vibration at its natural frequency, ``+-f_n``, decaying at ``zeta omega_n``. A
+window judged out of contact whose rotor orbit *whirls* (one sense beyond its noise, not a
+line orbit such as mains pickup on both probes) at a line that is neither a multiple of the
+speed nor within the free whirl's band about ``f_n`` is driven by a force the rotor alone
+cannot give. The contact was misjudged (the clearance in ``rig.toml``, or the scale of a
+proximeter or an accelerometer, puts the relative orbit inside a clearance it rolls on), or
+the rig has an excitation its model lacks. Its ``no_rub`` is then not trusted: the
+confidence is capped at 0.5 (``flag_unexplained_whirl``, :data:`rubexp.pipeline.caps.FLAG_CAPS`)
+with the reason, and the run warns.
+
+The band about ``f_n``: ``K_SIGMA`` combined standard uncertainties of the line's frequency
+(Cramer-Rao, :func:`rubexp.analysis.whirl.free_line`) and of ``f_n`` (the baseline fit's; 0
+for the value in ``rig.toml``), plus the free whirl's half-power half-width
+``zeta f_n = eta f_n / 2`` (it decays within the window), plus one bin ``1 / T`` (the peak of a
+line that decays within the window may sit a bin off).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from rubexp.analysis.kinematics import K_SIGMA
+
+__all__ = ["free_band_hz", "unexplained_whirl"]
+
+
+def free_band_hz(natural_frequency_hz: float, natural_frequency_std_hz: float,
+                 loss_factor: float, line_sigma_hz: float, duration_s: float) -> float:
+    """Half-width (Hz) of the band about ``f_n`` where a free whirl's line may lie."""
+    return (K_SIGMA * math.hypot(line_sigma_hz, natural_frequency_std_hz)
+            + 0.5 * loss_factor * natural_frequency_hz + 1.0 / duration_s)
+
+
+def _num(row: Mapping[str, Any], key: str) -> float:
+    v = row.get(key)
+    return float(v) if isinstance(v, (int, float)) else math.nan
+
+
+def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
+                      natural_frequency_std_hz: float, loss_factor: float) -> str | None:
+    """Why a window judged out of contact whirls as no free rotor does, or None.
+
+    ``row`` holds the window's ``regime``, ``t_start_s``, ``t_end_s``, ``speed_hz`` and the
+    columns of :func:`rubexp.analysis.whirl.free_line`; only ``no_rub`` windows are judged.
+
+    Examples
+    --------
+    >>> row = {"regime": "no_rub", "t_start_s": 0.0, "t_end_s": 2.0, "speed_hz": 10.0,
+    ...        "rotor_free_line_hz": -30.9, "rotor_free_line_sigma_hz": 0.001,
+    ...        "rotor_free_line_mm": 0.5, "rotor_free_line_mirror_mm": 0.01,
+    ...        "rotor_free_line_sigma_mm": 0.001, "rotor_free_line_order": 0.0}
+    >>> unexplained_whirl(row, 11.7, 0.01, 0.02).split(",")[0]
+    'a backward whirl of 0.5 mm at -30.9 Hz (2.64 f_n)'
+    >>> unexplained_whirl({**row, "rotor_free_line_hz": -11.75}, 11.7, 0.01, 0.02) is None
+    True
+    """
+    if row.get("regime") != "no_rub" or not (natural_frequency_hz > 0):
+        return None
+    f, sf = _num(row, "rotor_free_line_hz"), _num(row, "rotor_free_line_sigma_hz")
+    own, mirror = _num(row, "rotor_free_line_mm"), _num(row, "rotor_free_line_mirror_mm")
+    sigma, order = _num(row, "rotor_free_line_sigma_mm"), _num(row, "rotor_free_line_order")
+    duration = _num(row, "t_end_s") - _num(row, "t_start_s")
+    if not all(math.isfinite(v) for v in (f, sf, own, mirror, sigma, order, duration)) \
+            or sigma <= 0 or duration <= 0 or order != 0:
+        return None  # no line, or one the shaft carries (a multiple of the speed)
+    if own - mirror < K_SIGMA * sigma:
+        return None  # not a whirl beyond its noise (a line orbit, or noise)
+    band = free_band_hz(natural_frequency_hz, natural_frequency_std_hz, loss_factor, sf,
+                        duration)
+    if abs(abs(f) - natural_frequency_hz) <= band:
+        return None  # free whirl at the natural frequency (after a contact, a tap)
+    sense = "forward" if f > 0 else "backward"
+    return (f"a {sense} whirl of {own:.3g} mm at {f:.4g} Hz ({abs(f) / natural_frequency_hz:.3g} "
+            f"f_n), not at the rotor's natural frequency {natural_frequency_hz:.4g} Hz "
+            f"+- {band:.2g} Hz nor a multiple of the speed: no free rotor whirls so, the contact "
+            "is misjudged (check [clearance] radial_mm and the sensors' scales)")

@@ -1,0 +1,109 @@
+"""Out of contact a rotor whirls only as a free rotor can (rubexp.analysis.free_whirl). Before
+the check, the case-1 sample with its clearance doubled in rig.toml came out ``no_rub`` at
+confidence 1 in all 74 windows, 60 of them whirling backward at up to 2.3 mm, with exit 0; with
+its accelerometers' scale a third of the truth, 18 rolling windows were ``no_rub`` at
+confidence 1."""
+
+from __future__ import annotations
+
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rubexp.analysis.free_whirl import free_band_hz, unexplained_whirl
+from rubexp.analysis.whirl import free_line
+from rubexp.signal.spectrum import full_spectrum
+
+_FN, _ETA = 11.7, 0.02
+
+
+def _row(f_hz: float, own: float = 0.5, mirror: float = 0.01, order: float = 0.0,
+         regime: str = "no_rub") -> dict[str, object]:
+    return {"regime": regime, "t_start_s": 0.0, "t_end_s": 2.0, "speed_hz": 10.0,
+            "rotor_free_line_hz": f_hz, "rotor_free_line_sigma_hz": 0.002,
+            "rotor_free_line_mm": own, "rotor_free_line_mirror_mm": mirror,
+            "rotor_free_line_sigma_mm": 0.002, "rotor_free_line_order": order}
+
+
+def test_a_whirl_off_the_natural_frequency_is_unexplained() -> None:
+    why = unexplained_whirl(_row(-30.9), _FN, 0.01, _ETA)
+    assert why is not None and "backward whirl" in why and "radial_mm" in why
+    assert unexplained_whirl(_row(+30.9), _FN, 0.01, _ETA) is not None  # forward alike
+
+
+@pytest.mark.parametrize(("row", "what"), [
+    (_row(-11.75), "a free whirl at -f_n (after a contact or a tap)"),
+    (_row(+11.65), "a free whirl at +f_n"),
+    (_row(-30.0, order=3.0), "a line the shaft carries (3X runout)"),
+    (_row(-30.9, own=0.5, mirror=0.499), "a line orbit (mains pickup on both probes)"),
+    (_row(-30.9, own=0.005, mirror=0.0), "a whirl within its noise"),
+    (_row(-30.9, regime="backward_rolling"), "a window in contact"),
+    (_row(math.nan), "no line"),
+])
+def test_what_a_free_rotor_can_do_passes(row: dict[str, object], what: str) -> None:
+    assert unexplained_whirl(row, _FN, 0.01, _ETA) is None, what
+
+
+def test_the_free_band_holds_the_decay_the_fit_and_a_bin() -> None:
+    """K sigma of the line and of f_n, the half-power half-width eta f_n / 2, one bin."""
+    band = free_band_hz(_FN, 0.04, _ETA, 0.03, 2.0)
+    assert band == pytest.approx(3 * 0.05 + 0.5 * _ETA * _FN + 0.5)
+    edge = _FN + free_band_hz(_FN, 0.0, _ETA, 0.002, 2.0)  # the rows' line sigma and window
+    assert unexplained_whirl(_row(-(edge - 0.01)), _FN, 0.0, _ETA) is None
+    assert unexplained_whirl(_row(-(edge + 0.01)), _FN, 0.0, _ETA) is not None
+    assert unexplained_whirl(_row(-(edge + 0.01)), _FN, 0.04, _ETA) is None  # f_n less sure
+
+
+def test_free_line_finds_the_strongest_line_beside_the_1x() -> None:
+    fs, n, speed = 2000.0, 4000, 10.0
+    t = np.arange(n) / fs
+    rng = np.random.default_rng(5)
+    noise = 1e-7 * (rng.normal(size=n) + 1j * rng.normal(size=n))
+    one_x = 2e-3 * np.exp(2j * np.pi * speed * t)
+    whirl = full_spectrum(one_x + 5e-4 * np.exp(-2j * np.pi * 31.0 * t) + noise, fs)
+    out = free_line(whirl, speed, 1.0)
+    assert out["rotor_free_line_hz"] == pytest.approx(-31.0, abs=1e-3)
+    assert out["rotor_free_line_mm"] == pytest.approx(0.5, rel=1e-3)
+    assert out["rotor_free_line_mirror_mm"] < 1e-3 * out["rotor_free_line_mm"]
+    assert out["rotor_free_line_order"] == 0
+    assert 0 < out["rotor_free_line_sigma_hz"] < 1e-3
+    runout = full_spectrum(one_x + 2e-5 * np.exp(-2j * np.pi * 2 * speed * t) + noise, fs)
+    assert free_line(runout, speed, 1.0)["rotor_free_line_order"] == 2
+    assert math.isnan(free_line(runout, 0.0, 1.0)["rotor_free_line_hz"])
+
+
+def test_a_clearance_too_large_in_rig_toml_caps_the_no_rub_it_gives(case2_run_dir: Path,
+                                                                    tmp_path: Path) -> None:
+    """Twice the clearance in rig.toml: the relative orbit never reaches it, every window is
+    judged out of contact, and the whirling ones are flagged, capped at 0.5 and warned of;
+    the true rig's run flags none."""
+    from rubexp.pipeline.process import process_run
+    from rubexp.rig import load_rig
+
+    good = process_run(case2_run_dir, out_dir=tmp_path / "good", report=False, jobs=1)
+    assert good.ok and not good.table["flag_unexplained_whirl"].any()
+    whirling = good.table["regime"].isin(["backward_rolling", "backward_slipping"])
+    assert whirling.any()
+
+    run = tmp_path / "run"
+    shutil.copytree(case2_run_dir, run, ignore=shutil.ignore_patterns("results"))
+    c_mm = load_rig(run).clearance_m * 1e3
+    text = (run / "rig.toml").read_text()
+    assert f"radial_mm = {c_mm:g}" in text or "radial_mm" in text
+    lines = [f"radial_mm = {2 * c_mm!r}" if ln.strip().startswith("radial_mm") else ln
+             for ln in text.splitlines()]
+    (run / "rig.toml").write_text("\n".join(lines) + "\n")
+    res = process_run(run, report=False, jobs=1)
+    t = res.table.set_index(["record", "window"])
+    g = good.table.set_index(["record", "window"])
+    moved = g.index[whirling.to_numpy()]
+    assert (t.loc[moved, "regime"] == "no_rub").all()  # the contact is lost ...
+    assert t.loc[moved, "flag_unexplained_whirl"].all()  # ... and the check says so
+    assert (t.loc[moved, "confidence"] <= 0.5).all()
+    assert t.loc[moved, "reasons"].str.contains("no free rotor whirls so").all()
+    assert any("judged out of contact whirl as no free rotor does" in w for _, w in
+               res.warnings)
+    assert res.run_level["free_whirl_check"]["n_unexplained"] == len(moved)
