@@ -187,13 +187,17 @@ def _skirt(freq_hz: np.ndarray, amp: np.ndarray, centre_hz: float) -> tuple[floa
     return float(freq_hz[lo] - 0.5 * step), float(freq_hz[hi] + 0.5 * step)
 
 
+#: Relative standard uncertainty of a window's mean speed, for the shaft's lines at n X.
+_SPEED_PRECISION = 1e-4
+
 #: The columns of :func:`free_line`.
 FREE_LINE_COLUMNS = ("rotor_free_line_hz", "rotor_free_line_sigma_hz", "rotor_free_line_mm",
                      "rotor_free_line_mirror_mm", "rotor_free_line_sigma_mm",
                      "rotor_free_line_order")
 
 
-def free_line(spec: Any, speed_hz: float, min_whirl_hz: float) -> dict[str, float]:
+def free_line(spec: Any, speed_hz: float, min_whirl_hz: float, speed_std_hz: float = 0.0
+              ) -> dict[str, float]:
     """The rotor orbit's strongest line besides its 1X (either sense), for the run's check
     that a rotor out of contact whirls only as a free rotor can
     (:func:`rubexp.analysis.free_whirl.unexplained_whirl`).
@@ -202,8 +206,10 @@ def free_line(spec: Any, speed_hz: float, min_whirl_hz: float) -> dict[str, floa
     away from it), and a candidate that is no peak of its own (the edge of that skirt) gives
     none. Columns (:data:`FREE_LINE_COLUMNS`): its signed frequency and Cramer-Rao uncertainty, its
     amplitude in its own sense and at its mirror frequency, the line noise beside it (mm),
-    and ``rotor_free_line_order``: ``n`` when it lies within half a bin (or 3 of its own
-    sigma) of ``n`` times the speed (a line the shaft carries: runout, a harmonic), else 0.
+    and ``rotor_free_line_order``: ``n`` when it lies within half a bin, or ``K_SIGMA`` of its
+    own and the speed's uncertainty, of ``n`` times the speed (a line the shaft carries:
+    runout), else 0;
+    ``speed_std_hz``: the speed's spread over the window (a ramp's).
     NaN without a speed or a line.
     """
     out = dict.fromkeys(FREE_LINE_COLUMNS, math.nan)
@@ -228,8 +234,14 @@ def free_line(spec: Any, speed_hz: float, min_whirl_hz: float) -> dict[str, floa
     sigma_f = (math.sqrt(6.0) / (2 * math.pi * duration) * sigma / (own * 1e3)
                if own > 0 else math.inf)
     n = round(abs(f) / speed_hz)
-    order = n if n >= 1 and abs(abs(f) - n * speed_hz) <= max(0.5 * spec.bin_hz,
-                                                              K_SIGMA * sigma_f) else 0
+    # a line the shaft carries lies at n times the window's mean speed (known to 1e-4 or
+    # better, see choose_whirl): within K of its own sigma and the speed's (with its spread
+    # over the window: a ramp smears the n X line), and within half a bin, which the leakage
+    # of the lines beside it can pull an estimate by (a 3X runout line 0.14 bin off in a
+    # 1 s record of a fresh rig, 30 times its own sigma)
+    speed_sigma = max(_SPEED_PRECISION * speed_hz, speed_std_hz)
+    tol = max(0.5 * spec.bin_hz, K_SIGMA * math.hypot(sigma_f, n * speed_sigma))
+    order = n if n >= 1 and abs(abs(f) - n * speed_hz) <= tol else 0
     out.update(rotor_free_line_hz=f, rotor_free_line_sigma_hz=sigma_f,
                rotor_free_line_mm=float(own) * 1e3, rotor_free_line_mirror_mm=float(mirror) * 1e3,
                rotor_free_line_sigma_mm=sigma, rotor_free_line_order=float(order))

@@ -1,8 +1,9 @@
 """Out of contact a rotor whirls only as a free rotor can (rubexp.analysis.free_whirl). Before
 the check, the case-1 sample with its clearance doubled in rig.toml came out ``no_rub`` at
-confidence 1 in all 74 windows, 60 of them whirling backward at up to 2.3 mm, with exit 0; with
-its accelerometers' scale a third of the truth, 18 rolling windows were ``no_rub`` at
-confidence 1."""
+confidence 1 in all 74 windows, 60 of them whirling backward at up to 2.3 mm, with exit 0 (64
+of them wrong); with its accelerometers' scale a third of the truth, 18 rolling windows were
+``no_rub`` at confidence 1. Now no window of either is wrong at confidence 0.7 or more but
+4 whose whirl sits within half a bin of 2X or 3X."""
 
 from __future__ import annotations
 
@@ -73,6 +74,11 @@ def test_free_line_finds_the_strongest_line_beside_the_1x() -> None:
     runout = full_spectrum(one_x + 2e-5 * np.exp(-2j * np.pi * 2 * speed * t) + noise, fs)
     assert free_line(runout, speed, 1.0)["rotor_free_line_order"] == 2
     assert math.isnan(free_line(runout, 0.0, 1.0)["rotor_free_line_hz"])
+    # a whirl 0.6 bin off 3X is no shaft line (the gear's speed is good to 1e-4), unless
+    # the speed spread that much in the window (a ramp)
+    near = full_spectrum(one_x + 1e-3 * np.exp(-2j * np.pi * 30.3 * t) + noise, fs)
+    assert free_line(near, speed, 1.0)["rotor_free_line_order"] == 0
+    assert free_line(near, speed, 1.0, speed_std_hz=0.1)["rotor_free_line_order"] == 3
 
 
 def test_a_clearance_too_large_in_rig_toml_caps_the_no_rub_it_gives(case2_run_dir: Path,
@@ -107,3 +113,43 @@ def test_a_clearance_too_large_in_rig_toml_caps_the_no_rub_it_gives(case2_run_di
     assert any("judged out of contact whirl as no free rotor does" in w for _, w in
                res.warnings)
     assert res.run_level["free_whirl_check"]["n_unexplained"] == len(moved)
+
+
+def _double_clearance(run: Path) -> None:
+    text = (run / "rig.toml").read_text()
+    assert "radial_mm = 1.035" in text
+    (run / "rig.toml").write_text(text.replace("radial_mm = 1.035", "radial_mm = 2.07"))
+
+
+def _third_of_the_accelerometer_scale(run: Path) -> None:
+    import h5py
+
+    for rec in (run / "records").glob("*.h5"):
+        with h5py.File(rec, "r+") as f:
+            for name in ("acc_x", "acc_y"):
+                f[f"channels/{name}"].attrs["scale"] = f[f"channels/{name}"].attrs["scale"] / 3
+                # (the records' own truth is left as it was: the motion did not change)
+
+
+@pytest.mark.parametrize("spoil", [_double_clearance, _third_of_the_accelerometer_scale])
+def test_no_confident_wrong_regime_from_a_misjudged_contact(spoil, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+    """The case-1 sample (74 windows with their truth) under a wrong clearance or a wrong
+    accelerometer scale: most regimes come out wrong, as they must, but none at confidence
+    0.7 or more (before the free-whirl check: 64 and 18 such windows, all at confidence 1),
+    except where the whirl lies within half a bin of a multiple of the speed, which the
+    check takes for a line the shaft carries (4 windows of the doubled clearance: slips
+    locked near the coupled mode at 2X and 3X)."""
+    from rubexp.analysis.truth import compare_with_truth
+    from rubexp.pipeline.process import process_run
+
+    samples = Path(__file__).resolve().parents[2] / "data_samples" / "choi1994-case1"
+    run = tmp_path / "run"
+    shutil.copytree(samples, run, ignore=shutil.ignore_patterns("results"))
+    spoil(run)
+    res = process_run(run, report=False, jobs=2, only=["regime"])
+    df = compare_with_truth(run, res.table)
+    wrong = df[~df["regime_ok"]]
+    assert len(wrong) >= 30  # the contact is misjudged in most windows ...
+    sure = wrong[wrong["confidence"] >= 0.7]
+    assert len(sure) <= 4 and (sure["rotor_free_line_order"] > 0).all(), sure[[
+        "record", "regime", "true_regime", "confidence"]]  # ... and it says so

@@ -128,14 +128,15 @@ def _stator_sense(ctx: Context) -> dict[str, float]:
                            ctx.settings.min_whirl_hz)
 
 
-@product("free_line", "window", needs=("rotor_spectrum", "speed_summary"))
+@product("free_line", "window", needs=("rotor_spectrum", "speed_summary", "speed"))
 def _free_line(ctx: Context) -> dict[str, float]:
     """The rotor orbit's strongest line besides its 1X: what the run checks a window judged
     out of contact against (:mod:`rubexp.analysis.free_whirl`)."""
     from rubexp.analysis.whirl import free_line
 
+    i0, i1 = ctx.bounds
     return free_line(ctx["rotor_spectrum"], ctx["speed_summary"]["speed_hz"],
-                     ctx.settings.min_whirl_hz)
+                     ctx.settings.min_whirl_hz, float(np.std(ctx["speed"].speed_hz[i0:i1])))
 
 
 @product("runout", "window",
