@@ -153,3 +153,30 @@ def test_no_confident_wrong_regime_from_a_misjudged_contact(spoil, tmp_path: Pat
     sure = wrong[wrong["confidence"] >= 0.7]
     assert len(sure) <= 4 and (sure["rotor_free_line_order"] > 0).all(), sure[[
         "record", "regime", "true_regime", "confidence"]]  # ... and it says so
+
+
+@pytest.mark.parametrize("k", [0.5, 2.0])
+def test_a_proximeter_scale_off_shows_in_the_eccentricity_against_the_rig(
+        tmp_path: Path, k: float) -> None:
+    """The baseline fit's eccentricity scales with the proximeters' scale: the case-2 sample
+    with both probes' scale times k on its baselines warns that the fit is k x rig.toml's; as
+    recorded it does not (the fit within 3 of its sigma of the rig's 0.5 mm)."""
+    import h5py
+
+    from rubexp.pipeline.process import process_run
+
+    samples = Path(__file__).resolve().parents[2] / "data_samples" / "choi1994-case2"
+    run = tmp_path / "run"
+    shutil.copytree(samples, run, ignore=shutil.ignore_patterns("results"))
+    good = process_run(run, out_dir=tmp_path / "good", report=False, jobs=1,
+                       only=["eccentricity"])
+    assert good.run_level["eccentricity"]["source"] == "baseline_fit"
+    assert not any("fitted eccentricity" in w for _, w in good.warnings)
+    for rec in (run / "baseline").glob("*.h5"):
+        with h5py.File(rec, "r+") as f:
+            for name in ("prox_x", "prox_y"):
+                f[f"channels/{name}"].attrs["scale"] = f[f"channels/{name}"].attrs["scale"] * k
+    res = process_run(run, report=False, jobs=1, only=["eccentricity"])
+    (why,) = [w for _, w in res.warnings if "fitted eccentricity" in w]
+    ratio = float(why.split(" is ")[1].split(" x ")[0])
+    assert ratio == pytest.approx(k, rel=0.01) and "rig.toml's 0.5 mm" in why

@@ -65,6 +65,7 @@ def _eccentricity(ctx: Context) -> EccentricityResult:
                                      "reference? left out of the eccentricity fit"))
                 limit = RIG_LIMITS["eccentricity_m"]
                 if math.isfinite(fit.eccentricity_m) and fit.eccentricity_m <= limit.high:
+                    warnings.extend(_against_rig(fit, rig.eccentricity_m))
                     return EccentricityResult(
                         float(fit.eccentricity_m), "baseline_fit", fit,
                         tuple(s for s, k in zip(speeds, kept, strict=True) if k),
@@ -79,6 +80,24 @@ def _eccentricity(ctx: Context) -> EccentricityResult:
     src = "rig" if rig.eccentricity_m is not None else "none"
     return EccentricityResult(rig.eccentricity_m, src, None, failures=tuple(failures),
                               warnings=tuple(warnings))
+
+
+def _against_rig(fit: Any, rig_m: float | None) -> list[tuple[str, str]]:
+    """A warning when ``rig.toml``'s eccentricity lies beyond ``K_SIGMA`` standard
+    uncertainties of the baseline fit's: the fit scales with the proximeters' scale, so a
+    ratio far from 1 is a probe scale (or the rig's value) off by it. The fit's is used."""
+    from rubexp.analysis.kinematics import K_SIGMA
+
+    if rig_m is None or not rig_m > 0 or not math.isfinite(fit.eccentricity_std_m):
+        return []
+    if abs(fit.eccentricity_m - rig_m) <= K_SIGMA * fit.eccentricity_std_m:
+        return []
+    ratio = fit.eccentricity_m / rig_m
+    return [("baseline", f"fitted eccentricity {fit.eccentricity_m * 1e3:.4g} mm +- "
+                         f"{fit.eccentricity_std_m * 1e3:.2g} is {ratio:.3g} x rig.toml's "
+                         f"{rig_m * 1e3:g} mm, beyond {K_SIGMA:g} of its uncertainty: the "
+                         "proximeters' scale (or the rig's value) is off by that much? the "
+                         "fit's is used")]
 
 
 def _physical(points: list[Any], warnings: list[tuple[str, str]]) -> list[Any]:
