@@ -333,7 +333,6 @@ class RunAssembler:
             computed=tuple(self.computed), n_cached=n_cached,
             elapsed_s=time.time() - plan.t0_wall)
 
-
     def _sense_checks(self, run_level: dict[str, Any]) -> None:
         """The run's sense checks (:mod:`rubexp.analysis.spin`) into ``run_level``: every
         row's ``flag_spin_reversed`` and ``flag_stator_mirrored`` (where the outputs asked
@@ -358,7 +357,6 @@ class RunAssembler:
             run_level[key] = check.to_dict()
             if check.reversed:
                 self.failures.append((str(where), check.message(self.plan.rig.spin)))
-
 
     def _free_whirl_check(self, run_level: dict[str, Any]) -> None:
         """Every ``no_rub`` window's rotor against what a free rotor can whirl at
@@ -393,7 +391,7 @@ class RunAssembler:
             self.warnings.append((self.plan.run_dir, (
                 f"{len(bad)} window(s) judged out of contact whirl as no free rotor does "
                 f"(first {first['record']}: {why}); confidence capped at "
-                f"{FLAG_CAPS['flag_unexplained_whirl'][0]:g}")))
+                f"{FLAG_CAPS['flag_unexplained_whirl'][0]:g}, kept out of the transitions")))
 
 
 def eccentricity_failed(plan: RunPlan, why: str) -> EccentricityOutcome:

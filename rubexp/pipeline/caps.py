@@ -111,7 +111,8 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
 
 
 def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    """The rows whose runouts the rig allows, of a run whose spin is right: what the run's
-    fits may use."""
+    """The rows whose runouts the rig allows, of a run whose senses are right, with no whirl
+    their judged contact cannot explain: what the run's fits may use."""
     return [r for r in rows if not any(r.get(f) for f in (
-        "flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored"))]
+        "flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
+        "flag_unexplained_whirl"))]

@@ -113,6 +113,11 @@ def test_a_clearance_too_large_in_rig_toml_caps_the_no_rub_it_gives(case2_run_di
     assert any("judged out of contact whirl as no free rotor does" in w for _, w in
                res.warnings)
     assert res.run_level["free_whirl_check"]["n_unexplained"] == len(moved)
+    from rubexp.pipeline.caps import plausible
+
+    kept = plausible(res.table.to_dict("records"))  # what the transitions are fitted on
+    assert not any(r["flag_unexplained_whirl"] for r in kept)
+    assert len(kept) == len(res.table) - len(moved)
 
 
 def _double_clearance(run: Path) -> None:
