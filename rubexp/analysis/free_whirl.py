@@ -43,11 +43,14 @@ def _num(row: Mapping[str, Any], key: str) -> float:
 
 
 def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
-                      natural_frequency_std_hz: float, loss_factor: float) -> str | None:
+                      natural_frequency_std_hz: float, loss_factor: float, *,
+                      fitted: bool = True) -> str | None:
     """Why a window judged out of contact whirls as no free rotor does, or None.
 
     ``row`` holds the window's ``regime``, ``t_start_s``, ``t_end_s``, ``speed_hz`` and the
     columns of :func:`rubexp.analysis.whirl.free_line`; only ``no_rub`` windows are judged.
+    ``fitted``: the natural frequency is the baseline fit's (else rig.toml's, which the
+    reason then names among what to check).
 
     Examples
     --------
@@ -76,7 +79,10 @@ def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
     if abs(abs(f) - natural_frequency_hz) <= band:
         return None  # free whirl at the natural frequency (after a contact, a tap)
     sense = "forward" if f > 0 else "backward"
+    check = ("[clearance] radial_mm and the sensors' scales" if fitted else
+             "[clearance] radial_mm, the sensors' scales and [rotor] natural_frequency_hz, "
+             "which no baseline fit measured")
     return (f"a {sense} whirl of {own:.3g} mm at {f:.4g} Hz ({abs(f) / natural_frequency_hz:.3g} "
             f"f_n), not at the rotor's natural frequency {natural_frequency_hz:.4g} Hz "
             f"+- {band:.2g} Hz nor a multiple of the speed: no free rotor whirls so, the contact "
-            "is misjudged (check [clearance] radial_mm and the sensors' scales)")
+            f"is misjudged (check {check})")

@@ -376,7 +376,7 @@ class RunAssembler:
                            else (rig.rotor_natural_frequency_hz, 0.0, rig.rotor_loss_factor))
         bad: list[tuple[Mapping[str, Any], str]] = []
         for r in rows:
-            why = unexplained_whirl(r, fn, fn_std, eta)
+            why = unexplained_whirl(r, fn, fn_std, eta, fitted=fitted)
             r["flag_unexplained_whirl"] = why is not None
             if why is not None:
                 r["reasons"] = "; ".join(x for x in (str(r.get("reasons") or ""), why) if x)

@@ -33,6 +33,9 @@ def test_a_whirl_off_the_natural_frequency_is_unexplained() -> None:
     why = unexplained_whirl(_row(-30.9), _FN, 0.01, _ETA)
     assert why is not None and "backward whirl" in why and "radial_mm" in why
     assert unexplained_whirl(_row(+30.9), _FN, 0.01, _ETA) is not None  # forward alike
+    assert "natural_frequency_hz" not in why
+    unfitted = unexplained_whirl(_row(-30.9), _FN, 0.0, _ETA, fitted=False)
+    assert unfitted is not None and "[rotor] natural_frequency_hz" in unfitted
 
 
 @pytest.mark.parametrize(("row", "what"), [
