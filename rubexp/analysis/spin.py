@@ -50,7 +50,8 @@ import numpy as np
 
 from rubexp.analysis.kinematics import K_SIGMA
 
-__all__ = ["SpinCheck", "spin_check", "stator_sense_check", "SPIN_COLUMNS", "STATOR_SENSE_COLUMNS"]
+__all__ = ["SpinCheck", "spin_check", "stator_sense_check", "SPIN_COLUMNS",
+           "STATOR_SENSE_COLUMNS"]
 
 #: The columns the spin check reads from each window's row: the 1X's own-sense line, its
 #: mirror line, and their noise.

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -140,7 +141,8 @@ def _third_of_the_accelerometer_scale(run: Path) -> None:
 
 
 @pytest.mark.parametrize("spoil", [_double_clearance, _third_of_the_accelerometer_scale])
-def test_no_confident_wrong_regime_from_a_misjudged_contact(spoil, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_no_confident_wrong_regime_from_a_misjudged_contact(
+        spoil: Callable[[Path], None], tmp_path: Path) -> None:
     """The case-1 sample (74 windows with their truth) under a wrong clearance or a wrong
     accelerometer scale: most regimes come out wrong, as they must, but none at confidence
     0.7 or more (before the free-whirl check: 64 and 18 such windows, all at confidence 1),

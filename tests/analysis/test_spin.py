@@ -85,8 +85,8 @@ def test_false_alarm_rate_of_line_orbits_is_below_phi_minus_k(n: int, amp: float
     runs, sigma = 4000, 1.0
     noise = (rng.normal(size=(runs, n, 2)) + 1j * rng.normal(size=(runs, n, 2))) / math.sqrt(2)
     lines = np.abs(amp + sigma * noise)
-    hits = sum(spin_check(_rows(lines[i, :, 0], lines[i, :, 1], sigma)).reversed  # type: ignore[union-attr]
-               for i in range(runs))
+    checks = [spin_check(_rows(lines[i, :, 0], lines[i, :, 1], sigma)) for i in range(runs)]
+    hits = sum(c is not None and c.reversed for c in checks)
     assert phi(-K_SIGMA) < 0.0014
     assert hits / runs < 0.004
 
@@ -169,7 +169,8 @@ def test_the_stator_sense_of_a_rubbing_rotor() -> None:
     rng = np.random.default_rng(11)
     rotor = 1e-3 * np.exp(-2j * np.pi * 30.0 * t) + 2e-5 * np.exp(2j * np.pi * 10.0 * t)
     stator = 3e-4 * np.exp(-2j * np.pi * 30.0 * t + 0.4j)
-    rows, mirrored = [], []
+    rows: list[dict[str, float]] = []
+    mirrored: list[dict[str, float]] = []
     for _ in range(3):
         noise = 1e-6 * (rng.normal(size=n) + 1j * rng.normal(size=n))
         rs = full_spectrum(rotor, fs)
