@@ -66,6 +66,18 @@ class SettingsError(RubexpError):
     """A bad processing, simulation or pipeline setting."""
 
 
+def as_float(value: Any) -> float:
+    """``float(value)``, or NaN for a value that is no number (None, a word, an array).
+
+    >>> as_float(2), as_float("0.5"), as_float(None)
+    (2.0, 0.5, nan)
+    """
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
 def validate_type(
     value: Any,
     types: type | tuple[type, ...],

@@ -25,7 +25,9 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
+from rubexp._validate import as_float
 from rubexp.analysis.kinematics import K_SIGMA
+from rubexp.analysis.whirl import FREE_LINE_COLUMNS
 
 __all__ = ["free_band_hz", "unexplained_whirl"]
 
@@ -35,11 +37,6 @@ def free_band_hz(natural_frequency_hz: float, natural_frequency_std_hz: float,
     """Half-width (Hz) of the band about ``f_n`` where a free whirl's line may lie."""
     return (K_SIGMA * math.hypot(line_sigma_hz, natural_frequency_std_hz)
             + 0.5 * loss_factor * natural_frequency_hz + 1.0 / duration_s)
-
-
-def _num(row: Mapping[str, Any], key: str) -> float:
-    v = row.get(key)
-    return float(v) if isinstance(v, (int, float)) else math.nan
 
 
 def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
@@ -65,10 +62,8 @@ def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
     """
     if row.get("regime") != "no_rub" or not (natural_frequency_hz > 0):
         return None
-    f, sf = _num(row, "rotor_free_line_hz"), _num(row, "rotor_free_line_sigma_hz")
-    own, mirror = _num(row, "rotor_free_line_mm"), _num(row, "rotor_free_line_mirror_mm")
-    sigma, order = _num(row, "rotor_free_line_sigma_mm"), _num(row, "rotor_free_line_order")
-    duration = _num(row, "t_end_s") - _num(row, "t_start_s")
+    f, sf, own, mirror, sigma, order = (as_float(row.get(c)) for c in FREE_LINE_COLUMNS)
+    duration = as_float(row.get("t_end_s")) - as_float(row.get("t_start_s"))
     if not all(math.isfinite(v) for v in (f, sf, own, mirror, sigma, order, duration)) \
             or sigma <= 0 or duration <= 0 or order != 0:
         return None  # no line, or one the shaft carries (a multiple of the speed)

@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["K_SIGMA", "FULL_CONTACT_FRACTION", "LOWPASS_CORNER_TOLERANCE", "OrbitLines",
+           "line_frequency_sigma_hz",
            "orbit_lines", "SlipEstimate", "slip_estimate", "phi", "white_floor",
            "lowband_noise", "corner_tolerance_term", "undo_acquisition", "integrated_noise",
            "undo_acquisition_over", "DECONVOLUTION_PAD_S",
@@ -69,6 +70,15 @@ def phi(z: float) -> float:
     if not math.isfinite(z):
         return 1.0 if z > 0 else 0.0 if z < 0 else 0.5
     return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
+
+
+def line_frequency_sigma_hz(amplitude: float, sigma_amplitude: float, duration_s: float
+                            ) -> float:
+    """Cramer-Rao standard uncertainty (Hz) of a line's frequency fitted over ``duration_s``:
+    ``sqrt(6) / (2 pi T) * sigma_A / A`` (amplitudes in one unit); inf without a line."""
+    if amplitude == 0 or duration_s <= 0:
+        return math.inf
+    return math.sqrt(6.0) / (2 * math.pi * duration_s) * sigma_amplitude / amplitude
 
 
 @dataclass(frozen=True)
@@ -118,11 +128,8 @@ class OrbitLines:
     def sigma_freq_hz(self, k: int = 0, sigma_amp_m: float | None = None) -> float:
         """Cramer-Rao standard uncertainty of line ``k``'s frequency (with the amplitude
         uncertainty ``sigma_amp_m`` instead of the fit's, when given)."""
-        a = abs(complex(self.amp_m[k]))
-        if a == 0 or self.duration_s <= 0:
-            return math.inf
         sig = float(self.sigma_amp_m[k]) if sigma_amp_m is None else float(sigma_amp_m)
-        return math.sqrt(6.0) / (2 * math.pi * self.duration_s) * sig / a
+        return line_frequency_sigma_hz(abs(complex(self.amp_m[k])), sig, self.duration_s)
 
     def whirl_index(self) -> int:
         """The strongest line that stands out of its own noise floor (``|A| >= K_SIGMA

@@ -48,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from rubexp._validate import as_float
 from rubexp.analysis.kinematics import K_SIGMA
 
 __all__ = ["SpinCheck", "spin_check", "stator_sense_check", "SPIN_COLUMNS",
@@ -119,16 +120,12 @@ class SpinCheck:
 
 def _sense(rows: Iterable[Mapping[str, Any]], columns: tuple[str, str, str], subject: str
            ) -> SpinCheck | None:
-    cols: list[list[float]] = [[], [], []]
-    for r in rows:
-        vals = [r.get(c) for c in columns]
-        if all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals) \
-                and float(vals[2]) > 0:  # type: ignore[arg-type]
-            for c, v in zip(cols, vals, strict=True):
-                c.append(float(v))  # type: ignore[arg-type]
-    if not cols[0]:
+    vals = np.array([[as_float(r.get(c)) for c in columns] for r in rows],
+                    dtype=float).reshape(-1, 3)
+    vals = vals[np.all(np.isfinite(vals), axis=1) & (vals[:, 2] > 0)]
+    if not vals.shape[0]:
         return None
-    own, mirror, s = (np.asarray(c) for c in cols)
+    own, mirror, s = vals.T
     keep = own + mirror >= 2 * K_SIGMA * s  # a line to tell the sense by (see the module)
     own, mirror, s = own[keep], mirror[keep], s[keep]
     n = own.size

@@ -49,7 +49,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rubexp._validate import RubexpError
+from rubexp._validate import RubexpError, as_float
 from rubexp.record import REGIMES
 
 __all__ = [
@@ -291,13 +291,6 @@ def measured_transitions(results: pd.DataFrame, *, source: str = "results"
                                n_windows=int(keep.sum()), **values)
 
 
-def _num(v: Any) -> float:
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return math.nan
-
-
 def _band(value: Any, near: Any = None) -> tuple[float, float]:
     """(low, high) of a band value: ``[lo, hi]``, ``[[lo, hi], ...]`` or None (NaN)."""
     if value is None or (isinstance(value, (list, tuple)) and len(value) == 0):
@@ -310,13 +303,13 @@ def _band(value: Any, near: Any = None) -> tuple[float, float]:
                 if lo <= ref[1] and (not math.isfinite(hi) or hi >= ref[0]):
                     return lo, hi
         return bands[0]
-    hi = _num(value[1])
-    return _num(value[0]), (math.inf if value[1] is None else hi)
+    hi = as_float(value[1])
+    return as_float(value[0]), (math.inf if value[1] is None else hi)
 
 
 def _value(d: Mapping[str, Any], key: str, near: Mapping[str, Any] | None = None) -> float:
     if "." not in key:
-        return _num(d.get(key))
+        return as_float(d.get(key))
     base, side = key.split(".")
     lo, hi = _band(d.get(base), None if near is None else near.get(base))
     return lo if side == "low" else hi
@@ -347,7 +340,7 @@ def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
     for key, label in TRANSITION_KEYS.items():
         p, v = _value(predicted, key, near=m), _value(m, key)
         lo, hi = (list(br.get(key) or [None, None]) + [None, None])[:2]
-        lo_f, hi_f = _num(lo), _num(hi)
+        lo_f, hi_f = as_float(lo), as_float(hi)
         within: bool | None = None
         if math.isfinite(p) and math.isfinite(v) and key in br:
             a = lo_f if math.isfinite(lo_f) else -math.inf

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from rubexp._validate import RubexpError
-from rubexp.analysis.kinematics import K_SIGMA
+from rubexp.analysis.kinematics import K_SIGMA, line_frequency_sigma_hz
 
 __all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm",
            "line_noise_mm", "stator_sense_mm", "FREE_LINE_COLUMNS", "free_line"]
@@ -230,9 +230,8 @@ def free_line(spec: Any, speed_hz: float, min_whirl_hz: float, speed_std_hz: flo
     own, mirror = ((peak.forward_amp, peak.backward_amp) if f >= 0 else
                    (peak.backward_amp, peak.forward_amp))
     sigma = line_noise_mm(spec, f)
-    duration = spec.n_samples / spec.sample_rate_hz
-    sigma_f = (math.sqrt(6.0) / (2 * math.pi * duration) * sigma / (own * 1e3)
-               if own > 0 else math.inf)
+    sigma_f = line_frequency_sigma_hz(float(own) * 1e3, sigma,
+                                      spec.n_samples / spec.sample_rate_hz)
     n = round(abs(f) / speed_hz)
     # a line the shaft carries lies at n times the window's mean speed (known to 1e-4 or
     # better, see choose_whirl): within K of its own sigma and the speed's (with its spread

@@ -369,11 +369,13 @@ class RunAssembler:
         if not any("rotor_free_line_hz" in r for r in rows):
             return
         rig, ecc = self.plan.rig, run_level.get("eccentricity") or {}
+        fn, fn_std, eta = rig.rotor_natural_frequency_hz, 0.0, rig.rotor_loss_factor
         fitted = ecc.get("source") == "baseline_fit" and isinstance(
             ecc.get("natural_frequency_hz"), (int, float))
-        fn, fn_std, eta = ((ecc["natural_frequency_hz"], ecc.get("natural_frequency_std_hz") or
-                            0.0, ecc.get("loss_factor") or rig.rotor_loss_factor) if fitted
-                           else (rig.rotor_natural_frequency_hz, 0.0, rig.rotor_loss_factor))
+        if fitted:  # the baseline fit's measured values, with the fit's uncertainty
+            fn = ecc["natural_frequency_hz"]
+            fn_std = ecc.get("natural_frequency_std_hz") or 0.0
+            eta = ecc.get("loss_factor") or eta
         bad: list[tuple[Mapping[str, Any], str]] = []
         for r in rows:
             why = unexplained_whirl(r, fn, fn_std, eta, fitted=fitted)

@@ -25,8 +25,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, MutableMapping
 from typing import Any
 
-__all__ = ["FLAG_CAPS", "LOW_CONFIDENCE", "cap_confidence", "mark_quality", "plausible",
-           "plausibility_warnings"]
+__all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "cap_confidence",
+           "mark_quality", "plausible", "plausibility_warnings"]
 
 #: Below this a window is ``flag_low_confidence``.
 LOW_CONFIDENCE = 0.7
@@ -44,6 +44,11 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
     "flag_unexplained_whirl": (0.5, "out of contact, a whirl no free rotor makes: the contact "
                                     "may be misjudged"),
 }
+
+
+#: Flags whose windows the run's fits (friction, transitions) leave out.
+KEPT_OUT_OF_FITS = ("flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
+                    "flag_unexplained_whirl")
 
 
 def cap_confidence(row: MutableMapping[str, Any]) -> None:
@@ -113,6 +118,4 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
 def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
     """The rows whose runouts the rig allows, of a run whose senses are right, with no whirl
     their judged contact cannot explain: what the run's fits may use."""
-    return [r for r in rows if not any(r.get(f) for f in (
-        "flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
-        "flag_unexplained_whirl"))]
+    return [r for r in rows if not any(r.get(f) for f in KEPT_OUT_OF_FITS)]

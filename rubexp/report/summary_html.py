@@ -16,6 +16,7 @@ from typing import Any
 
 import pandas as pd
 
+from rubexp._validate import as_float
 from rubexp.results import RunResults
 from rubexp.rig import Rig
 
@@ -58,18 +59,10 @@ def _html_table(df: pd.DataFrame) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _num(v: Any) -> float:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return math.nan
-    return x
-
-
 def transition_agreement(row: Mapping[str, Any]) -> str:
     """One line on how a measured transition compares with the prediction."""
-    p, m = _num(row.get("predicted_hz")), _num(row.get("measured_hz"))
-    lo, hi = _num(row.get("bracket_low_hz")), _num(row.get("bracket_high_hz"))
+    p, m = as_float(row.get("predicted_hz")), as_float(row.get("measured_hz"))
+    lo, hi = as_float(row.get("bracket_low_hz")), as_float(row.get("bracket_high_hz"))
     if not math.isfinite(m):
         return "not observed"
     if not math.isfinite(p):
