@@ -1,4 +1,5 @@
-"""Out of contact a rotor whirls only as a free rotor can: the check on ``no_rub`` windows (pure).
+"""Out of contact a rotor whirls only as a free rotor can, and a stator moves only as a free
+stator can: the checks on ``no_rub`` windows (pure).
 
 A rotor that touches nothing is a linear system driven by its unbalance: its steady motion is
 the 1X, with what its probes read off the shaft's track at 2X, 3X ... (runout), and anything
@@ -17,6 +18,19 @@ The band about ``f_n``: ``K_SIGMA`` combined standard uncertainties of the line'
 for the value in ``rig.toml``), plus the free whirl's half-power half-width
 ``zeta f_n = eta f_n / 2`` (it decays within the window), plus one bin ``1 / T`` (the peak of a
 line that decays within the window may sit a bin off).
+
+A stator is moved by the rotor only through the contact. Out of it, what moves it is its own
+free vibration (the ringing after a contact, at its natural frequency ``f_s``) or the shaft's
+1X reaching it through the base (the unbalance is the one force a free rotor exerts; runout
+lines at 2X, 3X ... are patterns on the shaft's track that push nothing). A window judged out
+of contact whose stator moves at the rotor orbit's strongest line, in the rotor's sense (its
+line beats its mirror by ``K_SIGMA`` of its noise) and beyond the stator's noise floor
+(``stator_noise_floor_mm``: the runout that accelerometer noise alone stays below in 95 % of
+windows, a bound on the whole band's noise that no line of noise reaches), neither within a
+bin of the 1X nor within the free band about ``f_s`` (``eta_s f_s / 2`` plus one bin), is
+pushed by its rotor: ``flag_stator_driven``, with the same cap and consequences as above. It
+sees what the rotor's check cannot: a slip whirl that sits on 2X or 3X, or one at the rotor's
+natural frequency (a rotor's free whirl there is a transient; a stator pushed along is not).
 """
 
 from __future__ import annotations
@@ -29,7 +43,7 @@ from rubexp._validate import as_float
 from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.analysis.whirl import FREE_LINE_COLUMNS
 
-__all__ = ["free_band_hz", "unexplained_whirl"]
+__all__ = ["free_band_hz", "unexplained_whirl", "driven_stator"]
 
 
 def free_band_hz(natural_frequency_hz: float, natural_frequency_std_hz: float,
@@ -81,3 +95,49 @@ def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
             f"f_n), not at the rotor's natural frequency {natural_frequency_hz:.4g} Hz "
             f"+- {band:.2g} Hz nor a multiple of the speed: no free rotor whirls so, the contact "
             f"is misjudged (check {check})")
+
+
+def driven_stator(row: Mapping[str, Any], stator_natural_frequency_hz: float,
+                  stator_loss_factor: float) -> str | None:
+    """Why the stator of a window judged out of contact moves as only a push moves it, or
+    None (see the module notes).
+
+    ``row`` holds the window's ``regime``, ``t_start_s``, ``t_end_s``, ``speed_hz``, the
+    columns of :func:`rubexp.analysis.whirl.stator_sense_mm` and ``stator_noise_floor_mm``;
+    only ``no_rub`` windows with all of them are judged.
+
+    Examples
+    --------
+    >>> row = {"regime": "no_rub", "t_start_s": 0.0, "t_end_s": 2.0, "speed_hz": 6.0,
+    ...        "stator_sense_hz": -18.04, "stator_same_sense_mm": 1.26,
+    ...        "stator_other_sense_mm": 0.01, "stator_sense_sigma_mm": 0.001,
+    ...        "stator_noise_floor_mm": 0.0093}
+    >>> driven_stator(row, 25.0, 0.05).split(",")[0]
+    'the stator moves 1.26 mm at -18.04 Hz with its rotor (135 x its noise floor)'
+    >>> driven_stator({**row, "stator_sense_hz": 6.1}, 25.0, 0.05) is None  # the 1X
+    True
+    >>> driven_stator({**row, "stator_sense_hz": -24.0}, 25.0, 0.05) is None  # ringing
+    True
+    """
+    if row.get("regime") != "no_rub" or not (stator_natural_frequency_hz > 0):
+        return None
+    f, same, other, sigma, floor, speed = (as_float(row.get(c)) for c in (
+        "stator_sense_hz", "stator_same_sense_mm", "stator_other_sense_mm",
+        "stator_sense_sigma_mm", "stator_noise_floor_mm", "speed_hz"))
+    duration = as_float(row.get("t_end_s")) - as_float(row.get("t_start_s"))
+    if not all(math.isfinite(v) for v in (f, same, other, sigma, floor, speed, duration)) \
+            or duration <= 0 or floor <= 0:
+        return None
+    bin_hz = 1.0 / duration
+    if abs(abs(f) - abs(speed)) <= bin_hz:
+        return None  # the 1X (either sense): the unbalance, through the base
+    band = 0.5 * stator_loss_factor * stator_natural_frequency_hz + bin_hz
+    if abs(abs(f) - stator_natural_frequency_hz) <= band:
+        return None  # the stator's own free vibration (ringing after a contact)
+    if same <= floor or same - other < K_SIGMA * sigma:
+        return None  # within the noise, or not turning with the rotor
+    return (f"the stator moves {same:.3g} mm at {f:.4g} Hz with its rotor "
+            f"({same / floor:.3g} x its noise floor), away from the 1X and from its natural "
+            f"frequency {stator_natural_frequency_hz:.4g} Hz +- {band:.2g} Hz: out of contact "
+            "nothing pushes a stator so, the contact is misjudged (check [clearance] radial_mm "
+            "and the sensors' scales)")

@@ -288,7 +288,12 @@ class RunAssembler:
             run_level["eccentricity"] = _ecc_dict(ecc)
         out = Path(plan.out_dir)
         self._sense_checks(run_level)  # (none without the whirl's and the regime's columns)
+        if any("stator_acc_noise_density" in r for r in writer.rows):
+            from rubexp.pipeline.products_forces import noise_run_level
+
+            run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
         self._free_whirl_check(run_level)
+        self._driven_stator_check(run_level)
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
         trans, trans_warn = _transitions(results_frame(plausible(writer.rows)), outputs,
                                          str(out / "results.csv"))
@@ -296,12 +301,11 @@ class RunAssembler:
         if trans is not None:
             run_level["transitions"] = trans
         if "forces" in outputs:
-            from rubexp.pipeline.products_forces import friction_run_level, noise_run_level
+            from rubexp.pipeline.products_forces import friction_run_level
 
             run_level["friction_coefficient"], friction_warn = friction_run_level(
                 plausible(writer.rows), plan.rig, run_level.get("eccentricity"))
             self.warnings.extend(friction_warn)
-            run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
         failures, warnings, n_cached = self.failures, self.warnings, self.n_cached
         prov = {
             "rubexp_version": rubexp.__version__,
@@ -394,6 +398,36 @@ class RunAssembler:
                 f"{len(bad)} window(s) judged out of contact whirl as no free rotor does "
                 f"(first {first['record']}: {why}); confidence capped at "
                 f"{FLAG_CAPS['flag_unexplained_whirl'][0]:g}, kept out of the transitions")))
+
+
+    def _driven_stator_check(self, run_level: dict[str, Any]) -> None:
+        """Every ``no_rub`` window's stator against what a free stator can do
+        (:func:`rubexp.analysis.free_whirl.driven_stator`): ``flag_stator_driven`` (where
+        the regime's columns are), the confidence capped, one warning for the run."""
+        from rubexp.analysis.free_whirl import driven_stator
+
+        rows = self.writer.rows
+        if not any("stator_noise_floor_mm" in r and "stator_sense_hz" in r for r in rows):
+            return
+        rig = self.plan.rig
+        bad: list[tuple[Mapping[str, Any], str]] = []
+        for r in rows:
+            why = driven_stator(r, rig.stator_natural_frequency_hz, rig.stator_loss_factor)
+            r["flag_stator_driven"] = why is not None
+            if why is not None:
+                r["reasons"] = "; ".join(x for x in (str(r.get("reasons") or ""), why) if x)
+                cap_confidence(r)
+                bad.append((r, why))
+        run_level["driven_stator_check"] = {
+            "n_no_rub": sum(1 for r in rows if r.get("regime") == "no_rub"),
+            "n_driven": len(bad),
+            "stator_natural_frequency_hz": rig.stator_natural_frequency_hz}
+        if bad:
+            first, why = bad[0]
+            self.warnings.append((self.plan.run_dir, (
+                f"{len(bad)} window(s) judged out of contact have a stator that moves with "
+                f"its rotor (first {first['record']}: {why}); confidence capped at "
+                f"{FLAG_CAPS['flag_stator_driven'][0]:g}, kept out of the transitions")))
 
 
 def eccentricity_failed(plan: RunPlan, why: str) -> EccentricityOutcome:

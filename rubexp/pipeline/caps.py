@@ -17,7 +17,8 @@ Some flags say they may not be, and cap it whatever the kinematics say:
   are mirrored against the proximeters, the relative orbit is wrong;
 - a window judged out of contact whose rotor whirls as no free rotor does
   (``flag_unexplained_whirl``, :mod:`rubexp.analysis.free_whirl`): the contact may be
-  misjudged, so its ``no_rub`` is a coin toss.
+  misjudged, so its ``no_rub`` is a coin toss; the same for one whose stator moves as only
+  a push moves it (``flag_stator_driven``, the same module).
 """
 
 from __future__ import annotations
@@ -43,12 +44,14 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
                                   "accelerometers are mirrored, the relative orbit is wrong"),
     "flag_unexplained_whirl": (0.5, "out of contact, a whirl no free rotor makes: the contact "
                                     "may be misjudged"),
+    "flag_stator_driven": (0.5, "out of contact, a stator moving with its rotor: the contact "
+                                "may be misjudged"),
 }
 
 
 #: Flags whose windows the run's fits (friction, transitions) leave out.
 KEPT_OUT_OF_FITS = ("flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
-                    "flag_unexplained_whirl")
+                    "flag_unexplained_whirl", "flag_stator_driven")
 
 
 def cap_confidence(row: MutableMapping[str, Any]) -> None:

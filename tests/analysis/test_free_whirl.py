@@ -1,9 +1,10 @@
-"""Out of contact a rotor whirls only as a free rotor can (rubexp.analysis.free_whirl). Before
-the check, the case-1 sample with its clearance doubled in rig.toml came out ``no_rub`` at
-confidence 1 in all 74 windows, 60 of them whirling backward at up to 2.3 mm, with exit 0 (64
-of them wrong); with its accelerometers' scale a third of the truth, 18 rolling windows were
-``no_rub`` at confidence 1. Now no window of either is wrong at confidence 0.7 or more but
-4 whose whirl sits within half a bin of 2X or 3X."""
+"""Out of contact a rotor whirls only as a free rotor can, and a stator moves only as a free
+stator can (rubexp.analysis.free_whirl). Before the checks, the case-1 sample with its
+clearance doubled in rig.toml came out ``no_rub`` at confidence 1 in all 74 windows, 60 of
+them whirling backward at up to 2.3 mm, with exit 0 (64 of them wrong); with its
+accelerometers' scale a third of the truth, 18 rolling windows were ``no_rub`` at confidence
+1. The rotor's check left 4 of the doubled clearance's windows (their slip within half a bin
+of 2X or 3X) and 4 of a proximeter scale halved; the stator's check catches those 8."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rubexp.analysis.free_whirl import free_band_hz, unexplained_whirl
+from rubexp.analysis.free_whirl import driven_stator, free_band_hz, unexplained_whirl
 from rubexp.analysis.whirl import free_line
 from rubexp.signal.spectrum import full_spectrum
 
@@ -62,6 +63,47 @@ def test_the_free_band_holds_the_decay_the_fit_and_a_bin() -> None:
     assert unexplained_whirl(_row(-(edge + 0.01)), _FN, 0.04, _ETA) is None  # f_n less sure
 
 
+_FS, _ETA_S = 23.0, 0.06  # the stator's natural frequency (Hz) and loss factor
+
+
+def _stator_row(f_hz: float, same: float = 1.26, other: float = 0.01, floor: float = 0.0093,
+                regime: str = "no_rub") -> dict[str, object]:
+    return {"regime": regime, "t_start_s": 0.0, "t_end_s": 2.0, "speed_hz": 6.0,
+            "stator_sense_hz": f_hz, "stator_same_sense_mm": same,
+            "stator_other_sense_mm": other, "stator_sense_sigma_mm": 0.001,
+            "stator_noise_floor_mm": floor}
+
+
+def test_a_stator_moving_with_its_rotor_out_of_contact_is_driven() -> None:
+    why = driven_stator(_stator_row(-18.04), _FS, _ETA_S)
+    assert why is not None and "with its rotor" in why and "135 x its noise floor" in why
+    assert "radial_mm" in why
+    # a slip on a multiple of the speed: runout lines push nothing, so no exemption
+    assert driven_stator(_stator_row(-18.0), _FS, _ETA_S) is not None  # -3X
+    assert driven_stator(_stator_row(+12.0), _FS, _ETA_S) is not None  # 2X
+
+
+@pytest.mark.parametrize(("row", "what"), [
+    (_stator_row(6.2), "the 1X, within a bin (the unbalance through the base)"),
+    (_stator_row(-5.8), "a backward 1X (anisotropic supports)"),
+    (_stator_row(-23.5), "the stator ringing at -f_s"),
+    (_stator_row(22.0), "the stator ringing at +f_s, inside eta_s f_s / 2 + one bin"),
+    (_stator_row(-18.04, same=0.009), "a line below the noise floor"),
+    (_stator_row(-18.04, same=0.5, other=0.499), "not turning with the rotor"),
+    (_stator_row(-18.04, regime="backward_slipping"), "a window in contact"),
+    (_stator_row(-18.04, floor=math.nan), "no noise floor (no stator)"),
+    (_stator_row(math.nan), "no line"),
+])
+def test_what_a_free_stator_can_do_passes(row: dict[str, object], what: str) -> None:
+    assert driven_stator(row, _FS, _ETA_S) is None, what
+
+
+def test_the_stator_band_holds_its_decay_and_a_bin() -> None:
+    edge = _FS + 0.5 * _ETA_S * _FS + 0.5  # eta_s f_s / 2 plus one bin of the 2 s window
+    assert driven_stator(_stator_row(-(edge - 0.01)), _FS, _ETA_S) is None
+    assert driven_stator(_stator_row(-(edge + 0.01)), _FS, _ETA_S) is not None
+    assert driven_stator(_stator_row(-(edge + 0.01)), _FS, 2 * _ETA_S) is None
+
 def test_free_line_finds_the_strongest_line_beside_the_1x() -> None:
     fs, n, speed = 2000.0, 4000, 10.0
     t = np.arange(n) / fs
@@ -95,6 +137,7 @@ def test_a_clearance_too_large_in_rig_toml_caps_the_no_rub_it_gives(case2_run_di
 
     good = process_run(case2_run_dir, out_dir=tmp_path / "good", report=False, jobs=1)
     assert good.ok and not good.table["flag_unexplained_whirl"].any()
+    assert not good.table["flag_stator_driven"].any()
     whirling = good.table["regime"].isin(["backward_rolling", "backward_slipping"])
     assert whirling.any()
 
@@ -140,15 +183,25 @@ def _third_of_the_accelerometer_scale(run: Path) -> None:
                 # (the records' own truth is left as it was: the motion did not change)
 
 
-@pytest.mark.parametrize("spoil", [_double_clearance, _third_of_the_accelerometer_scale])
+def _half_the_proximeter_scale(run: Path) -> None:
+    import h5py
+
+    for rec in (*(run / "records").glob("*.h5"), *(run / "baseline").glob("*.h5")):
+        with h5py.File(rec, "r+") as f:
+            for name in ("prox_x", "prox_y"):
+                f[f"channels/{name}"].attrs["scale"] = f[f"channels/{name}"].attrs["scale"] / 2
+
+
+@pytest.mark.parametrize("spoil", [_double_clearance, _third_of_the_accelerometer_scale,
+                                   _half_the_proximeter_scale])
 def test_no_confident_wrong_regime_from_a_misjudged_contact(
         spoil: Callable[[Path], None], tmp_path: Path) -> None:
-    """The case-1 sample (74 windows with their truth) under a wrong clearance or a wrong
-    accelerometer scale: most regimes come out wrong, as they must, but none at confidence
-    0.7 or more (before the free-whirl check: 64 and 18 such windows, all at confidence 1),
-    except where the whirl lies within half a bin of a multiple of the speed, which the
-    check takes for a line the shaft carries (4 windows of the doubled clearance: slips
-    locked near the coupled mode at 2X and 3X)."""
+    """The case-1 sample (74 windows with their truth) under a wrong clearance, a wrong
+    accelerometer scale or a wrong proximeter scale: most regimes come out wrong, as they
+    must, but no window judged out of contact at confidence 0.7 or more (before the checks:
+    64, 18 and 4, all at confidence 1). Half the proximeter scale still leaves the 2 windows
+    at 17 Hz ``partial_rub`` where they roll (the rotor at half its orbit reaches the
+    clearance a sixth of the time): there the rotor and the stator are both in contact."""
     from rubexp.analysis.truth import compare_with_truth
     from rubexp.pipeline.process import process_run
 
@@ -161,8 +214,12 @@ def test_no_confident_wrong_regime_from_a_misjudged_contact(
     wrong = df[~df["regime_ok"]]
     assert len(wrong) >= 30  # the contact is misjudged in most windows ...
     sure = wrong[wrong["confidence"] >= 0.7]
-    assert len(sure) <= 4 and (sure["rotor_free_line_order"] > 0).all(), sure[[
+    assert not (sure["regime"] == "no_rub").any(), sure[[
         "record", "regime", "true_regime", "confidence"]]  # ... and it says so
+    if spoil is not _half_the_proximeter_scale:
+        assert sure.empty
+    else:
+        assert set(sure["regime"]) <= {"partial_rub"} and len(sure) <= 2
 
 
 @pytest.mark.parametrize("k", [0.5, 2.0])

@@ -31,8 +31,10 @@ OUTPUT_PRODUCTS: dict[str, tuple[str, ...]] = {
     "runout": ("speed_summary", "runout"),
     # with the stator's sense against the rotor's (the relative orbit's, which the regime
     # is judged on: rubexp.analysis.spin) and the rotor's free line (what a window judged
-    # out of contact may whirl at: rubexp.analysis.free_whirl)
-    "regime": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "free_line"),
+    # out of contact may whirl at: rubexp.analysis.free_whirl), with the stator's noise floor
+    # (the level a stator judged out of contact may move to: the same module)
+    "regime": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "free_line",
+               "stator_noise_floor"),
     "eccentricity": ("eccentricity",),
     "spectra": ("spectra",),
     # the regime too: the run's friction coefficient comes from its sliding windows
