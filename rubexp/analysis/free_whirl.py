@@ -31,6 +31,15 @@ bin of the 1X nor within the free band about ``f_s`` (``eta_s f_s / 2`` plus one
 pushed by its rotor: ``flag_stator_driven``, with the same cap and consequences as above. It
 sees what the rotor's check cannot: a slip whirl that sits on 2X or 3X, or one at the rotor's
 natural frequency (a rotor's free whirl there is a transient; a stator pushed along is not).
+
+The other way round, a rotor rolls on the bore only while it touches it: rolling without slip
+whirls backward at ``-(a / C) Omega``, and no bouncing contact holds that ratio. A
+``partial_rub`` window whose whirl sits at it, within ``K_SIGMA`` of the rig's stated
+tolerances on ``a`` and ``C`` (``contact_radius_tolerance``, ``clearance_tolerance``) and of
+the whirl's own uncertainty, is rolling; its relative orbit, which leaves the clearance part
+of each turn, is not the circle of radius ``C`` that rolling traces but an ellipse (axis ratio
+``|directivity|``): the axes' scales differ (a proximeter's or an accelerometer's), or the
+bore is not round. ``flag_rolling_off_clearance``, with the same cap and consequences.
 """
 
 from __future__ import annotations
@@ -43,7 +52,7 @@ from rubexp._validate import as_float
 from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.analysis.whirl import FREE_LINE_COLUMNS
 
-__all__ = ["free_band_hz", "unexplained_whirl", "driven_stator"]
+__all__ = ["free_band_hz", "unexplained_whirl", "driven_stator", "rolling_off_clearance"]
 
 
 def free_band_hz(natural_frequency_hz: float, natural_frequency_std_hz: float,
@@ -141,3 +150,39 @@ def driven_stator(row: Mapping[str, Any], stator_natural_frequency_hz: float,
             f"frequency {stator_natural_frequency_hz:.4g} Hz +- {band:.2g} Hz: out of contact "
             "nothing pushes a stator so, the contact is misjudged (check [clearance] radial_mm "
             "and the sensors' scales)")
+
+
+def rolling_off_clearance(row: Mapping[str, Any], rolling_ratio: float,
+                          ratio_tolerance: float) -> str | None:
+    """Why a ``partial_rub`` window rolls as only a continuous contact does, or None (see the
+    module notes).
+
+    ``row`` holds the window's ``regime``, ``speed_hz``, ``whirl_hz``, ``whirl_sigma_hz`` and
+    ``directivity``; ``rolling_ratio`` is the rig's ``a / C`` and ``ratio_tolerance`` its
+    relative standard uncertainty.
+
+    Examples
+    --------
+    >>> row = {"regime": "partial_rub", "speed_hz": 9.0, "whirl_hz": -27.812,
+    ...        "whirl_sigma_hz": 4e-5, "directivity": -0.69}
+    >>> rolling_off_clearance(row, 3.0918, 0.0206).split(":")[0]
+    'the whirl -27.81 Hz is the rolling whirl -(a/C) Omega = -27.83 Hz (-0.05 % off)'
+    >>> rolling_off_clearance({**row, "whirl_hz": -17.8}, 3.0918, 0.0206) is None  # slips
+    True
+    """
+    if row.get("regime") != "partial_rub" or not (rolling_ratio > 0):
+        return None
+    speed, whirl, sigma, d = (as_float(row.get(c)) for c in (
+        "speed_hz", "whirl_hz", "whirl_sigma_hz", "directivity"))
+    if not all(math.isfinite(v) for v in (speed, whirl, sigma)) or speed <= 0 or whirl >= 0:
+        return None
+    rolling = -rolling_ratio * speed
+    off = whirl / rolling - 1.0
+    if abs(off) > K_SIGMA * math.hypot(ratio_tolerance, sigma / abs(rolling)):
+        return None  # a bouncing or slipping whirl
+    shape = (f"an ellipse of axis ratio {abs(d):.2g}" if math.isfinite(d) and abs(d) < 0.99
+             else "no circle of radius C")
+    return (f"the whirl {whirl:.4g} Hz is the rolling whirl -(a/C) Omega = {rolling:.4g} Hz "
+            f"({100 * off:+.2f} % off): it rolls, which takes a continuous contact, yet its "
+            f"relative orbit is {shape}: check the scales of prox_x against prox_y and of "
+            "acc_x against acc_y (or the bore is not round)")

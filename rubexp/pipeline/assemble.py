@@ -34,7 +34,7 @@ from rubexp._validate import RubexpError
 from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline.blas import single_threaded_blas
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
-from rubexp.pipeline.caps import FLAG_CAPS, cap_confidence, plausibility_warnings, plausible
+from rubexp.pipeline.caps import cap_confidence, plausibility_warnings, plausible
 from rubexp.pipeline.fingerprint import RunFingerprint
 from rubexp.pipeline.graph import Context
 from rubexp.pipeline.record_work import (
@@ -292,8 +292,10 @@ class RunAssembler:
             from rubexp.pipeline.products_forces import noise_run_level
 
             run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
-        self._free_whirl_check(run_level)
-        self._driven_stator_check(run_level)
+        from rubexp.pipeline.window_checks import apply_window_checks, window_checks
+
+        self.warnings.extend((plan.run_dir, w) for w in apply_window_checks(
+            writer.rows, window_checks(plan.rig, settings, run_level), run_level))
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
         trans, trans_warn = _transitions(results_frame(plausible(writer.rows)), outputs,
                                          str(out / "results.csv"))
@@ -361,73 +363,6 @@ class RunAssembler:
             run_level[key] = check.to_dict()
             if check.reversed:
                 self.failures.append((str(where), check.message(self.plan.rig.spin)))
-
-    def _free_whirl_check(self, run_level: dict[str, Any]) -> None:
-        """Every ``no_rub`` window's rotor against what a free rotor can whirl at
-        (:mod:`rubexp.analysis.free_whirl`): ``flag_unexplained_whirl`` (where the regime's
-        columns are), the confidence capped, one warning for the run; the natural frequency
-        the baseline fit's, else the rig's."""
-        from rubexp.analysis.free_whirl import unexplained_whirl
-
-        rows = self.writer.rows
-        if not any("rotor_free_line_hz" in r for r in rows):
-            return
-        rig, ecc = self.plan.rig, run_level.get("eccentricity") or {}
-        fn, fn_std, eta = rig.rotor_natural_frequency_hz, 0.0, rig.rotor_loss_factor
-        fitted = ecc.get("source") == "baseline_fit" and isinstance(
-            ecc.get("natural_frequency_hz"), (int, float))
-        if fitted:  # the baseline fit's measured values, with the fit's uncertainty
-            fn = ecc["natural_frequency_hz"]
-            fn_std = ecc.get("natural_frequency_std_hz") or 0.0
-            eta = ecc.get("loss_factor") or eta
-        bad: list[tuple[Mapping[str, Any], str]] = []
-        for r in rows:
-            why = unexplained_whirl(r, fn, fn_std, eta, fitted=fitted)
-            r["flag_unexplained_whirl"] = why is not None
-            if why is not None:
-                r["reasons"] = "; ".join(x for x in (str(r.get("reasons") or ""), why) if x)
-                cap_confidence(r)
-                bad.append((r, why))
-        run_level["free_whirl_check"] = {
-            "n_no_rub": sum(1 for r in rows if r.get("regime") == "no_rub"),
-            "n_unexplained": len(bad), "natural_frequency_hz": fn,
-            "natural_frequency_source": "baseline_fit" if fitted else "rig"}
-        if bad:
-            first, why = bad[0]
-            self.warnings.append((self.plan.run_dir, (
-                f"{len(bad)} window(s) judged out of contact whirl as no free rotor does "
-                f"(first {first['record']}: {why}); confidence capped at "
-                f"{FLAG_CAPS['flag_unexplained_whirl'][0]:g}, kept out of the transitions")))
-
-
-    def _driven_stator_check(self, run_level: dict[str, Any]) -> None:
-        """Every ``no_rub`` window's stator against what a free stator can do
-        (:func:`rubexp.analysis.free_whirl.driven_stator`): ``flag_stator_driven`` (where
-        the regime's columns are), the confidence capped, one warning for the run."""
-        from rubexp.analysis.free_whirl import driven_stator
-
-        rows = self.writer.rows
-        if not any("stator_noise_floor_mm" in r and "stator_sense_hz" in r for r in rows):
-            return
-        rig = self.plan.rig
-        bad: list[tuple[Mapping[str, Any], str]] = []
-        for r in rows:
-            why = driven_stator(r, rig.stator_natural_frequency_hz, rig.stator_loss_factor)
-            r["flag_stator_driven"] = why is not None
-            if why is not None:
-                r["reasons"] = "; ".join(x for x in (str(r.get("reasons") or ""), why) if x)
-                cap_confidence(r)
-                bad.append((r, why))
-        run_level["driven_stator_check"] = {
-            "n_no_rub": sum(1 for r in rows if r.get("regime") == "no_rub"),
-            "n_driven": len(bad),
-            "stator_natural_frequency_hz": rig.stator_natural_frequency_hz}
-        if bad:
-            first, why = bad[0]
-            self.warnings.append((self.plan.run_dir, (
-                f"{len(bad)} window(s) judged out of contact have a stator that moves with "
-                f"its rotor (first {first['record']}: {why}); confidence capped at "
-                f"{FLAG_CAPS['flag_stator_driven'][0]:g}, kept out of the transitions")))
 
 
 def eccentricity_failed(plan: RunPlan, why: str) -> EccentricityOutcome:

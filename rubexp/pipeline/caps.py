@@ -18,7 +18,9 @@ Some flags say they may not be, and cap it whatever the kinematics say:
 - a window judged out of contact whose rotor whirls as no free rotor does
   (``flag_unexplained_whirl``, :mod:`rubexp.analysis.free_whirl`): the contact may be
   misjudged, so its ``no_rub`` is a coin toss; the same for one whose stator moves as only
-  a push moves it (``flag_stator_driven``, the same module).
+  a push moves it (``flag_stator_driven``, the same module), and for a window judged in
+  partial contact that rolls on the bore as only a continuous contact does
+  (``flag_rolling_off_clearance``): its relative orbit is no circle, the axes' scales differ.
 """
 
 from __future__ import annotations
@@ -46,12 +48,15 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
                                     "may be misjudged"),
     "flag_stator_driven": (0.5, "out of contact, a stator moving with its rotor: the contact "
                                 "may be misjudged"),
+    "flag_rolling_off_clearance": (0.5, "in partial contact, a whirl at the rolling ratio: the "
+                                        "relative orbit's scales may differ by axis"),
 }
 
 
 #: Flags whose windows the run's fits (friction, transitions) leave out.
 KEPT_OUT_OF_FITS = ("flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
-                    "flag_unexplained_whirl", "flag_stator_driven")
+                    "flag_unexplained_whirl", "flag_stator_driven",
+                    "flag_rolling_off_clearance")
 
 
 def cap_confidence(row: MutableMapping[str, Any]) -> None:

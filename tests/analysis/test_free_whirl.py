@@ -4,7 +4,11 @@ clearance doubled in rig.toml came out ``no_rub`` at confidence 1 in all 74 wind
 them whirling backward at up to 2.3 mm, with exit 0 (64 of them wrong); with its
 accelerometers' scale a third of the truth, 18 rolling windows were ``no_rub`` at confidence
 1. The rotor's check left 4 of the doubled clearance's windows (their slip within half a bin
-of 2X or 3X) and 4 of a proximeter scale halved; the stator's check catches those 8."""
+of 2X or 3X) and 4 of a proximeter scale halved; the stator's check catches those 8. With one
+axis's scale halved (acc_x or prox_x alone) the relative orbit of a rolling rotor is an
+ellipse that leaves the clearance, and 16 and 23 rolling windows came out ``partial_rub`` at
+confidence 0.7 or more; the rolling check (a whirl at -(a/C) Omega takes a continuous
+contact) leaves none and 2."""
 
 from __future__ import annotations
 
@@ -16,7 +20,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rubexp.analysis.free_whirl import driven_stator, free_band_hz, unexplained_whirl
+from rubexp.analysis.free_whirl import (
+    driven_stator,
+    free_band_hz,
+    rolling_off_clearance,
+    unexplained_whirl,
+)
 from rubexp.analysis.whirl import free_line
 from rubexp.signal.spectrum import full_spectrum
 
@@ -104,6 +113,36 @@ def test_the_stator_band_holds_its_decay_and_a_bin() -> None:
     assert driven_stator(_stator_row(-(edge + 0.01)), _FS, _ETA_S) is not None
     assert driven_stator(_stator_row(-(edge + 0.01)), _FS, 2 * _ETA_S) is None
 
+_AC, _AC_TOL = 3.0918, 0.0206  # the case-1 rig's a / C and its tolerance (a and C combined)
+
+
+def _partial_row(whirl_hz: float, directivity: float = -0.69,
+                 regime: str = "partial_rub") -> dict[str, object]:
+    return {"regime": regime, "speed_hz": 9.0, "whirl_hz": whirl_hz, "whirl_sigma_hz": 4e-5,
+            "directivity": directivity}
+
+
+def test_a_partial_rub_at_the_rolling_ratio_rolls() -> None:
+    rolling = -_AC * 9.0
+    why = rolling_off_clearance(_partial_row(rolling * 1.001), _AC, _AC_TOL)
+    assert why is not None and "ellipse of axis ratio 0.69" in why and "prox_x" in why
+    edge = 3 * _AC_TOL  # K sigma of the tolerances (the whirl's own sigma is negligible)
+    assert rolling_off_clearance(_partial_row(rolling * (1 + edge - 1e-4)), _AC, _AC_TOL)
+    assert rolling_off_clearance(_partial_row(rolling * (1 - edge + 1e-4)), _AC, _AC_TOL)
+    assert rolling_off_clearance(_partial_row(rolling * (1 + edge + 1e-4)), _AC, _AC_TOL) is None
+    circle = rolling_off_clearance(_partial_row(rolling, directivity=-1.0), _AC, _AC_TOL)
+    assert circle is not None and "no circle of radius C" in circle
+
+
+@pytest.mark.parametrize(("row", "what"), [
+    (_partial_row(-17.8), "a bouncing or slipping backward whirl (-2X, far from -3.09X)"),
+    (_partial_row(+27.8), "a forward whirl"),
+    (_partial_row(-27.83, regime="backward_rolling"), "a window judged rolling"),
+    (_partial_row(math.nan), "no whirl"),
+])
+def test_what_a_partial_rub_can_do_passes(row: dict[str, object], what: str) -> None:
+    assert rolling_off_clearance(row, _AC, _AC_TOL) is None, what
+
 def test_free_line_finds_the_strongest_line_beside_the_1x() -> None:
     fs, n, speed = 2000.0, 4000, 10.0
     t = np.arange(n) / fs
@@ -184,24 +223,38 @@ def _third_of_the_accelerometer_scale(run: Path) -> None:
 
 
 def _half_the_proximeter_scale(run: Path) -> None:
+    _scale(run, ("prox_x", "prox_y"), 0.5)
+
+
+def _scale(run: Path, channels: tuple[str, ...], k: float) -> None:
     import h5py
 
     for rec in (*(run / "records").glob("*.h5"), *(run / "baseline").glob("*.h5")):
         with h5py.File(rec, "r+") as f:
-            for name in ("prox_x", "prox_y"):
-                f[f"channels/{name}"].attrs["scale"] = f[f"channels/{name}"].attrs["scale"] / 2
+            for name in channels:
+                if f"channels/{name}" in f:
+                    f[f"channels/{name}"].attrs["scale"] = f[f"channels/{name}"].attrs["scale"] * k
+
+
+def _half_the_x_accelerometer_scale(run: Path) -> None:
+    _scale(run, ("acc_x",), 0.5)
+
+
+def _half_the_x_proximeter_scale(run: Path) -> None:
+    _scale(run, ("prox_x",), 0.5)
 
 
 @pytest.mark.parametrize("spoil", [_double_clearance, _third_of_the_accelerometer_scale,
-                                   _half_the_proximeter_scale])
+                                   _half_the_proximeter_scale, _half_the_x_accelerometer_scale,
+                                   _half_the_x_proximeter_scale])
 def test_no_confident_wrong_regime_from_a_misjudged_contact(
         spoil: Callable[[Path], None], tmp_path: Path) -> None:
     """The case-1 sample (74 windows with their truth) under a wrong clearance, a wrong
-    accelerometer scale or a wrong proximeter scale: most regimes come out wrong, as they
-    must, but no window judged out of contact at confidence 0.7 or more (before the checks:
-    64, 18 and 4, all at confidence 1). Half the proximeter scale still leaves the 2 windows
-    at 17 Hz ``partial_rub`` where they roll (the rotor at half its orbit reaches the
-    clearance a sixth of the time): there the rotor and the stator are both in contact."""
+    accelerometer scale or a wrong proximeter scale (both axes, or x alone): most regimes
+    come out wrong, as they must, but none at confidence 0.7 or more (before the checks:
+    64, 18, 6, 16 and 23 such windows, most at confidence 1), except, with prox_x alone
+    halved, 2 slipping windows judged ``partial_rub``: their slip is far from rolling, and
+    the rotor and the stator are in contact either way."""
     from rubexp.analysis.truth import compare_with_truth
     from rubexp.pipeline.process import process_run
 
@@ -214,12 +267,12 @@ def test_no_confident_wrong_regime_from_a_misjudged_contact(
     wrong = df[~df["regime_ok"]]
     assert len(wrong) >= 30  # the contact is misjudged in most windows ...
     sure = wrong[wrong["confidence"] >= 0.7]
-    assert not (sure["regime"] == "no_rub").any(), sure[[
-        "record", "regime", "true_regime", "confidence"]]  # ... and it says so
-    if spoil is not _half_the_proximeter_scale:
-        assert sure.empty
+    shown = sure[["record", "regime", "true_regime", "confidence"]]
+    if spoil is not _half_the_x_proximeter_scale:
+        assert sure.empty, shown  # ... and it says so
     else:
-        assert set(sure["regime"]) <= {"partial_rub"} and len(sure) <= 2
+        assert len(sure) <= 2 and (sure["regime"] == "partial_rub").all(), shown
+        assert (sure["true_regime"] == "backward_slipping").all(), shown
 
 
 @pytest.mark.parametrize("k", [0.5, 2.0])

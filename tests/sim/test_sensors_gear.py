@@ -154,7 +154,9 @@ def test_pulse_count_law(speed_hz: float, duration_s: float, angle0: float, miss
                     missing=missing, extra=extra, rng=np.random.default_rng(0))
     n_edges = crossings(t, p.volts, 2.5).size
     revs = speed_hz * (t[-1] - t[0])
-    assert abs(p.n_teeth_passed - 60 * revs) <= 1
+    # (+1e-9: 60 * revs is rounded; on a record that starts and ends on a tooth the
+    # law is met with equality, which the rounding can overshoot by 1e-14)
+    assert abs(p.n_teeth_passed - 60 * revs) <= 1 + 1e-9
     assert abs(n_edges - (p.n_teeth_passed - missing + extra)) <= 1
 
 
