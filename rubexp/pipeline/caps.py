@@ -20,7 +20,10 @@ Some flags say they may not be, and cap it whatever the kinematics say:
   misjudged, so its ``no_rub`` is a coin toss; the same for one whose stator moves as only
   a push moves it (``flag_stator_driven``, the same module), and for a window judged in
   partial contact that rolls on the bore as only a continuous contact does
-  (``flag_rolling_off_clearance``): its relative orbit is no circle, the axes' scales differ.
+  (``flag_rolling_off_clearance``): its relative orbit is no circle, the axes' scales differ;
+- a run whose rolling contradicts the contact radius of ``rig.toml``
+  (``flag_contact_radius_off``, :mod:`rubexp.pipeline.regime_pass`): every rolling test of
+  its full backward windows is off.
 """
 
 from __future__ import annotations
@@ -50,13 +53,15 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
                                 "may be misjudged"),
     "flag_rolling_off_clearance": (0.5, "in partial contact, a whirl at the rolling ratio: the "
                                         "relative orbit's scales may differ by axis"),
+    "flag_contact_radius_off": (0.5, "the run's rolling contradicts rig.toml's contact radius: "
+                                     "the rolling test is off"),
 }
 
 
 #: Flags whose windows the run's fits (friction, transitions) leave out.
 KEPT_OUT_OF_FITS = ("flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
                     "flag_unexplained_whirl", "flag_stator_driven",
-                    "flag_rolling_off_clearance")
+                    "flag_rolling_off_clearance", "flag_contact_radius_off")
 
 
 def cap_confidence(row: MutableMapping[str, Any]) -> None:

@@ -23,7 +23,18 @@ reference's in place of the tolerance; the regime stays the tolerance's decision
 confidence is lowered when the two disagree (a 0.9 % slip, 1.8 tolerances from rolling but
 15 measured uncertainties, was called rolling at 0.88). A reference beyond ``K_SIGMA``
 tolerances is not used, with a warning: that is a wrong ``a`` in ``rig.toml`` (or a run that
-slips throughout), not an error within the stated one.
+slips throughout), not an error within the stated one; every full backward window's rolling
+test then rests on a contact radius the run contradicts (``flag_contact_radius_off``, its
+confidence capped, kept out of the fits).
+
+A wrong enough ``a`` leaves no window rolling to measure it with: each rolling window slips
+by the same ``1 - a_true / a``. A slipping whirl follows the rotor's dynamics (it stays near
+a natural frequency of the coupled system), not the speed, so its slip changes with the
+speed many times its measured uncertainty from one speed to the next; only rolling keeps the
+whirl a fixed multiple of the speed. So without :data:`MIN_ROLLING` rolling windows, the
+largest group of full backward windows whose slips agree within ``K_SIGMA`` of their measured
+uncertainties, at :data:`MIN_ROLLING` or more distinct speeds, is the run's rolling (source
+``common_slip``).
 """
 
 from __future__ import annotations
@@ -123,12 +134,19 @@ class RollingReference:
         The rolling windows it rests on.
     used : bool
         False when it lies beyond ``K_SIGMA`` stated tolerances (then not applied).
+    source : str
+        ``"rolling"`` (the windows judged rolling) or ``"common_slip"`` (windows of one
+        slip at several speeds: see the module notes).
+    speeds_hz : tuple of float
+        The lowest and highest speed of those windows.
     """
 
     slip: float
     sigma: float
     n_windows: int
     used: bool
+    source: str = "rolling"
+    speeds_hz: tuple[float, float] = (math.nan, math.nan)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -148,25 +166,59 @@ def _slip(row: Mapping[str, Any]) -> tuple[float, float]:
         return math.nan, math.nan
 
 
-def rolling_reference(rows: Sequence[Mapping[str, Any]], tolerance: float
-                      ) -> RollingReference | None:
-    """The run's rolling reference from its ``backward_rolling`` windows (None with fewer
-    than :data:`MIN_ROLLING`)."""
-    s, meas = [], []
+def _full_backward(rows: Sequence[Mapping[str, Any]], tolerance: float, regimes: tuple[str, ...]
+                   ) -> list[tuple[float, float, float]]:
+    """``(slip, measured sigma, speed)`` of the full backward windows of ``regimes``."""
+    out = []
     for row in rows:
-        if row.get("regime") != "backward_rolling":
+        if row.get("regime") not in regimes or row.get("feature_contact_state") != "full":
             continue
         x, sig = _slip(row)
+        speed = float(row.get("speed_hz", math.nan))
         if math.isfinite(x) and math.isfinite(sig) and sig > 0:
-            s.append(x)
-            meas.append(_measured_sigma(x, sig, tolerance))
-    if len(s) < MIN_ROLLING:
-        return None
-    a = np.asarray(s)
+            out.append((x, _measured_sigma(x, sig, tolerance), speed))
+    return out
+
+
+def _distinct(speeds: Sequence[float]) -> int:
+    """How many speeds differ from their neighbours by more than 1 % (the set points)."""
+    v = sorted(x for x in speeds if math.isfinite(x) and x > 0)
+    return sum(1 for i, x in enumerate(v) if i == 0 or x > 1.01 * v[i - 1])
+
+
+def _common_slip(windows: Sequence[tuple[float, float, float]]
+                 ) -> list[tuple[float, float, float]]:
+    """The largest group of windows whose slips agree with one of them within ``K_SIGMA``
+    of both measured uncertainties, if it spans :data:`MIN_ROLLING` distinct speeds."""
+    best: list[tuple[float, float, float]] = []
+    for xj, mj, _ in windows:
+        group = [w for w in windows if abs(w[0] - xj) <= K_SIGMA * math.hypot(w[1], mj)]
+        if len(group) > len(best):
+            best = group
+    return best if _distinct([w[2] for w in best]) >= MIN_ROLLING else []
+
+
+def rolling_reference(rows: Sequence[Mapping[str, Any]], tolerance: float
+                      ) -> RollingReference | None:
+    """The run's rolling reference from its ``backward_rolling`` windows, else from the full
+    backward windows of one slip at several speeds (None with fewer than
+    :data:`MIN_ROLLING` of either)."""
+    source = "rolling"
+    windows = _full_backward(rows, tolerance, ("backward_rolling",))
+    if len(windows) < MIN_ROLLING:
+        source = "common_slip"
+        windows = _common_slip(_full_backward(rows, tolerance,
+                                              ("backward_rolling", "backward_slipping")))
+        if len(windows) < MIN_ROLLING:
+            return None
+    a = np.asarray([w[0] for w in windows])
     ref = float(np.median(a))
     scatter = 1.4826 * float(np.median(np.abs(a - ref)))
-    sigma = _MEDIAN_EFFICIENCY * max(float(np.median(meas)), scatter) / math.sqrt(a.size)
-    return RollingReference(ref, sigma, int(a.size), abs(ref) <= K_SIGMA * tolerance)
+    sigma = _MEDIAN_EFFICIENCY * max(float(np.median([w[1] for w in windows])),
+                                     scatter) / math.sqrt(a.size)
+    speeds = [w[2] for w in windows]
+    return RollingReference(ref, sigma, int(a.size), abs(ref) <= K_SIGMA * tolerance, source,
+                            (min(speeds), max(speeds)))
 
 
 def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: ProcessSettings,
@@ -181,18 +233,30 @@ def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: Proces
     confidence, one that agrees the smaller of the two.
     """
     tol = settings.contact_radius_tolerance
+    for row in rows:
+        if "regime" in row:
+            row["flag_contact_radius_off"] = False
     ref = rolling_reference(rows, tol)
     if ref is None:
         return None, []
+    full = [r for r in rows if r.get("regime") in ("backward_rolling", "backward_slipping")
+            and r.get("feature_contact_state") == "full"]
     if not ref.used:
-        return ref, [(source, f"the run's {ref.n_windows} rolling windows slip "
-                      f"{100 * ref.slip:+.2f} % against the contact radius of rig.toml, "
-                      f"beyond {K_SIGMA:g} x its tolerance ({100 * tol:g} %): check "
-                      "[rotor] contact_radius_mm; slips judged against the rig's value")]
-    for row in rows:
-        if row.get("regime") not in ("backward_rolling", "backward_slipping") \
-                or row.get("feature_contact_state") != "full":
-            continue
+        who = (f"the run's {ref.n_windows} rolling windows slip" if ref.source == "rolling"
+               else f"{ref.n_windows} windows from {ref.speeds_hz[0]:.4g} to "
+                    f"{ref.speeds_hz[1]:.4g} Hz slip alike (only rolling keeps the whirl a "
+                    "fixed multiple of the speed; a slipping one follows the dynamics), by")
+        why = (f"{who} {100 * ref.slip:+.2f} % +- {100 * ref.sigma:.2f} % against the "
+               f"contact radius of rig.toml, beyond {K_SIGMA:g} x its tolerance "
+               f"({100 * tol:g} %): the run rolls on a = {1 - ref.slip:.4g} x rig.toml's")
+        for row in full:
+            row["flag_contact_radius_off"] = True
+            row["reasons"] = "; ".join(x for x in (str(row.get("reasons") or ""), why) if x)
+            cap_confidence(row)
+        return ref, [(source, f"{why}: check [rotor] contact_radius_mm (and [clearance] "
+                      f"radial_mm); slips judged against the rig's value, the {len(full)} "
+                      "full backward windows' confidence capped")]
+    for row in full:
         x, sig = _slip(row)
         if not (math.isfinite(x) and math.isfinite(sig) and sig > 0):
             continue
