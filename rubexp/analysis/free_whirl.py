@@ -40,6 +40,13 @@ the whirl's own uncertainty, is rolling; its relative orbit, which leaves the cl
 of each turn, is not the circle of radius ``C`` that rolling traces but an ellipse (axis ratio
 ``|directivity|``): the axes' scales differ (a proximeter's or an accelerometer's), or the
 bore is not round. ``flag_rolling_off_clearance``, with the same cap and consequences.
+
+And a free rotor's 1X is what the stator-free (baseline) runs measured: the fitted unbalance
+response. Where it exceeds the clearance by ``K_SIGMA`` of its uncertainty (and by the
+clearance's tolerance), the rotor cannot turn free: a ``no_rub`` window there has misjudged
+its contact (``flag_free_orbit_beyond_clearance``): the clearance in ``rig.toml``, or the
+scales, which the fit shares with the run (a proximeter scale halved halves both, and still
+leaves a rubbing rotor's 1X, held at the bore, below its free response).
 """
 
 from __future__ import annotations
@@ -52,7 +59,8 @@ from rubexp._validate import as_float
 from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.analysis.whirl import FREE_LINE_COLUMNS
 
-__all__ = ["free_band_hz", "unexplained_whirl", "driven_stator", "rolling_off_clearance"]
+__all__ = ["free_band_hz", "unexplained_whirl", "driven_stator", "rolling_off_clearance",
+           "free_orbit_beyond_clearance"]
 
 
 def free_band_hz(natural_frequency_hz: float, natural_frequency_std_hz: float,
@@ -186,3 +194,34 @@ def rolling_off_clearance(row: Mapping[str, Any], rolling_ratio: float,
             f"({100 * off:+.2f} % off): it rolls, which takes a continuous contact, yet its "
             f"relative orbit is {shape}: check the scales of prox_x against prox_y and of "
             "acc_x against acc_y (or the bore is not round)")
+
+
+def free_orbit_beyond_clearance(row: Mapping[str, Any], fit: Mapping[str, Any],
+                                clearance_m: float, clearance_tolerance: float) -> str | None:
+    """Why a ``no_rub`` window cannot be out of contact at its speed, or None (see the module
+    notes).
+
+    ``fit`` is ``run.json["eccentricity"]`` from a baseline fit (``source`` ``baseline_fit``:
+    eccentricity, natural frequency, loss factor, slow roll, phase and covariance); ``row``
+    holds ``regime`` and ``speed_hz``.
+    """
+    from rubexp.analysis.eccentricity import jeffcott_model, response_band
+
+    if row.get("regime") != "no_rub" or fit.get("source") != "baseline_fit":
+        return None
+    speed = as_float(row.get("speed_hz"))
+    try:
+        e = float(fit["eccentricity_mm"]) * 1e-3
+        fn, eta = float(fit["natural_frequency_hz"]), float(fit["loss_factor"])
+        sr = complex(*fit["slow_roll_vector_mm"]) * 1e-3
+        pred = abs(complex(jeffcott_model(speed, e, fn, eta, sr, float(fit["phase_rad"]))))
+        std = float(response_band(speed, e, fn, eta, fit["covariance"]).amplitude_std_m[0])
+    except (KeyError, TypeError, ValueError):
+        return None
+    limit = clearance_m * (1.0 + clearance_tolerance)
+    if not (math.isfinite(pred) and math.isfinite(std)) or pred - K_SIGMA * std <= limit:
+        return None
+    return (f"at {speed:.4g} Hz the free rotor's 1X (the baseline fit's) is "
+            f"{pred * 1e3:.3g} +- {std * 1e3:.2g} mm, beyond the clearance {clearance_m * 1e3:.3g} "
+            "mm: it cannot turn free there, the contact is misjudged (check [clearance] "
+            "radial_mm and the sensors' scales)")

@@ -67,9 +67,11 @@ def build_campaign(outcomes: Iterable[RunOutcome]) -> tuple[pd.DataFrame, tuple[
             notes.append(f"{path}: unreadable results table left out of the campaign: {exc}")
             continue
         df = df.drop(columns=[c for c in ("run", "rig") if c in df.columns])
-        df.insert(0, "rig", _rig_name(o.run_dir))
-        df.insert(0, "run", o.run or ".")
-        frames.append(df)
+        # the two columns joined at once: a wide table read from CSV is one block per
+        # column, and inserting into it warns (and copies) once it holds over a hundred
+        lead_cols = pd.DataFrame({"run": o.run or ".", "rig": _rig_name(o.run_dir)},
+                                 index=df.index)
+        frames.append(pd.concat([lead_cols, df], axis=1))
     if not frames:
         return pd.DataFrame(columns=["run", "rig"]), tuple(notes)
     table = pd.concat(frames, ignore_index=True, sort=False)

@@ -21,6 +21,8 @@ Some flags say they may not be, and cap it whatever the kinematics say:
   a push moves it (``flag_stator_driven``, the same module), and for a window judged in
   partial contact that rolls on the bore as only a continuous contact does
   (``flag_rolling_off_clearance``): its relative orbit is no circle, the axes' scales differ;
+- a window judged out of contact at a speed where the baseline fit's free 1X exceeds the
+  clearance (``flag_free_orbit_beyond_clearance``, the same module);
 - a run whose rolling contradicts the contact radius of ``rig.toml``
   (``flag_contact_radius_off``, :mod:`rubexp.pipeline.regime_pass`): every rolling test of
   its full backward windows is off.
@@ -53,6 +55,8 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
                                 "may be misjudged"),
     "flag_rolling_off_clearance": (0.5, "in partial contact, a whirl at the rolling ratio: the "
                                         "relative orbit's scales may differ by axis"),
+    "flag_free_orbit_beyond_clearance": (0.5, "out of contact where a free rotor's 1X exceeds "
+                                              "the clearance: the contact is misjudged"),
     "flag_contact_radius_off": (0.5, "the run's rolling contradicts rig.toml's contact radius: "
                                      "the rolling test is off"),
 }
@@ -61,7 +65,8 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
 #: Flags whose windows the run's fits (friction, transitions) leave out.
 KEPT_OUT_OF_FITS = ("flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
                     "flag_unexplained_whirl", "flag_stator_driven",
-                    "flag_rolling_off_clearance", "flag_contact_radius_off")
+                    "flag_rolling_off_clearance", "flag_contact_radius_off",
+                    "flag_free_orbit_beyond_clearance")
 
 
 def cap_confidence(row: MutableMapping[str, Any]) -> None:

@@ -75,6 +75,13 @@ def window_checks(rig: Rig, settings: ProcessSettings,
             ("whirl_hz", "regime"), "judged in partial contact roll on the bore",
             lambda r: fw.rolling_off_clearance(r, ratio, ratio_tol),
             {"rolling_ratio": ratio, "rolling_ratio_tolerance": ratio_tol}),
+        WindowCheck(
+            "flag_free_orbit_beyond_clearance", "free_orbit_check", "n_beyond", "no_rub",
+            ("speed_hz", "regime"),  # (flags nothing without a baseline fit)
+            "judged out of contact turn where a free rotor's 1X exceeds the clearance",
+            lambda r: fw.free_orbit_beyond_clearance(r, ecc, rig.clearance_m,
+                                                     settings.clearance_tolerance),
+            {"clearance_mm": rig.clearance_m * 1e3}),
     )
 
 

@@ -23,6 +23,7 @@ import pytest
 from rubexp.analysis.free_whirl import (
     driven_stator,
     free_band_hz,
+    free_orbit_beyond_clearance,
     rolling_off_clearance,
     unexplained_whirl,
 )
@@ -142,6 +143,27 @@ def test_a_partial_rub_at_the_rolling_ratio_rolls() -> None:
 ])
 def test_what_a_partial_rub_can_do_passes(row: dict[str, object], what: str) -> None:
     assert rolling_off_clearance(row, _AC, _AC_TOL) is None, what
+
+
+def _fit(std_fn_hz: float = 0.01) -> dict[str, object]:
+    cov = np.diag([(2e-6) ** 2, std_fn_hz**2, 0.002**2, 1e-12, 1e-12, 0.005**2])
+    return {"source": "baseline_fit", "eccentricity_mm": 0.5, "natural_frequency_hz": 11.7,
+            "loss_factor": 0.02, "slow_roll_vector_mm": [0.015, 0.0], "phase_rad": 0.3,
+            "covariance": cov.tolist()}
+
+
+def test_out_of_contact_where_the_free_rotor_exceeds_the_clearance_is_misjudged() -> None:
+    c_m = 1.035e-3
+    at = {"regime": "no_rub", "speed_hz": 11.0}  # |h| = 7.8: a free 1X of 3.9 mm
+    why = free_orbit_beyond_clearance(at, _fit(), c_m, 0.02)
+    assert why is not None and "cannot turn free" in why and "radial_mm" in why
+    assert free_orbit_beyond_clearance({**at, "speed_hz": 5.0}, _fit(), c_m, 0.02) is None
+    assert free_orbit_beyond_clearance({**at, "regime": "forward_whirl"}, _fit(), c_m,
+                                       0.02) is None
+    assert free_orbit_beyond_clearance(at, {**_fit(), "source": "rig"}, c_m, 0.02) is None
+    # where the fit cannot tell (f_n uncertain by 1 Hz), the rotor may be free
+    assert free_orbit_beyond_clearance(at, _fit(std_fn_hz=1.0), c_m, 0.02) is None
+    assert free_orbit_beyond_clearance(at, {"source": "baseline_fit"}, c_m, 0.02) is None
 
 def test_free_line_finds_the_strongest_line_beside_the_1x() -> None:
     fs, n, speed = 2000.0, 4000, 10.0
