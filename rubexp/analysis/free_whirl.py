@@ -53,11 +53,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from rubexp._validate import as_float
 from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.analysis.whirl import FREE_LINE_COLUMNS
+
+if TYPE_CHECKING:
+    from rubexp.analysis.eccentricity import JeffcottFit
 
 __all__ = ["free_band_hz", "unexplained_whirl", "driven_stator", "rolling_off_clearance",
            "free_orbit_beyond_clearance"]
@@ -196,28 +199,19 @@ def rolling_off_clearance(row: Mapping[str, Any], rolling_ratio: float,
             "acc_x against acc_y (or the bore is not round)")
 
 
-def free_orbit_beyond_clearance(row: Mapping[str, Any], fit: Mapping[str, Any],
+def free_orbit_beyond_clearance(row: Mapping[str, Any], fit: JeffcottFit | None,
                                 clearance_m: float, clearance_tolerance: float) -> str | None:
     """Why a ``no_rub`` window cannot be out of contact at its speed, or None (see the module
     notes).
 
-    ``fit`` is ``run.json["eccentricity"]`` from a baseline fit (``source`` ``baseline_fit``:
-    eccentricity, natural frequency, loss factor, slow roll, phase and covariance); ``row``
-    holds ``regime`` and ``speed_hz``.
+    ``fit`` is the run's baseline fit (None without one: nothing is judged); ``row`` holds
+    ``regime`` and ``speed_hz``.
     """
-    from rubexp.analysis.eccentricity import jeffcott_model, response_band
-
-    if row.get("regime") != "no_rub" or fit.get("source") != "baseline_fit":
-        return None
     speed = as_float(row.get("speed_hz"))
-    try:
-        e = float(fit["eccentricity_mm"]) * 1e-3
-        fn, eta = float(fit["natural_frequency_hz"]), float(fit["loss_factor"])
-        sr = complex(*fit["slow_roll_vector_mm"]) * 1e-3
-        pred = abs(complex(jeffcott_model(speed, e, fn, eta, sr, float(fit["phase_rad"]))))
-        std = float(response_band(speed, e, fn, eta, fit["covariance"]).amplitude_std_m[0])
-    except (KeyError, TypeError, ValueError):
+    if row.get("regime") != "no_rub" or fit is None or not (speed > 0):
         return None
+    pred = abs(complex(fit.predict(speed)))
+    std = float(fit.band(speed).amplitude_std_m[0])
     limit = clearance_m * (1.0 + clearance_tolerance)
     if not (math.isfinite(pred) and math.isfinite(std)) or pred - K_SIGMA * std <= limit:
         return None

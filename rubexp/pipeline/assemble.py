@@ -294,8 +294,11 @@ class RunAssembler:
             run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
         from rubexp.pipeline.window_checks import apply_window_checks, window_checks
 
+        ecc_result = None if eccentricity is None else eccentricity.result
+        fit = ecc_result.fit if ecc_result is not None and ecc_result.source == "baseline_fit" \
+            else None
         self.warnings.extend((plan.run_dir, w) for w in apply_window_checks(
-            writer.rows, window_checks(plan.rig, settings, run_level), run_level))
+            writer.rows, window_checks(plan.rig, settings, run_level, fit), run_level))
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
         trans, trans_warn = _transitions(results_frame(plausible(writer.rows)), outputs,
                                          str(out / "results.csv"))

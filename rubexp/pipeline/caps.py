@@ -34,7 +34,7 @@ from collections.abc import Iterable, Mapping, MutableMapping
 from typing import Any
 
 __all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "cap_confidence",
-           "mark_quality", "plausible", "plausibility_warnings"]
+           "flag_window", "mark_quality", "plausible", "plausibility_warnings"]
 
 #: Below this a window is ``flag_low_confidence``.
 LOW_CONFIDENCE = 0.7
@@ -94,6 +94,13 @@ def cap_confidence(row: MutableMapping[str, Any]) -> None:
                 "flag_low_confidence": bool(conf < LOW_CONFIDENCE)})
 
 
+def flag_window(row: MutableMapping[str, Any], flag: str, why: str) -> None:
+    """Set ``row[flag]``, add ``why`` to its ``reasons`` and cap its confidence (in place)."""
+    row[flag] = True
+    row["reasons"] = "; ".join(x for x in (str(row.get("reasons") or ""), why) if x)
+    cap_confidence(row)
+
+
 def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
                  dead: Mapping[str, str]) -> None:
     """The record's quality columns on each of its rows (in place), then the caps.
@@ -134,6 +141,7 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
 
 
 def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:
-    """The rows whose runouts the rig allows, of a run whose senses are right, with no whirl
-    their judged contact cannot explain: what the run's fits may use."""
+    """The rows with none of the flags of :data:`KEPT_OUT_OF_FITS` (runouts the rig allows, a
+    run whose senses and contact radius are right, a regime its motion does not contradict):
+    what the run's fits may use."""
     return [r for r in rows if not any(r.get(f) for f in KEPT_OUT_OF_FITS)]

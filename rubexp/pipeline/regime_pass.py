@@ -51,7 +51,7 @@ from rubexp.analysis.classify import classify_regime
 from rubexp.analysis.contact import judge_contact
 from rubexp.analysis.features import RubFeatures
 from rubexp.analysis.kinematics import K_SIGMA
-from rubexp.pipeline.caps import cap_confidence
+from rubexp.pipeline.caps import cap_confidence, flag_window
 from rubexp.pipeline.products.regime import WindowContact
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.rig import Rig
@@ -250,9 +250,7 @@ def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: Proces
                f"contact radius of rig.toml, beyond {K_SIGMA:g} x its tolerance "
                f"({100 * tol:g} %): the run rolls on a = {1 - ref.slip:.4g} x rig.toml's")
         for row in full:
-            row["flag_contact_radius_off"] = True
-            row["reasons"] = "; ".join(x for x in (str(row.get("reasons") or ""), why) if x)
-            cap_confidence(row)
+            flag_window(row, "flag_contact_radius_off", why)
         return ref, [(source, f"{why}: check [rotor] contact_radius_mm (and [clearance] "
                       f"radial_mm); slips judged against the rig's value, the {len(full)} "
                       "full backward windows' confidence capped")]

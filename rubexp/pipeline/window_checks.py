@@ -11,13 +11,17 @@ outputs asked for do not give is not run (and sets no flag).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, MutableMapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from rubexp.pipeline.caps import FLAG_CAPS, cap_confidence
+from rubexp.pipeline.caps import FLAG_CAPS, flag_window
 from rubexp.pipeline.settings import ProcessSettings
 from rubexp.rig import Rig
+
+if TYPE_CHECKING:
+    from rubexp.analysis.eccentricity import JeffcottFit
 
 __all__ = ["WindowCheck", "window_checks", "apply_window_checks"]
 
@@ -38,12 +42,10 @@ class WindowCheck:
     summary: Mapping[str, Any]
 
 
-def window_checks(rig: Rig, settings: ProcessSettings,
-                  run_level: Mapping[str, Any]) -> tuple[WindowCheck, ...]:
+def window_checks(rig: Rig, settings: ProcessSettings, run_level: Mapping[str, Any],
+                  fit: JeffcottFit | None = None) -> tuple[WindowCheck, ...]:
     """The checks of a run (the natural frequency the baseline fit's when it measured one,
-    else the rig's)."""
-    import math
-
+    else the rig's; ``fit``: the baseline fit, for the free rotor's 1X)."""
     from rubexp.analysis import free_whirl as fw
 
     ecc = run_level.get("eccentricity") or {}
@@ -79,7 +81,7 @@ def window_checks(rig: Rig, settings: ProcessSettings,
             "flag_free_orbit_beyond_clearance", "free_orbit_check", "n_beyond", "no_rub",
             ("speed_hz", "regime"),  # (flags nothing without a baseline fit)
             "judged out of contact turn where a free rotor's 1X exceeds the clearance",
-            lambda r: fw.free_orbit_beyond_clearance(r, ecc, rig.clearance_m,
+            lambda r: fw.free_orbit_beyond_clearance(r, fit, rig.clearance_m,
                                                      settings.clearance_tolerance),
             {"clearance_mm": rig.clearance_m * 1e3}),
     )
@@ -96,10 +98,9 @@ def apply_window_checks(rows: Sequence[MutableMapping[str, Any]],
         bad: list[tuple[Mapping[str, Any], str]] = []
         for r in rows:
             why = check.judge(r)
-            r[check.flag] = why is not None
+            r[check.flag] = False
             if why is not None:
-                r["reasons"] = "; ".join(x for x in (str(r.get("reasons") or ""), why) if x)
-                cap_confidence(r)
+                flag_window(r, check.flag, why)
                 bad.append((r, why))
         run_level[check.key] = {
             f"n_{check.regime}": sum(1 for r in rows if r.get("regime") == check.regime),

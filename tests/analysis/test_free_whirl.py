@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rubexp.analysis.eccentricity import JeffcottFit
 from rubexp.analysis.free_whirl import (
     driven_stator,
     free_band_hz,
@@ -145,11 +146,13 @@ def test_what_a_partial_rub_can_do_passes(row: dict[str, object], what: str) -> 
     assert rolling_off_clearance(row, _AC, _AC_TOL) is None, what
 
 
-def _fit(std_fn_hz: float = 0.01) -> dict[str, object]:
+def _fit(std_fn_hz: float = 0.01) -> JeffcottFit:
     cov = np.diag([(2e-6) ** 2, std_fn_hz**2, 0.002**2, 1e-12, 1e-12, 0.005**2])
-    return {"source": "baseline_fit", "eccentricity_mm": 0.5, "natural_frequency_hz": 11.7,
-            "loss_factor": 0.02, "slow_roll_vector_mm": [0.015, 0.0], "phase_rad": 0.3,
-            "covariance": cov.tolist()}
+    return JeffcottFit(eccentricity_m=0.5e-3, natural_frequency_hz=11.7, loss_factor=0.02,
+                       slow_roll_m=15e-6 + 0j, phase_rad=0.3, eccentricity_std_m=2e-6,
+                       natural_frequency_std_hz=std_fn_hz, loss_factor_std=0.002,
+                       slow_roll_std_m=1e-6 + 1e-6j, phase_std_rad=0.005,
+                       residual_rms_m=1e-5, n_points=10, covariance=cov)
 
 
 def test_out_of_contact_where_the_free_rotor_exceeds_the_clearance_is_misjudged() -> None:
@@ -160,10 +163,9 @@ def test_out_of_contact_where_the_free_rotor_exceeds_the_clearance_is_misjudged(
     assert free_orbit_beyond_clearance({**at, "speed_hz": 5.0}, _fit(), c_m, 0.02) is None
     assert free_orbit_beyond_clearance({**at, "regime": "forward_whirl"}, _fit(), c_m,
                                        0.02) is None
-    assert free_orbit_beyond_clearance(at, {**_fit(), "source": "rig"}, c_m, 0.02) is None
     # where the fit cannot tell (f_n uncertain by 1 Hz), the rotor may be free
     assert free_orbit_beyond_clearance(at, _fit(std_fn_hz=1.0), c_m, 0.02) is None
-    assert free_orbit_beyond_clearance(at, {"source": "baseline_fit"}, c_m, 0.02) is None
+    assert free_orbit_beyond_clearance(at, None, c_m, 0.02) is None  # no baseline fit
 
 def test_free_line_finds_the_strongest_line_beside_the_1x() -> None:
     fs, n, speed = 2000.0, 4000, 10.0
