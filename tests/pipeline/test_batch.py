@@ -128,7 +128,8 @@ def test_dask_scheduler_crash_loses_no_other_run(tmp_path: Path, dask_path: None
     # A bystander whose summary died with a worker after its results were written is found
     # up to date when run again: skipped, not lost.
     others = [o for n, o in status.items() if n != "run_003"]
-    assert all(o.status in ("processed", "skipped") for o in others)
+    assert all(o.status in ("processed", "skipped") for o in others), [
+        (o.run, o.status, o.reason) for o in others]
     assert all(Path(o.results_csv).is_file() for o in others)
     assert len(status) == 6 and res.exit_code == 1
     assert set(_campaign(res.campaign_csv)["run"]) == {o.run for o in others}
