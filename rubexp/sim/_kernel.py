@@ -4,7 +4,8 @@ Only :mod:`rubexp.sim.dynamics` and the benchmark import this module, lazily, so
 missing numba gives a clear error instead of an import failure of :mod:`rubexp.sim`.
 
 State vector ``y`` (8 reals): rotor ``x, y, vx, vy`` then stator ``x, y, vx, vy`` (m, m/s).
-Parameter vector ``p`` (float64), indices ``P_*`` below. The model (paper Eq. 1-2)::
+Parameter vector ``p`` (float64), indices ``P_*`` below; the rotor's support stiffness is
+``P_KR`` along x and ``P_KRY`` along y (equal on an isotropic rig). The model (paper Eq. 1-2)::
 
     M_r z_r'' + C_r z_r' + K_r z_r = -F + M_r e (Omega^2 + i Omega') exp(i(phi - beta))
     M_s z_s'' + C_s z_s' + K_s z_s = +F,        F = (N + i T) n,   n = d / |d|,  d = z_r - z_s
@@ -34,7 +35,8 @@ from numba import njit
 P_MR, P_CR, P_KR, P_MS, P_CS, P_KS = 0, 1, 2, 3, 4, 5
 P_CLEAR, P_RADIUS, P_ECC, P_BETA, P_MU = 6, 7, 8, 9, 10
 P_KC, P_CC, P_TAU, P_VEPS, P_MODE, P_STATOR, P_PHI0 = 11, 12, 13, 14, 15, 16, 17
-N_PARAMS = 18
+P_KRY = 18
+N_PARAMS = 19
 
 TWO_PI = 2.0 * math.pi
 
@@ -71,7 +73,7 @@ def evaluate(t: float, y: np.ndarray, p: np.ndarray, kt: np.ndarray, kf: np.ndar
     uy = ue * (om * om * s_psi + om_dot * c_psi)
     xr, yr, vxr, vyr = y[0], y[1], y[2], y[3]
     a0rx = ux - (p[P_CR] * vxr + p[P_KR] * xr) / mr
-    a0ry = uy - (p[P_CR] * vyr + p[P_KR] * yr) / mr
+    a0ry = uy - (p[P_CR] * vyr + p[P_KRY] * yr) / mr
     stator = p[P_STATOR] > 0.5
     if stator:
         xs, ys, vxs, vys = y[4], y[5], y[6], y[7]

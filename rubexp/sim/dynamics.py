@@ -29,10 +29,11 @@ from rubexp.rig import Rig, load_rig
 from rubexp.sim.labels import DEFAULT_WINDOW_S, label_regimes
 from rubexp.sim.motion import Motion
 from rubexp.sim.profiles import SpeedProfile
-from rubexp.sim.settings import ContactSettings, IntegratorSettings, SimSettings
+from rubexp.sim.settings import ContactSettings, IntegratorSettings, SimSettings, SupportSettings
 from rubexp.sim.state import SimState, Trigger
 
 __all__ = ["SimState", "Trigger", "ContactSettings", "IntegratorSettings", "SimSettings",
+           "SupportSettings",
            "SimModel", "build_model", "simulate_motion", "kernel"]
 
 
@@ -99,8 +100,8 @@ def build_model(rig: Rig, profile: SpeedProfile, *, friction_coefficient: float,
             else rig.rotor_mass_kg)
     c_c = 2.0 * c.contact_damping_ratio * math.sqrt(c.contact_stiffness_n_m * m_rs)
     p = np.zeros(k.N_PARAMS)
-    p[k.P_MR], p[k.P_CR], p[k.P_KR] = (rig.rotor_mass_kg, rig.rotor_damping_ns_m,
-                                       rig.rotor_stiffness_n_m)
+    p[k.P_MR], p[k.P_CR] = rig.rotor_mass_kg, rig.rotor_damping_ns_m
+    p[k.P_KR], p[k.P_KRY] = settings.supports.rotor_stiffness_n_m(rig.rotor_stiffness_n_m)
     p[k.P_MS], p[k.P_CS], p[k.P_KS] = (rig.stator_mass_kg, rig.stator_damping_ns_m,
                                        rig.stator_stiffness_n_m)
     # stator-free: the stator (and with it the contact ring) is removed, nothing to touch
@@ -190,7 +191,7 @@ def simulate_motion(
     triggers: Sequence[Trigger] = (),
     settle_s: float = 0.0,
     friction_coefficient: float | None = None,
-    settings: SimSettings | ContactSettings | IntegratorSettings | None = None,
+    settings: SimSettings | ContactSettings | IntegratorSettings | SupportSettings | None = None,
     label_window_s: float = DEFAULT_WINDOW_S,
 ) -> tuple[Motion, SimState]:
     """Simulate rotor/stator motion with rub.
@@ -219,8 +220,8 @@ def simulate_motion(
         Time integrated before the returned window (not returned).
     friction_coefficient : float, optional
         Coulomb coefficient ``mu`` (default: the rig's).
-    settings : SimSettings, ContactSettings or IntegratorSettings, optional
-        Contact law and integrator (benchmarked defaults).
+    settings : SimSettings, ContactSettings, IntegratorSettings or SupportSettings, optional
+        Contact law, integrator (benchmarked defaults) and the rotor supports' anisotropy.
     label_window_s : float
         Window of the regime and whirl labels (:mod:`rubexp.sim.labels`).
 

@@ -7,6 +7,7 @@ Dormand-Prince 5(4) at ``rtol = 1e-7`` in a compiled kernel, penalty contact
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -103,13 +104,41 @@ class IntegratorSettings:
 
 
 @dataclass(frozen=True)
+class SupportSettings:
+    """The rotor's supports as a lab rig has them: stiffer along one axis than the other.
+
+    Parameters
+    ----------
+    stiffness_ratio_y : float
+        ``K_y / K_x`` of the rotor's supports. rig.toml's rotor natural frequency is taken as
+        the geometric mean of the two axes' (``K_x K_y = K_r^2``), as a user who measured
+        both would enter it; 1 is an isotropic rotor.
+    """
+
+    stiffness_ratio_y: float = 1.0
+
+    def __post_init__(self) -> None:
+        check_number(self.stiffness_ratio_y, "stiffness_ratio_y", error=SettingsError,
+                     minimum=0.25, maximum=4.0)
+
+    def rotor_stiffness_n_m(self, stiffness_n_m: float) -> tuple[float, float]:
+        """``(K_x, K_y)`` of a rotor whose geometric-mean stiffness is ``stiffness_n_m``."""
+        root = math.sqrt(self.stiffness_ratio_y)
+        return stiffness_n_m / root, stiffness_n_m * root
+
+
+@dataclass(frozen=True)
 class SimSettings:
-    """Both settings of :func:`rubexp.sim.dynamics.simulate_motion`."""
+    """The settings of :func:`rubexp.sim.dynamics.simulate_motion`."""
 
     contact: ContactSettings = field(default_factory=ContactSettings)
     integrator: IntegratorSettings = field(default_factory=IntegratorSettings)
+    supports: SupportSettings = field(default_factory=SupportSettings)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.supports, SupportSettings):
+            raise SettingsError(f"got {type(self.supports).__name__}", field="supports",
+                                expected="SupportSettings")
         if not isinstance(self.contact, ContactSettings):
             raise SettingsError(f"got {type(self.contact).__name__}", field="contact",
                                 expected="ContactSettings")
@@ -119,7 +148,8 @@ class SimSettings:
 
     @classmethod
     def coerce(cls, settings: object) -> SimSettings:
-        """Accept None, a SimSettings, a ContactSettings or an IntegratorSettings."""
+        """Accept None, a SimSettings, a ContactSettings, an IntegratorSettings or a
+        SupportSettings."""
         if settings is None:
             return cls()
         if isinstance(settings, SimSettings):
@@ -128,5 +158,8 @@ class SimSettings:
             return cls(contact=settings)
         if isinstance(settings, IntegratorSettings):
             return cls(integrator=settings)
+        if isinstance(settings, SupportSettings):
+            return cls(supports=settings)
         raise SettingsError(f"got {type(settings).__name__}", field="settings",
-                            expected="None, SimSettings, ContactSettings or IntegratorSettings")
+                            expected="None, SimSettings, ContactSettings, IntegratorSettings "
+                                     "or SupportSettings")
