@@ -62,6 +62,12 @@ class JeffcottFit:
         return response_band(speed_hz, self.eccentricity_m, self.natural_frequency_hz,
                              self.loss_factor, self.covariance)
 
+    def free_radius(self, speed_hz: float) -> tuple[float, float]:
+        """The free rotor's 1X radius at ``speed_hz`` (m, a circle: ``|predict|``) and the
+        standard uncertainty of the response there."""
+        return (abs(complex(np.atleast_1d(self.predict(speed_hz))[0])),
+                float(self.band(speed_hz).amplitude_std_m[0]))
+
 
 @dataclass(frozen=True, eq=False)
 class ResponseBand:

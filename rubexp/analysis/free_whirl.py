@@ -61,6 +61,7 @@ from rubexp.analysis.whirl import FREE_LINE_COLUMNS
 
 if TYPE_CHECKING:
     from rubexp.analysis.eccentricity import JeffcottFit
+    from rubexp.analysis.eccentricity_aniso import BaselineFit
 
 __all__ = ["free_band_hz", "unexplained_whirl", "driven_stator", "rolling_off_clearance",
            "free_orbit_beyond_clearance"]
@@ -199,19 +200,19 @@ def rolling_off_clearance(row: Mapping[str, Any], rolling_ratio: float,
             "acc_x against acc_y (or the bore is not round)")
 
 
-def free_orbit_beyond_clearance(row: Mapping[str, Any], fit: JeffcottFit | None,
+def free_orbit_beyond_clearance(row: Mapping[str, Any], fit: JeffcottFit | BaselineFit | None,
                                 clearance_m: float, clearance_tolerance: float) -> str | None:
     """Why a ``no_rub`` window cannot be out of contact at its speed, or None (see the module
     notes).
 
-    ``fit`` is the run's baseline fit (None without one: nothing is judged); ``row`` holds
+    ``fit`` is the run's baseline fit (None without one: nothing is judged; on anisotropic
+    supports the free orbit is an ellipse, judged by its larger axis); ``row`` holds
     ``regime`` and ``speed_hz``.
     """
     speed = as_float(row.get("speed_hz"))
     if row.get("regime") != "no_rub" or fit is None or not (speed > 0):
         return None
-    pred = abs(complex(fit.predict(speed)))
-    std = float(fit.band(speed).amplitude_std_m[0])
+    pred, std = fit.free_radius(speed)  # the 1X ellipse's semi-major axis
     limit = clearance_m * (1.0 + clearance_tolerance)
     if not (math.isfinite(pred) and math.isfinite(std)) or pred - K_SIGMA * std <= limit:
         return None

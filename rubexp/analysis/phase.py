@@ -5,18 +5,29 @@ whichever tooth passed first: its 1X phase is known only up to a whole tooth (k 
 Real gears are not perfect, and the pattern of tooth-spacing errors is a signature of the
 gear: circular cross-correlation of the per-tooth interval pattern of two records tells
 which tooth each started on, and so aligns their shaft angles. When the signature is too weak
-to decide (a near-perfect gear, heavy jitter), the vectors' phases are marked unreliable.
+to decide (a near-perfect gear, heavy jitter, too few samples per tooth), the record keeps a
+phase reference of its own: the eccentricity fit then takes its 1X amplitudes
+(:mod:`rubexp.analysis.baseline_fit`), as it does for a record whose gear gives no shaft angle
+at all.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 __all__ = ["tooth_signature", "tooth_offset", "ToothAlignment", "BaselinePoint",
-           "synchronous_vector_corrected", "align_baseline_vectors"]
+           "synchronous_vector_corrected", "synchronous_vectors_corrected", "phase_groups",
+           "align_baseline_vectors", "ABSOLUTE_GROUP", "TOOTH_GROUP"]
+
+#: Phase group of the records referenced to a once-per-revolution mark, and of those aligned
+#: to the run's reference record by the tooth signature (:func:`phase_groups`); every other
+#: record has a group of its own.
+ABSOLUTE_GROUP = -1
+TOOTH_GROUP = 0
 
 
 def tooth_signature(pulse_times_s: np.ndarray, teeth: int) -> np.ndarray | None:
@@ -72,12 +83,17 @@ class BaselinePoint:
         Its mean shaft speed.
     vector_m : complex
         Forward 1X vector (0-peak, m) against the record's own shaft angle, corrected for the
-        acquisition's analog low-pass (:func:`synchronous_vector_corrected`).
+        acquisition's analog low-pass (:func:`synchronous_vectors_corrected`).
     pulse_times_s : ndarray
-        Its gear pulse times (for the tooth signature).
+        Its gear pulse times (for the tooth signature; empty without a shaft angle).
     absolute_phase : bool
         The shaft angle is referenced to a once-per-revolution mark (a keyphasor or a
         missing-tooth gap): the vector needs no alignment.
+    backward_m : complex
+        Backward 1X vector (m), likewise.
+    speed_source : str
+        Where the speed came from (``gear``, ``orbit_1x``, ``nominal``): without the gear the
+        shaft angle is ``2 pi f t`` from an unknown start, the vectors' phases unknown.
     """
 
     source: str
@@ -85,6 +101,8 @@ class BaselinePoint:
     vector_m: complex
     pulse_times_s: np.ndarray
     absolute_phase: bool = False
+    backward_m: complex = 0j
+    speed_source: str = "gear"
 
 
 def synchronous_vector_corrected(z: np.ndarray, shaft_angle_rad: np.ndarray, speed_hz: float,
@@ -101,41 +119,81 @@ def synchronous_vector_corrected(z: np.ndarray, shaft_angle_rad: np.ndarray, spe
     return v / complex(analog_lowpass_response(speed_hz, lowpass_hz, lowpass_order)[0])
 
 
-def align_baseline_vectors(points: Sequence[BaselinePoint], teeth: int
-                           ) -> tuple[list[float], list[complex], list[tuple[str, str]]]:
-    """Put baseline 1X vectors in one shaft-angle reference by their gear tooth signatures.
+def synchronous_vectors_corrected(z: np.ndarray, shaft_angle_rad: np.ndarray,
+                                  speed_hz: float, lowpass_hz: float, lowpass_order: int
+                                  ) -> tuple[complex, complex]:
+    """Forward and backward 1X vectors of ``z`` with the analog low-pass undone at 1X.
 
-    The first record with a signature is the reference; each other record's vector is
-    rotated by the tooth offset that best matches its signature. A record whose alignment is
-    not distinct is left out with a warning (its phase is unknown). Records with an absolute
-    phase reference are taken as they are.
+    The same real filter acts on both probes, so it multiplies the forward 1X by its response
+    ``H(f)`` and the backward one by ``H(-f) = conj(H(f))``.
+    """
+    from rubexp.signal.filters import analog_lowpass_response
+    from rubexp.signal.spectrum import order_vectors
+
+    v = order_vectors(z, np.asarray(shaft_angle_rad), (1.0, -1.0))
+    h = complex(analog_lowpass_response(speed_hz, lowpass_hz, lowpass_order)[0])
+    return complex(v[1.0]) / h, complex(v[-1.0]) / h.conjugate()
+
+
+def phase_groups(points: Sequence[BaselinePoint], teeth: int
+                 ) -> tuple[list[BaselinePoint], list[int], list[tuple[str, str]]]:
+    """Which baseline records share a shaft-angle reference, and which keep their own.
+
+    Records with an absolute phase share :data:`ABSOLUTE_GROUP`. Among the others, the first
+    with a tooth signature is the reference, and each whose signature matches it distinctly
+    (:func:`tooth_offset`) joins :data:`TOOTH_GROUP`, its vectors turned by its tooth offset
+    ``m`` (forward by ``exp(-2 pi i m / teeth)``, backward by the conjugate). A record
+    whose signature does not match, or that has no shaft angle from its gear, is a group of
+    its own (its amplitudes only), with a note.
 
     Returns
     -------
-    speeds_hz, vectors_m : list
-        The records kept, in order.
-    warnings : list of (source, message)
-        The records left out, and why.
+    points : list of BaselinePoint
+        The records, their vectors in their group's reference.
+    groups : list of int
+        Per record, its phase group.
+    notes : list of (source, message)
+        The records whose 1X phase is their own, and why.
     """
-    speeds: list[float] = []
-    vecs: list[complex] = []
-    warnings: list[tuple[str, str]] = []
+    out: list[BaselinePoint] = []
+    groups: list[int] = []
+    notes: list[tuple[str, str]] = []
     ref_sig: np.ndarray | None = None
-    for pt in points:
-        v = complex(pt.vector_m)
-        if not pt.absolute_phase:
-            sig = tooth_signature(np.asarray(pt.pulse_times_s), teeth)
-            if sig is not None:
-                if ref_sig is None:
-                    ref_sig = sig
-                else:
-                    al = tooth_offset(ref_sig, sig)
-                    if not al.distinct:
-                        warnings.append((pt.source, "left out of the eccentricity fit: 1X phase "
-                                         "not aligned, gear tooth signature too weak "
-                                         f"(score {al.score:.2f})"))
-                        continue
-                    v *= np.exp(-2j * np.pi * al.offset / teeth)
-        speeds.append(float(pt.speed_hz))
-        vecs.append(v)
-    return speeds, vecs, warnings
+    for i, pt in enumerate(points):
+        if pt.absolute_phase:
+            out.append(pt)
+            groups.append(ABSOLUTE_GROUP)
+            continue
+        sig = (tooth_signature(np.asarray(pt.pulse_times_s), teeth)
+               if pt.speed_source == "gear" else None)
+        why = None
+        if pt.speed_source != "gear":
+            why = f"no shaft angle from the gear (speed from {pt.speed_source})"
+        elif sig is None:
+            why = "gear tooth signature not measured (fewer than two revolutions)"
+        elif ref_sig is None:
+            ref_sig = sig
+        else:
+            al = tooth_offset(ref_sig, sig)
+            if al.distinct:
+                turn = complex(np.exp(-2j * np.pi * al.offset / teeth))
+                pt = dataclasses.replace(pt, vector_m=complex(pt.vector_m) * turn,
+                                         backward_m=complex(pt.backward_m) * turn.conjugate())
+            else:
+                why = f"1X phase not aligned, gear tooth signature too weak (score {al.score:.2f})"
+        out.append(pt)
+        if why is None:
+            groups.append(TOOTH_GROUP)
+        else:
+            groups.append(TOOTH_GROUP + 1 + i)
+            notes.append((pt.source, f"{why}: its 1X amplitude only in the eccentricity fit"))
+    return out, groups, notes
+
+
+def align_baseline_vectors(points: Sequence[BaselinePoint], teeth: int
+                           ) -> tuple[list[float], list[complex], list[tuple[str, str]]]:
+    """The records that share the run's tooth-aligned (or absolute) phase reference, their
+    forward vectors in it, and notes on the rest (:func:`phase_groups`)."""
+    pts, groups, notes = phase_groups(points, teeth)
+    kept = [p for p, g in zip(pts, groups, strict=True) if g in (TOOTH_GROUP, ABSOLUTE_GROUP)]
+    return [p.speed_hz for p in kept], [complex(p.vector_m) for p in kept], notes

@@ -150,6 +150,7 @@ def _ecc_dict(ecc: Any) -> dict[str, Any]:
                                       "slow_roll_real_m", "slow_roll_imag_m", "phase_rad"],
             "covariance": np.asarray(fit.covariance, dtype=float).tolist(),
         })
+    d.update(ecc.details())
     return d
 
 
