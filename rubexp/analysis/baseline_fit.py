@@ -21,12 +21,18 @@ order that of the projection, so the unknown rotations widen it honestly).
 **Anisotropy test.** The isotropic fit is nested in the anisotropic one (``d = 0``; ``beta``
 then has no effect): with both weighted alike, ``F = ((RSS_iso - RSS_aniso) / 2) / (RSS_aniso
 / dof)`` is about ``F(2, dof)`` for an isotropic rotor (near ``d = 0`` the backward 1X is
-linear in the complex number ``d e^{i beta}``: two parameters). Below
-:data:`ANISOTROPY_FALSE_ALARM` the anisotropic fit is the run's.
+linear in the complex number ``d e^{i beta}``: two parameters). The anisotropic fit is the
+run's when the chance is below :data:`ANISOTROPY_FALSE_ALARM` and the isotropic fit's
+eccentricity lies beyond ``K_SIGMA`` of the anisotropic fit's standard uncertainties from it:
+ignoring the anisotropy would bias e beyond what the run states (the isotropic fit's bias
+grows as the square of the split: +0.6 % at ``K_y / K_x = 0.95``, +2.5 % at 0.9, +12 % at
+0.8). The statistic assumes the model exact to the records' noise; on simulated isotropic
+rotors it fell below 1e-3 on 1 of 40 (a split of 1e-4 resolved, moving e by 0.3 sigma).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -37,6 +43,7 @@ from scipy.optimize import least_squares
 
 from rubexp._validate import RubexpError
 from rubexp.analysis.eccentricity import FALSE_OUTLIER_RATE, GROSS_MISS, fit_jeffcott
+from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.analysis.eccentricity_aniso import (
     N_ANISO,
     N_ISO,
@@ -110,6 +117,10 @@ def _residuals(p: NDArray, data: _Data) -> NDArray[np.float64]:
     rb = (data.bwd - np.conj(u) * bm) * data.w_bwd
     return np.concatenate([rf.real, rf.imag, rb.real, rb.imag])
 
+
+#: Smallest residual variance per component, in units of the largest forward vector squared
+#: (rounding of exact data: weights stay finite).
+_VAR_FLOOR = 1e-24
 
 _LOWER = np.array([0.0, 1e-9, 1e-6, -np.inf, -np.inf, -np.inf, -3.0, -np.inf])
 _UPPER = np.array([np.inf, np.inf, 10.0, np.inf, np.inf, np.inf, 3.0, np.inf])
@@ -191,8 +202,8 @@ def _result(data: _Data, sol: Any, scale: float, aniso: bool, source: str,
     p = np.array(sol.x, dtype=float)
     var_f, var_b, dof = _variances(data, p)
     # the covariance with each part weighted by its own variance
-    wdata = data.weighted(1 / np.sqrt(max(var_f, 1e-300)),
-                          1 / np.sqrt(max(var_b, 1e-300)) if aniso else 0.0)
+    wdata = data.weighted(1 / np.sqrt(max(var_f, _VAR_FLOOR)),
+                          1 / np.sqrt(max(var_b, _VAR_FLOOR)) if aniso else 0.0)
     jac = jacobian(lambda q: _residuals(q, wdata), p)
     cov = np.linalg.pinv(jac.T @ jac)
     unit = np.ones(p.size)
@@ -272,7 +283,8 @@ def _fit_iso(data: _Data, start: NDArray | None = None) -> Any:
 def _weighted(data: _Data, p: NDArray) -> tuple[_Data, int]:
     """The data weighted by the forward and backward residual variances at ``p``."""
     var_f, var_b, dof = _variances(data, p)
-    return data.weighted(1 / np.sqrt(max(var_f, 1e-300)), 1 / np.sqrt(max(var_b, 1e-300))), dof
+    return (data.weighted(1 / np.sqrt(max(var_f, _VAR_FLOOR)),
+                          1 / np.sqrt(max(var_b, _VAR_FLOOR))), dof)
 
 
 def _fit_aniso(data: _Data, iso: NDArray, start: NDArray | None) -> tuple[Any, _Data, int]:
@@ -343,10 +355,13 @@ def fit_baselines(speed_hz: ArrayLike, forward_m: ArrayLike, backward_m: ArrayLi
 
     stat = max((rss_iso - rss_an) / 2, 0.0) / max(rss_an / dof, 1e-300)
     pval = float(f_dist.sf(stat, 2, dof))
+    fit_an = _result(data, an, scale, True, source, None, iso_e)
+    shift = abs(iso_e - fit_an.eccentricity_m) / max(fit_an.eccentricity_std_m, 1e-300)
     test = AnisotropyTest(float(stat), pval, int(dof), ANISOTROPY_FALSE_ALARM,
-                          pval < ANISOTROPY_FALSE_ALARM)
+                          bool(pval < ANISOTROPY_FALSE_ALARM and shift > K_SIGMA),
+                          float(shift), K_SIGMA)
     if test.found or model == "anisotropic":
-        return _result(data, an, scale, True, source, test, iso_e)
+        return dataclasses.replace(fit_an, anisotropy=test)
     return _result(data, iso, scale, False, source, test, iso_e)
 
 

@@ -75,19 +75,37 @@ def anisotropic_model(speed_hz: ArrayLike, eccentricity_m: float, natural_freque
 
 @dataclass(frozen=True)
 class AnisotropyTest:
-    """The test of two natural frequencies against one (see the module notes)."""
+    """The test of two natural frequencies against one
+    (:func:`rubexp.analysis.baseline_fit.fit_baselines`).
+
+    Attributes
+    ----------
+    statistic, p_value, dof : float, float, int
+        The F statistic, its chance under ``F(2, dof)`` for an isotropic rotor.
+    false_alarm_rate : float
+        The ``p_value`` below which the anisotropy is significant.
+    found : bool
+        Significant, and the isotropic fit's eccentricity beyond ``k_sigma`` standard
+        uncertainties of the anisotropic fit's (``eccentricity_shift_sigmas``): the
+        anisotropy matters for the eccentricity (a split the data resolve yet that moves e
+        less than its uncertainty is left to the simpler fit).
+    """
 
     statistic: float
     p_value: float
     dof: int
     false_alarm_rate: float
     found: bool
+    eccentricity_shift_sigmas: float = float("nan")
+    k_sigma: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         """``run.json``'s ``anisotropy_test``."""
         return {"statistic": self.statistic, "p_value": self.p_value, "dof": self.dof,
                 "distribution": f"F(2, {self.dof})",
-                "false_alarm_rate": self.false_alarm_rate, "found": self.found}
+                "false_alarm_rate": self.false_alarm_rate,
+                "eccentricity_shift_sigmas": self.eccentricity_shift_sigmas,
+                "k_sigma": self.k_sigma, "found": self.found}
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,6 +210,37 @@ class BaselineFit:
         jac = jacobian(radius, self.params)
         var = float(jac[0] @ self.covariance_full @ jac[0])
         return float(radius(self.params)[0]), float(np.sqrt(max(var, 0.0)))
+
+    def free_contact_band_hz(self, clearance_m: float) -> tuple[float, float | None] | None:
+        """Rotor speeds (Hz) where the free rotor's orbit reaches the clearance: its larger
+        semi-axis ``e (|h_s| + |h_d|)`` (the motion; the slow roll is a pattern the probes
+        read on the shaft) ``>= C``; as :func:`rubexp.theory.free_contact_band_hz` (which it
+        equals for an isotropic fit of the rig's ``f_n`` and ``eta``): None when it never
+        touches, ``high`` None when it touches at every speed above ``low``. Two resonances
+        far apart may touch in two bands: their outer limits."""
+        from scipy.optimize import brentq
+
+        lo, hi = self.natural_frequencies_hz
+        e = self.eccentricity_m
+
+        def excess(f: float | NDArray) -> NDArray:
+            q = self.params.copy()
+            q[3] = q[4] = 0.0
+            fwd, bwd = anisotropic_model(np.atleast_1d(f), *model_arguments(q))
+            return np.abs(fwd) + np.abs(bwd) - clearance_m
+
+        f = np.geomspace(1e-3 * lo, 100.0 * hi, 6001)
+        touch = excess(f) >= 0
+        if not touch.any() or not e > 0:
+            return None
+        i0 = int(np.argmax(touch))
+        low = 0.0 if i0 == 0 else float(brentq(lambda x: float(excess(x)[0]), f[i0 - 1],
+                                                f[i0], xtol=1e-12, rtol=1e-12))
+        if touch[-1]:
+            return low, None
+        i1 = int(np.flatnonzero(touch)[-1])
+        return low, float(brentq(lambda x: float(excess(x)[0]), f[i1], f[i1 + 1],
+                                 xtol=1e-12, rtol=1e-12))
 
     def details(self) -> dict[str, Any]:
         """What ``run.json["eccentricity"]`` adds to the Jeffcott fit's keys."""

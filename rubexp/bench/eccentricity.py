@@ -104,6 +104,8 @@ def _one(suite: str, seed: int, root: Path) -> dict[str, Any]:
             "rel_err": None if e is None else e / e_true - 1,
             "sigmas": None if e is None or not std else (e - e_true) / std,
             "anisotropic": bool(ecc.get("anisotropic")), "p_value": test.get("p_value"),
+            "shift_sigmas": test.get("eccentricity_shift_sigmas"),
+            "e_iso_mm": ecc.get("isotropic_eccentricity_mm"),
             "ratio": ecc.get("natural_frequency_ratio"),
             "ratio_std": ecc.get("natural_frequency_ratio_std"), "true_ratio": true_ratio,
             "n_points": ecc.get("n_points"),
@@ -120,7 +122,8 @@ def run(n_rigs: int = 20, seed: int = 25, suites: tuple[str, ...] = SUITES) -> s
             for k in range(n_rigs):
                 rows.append(_one(suite, seed * 1000 + k, Path(tmp)))
                 r = rows[-1]
-                pv = "-" if r["p_value"] is None else f"{r['p_value']:.2g}"
+                pv = "-" if r["p_value"] is None else (
+                    f"{r['p_value']:.2g} shift {r['shift_sigmas']:.2g} s")
                 lines.append(
                     f"{suite:<11} seed {r['seed']:>6}  Ky/Kx {r['ky_kx']:.3f}  f_n "
                     f"{r['f_n']:5.2f}  e {r['e_true_mm']:.4f} -> "
@@ -131,7 +134,8 @@ def run(n_rigs: int = 20, seed: int = 25, suites: tuple[str, ...] = SUITES) -> s
                     + f"  aniso {r['anisotropic']} p {pv}"
                     + ("" if not r["anisotropic"] else
                        f" ratio {r['ratio']:.4f} +- {r['ratio_std']:.2g} (true "
-                       f"{r['true_ratio']:.4f})")
+                       f"{r['true_ratio']:.4f}), isotropic fit's e "
+                       f"{100 * (r['e_iso_mm'] / r['e_true_mm'] - 1):+.2f} %")
                     + f"  baseline failures {r['baseline_failures']}")
                 print(lines[-1], flush=True)
     lines.append("")

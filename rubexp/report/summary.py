@@ -390,6 +390,9 @@ def _transition_table(rig: Rig, results: RunResults, report_dir: Path
     if measured is None:
         return None, None
     predicted = theory.transitions(rig).to_dict()
+    ecc = results.run_level.get("eccentricity") or {}
+    if ecc.get("anisotropic") and "free_contact_band_hz" in ecc:  # the ellipse's larger axis
+        predicted["free_contact_band_hz"] = ecc["free_contact_band_hz"]
     table = transition_table(measured, predicted)
     path = report_dir / "transitions.csv"
     with atomic_path(path) as tmp:

@@ -103,6 +103,25 @@ def test_free_orbit_from_the_larger_axis(anisotropic_run: tuple[Path, dict]) -> 
     assert fit.predict_backward(12.0) != 0
 
 
+def test_free_contact_band_from_the_larger_axis(anisotropic_run: tuple[Path, dict]) -> None:
+    """run.json's free contact band is where the true rotor's larger semi-axis reaches C
+    (within 0.5 %: the fit's f_n and eta to ~0.1 %), wider than an isotropic rotor's of the
+    rig's f_n would give."""
+    from rubexp import theory
+    from rubexp.analysis.eccentricity_aniso import anisotropic_model
+
+    _, out = anisotropic_run
+    band = out["ecc"]["free_contact_band_hz"]
+    f = np.linspace(5.0, 25.0, 200001)
+    fwd, bwd = anisotropic_model(f, E_M, 12.0, ETA, 0j, 0.0, 0.5 * math.log(0.8))
+    touch = f[np.abs(fwd) + np.abs(bwd) >= 1e-3]
+    assert band[0] == pytest.approx(touch[0], rel=5e-3)
+    assert band[1] == pytest.approx(touch[-1], rel=5e-3)
+    iso = theory.free_contact_band_hz(_rig(12.0))
+    assert iso is not None and iso[1] is not None
+    assert band[0] < iso[0] and band[1] > iso[1]
+
+
 @pytest.fixture(scope="module")
 def precision_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     """A precision gear (tooth errors 0.05 % of a pitch) at 2560 Hz on a 7 Hz rotor; the

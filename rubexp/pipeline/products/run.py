@@ -26,6 +26,9 @@ class EccentricityResult:
     failures: tuple[tuple[str, str], ...] = ()
     warnings: tuple[tuple[str, str], ...] = ()
     baselines: tuple[dict[str, Any], ...] = ()
+    #: Where the fitted free rotor's larger semi-axis reaches the clearance
+    #: (:meth:`~rubexp.analysis.eccentricity_aniso.BaselineFit.free_contact_band_hz`).
+    free_contact_band_hz: tuple[float, float | None] | None = None
 
     def details(self) -> dict[str, Any]:
         """What ``run.json["eccentricity"]`` holds beyond the Jeffcott fit's keys: what the
@@ -35,6 +38,8 @@ class EccentricityResult:
         d: dict[str, Any] = {"baselines": [dict(b) for b in self.baselines]}
         if self.fit is not None and hasattr(self.fit, "details"):
             d.update(self.fit.details())
+            d["free_contact_band_hz"] = (None if self.free_contact_band_hz is None
+                                         else list(self.free_contact_band_hz))
         return d
 
 
@@ -113,7 +118,8 @@ def _fitted(rig: Any, points: list[Any], fit: Any, kept: np.ndarray,
         float(fit.eccentricity_m), "baseline_fit", fit, tuple(p.speed_hz for p in used),
         tuple(complex(p.vector_m) * complex(np.conj(u)) for p, u in zip(used, rotations,
                                                                          strict=True)),
-        tuple(failures), tuple(warnings), tuple(rows))
+        tuple(failures), tuple(warnings), tuple(rows),
+        fit.free_contact_band_hz(rig.clearance_m))
 
 
 def _anisotropy_warning(fit: Any) -> str:
