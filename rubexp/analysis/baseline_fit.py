@@ -43,7 +43,6 @@ from scipy.optimize import least_squares
 
 from rubexp._validate import RubexpError
 from rubexp.analysis.eccentricity import FALSE_OUTLIER_RATE, GROSS_MISS, fit_jeffcott
-from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.analysis.eccentricity_aniso import (
     N_ANISO,
     N_ISO,
@@ -53,6 +52,7 @@ from rubexp.analysis.eccentricity_aniso import (
     jacobian,
     model_arguments,
 )
+from rubexp.analysis.kinematics import K_SIGMA
 
 __all__ = ["fit_baselines", "fit_baselines_robust", "ANISOTROPY_FALSE_ALARM", "FIT_SOURCES",
            "MODELS"]
@@ -189,6 +189,8 @@ def _variances(data: _Data, p: NDArray) -> tuple[float, float, int]:
     n = data.f.size
     n_par = p.size + data.n_groups - 1
     dof = 4 * n - n_par
+    dof_f: float
+    dof_b: float
     if p.size == N_ISO:  # the backward residuals are the data: the parameters are forward
         dof_f, dof_b = 2 * n - n_par, 2 * n
     else:

@@ -51,15 +51,15 @@ def _rig(rng: np.random.Generator, suite: str) -> tuple[Any, dict[str, Any]]:
 
     fn = float(rng.uniform(6.0, 8.5) if suite == "precision" else rng.uniform(10.0, 18.0))
     c = float(rng.uniform(0.3e-3, 2.0e-3))
-    draw = {"rotor_mass_kg": float(np.exp(rng.uniform(np.log(0.2), np.log(1.0)))),
-            "rotor_natural_frequency_hz": fn, "clearance_m": c,
-            "eccentricity_m": float(rng.uniform(0.05, 0.5)) * c,
-            "eccentricity_phase_rad": float(rng.uniform(0, 2 * math.pi)),
-            "spin": "x_to_y" if rng.uniform() < 0.5 else "y_to_x",
-            "noise": float(rng.uniform(0.5, 3.0)),
-            "stiffness_ratio_y": float(rng.uniform(0.75, 1.0)) if suite == "anisotropic"
-            else 1.0,
-            "sample_rate_hz": 2560.0 if suite == "precision" else 10000.0}
+    draw: dict[str, Any] = {
+        "rotor_mass_kg": float(np.exp(rng.uniform(np.log(0.2), np.log(1.0)))),
+        "rotor_natural_frequency_hz": fn, "clearance_m": c,
+        "eccentricity_m": float(rng.uniform(0.05, 0.5)) * c,
+        "eccentricity_phase_rad": float(rng.uniform(0, 2 * math.pi)),
+        "spin": "x_to_y" if rng.uniform() < 0.5 else "y_to_x",
+        "noise": float(rng.uniform(0.5, 3.0)),
+        "stiffness_ratio_y": float(rng.uniform(0.75, 1.0)) if suite == "anisotropic" else 1.0,
+        "sample_rate_hz": 2560.0 if suite == "precision" else 10000.0}
     rig = Rig(name=f"ecc-{suite}", rotor_mass_kg=draw["rotor_mass_kg"],
               rotor_natural_frequency_hz=fn, rotor_loss_factor=0.02, contact_radius_m=3 * c,
               stator_mass_kg=draw["rotor_mass_kg"], stator_natural_frequency_hz=1.5 * fn,
@@ -76,9 +76,9 @@ def _one(suite: str, seed: int, root: Path) -> dict[str, Any]:
 
     rng = np.random.default_rng(seed)
     rig, draw = _rig(rng, suite)
-    sensors = SensorSettings(noise=draw["noise"], hardware_seed=seed % 2**31,
-                             **({"gear_tooth_error_rms_rad": PRECISION_TOOTH_ERROR_RAD}
-                                if suite == "precision" else {}))
+    sensors = SensorSettings(noise=draw["noise"], hardware_seed=seed % 2**31)
+    if suite == "precision":
+        sensors = sensors.replace(gear_tooth_error_rms_rad=PRECISION_TOOTH_ERROR_RAD)
     t0 = time.perf_counter()
     run_dir = simulate_run(
         rig, root / f"{suite}-{seed}", speeds_hz=[0.3 * rig.rotor_natural_frequency_hz],

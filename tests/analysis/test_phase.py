@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -42,3 +43,28 @@ def test_perfect_gear_is_not_distinct() -> None:
 
 def test_too_short_gives_none() -> None:
     assert tooth_signature(np.arange(70) / 720.0, 60) is None
+
+
+def test_phase_groups_align_or_keep_their_own() -> None:
+    """Records whose signature matches the reference join its group with both 1X vectors
+    turned by their tooth offset (forward by exp(-2 pi i m / 60), backward the other way);
+    a perfect gear's record and one without a gear keep a group of their own, with a note."""
+    from rubexp.analysis.phase import TOOTH_GROUP, BaselinePoint, phase_groups
+
+    rng = np.random.default_rng(5)
+    errors = rng.normal(0, 0.02, 60)
+    ref = BaselinePoint("a", 12.0, 1 + 0j, _pulses(errors, 0, 10, 12.0, 2e-6, rng),
+                        backward_m=0.1 + 0j)
+    moved = BaselinePoint("b", 12.0, 1 + 0j, _pulses(errors, 7, 10, 12.0, 2e-6, rng),
+                          backward_m=0.1 + 0j)
+    weak = BaselinePoint("c", 12.0, 1 + 0j, _pulses(np.zeros(60), 3, 10, 12.0, 2e-6, rng))
+    gearless = BaselinePoint("d", 12.0, 1 + 0j, np.zeros(0), speed_source="orbit_1x")
+    points, groups, notes = phase_groups([ref, moved, weak, gearless], 60)
+    assert groups[:2] == [TOOTH_GROUP, TOOTH_GROUP]
+    assert len({groups[2], groups[3], TOOTH_GROUP}) == 3
+    turn = np.exp(-2j * np.pi * 7 / 60)
+    assert points[1].vector_m == pytest.approx(turn)
+    assert points[1].backward_m == pytest.approx(0.1 * np.conj(turn))
+    assert moved.vector_m == 1 + 0j  # the input is not modified
+    assert [n[0] for n in notes] == ["c", "d"]
+    assert "too weak" in notes[0][1] and "no shaft angle" in notes[1][1]

@@ -182,6 +182,7 @@ def test_warnings_reach_the_terminal_and_the_summary(tmp_path: Path) -> None:
     from rubexp.sim.sweeps import simulate_run
 
     # a perfect gear has no tooth signature: baselines cannot be put in one phase reference
+    # (each gives its amplitudes only, and five amplitudes alone cannot be fitted)
     run = simulate_run("choi1994-case1", tmp_path / "run", speeds_hz=(8.0,), sweep="up",
                        duration_s=1.0, min_revolutions=8.0, settle_s=0.3, sample_rate_hz=4000.0,
                        seed=3, baseline_speeds_hz=(5.0, 7.0, 9.0, 15.0, 17.0),
@@ -190,9 +191,9 @@ def test_warnings_reach_the_terminal_and_the_summary(tmp_path: Path) -> None:
     res = CliRunner().invoke(main, ["process", str(run)])
     assert res.exit_code == 0, res.output
     warned = [line for line in res.output.splitlines() if line.startswith("warning:")]
-    assert any("left out of the eccentricity fit" in w for w in warned), res.output
+    assert any("amplitude only in the eccentricity fit" in w for w in warned), res.output
     page = (run / "results" / "report" / "summary.html").read_text()
-    assert "left out of the eccentricity fit" in page and "warning(s)" in page
+    assert "amplitude only in the eccentricity fit" in page and "warning(s)" in page
 
 
 def test_a_crafted_cache_file_is_never_executed(run_dir: Path, tmp_path: Path) -> None:
