@@ -56,6 +56,20 @@ def window_checks(rig: Rig, settings: ProcessSettings, run_level: Mapping[str, A
         fn = ecc["natural_frequency_hz"]
         fn_std = ecc.get("natural_frequency_std_hz") or 0.0
         eta = ecc.get("loss_factor") or eta
+    # anisotropic supports: a free whirl at either axis' natural frequency (same damping
+    # coefficient, so the same half-power half-width eta f_n / 2 about each)
+    freqs = ([ecc["natural_frequency_low_hz"], ecc["natural_frequency_high_hz"]]
+             if fitted and ecc.get("anisotropic") else [fn])
+
+    def unexplained(r: Mapping[str, Any]) -> str | None:
+        why = None
+        for f in freqs:
+            why = fw.unexplained_whirl(r, f, fn_std, eta if f == fn else eta * fn / f,
+                                       fitted=fitted)
+            if why is None:
+                return None
+        return why
+
     fs, eta_s = rig.stator_natural_frequency_hz, rig.stator_loss_factor
     ratio = rig.contact_radius_m / rig.clearance_m
     ratio_tol = math.hypot(settings.contact_radius_tolerance, settings.clearance_tolerance)
@@ -64,9 +78,10 @@ def window_checks(rig: Rig, settings: ProcessSettings, run_level: Mapping[str, A
             "flag_unexplained_whirl", "free_whirl_check", "n_unexplained", "no_rub",
             ("rotor_free_line_hz",),
             "judged out of contact whirl as no free rotor does",
-            lambda r: fw.unexplained_whirl(r, fn, fn_std, eta, fitted=fitted),
+            unexplained,
             {"natural_frequency_hz": fn,
-             "natural_frequency_source": "baseline_fit" if fitted else "rig"}),
+             "natural_frequency_source": "baseline_fit" if fitted else "rig",
+             **({"natural_frequencies_hz": freqs} if len(freqs) > 1 else {})}),
         WindowCheck(
             "flag_stator_driven", "driven_stator_check", "n_driven", "no_rub",
             ("stator_noise_floor_mm", "stator_sense_hz"),

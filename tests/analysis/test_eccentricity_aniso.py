@@ -142,3 +142,32 @@ def test_too_little_information_is_refused() -> None:
     fwd, bwd = anisotropic_model(f, 1e-4, 10.0, 0.03)
     with pytest.raises(RubexpError, match="forward numbers"):
         fit_baselines(f, fwd, bwd, np.arange(5))
+
+
+def test_free_whirl_at_either_axis_natural_frequency_is_explained() -> None:
+    """On anisotropic supports a free rotor rings at f_low and at f_high: a no_rub window
+    whirling at f_high (10 % above the geometric mean) is unexplained for an isotropic fit
+    and explained for the anisotropic one; a whirl at neither stays unexplained."""
+    from rubexp.pipeline.settings import ProcessSettings
+    from rubexp.pipeline.window_checks import window_checks
+    from rubexp.rig import load_rig
+
+    rig = load_rig("choi1994-case1")
+    row = {"regime": "no_rub", "t_start_s": 0.0, "t_end_s": 2.0, "speed_hz": 5.0,
+           "rotor_free_line_hz": -12.87, "rotor_free_line_sigma_hz": 0.002,
+           "rotor_free_line_mm": 0.5, "rotor_free_line_mirror_mm": 0.01,
+           "rotor_free_line_sigma_mm": 0.002, "rotor_free_line_order": 0.0}
+    iso = {"source": "baseline_fit", "natural_frequency_hz": 11.7,
+           "natural_frequency_std_hz": 0.01, "loss_factor": 0.02}
+    aniso = {**iso, "anisotropic": True, "natural_frequency_low_hz": 11.7 / 1.1,
+             "natural_frequency_high_hz": 11.7 * 1.1}
+
+    def judged(ecc: dict, r: dict) -> str | None:
+        (check,) = [c for c in window_checks(rig, ProcessSettings(), {"eccentricity": ecc})
+                    if c.flag == "flag_unexplained_whirl"]
+        return check.judge(r)
+
+    assert judged(iso, row) is not None
+    assert judged(aniso, row) is None
+    assert judged(aniso, {**row, "rotor_free_line_hz": -10.64}) is None
+    assert judged(aniso, {**row, "rotor_free_line_hz": -20.0}) is not None
