@@ -67,6 +67,7 @@ FIT_SOURCES: tuple[str, ...] = ("complex", "amplitude", "complex+amplitude")
 #: ``model`` of :func:`fit_baselines`: tested, or one imposed.
 MODELS: tuple[str, ...] = ("auto", "isotropic", "anisotropic")
 
+
 @dataclass(frozen=True, eq=False)
 class _Data:
     """Baselines in units of the largest forward vector, with their phase groups (0: the
@@ -82,10 +83,6 @@ class _Data:
 
     def weighted(self, w_fwd: float, w_bwd: float) -> _Data:
         return _Data(self.f, self.fwd, self.bwd, self.group, self.n_groups, w_fwd, w_bwd)
-
-    def subset(self, keep: NDArray[np.bool_]) -> _Data:
-        return _data(self.f[keep], self.fwd[keep], self.bwd[keep], self.group[keep],
-                     self.w_fwd, self.w_bwd)
 
 
 def _data(f: NDArray, fwd: NDArray, bwd: NDArray, group: NDArray, w_fwd: float = 1.0,
@@ -148,16 +145,13 @@ def _iso_starts(data: _Data) -> list[NDArray]:
                                     fit.loss_factor, fit.slow_roll_m.real,
                                     fit.slow_roll_m.imag, fit.phase_rad]))
     f, amp = data.f, np.abs(data.fwd)
-    best: tuple[float, float, float, float] | None = None
-    for fn in np.geomspace(0.3 * f.min(), 3.0 * f.max(), 80):
-        for eta in np.geomspace(0.005, 1.0, 25):
-            h = np.abs(f**2 / (fn**2 - f**2 + 1j * eta * fn * f))
-            e = float(amp @ h / (h @ h))
-            cost = float(np.sum((amp - e * h) ** 2))
-            if best is None or cost < best[0]:
-                best = (cost, e, fn, eta)
-    assert best is not None
-    _, e, fn, eta = best
+    fn_grid = np.geomspace(0.3 * f.min(), 3.0 * f.max(), 80)[:, None, None]
+    eta_grid = np.geomspace(0.005, 1.0, 25)[None, :, None]
+    h_abs = np.abs(f**2 / (fn_grid**2 - f**2 + 1j * eta_grid * fn_grid * f))
+    e_grid = (h_abs @ amp) / np.einsum("ijk,ijk->ij", h_abs, h_abs)  # least squares per cell
+    cost = np.sum((amp - e_grid[..., None] * h_abs) ** 2, axis=-1)
+    i, j = np.unravel_index(int(np.argmin(cost)), cost.shape)
+    e, fn, eta = float(e_grid[i, j]), float(fn_grid[i, 0, 0]), float(eta_grid[0, j, 0])
     h = f**2 / (fn**2 - f**2 + 1j * eta * fn * f)
     b = float(np.angle(np.sum(data.fwd[ref] * np.conj(h[ref]))))
     starts.append(np.array([max(e, 1e-9), fn, eta, 0.0, 0.0, b]))
