@@ -167,3 +167,40 @@ def test_baseline_without_shaft_angle_gives_its_amplitude(
     assert any(Path(w[0]).name == dead.name and "no shaft angle" in w[1]
                for w in out["warnings"])
     assert not any("no shaft angle" in f[1] for f in out["failures"])
+
+
+def _decimate(path: Path, factor: int) -> None:
+    """Keep every ``factor``-th sample of a record (a DAQ at a lower rate: the gear channel,
+    not low-passed, is sampled as it is; the proximeters' band is far below the new
+    Nyquist frequency)."""
+    with h5py.File(path, "r+") as f:
+        for group in ("channels", "truth"):
+            for name, ds in list(f[group].items()):
+                if ds.ndim == 1 and ds.shape[0] > 1000:
+                    values, attrs = ds[...][::factor], dict(ds.attrs)
+                    del f[f"{group}/{name}"]
+                    f.create_dataset(f"{group}/{name}", data=values).attrs.update(attrs)
+        f.attrs["sample_rate_hz"] = float(f.attrs["sample_rate_hz"]) / factor
+
+
+def test_low_daq_rate_baselines_fitted_not_failed(tmp_path: Path) -> None:
+    """Recorded at 2560 Hz (simulated at 5120 Hz, every second sample kept): the baselines
+    above 14.2 Hz have fewer than 3 samples per gear tooth (2.2 at 19.2 Hz, where the gear
+    gives no shaft angle: that baseline failed the run before). None fails the run; e is
+    within 3 % and 2 sigma of the truth."""
+    run = _simulate(tmp_path / "run", _rig(12.0), (0.45, 0.7, 0.85, 1.15, 1.3, 1.45, 1.6),
+                    sample_rate_hz=5120.0)
+    for path in (run / "baseline").glob("*.h5"):
+        _decimate(path, 2)
+    for path in (run / "records").glob("*.h5"):
+        _decimate(path, 2)
+    res = process_run(run, out_dir=run / "out", only=["eccentricity"], report=False)
+    ecc = res.run_level["eccentricity"]
+    assert not res.failures, res.failures
+    assert ecc["source"] == "baseline_fit" and ecc["n_points"] == 7
+    rows = {round(r["speed_hz"], 1): r for r in ecc["baselines"]}
+    assert all(r["used"] for r in rows.values())
+    assert rows[19.2]["speed_source"] == "orbit_1x" and not rows[19.2]["phase_aligned"]
+    e_mm = ecc["eccentricity_mm"]
+    assert abs(e_mm / (E_M * 1e3) - 1) < 0.03
+    assert abs(e_mm - E_M * 1e3) <= 2 * ecc["eccentricity_std_mm"]
