@@ -140,6 +140,10 @@ class ExecutorSpec:
         Memory limit per worker of a Dask LocalCluster (Dask syntax, e.g. ``"1GiB"``).
     connect_timeout_s : float
         How long to try to reach an existing Dask scheduler.
+    no_worker_grace_s : float
+        How long a Dask scheduler may have no worker at all before the tasks still waiting on
+        it fail (a worker that died is restarted by its nanny within seconds; one whose
+        restart failed never comes back, and its tasks would wait for ever).
     import_main : bool
         Whether the local pool's workers import the caller's ``__main__`` script, as
         ``multiprocessing`` does (needed only for task functions defined there). False for
@@ -153,6 +157,7 @@ class ExecutorSpec:
     mp_context: str = "forkserver"
     memory_limit: str = "1GiB"
     connect_timeout_s: float = 10.0
+    no_worker_grace_s: float = 60.0
     import_main: bool = True
 
     def __post_init__(self) -> None:
@@ -161,6 +166,8 @@ class ExecutorSpec:
             check_number(self.jobs, "jobs", integer=True, minimum=1, error=SettingsError)
         check_option(self.mp_context, _MP_CONTEXTS, "mp_context", error=SettingsError)
         check_number(self.connect_timeout_s, "connect_timeout_s", positive=True,
+                     error=SettingsError)
+        check_number(self.no_worker_grace_s, "no_worker_grace_s", positive=True,
                      error=SettingsError)
         if self.scheduler is not None:
             if self.kind != "dask":
@@ -200,12 +207,16 @@ class ExecutorHandle:
         ``BrokenProcessPool`` when one worker dies; the loop then opens a fresh one.
     description : str
         Human description of the executor.
+    stalled : callable, optional
+        Asked while no task finishes: a reason when the executor can run nothing any more
+        (a Dask scheduler left without workers), else None.
     """
 
     executor: Executor
     max_in_flight: int
     breaks_on_crash: bool
     description: str
+    stalled: Callable[[], str | None] | None = None
 
 
 @contextmanager
@@ -450,11 +461,32 @@ def _open_dask(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
         try:
             n = max(1, len(client.scheduler_info().get("workers", {})))
             executor = client.get_executor(pure=False)
-            yield ExecutorHandle(executor, 2 * n, False, spec.describe())
+            yield ExecutorHandle(executor, 2 * n, False, spec.describe(),
+                                 _workerless_for(client, spec.no_worker_grace_s))
         finally:
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+def _workerless_for(client: Any, grace_s: float) -> Callable[[], str | None]:
+    """A ``stalled`` probe: a reason once the scheduler has had no worker for ``grace_s``."""
+    seen = [time.monotonic()]
+
+    def stalled() -> str | None:
+        try:
+            workers = client.scheduler_info().get("workers", {})
+        except Exception as exc:  # noqa: BLE001 - a scheduler that cannot answer is stalled
+            return f"the Dask scheduler does not answer ({type(exc).__name__}: {exc})"
+        now = time.monotonic()
+        if workers:
+            seen[0] = now
+            return None
+        if now - seen[0] < grace_s:
+            return None
+        return f"the Dask scheduler has had no worker for {grace_s:g} s"
+
+    return stalled
 
 
 def check_dask_available() -> None:

@@ -66,6 +66,9 @@ def is_crash(exc: BaseException) -> bool:
     return isinstance(exc, BrokenProcessPool) or type(exc).__name__ == "KilledWorker"
 
 
+#: How often a batch with nothing finishing asks its executor whether it is stalled.
+STALL_POLL_S = 2.0
+
 Done = Callable[[Task, Any], None]
 Failed = Callable[[Task, str], None]
 
@@ -73,7 +76,8 @@ Failed = Callable[[Task, str], None]
 def _drive(handle: ExecutorHandle, queue: TaskQueue, done: Done, error: Failed) -> list[Task]:
     """Run tasks from ``queue`` on one open executor; returns the tasks lost to worker deaths.
 
-    After a local pool breaks nothing more is submitted to it (the rest stays queued).
+    After a local pool breaks nothing more is submitted to it (the rest stays queued). An
+    executor that reports itself stalled fails every task still in flight or queued.
     """
     in_flight: dict[Future[Any], Task] = {}
     lost: list[Task] = []
@@ -88,7 +92,18 @@ def _drive(handle: ExecutorHandle, queue: TaskQueue, done: Done, error: Failed) 
                 broken = True
         if not in_flight:
             break
-        finished, _ = wait(in_flight, return_when=FIRST_COMPLETED)
+        finished, _ = wait(in_flight, timeout=None if handle.stalled is None else STALL_POLL_S,
+                           return_when=FIRST_COMPLETED)
+        if not finished and handle.stalled is not None:
+            reason = handle.stalled()
+            if reason is not None:
+                # nothing will run these: each fails with the reason instead of waiting
+                for fut, task in in_flight.items():
+                    fut.cancel()
+                    error(task, reason)
+                in_flight.clear()
+                while len(queue):
+                    error(queue.pop(), reason)
         for fut in finished:
             task = in_flight.pop(fut)
             exc = fut.exception()

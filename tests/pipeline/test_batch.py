@@ -135,6 +135,23 @@ def test_dask_scheduler_crash_loses_no_other_run(tmp_path: Path, dask_path: None
     assert set(_campaign(res.campaign_csv)["run"]) == {o.run for o in others}
 
 
+@pytest.mark.slow
+def test_a_scheduler_without_workers_fails_its_runs_instead_of_waiting(
+        tmp_path: Path, dask_path: None) -> None:
+    import distributed
+
+    make_campaign(tmp_path, n_runs=3)
+    # a cluster whose workers are all gone (a nanny whose restart failed does not come back):
+    # the batch ends, every run failed with the reason, instead of waiting for ever
+    with distributed.LocalCluster(n_workers=0, processes=True, dashboard_address=None) as cl:
+        res = _batch(tmp_path, ExecutorSpec(kind="dask", scheduler=cl.scheduler_address,
+                                            no_worker_grace_s=1.0))
+    assert len(res.outcomes) == 3 and res.exit_code == 1
+    for o in res.outcomes:
+        assert o.status == "failed"
+        assert "no worker for 1 s" in o.reason, o.reason
+
+
 def test_a_crashing_worker_loses_no_other_run(tmp_path: Path) -> None:
     runs = make_campaign(tmp_path, n_runs=7)
     res = _batch(tmp_path, POOL, settings={"crash_on": "run_002"})
