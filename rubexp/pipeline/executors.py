@@ -440,6 +440,9 @@ def _open_dask(spec: ExecutorSpec) -> Iterator[ExecutorHandle]:
         # the workers' statistical profiler samples the task thread every 10 ms (for the
         # dashboard, which a LocalCluster of a batch does not open)
         config["distributed.worker.profile.enabled"] = False
+        # a LocalCluster closes a worker's nanny for good when the worker's restart after a
+        # crash takes longer than this (15 s by default, exceeded on a loaded machine)
+        config["distributed.deploy.lost-worker-timeout"] = "120s"
     with dask.config.set(config):
         try:
             if spec.scheduler is None:

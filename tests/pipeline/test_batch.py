@@ -113,13 +113,18 @@ def test_dask_local_cluster_gives_identical_results(tmp_path: Path, dask_path: N
 
 @pytest.mark.slow
 def test_dask_scheduler_crash_loses_no_other_run(tmp_path: Path, dask_path: None) -> None:
+    import dask
     import distributed
 
     make_campaign(tmp_path, n_runs=6)
     # An existing cluster, joined by address (the --scheduler path), with Dask's default
     # retries: the crashing run kills a worker on every try; the others must all come through.
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  dashboard_address=None, memory_limit="1GiB") as cluster:
+    # The cluster's own rule closes a worker's nanny for good when its restart takes longer
+    # than lost-worker-timeout (15 s by default, exceeded on a loaded 2-core machine): given
+    # 120 s, the workers this test kills come back however busy the machine is.
+    with dask.config.set({"distributed.deploy.lost-worker-timeout": "120s"}), \
+            distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                     dashboard_address=None, memory_limit="1GiB") as cluster:
         res = _batch(tmp_path, ExecutorSpec(kind="dask", scheduler=cluster.scheduler_address),
                      settings={"crash_on": "run_003"})
     status = {o.run.split("/")[-1]: o for o in res.outcomes}
