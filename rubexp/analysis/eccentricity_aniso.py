@@ -31,7 +31,8 @@ The fit itself (phase references, uncertainty, the anisotropy test) is
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 from rubexp.analysis.eccentricity import COVARIANCE_PARAMETERS, ResponseBand
 
 __all__ = ["anisotropic_model", "BaselineFit", "AnisotropyTest", "FULL_PARAMETERS",
-           "N_ISO", "N_ANISO", "model_arguments", "jacobian"]
+           "N_ISO", "N_ANISO", "model_arguments", "jacobian", "forward_band", "run_json_band"]
 
 #: Order of the parameters of :attr:`BaselineFit.covariance_full` (the first six are
 #: :data:`~rubexp.analysis.eccentricity.COVARIANCE_PARAMETERS`).
@@ -158,7 +159,7 @@ class BaselineFit:
     @property
     def natural_frequencies_hz(self) -> tuple[float, float]:
         """``(f_low, f_high)``."""
-        r = np.exp(abs(self.log_frequency_ratio) / 2)
+        r = math.exp(abs(self.log_frequency_ratio) / 2)
         return self.natural_frequency_hz / r, self.natural_frequency_hz * r
 
     @property
@@ -179,24 +180,9 @@ class BaselineFit:
         return anisotropic_model(speed_hz, *model_arguments(self.params))[1]
 
     def band(self, speed_hz: ArrayLike) -> ResponseBand:
-        """The slow-roll compensated forward response ``e e^{ib} h_s`` and its standard
-        uncertainty (first-order propagation of :attr:`covariance_full`)."""
-        f = np.atleast_1d(np.asarray(speed_hz, dtype=float))
-
-        def comp(p: NDArray) -> NDArray[np.complex128]:
-            q = p.copy()
-            q[3] = q[4] = 0.0
-            return anisotropic_model(f, *model_arguments(q))[0] * np.exp(-1j * p[5])
-
-        val = comp(self.params)
-        jac = jacobian(comp, self.params)
-        cov = self.covariance_full
-        dlog = jac / np.where(val == 0, 1.0, val)[:, None]
-        var_amp = np.einsum("ni,ij,nj->n", dlog.real, cov, dlog.real)
-        var_ph = np.einsum("ni,ij,nj->n", dlog.imag, cov, dlog.imag)
-        amp = np.abs(val)
-        return ResponseBand(f, amp, amp * np.sqrt(np.clip(var_amp, 0, None)), -np.angle(val),
-                            np.sqrt(np.clip(var_ph, 0, None)))
+        """The slow-roll compensated forward response ``e h_s`` and its standard uncertainty
+        (:func:`forward_band`)."""
+        return forward_band(speed_hz, self.params, self.covariance_full)
 
     def free_radius(self, speed_hz: float) -> tuple[float, float]:
         """The free rotor's largest 1X radius at ``speed_hz``, the ellipse's semi-major axis
@@ -266,6 +252,49 @@ class BaselineFit:
                 "covariance_full": np.asarray(self.covariance_full).tolist(),
             })
         return d
+
+
+def forward_band(speed_hz: ArrayLike, params: ArrayLike, covariance: ArrayLike
+                 ) -> ResponseBand:
+    """Amplitude and lag behind the unbalance of the forward response ``e h_s(f)`` (slow
+    roll left out) with standard uncertainties: :func:`~rubexp.analysis.eccentricity.
+    response_band` for the anisotropic rotor (first-order propagation of ``covariance``
+    over :data:`FULL_PARAMETERS`, numerically; ``h_s`` is symmetric in the two axes, so the
+    backward phase and the sign of the log ratio do not enter)."""
+    f = np.atleast_1d(np.asarray(speed_hz, dtype=float))
+    p0 = np.zeros(N_ANISO)
+    p_in = np.asarray(params, dtype=float)
+    p0[: p_in.size] = p_in
+    cov = np.zeros((N_ANISO, N_ANISO))
+    c_in = np.asarray(covariance, dtype=float)
+    cov[: c_in.shape[0], : c_in.shape[1]] = c_in
+
+    def comp(p: NDArray) -> NDArray[np.complex128]:
+        q = p.copy()
+        q[3] = q[4] = 0.0
+        return anisotropic_model(f, *model_arguments(q))[0] * np.exp(-1j * p[5])
+
+    val = comp(p0)
+    dlog = jacobian(comp, p0) / np.where(val == 0, 1.0, val)[:, None]
+    var_amp = np.einsum("ni,ij,nj->n", dlog.real, cov, dlog.real)
+    var_ph = np.einsum("ni,ij,nj->n", dlog.imag, cov, dlog.imag)
+    amp = np.abs(val)
+    return ResponseBand(f, amp, amp * np.sqrt(np.clip(var_amp, 0, None)), -np.angle(val),
+                        np.sqrt(np.clip(var_ph, 0, None)))
+
+
+def run_json_band(speed_hz: ArrayLike, ecc: Mapping[str, Any]) -> ResponseBand:
+    """:func:`forward_band` of ``run.json["eccentricity"]``'s fit: the isotropic
+    :func:`~rubexp.analysis.eccentricity.response_band` unless it is anisotropic."""
+    from rubexp.analysis.eccentricity import response_band
+
+    e_m = float(ecc["eccentricity_mm"]) * 1e-3
+    fn, eta = float(ecc["natural_frequency_hz"]), float(ecc["loss_factor"])
+    if not ecc.get("anisotropic"):
+        return response_band(speed_hz, e_m, fn, eta, ecc["covariance"])
+    params = [e_m, fn, eta, 0.0, 0.0, float(ecc["phase_rad"]),
+              math.log(float(ecc["natural_frequency_ratio"])), 0.0]
+    return forward_band(speed_hz, params, ecc["covariance_full"])
 
 
 def model_arguments(p: NDArray) -> tuple[float, float, float, complex, float, float, float]:

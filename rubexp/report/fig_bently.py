@@ -52,8 +52,7 @@ class BentlyData:
     """
 
     def __init__(self, ecc: Mapping[str, Any]) -> None:
-        from rubexp.analysis.eccentricity import response_band
-
+        self.ecc = ecc
         self.speed_hz = np.asarray(ecc["speeds_hz"], dtype=float)
         v = np.asarray([complex(a, b) for a, b in ecc["vectors_mm"]])
         r0 = complex(*ecc["slow_roll_vector_mm"])
@@ -66,9 +65,7 @@ class BentlyData:
         self.loss_factor = float(ecc["loss_factor"])
         self.slow_roll_mm = abs(r0)
         self.covariance = np.asarray(ecc["covariance"], dtype=float)
-        model_lag = response_band(self.speed_hz, self.eccentricity_mm * 1e-3,
-                                  self.natural_frequency_hz, self.loss_factor,
-                                  self.covariance).lag_rad
+        model_lag = self.band(self.speed_hz).lag_rad
         lag = -np.angle(self.vector_mm)
         lag = model_lag + np.angle(np.exp(1j * (lag - model_lag)))  # within pi of the fit
         self.lag_deg = np.degrees(lag)
@@ -79,11 +76,11 @@ class BentlyData:
         return np.linspace(0.0, top, n)[1:]
 
     def band(self, speed_hz: np.ndarray) -> Any:
-        """The fit's response and its uncertainty at ``speed_hz`` (mm, rad)."""
-        from rubexp.analysis.eccentricity import response_band
+        """The fit's response and its uncertainty at ``speed_hz`` (m, rad; the anisotropic
+        fit's forward response where it found two natural frequencies)."""
+        from rubexp.analysis.eccentricity_aniso import run_json_band
 
-        return response_band(speed_hz, self.eccentricity_mm * 1e-3, self.natural_frequency_hz,
-                             self.loss_factor, self.covariance)
+        return run_json_band(speed_hz, self.ecc)
 
 
 def bently_data(ecc: Mapping[str, Any] | None) -> BentlyData | None:
@@ -198,6 +195,10 @@ def _draw_polar(d: BentlyData, rig_name: str) -> FigureData:
     f = np.linspace(0.0, max(5.0 * fn, 1.1 * float(d.speed_hz.max())), 3000)[1:]
     curve = d.eccentricity_mm * f**2 / (fn**2 - f**2 + 1j * eta * fn * f)
     at_fn = d.eccentricity_mm / (1j * eta)
+    if d.ecc.get("anisotropic"):  # the forward response of the two axes
+        fb = d.band(np.append(f, fn))
+        z = fb.amplitude_m * 1e3 * np.exp(-1j * fb.lag_rad)
+        curve, at_fn = z[:-1], complex(z[-1])
     fit_xy = np.column_stack([curve.real, curve.imag])
     ax.plot(fit_xy[:, 0], fit_xy[:, 1], gid="theory:fit",
             label=f"Jeffcott fit: e = {d.eccentricity_mm:.3g} mm, f_n = {fn:.2f} Hz, "

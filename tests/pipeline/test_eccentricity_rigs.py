@@ -204,3 +204,23 @@ def test_low_daq_rate_baselines_fitted_not_failed(tmp_path: Path) -> None:
     e_mm = ecc["eccentricity_mm"]
     assert abs(e_mm / (E_M * 1e3) - 1) < 0.03
     assert abs(e_mm - E_M * 1e3) <= 2 * ecc["eccentricity_std_mm"]
+
+
+def test_bode_draws_the_anisotropic_forward_response(anisotropic_run: tuple[Path, dict]
+                                                     ) -> None:
+    """The Bode plot's fit curve is the two axes' forward response: through the measured
+    compensated amplitudes within 2 % (an isotropic curve of the same e, f_n and eta misses
+    the ones near the resonances by more than 10 %)."""
+    from rubexp.report.fig_bently import plot_bode
+
+    _, out = anisotropic_run
+    ecc = out["ecc"]
+    data = plot_bode(ecc, "ecc-test")
+    curve = data.theory["fit_amplitude"]
+    measured = data.measured["amplitude_mm"]
+    fitted = np.interp(data.measured["speed_hz"], curve[:, 0], curve[:, 1])
+    assert np.max(np.abs(fitted / measured - 1)) < 0.02
+    iso = plot_bode({**ecc, "anisotropic": False}, "ecc-test").theory["fit_amplitude"]
+    iso_fitted = np.interp(data.measured["speed_hz"], iso[:, 0], iso[:, 1])
+    assert np.max(np.abs(iso_fitted / measured - 1)) > 0.1
+    data.figure.clear()
