@@ -27,7 +27,8 @@ eccentricity lies beyond ``K_SIGMA`` of the anisotropic fit's standard uncertain
 ignoring the anisotropy would bias e beyond what the run states (the isotropic fit's bias
 grows as the square of the split: +0.6 % at ``K_y / K_x = 0.95``, +2.5 % at 0.9, +12 % at
 0.8). The statistic assumes the model exact to the records' noise; on simulated isotropic
-rotors it fell below 1e-3 on 1 of 40 (a split of 1e-4 resolved, moving e by 0.3 sigma).
+rotors it fell below 1e-3 on 1 of 40 (a split of 1e-4 resolved, moving e by 1e-3 of a
+sigma).
 """
 
 from __future__ import annotations
