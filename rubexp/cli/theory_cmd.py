@@ -35,6 +35,8 @@ _ROWS: tuple[tuple[str, str], ...] = (
     ("backward_slipping_from_hz", "run-up: backward slipping from (rotor Hz)"),
     ("backward_slipping_whirl_hz", "slipping whirl (Hz)"),
     ("slipping_whirl_friction_hz", "friction-limited slipping whirl, T/N = mu (Hz)"),
+    ("slipping_runout_friction_mm", "slipping runouts there, Eq. 7 (0-peak mm)"),
+    ("slipping_runout_w_rs_plus_mm", "slipping runouts at -w_rs+, Eq. 7 (0-peak mm)"),
     ("omega_slip_hz", "Omega_slip: eccentricity breaks slip (rotor Hz)"),
     ("backward_slipping_to_hz", "run-up: backward slipping to (rotor Hz)"),
     ("rolling_down_to_hz", "coast-down: rolling holds down to (rotor Hz)"),
@@ -50,6 +52,8 @@ def _fmt(v: Any) -> str:
         return "none"
     if isinstance(v, str):
         return v
+    if isinstance(v, dict):
+        return ", ".join(f"{k} {_fmt(x)}" for k, x in v.items())
     if isinstance(v, float):
         return "inf" if math.isinf(v) else f"{v:.2f}"
     if isinstance(v, (list, tuple)):
@@ -89,7 +93,7 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
     a bundled case: choi1994-case1, choi1994-case2)."""
     from rubexp._validate import RubexpError, check_number
     from rubexp.rig import RIG_LIMITS
-    from rubexp.theory import transitions
+    from rubexp.theory import slipping_runout_json, transitions
 
     r = rig_argument(rig)  # a bad rig file is a failed input (exit 1)
     if friction_coefficient is not None:
@@ -101,6 +105,7 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
         r = r.replace(friction_coefficient=friction_coefficient)
     t = call_api(transitions, r, criterion)
     d = t.to_dict()
+    d.update(slipping_runout_json(r))
     if as_json:
         click.echo(json.dumps(d, indent=2, allow_nan=False))
     else:

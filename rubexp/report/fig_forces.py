@@ -4,11 +4,14 @@ Measured (``rubexp.analysis.forces``, the force the rotor puts on the stator fro
 model): the mean normal force over each window's contact with the 5-95 % range it beats over
 (eccentricity), and the friction ratio ``|mean T| / mean N``; for sliding windows the kinetic
 ratio on their sliding samples. Theory: ``N`` of steady full rub (Eq. 4-7) at the rolling whirl
-where rolling can exist, at ``-w_rs+`` and at the friction-limited slipping whirl where slipping
-can exist, the beat band that eccentricity opens around rolling (Eq. 11-12), the stable forward
-synchronous full rub (the paper's Sec. 5, with the friction coefficient); the ``T / N``
-rolling needs (Eq. 4-7), the rig's friction coefficient and the run's measured one with its
-interval.
+where rolling can exist, at the friction-limited slipping whirl (with the rig's friction
+coefficient, else the run's measured one, as the legend says) and at the paper's ``-w_rs+``
+where slipping can exist, at each slipping window's measured whirl (N, and the ``T / N`` that
+whirl needs: a whirl slower than the friction-limited one is one that gets less friction on
+average than ``mu``), the beat band that eccentricity opens around rolling (Eq. 11-12), the
+stable forward synchronous full rub (the paper's Sec. 5, with the friction coefficient); the
+``T / N`` rolling needs (Eq. 4-7), the rig's friction coefficient and the run's measured one
+with its interval.
 """
 
 from __future__ import annotations
@@ -27,6 +30,13 @@ from rubexp.report.fig_common import (
     plot_theory_line,
     report_style,
     theory_line_style,
+)
+from rubexp.report.fig_slipping import (
+    MEASURED_WHIRL_MARK,
+    PAPER_SLIPPING_STYLE,
+    friction_for_theory,
+    slipping_at_measured_whirl,
+    slipping_friction_label,
 )
 from rubexp.report.fig_whirl import measured_points, scatter_by_regime, speed_grid_hz
 from rubexp.rig import Rig
@@ -128,8 +138,9 @@ def _draw(results: pd.DataFrame, rig: Rig, e: float | None,
     ax_n, ax_m = axes[0, 0], axes[1, 0]
     speed = speed_grid_hz(results)
     est = (friction or {}).get("estimate")
-    mu_line = rig.friction_coefficient if rig.friction_coefficient is not None else est
+    mu_line, mu_source = friction_for_theory(rig, est)
     lines = force_theory_lines(rig, speed, eccentricity_m=e, friction_coefficient=mu_line)
+    marks = slipping_at_measured_whirl(results, rig, e)
     notes: list[str] = []
     measured: dict[str, np.ndarray] = {}
     if "normal_band_min" in lines and np.isfinite(lines["normal_band_min"][:, 1]).any():
@@ -139,12 +150,19 @@ def _draw(results: pd.DataFrame, rig: Rig, e: float | None,
                           label="theory: rolling with eccentricity, N over the beat "
                                 "(Eq. 11-12)")
     labels = {"normal_rolling": "theory: N, backward rolling (Eq. 4-7)",
-              "normal_slipping": "theory: N, slipping at $-\\omega_{rs}^+$ (Eq. 4-7)",
-              "normal_slipping_friction": "theory: N, friction-limited slipping whirl"}
+              "normal_slipping_friction": slipping_friction_label(rig, mu_line, mu_source,
+                                                                  "N, "),
+              "normal_slipping": "paper: N, slipping locked at $-\\omega_{rs}^+$ (Eq. 4-7)"}
     for i, key in enumerate(labels):
         if key in lines:
+            style = PAPER_SLIPPING_STYLE if key == "normal_slipping" else theory_line_style(i)
             plot_theory_line(ax_n, speed, lines[key][:, 1], label=labels[key],
-                             gid=f"theory:{key}", **theory_line_style(i))
+                             gid=f"theory:{key}", **style)
+    if len(marks["normal_at_measured_whirl"]):
+        xy = marks["normal_at_measured_whirl"]
+        ax_n.plot(xy[:, 0], xy[:, 1], label="theory: N at each slipping window's measured "
+                  "whirl (Eq. 4-7)", gid="theory:normal_at_measured_whirl",
+                  **MEASURED_WHIRL_MARK)
     for key in ("normal_forward_a", "normal_forward_b"):
         if key in lines:
             plot_theory_line(ax_n, lines[key][:, 0], lines[key][:, 1],
@@ -161,7 +179,8 @@ def _draw(results: pd.DataFrame, rig: Rig, e: float | None,
                     label="measured: 5-95 % of N over the window (the beat)")
     scatter_by_regime(ax_n, pts, "normal_force_n")
     top_n = float(np.nanmax(np.concatenate([[1.0], pts["normal_force_n"].to_numpy(),
-                                            pts["normal_force_p95_n"].to_numpy()])))
+                                            pts["normal_force_p95_n"].to_numpy(),
+                                            marks["normal_at_measured_whirl"][:, 1]])))
     ax_n.set_ylim(0.0, clear_top(top_n, [lines[k] for k in lines if k.startswith("normal")]))
     measured.update({k: pts[c].to_numpy() for k, c in (
         ("speed_hz", "speed_hz"), ("normal_force_n", "normal_force_n"), ("regime", "regime"),
@@ -173,6 +192,13 @@ def _draw(results: pd.DataFrame, rig: Rig, e: float | None,
     plot_theory_line(ax_m, speed, lines["ratio_rolling"][:, 1],
                      label="theory: |T/N| steady rolling needs (Eq. 4-7)",
                      gid="theory:ratio_rolling", **theory_line_style(0))
+    xy = marks["ratio_at_measured_whirl"]
+    if len(xy):
+        ax_m.plot(xy[:, 0], xy[:, 1], label="theory: T/N each slipping window's measured "
+                  "whirl needs (Eq. 4-7)", gid="theory:ratio_at_measured_whirl",
+                  **MEASURED_WHIRL_MARK)
+    theory.update({k: marks[k] for k in ("normal_at_measured_whirl",
+                                         "ratio_at_measured_whirl")})
     if est is not None and friction is not None and friction.get("low") is not None:
         lo, hi = float(friction["low"]), float(friction["high"])
         ax_m.axhspan(lo, hi, facecolor="0.88", edgecolor="0.5", hatch="..", linewidth=0.3,
@@ -208,6 +234,7 @@ def _draw(results: pd.DataFrame, rig: Rig, e: float | None,
     measured["kinetic_speed_hz"] = kin["speed_hz"].to_numpy()
     measured["kinetic_friction_ratio"] = kin["kinetic_friction_ratio"].to_numpy()
     vals = [pts_m["friction_ratio"].to_numpy(), kin["kinetic_friction_ratio"].to_numpy(),
+            marks["ratio_at_measured_whirl"][:, 1],
             [v for v in (est, rig.friction_coefficient, (friction or {}).get("high"))
              if v is not None]]
     top_m = float(np.nanmax(np.concatenate([np.asarray(v, dtype=float) for v in vals]

@@ -56,7 +56,7 @@ FIGURE_COLUMNS: dict[str, tuple[str, ...]] = {
     "whirl": ("speed_hz", "whirl_hz", "regime", *_SWEEP),
     "runout": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "rotor_runout_mm",
                "stator_runout_mm", "stator_noise_floor_mm", "whirl_amplitude_mm",
-               "x1_forward_mm"),
+               "x1_forward_mm", "rotor_whirl_line_mm"),
     "forces": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "normal_force_n", "friction_ratio",
                "normal_force_p5_n", "normal_force_p95_n", "kinetic_friction_ratio"),
 }
@@ -80,7 +80,7 @@ class ReportInputs:
         Records chosen for the orbit figure (empty: one per regime).
     run_level : mapping
         The run-level results (``run.json``): the eccentricity fit and its baseline vectors
-        (Bode, polar), the run's friction coefficient (whirl, forces).
+        (Bode, polar), the run's friction coefficient (whirl, runout, forces).
     """
 
     rig: Rig
@@ -173,7 +173,8 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
         from rubexp.report.fig_runout import plot_runout
 
         return plot_runout(figure_table(name, inputs.results), inputs.rig,
-                           eccentricity_m=inputs.eccentricity_m)
+                           eccentricity_m=inputs.eccentricity_m,
+                           friction_coefficient=(inputs.friction or {}).get("estimate"))
     if name == "forces":
         from rubexp.report.fig_forces import plot_forces
 

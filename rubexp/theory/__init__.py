@@ -7,7 +7,8 @@ Modules: :mod:`~rubexp.theory.stiffness` (dynamic stiffness, receptance, crossin
 :mod:`~rubexp.theory.steady` (Eq. 4-7), :mod:`~rubexp.theory.eccentric` (Eq. 11-12),
 :mod:`~rubexp.theory.synchronous` (forward synchronous whirl with eccentricity),
 :mod:`~rubexp.theory.stability`, :mod:`~rubexp.theory.jeffcott` (free rotor),
-:mod:`~rubexp.theory.regimes` (transition speeds, regimes against speed).
+:mod:`~rubexp.theory.regimes` (transition speeds, regimes against speed),
+:mod:`~rubexp.theory.runout` (runouts and force of full rub at a given whirl, slipping).
 """
 
 from rubexp.theory.eccentric import (
@@ -27,6 +28,14 @@ from rubexp.theory.regimes import (
     regimes_at,
     rolling_bands_hz,
     transitions,
+)
+from rubexp.theory.runout import (
+    RubRunout,
+    contact_1x_m,
+    friction_limited_slipping,
+    paper_slipping,
+    runouts_at_whirl,
+    slipping_runout_json,
 )
 from rubexp.theory.stability import (
     Stability,
@@ -58,21 +67,25 @@ __all__ = [
     "EccentricBand",
     "EccentricRub",
     "FullRub",
+    "RubRunout",
     "Stability",
     "SynchronousRub",
     "Transitions",
+    "contact_1x_m",
     "crossing_frequencies",
     "dry_whip_whirl_hz",
     "dynamic_stiffness",
     "eccentric_band",
     "eccentric_rub",
     "free_contact_band_hz",
+    "friction_limited_slipping",
     "full_rub",
     "full_rub_stability",
     "jeffcott_response",
     "normal_force_band",
     "normal_force_bands_hz",
     "omega_slip_hz",
+    "paper_slipping",
     "receptance",
     "receptance_crossings_hz",
     "regimes_at",
@@ -80,7 +93,9 @@ __all__ = [
     "rolling_stability",
     "rolling_whirl_hz",
     "runout_band",
+    "runouts_at_whirl",
     "sliding_stability",
+    "slipping_runout_json",
     "slipping_whirl_friction_hz",
     "synchronous_full_rub",
     "transitions",

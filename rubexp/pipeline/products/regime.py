@@ -157,8 +157,8 @@ def _rate_direction(z: np.ndarray, fs: float, whirl_hz: float) -> float:
                                    "contact_rate", "rotor_orbit", "stretch", "windows",
                                    "relative_orbit", "stator_parts"))
 def _whirl(ctx: Context) -> dict[str, Any]:
-    """The whirl (signed) with its uncertainty and directivity; the 1X and the X/3, X/2, 2X
-    and 3X lines of the rotor.
+    """The whirl (signed) with its uncertainty and directivity; the rotor's line at the whirl
+    (``rotor_whirl_line_mm``); the 1X and the X/3, X/2, 2X and 3X lines of the rotor.
 
     From the relative orbit when the rotor reaches the clearance: its strongest line, unless
     that line is not the motion that carries the contact round the bore
@@ -212,6 +212,8 @@ def _whirl(ctx: Context) -> dict[str, Any]:
                    "whirl_amplitude_mm": amp * 1e3, "directivity": directivity,
                    "direction_z": dz, "whirl_source": "relative"}
     row["whirl_ratio"] = whirl / speed if speed > 0 else math.nan
+    # the rotor orbit's own line at the whirl (the relative orbit's line is at the clearance)
+    row["rotor_whirl_line_mm"] = abs(complex(spec.line(whirl))) * 1e3
     row.update(harmonic_amplitudes_mm(spec, speed, ctx["record"].sample_rate_hz))
     row["x1_sigma_mm"] = line_noise_mm(spec, speed)  # for the run's spin check
     return row
