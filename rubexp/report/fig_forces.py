@@ -225,7 +225,8 @@ def _draw(results: pd.DataFrame, rig: Rig, e: float | None,
     measured["ratio_speed_hz"] = pts_m["speed_hz"].to_numpy()
     measured["friction_ratio"] = pts_m["friction_ratio"].to_numpy()
     kin = measured_points(results, "kinetic_friction_ratio") if \
-        "kinetic_friction_ratio" in results.columns else pts_m.iloc[:0]
+        "kinetic_friction_ratio" in results.columns else pd.DataFrame(
+            {"speed_hz": [], "kinetic_friction_ratio": []}, dtype=float)
     if len(kin):
         ax_m.plot(kin["speed_hz"], kin["kinetic_friction_ratio"], linestyle="none",
                   marker="*", markersize=9, color="black", fillstyle="none",

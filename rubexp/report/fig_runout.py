@@ -178,8 +178,8 @@ def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
         ``stator_speed_hz``, ``stator_runout_mm``, ``stator_below_floor`` (bool) and
         ``noise_floor`` ((speed, mm) as drawn); ``whirl_component`` (the rotor orbit's line
         at the whirl) and ``x1_component`` ((speed, mm) as drawn); ``theory``: the lines of
-        :func:`runout_theory_lines` and the marks of :func:`slipping_at_measured_whirl` (mm),
-        and ``friction_coefficient`` (``[[mu]]``, when one is used).
+        :func:`runout_theory_lines` and the marks of
+        :func:`~rubexp.report.fig_slipping.slipping_at_measured_whirl` (mm).
     """
     with report_style():
         return _draw_runout(results, rig, ax, eccentricity_m,
@@ -285,8 +285,6 @@ def _draw_runout(results: pd.DataFrame, rig: Rig, ax: Any, eccentricity_m: float
     lines.update(comp_lines)
     lines.update({k: v for k, v in marks.items()
                   if k.split("_")[0] in ("rotor", "stator", "whirl")})
-    if mu is not None:
-        lines["friction_coefficient"] = np.array([[mu]])
     return FigureData("runout", fig, measured, lines, tuple(notes))
 
 

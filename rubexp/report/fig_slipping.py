@@ -29,7 +29,8 @@ def slipping_at_measured_whirl(results: pd.DataFrame, rig: Rig,
         window, the 1X of :func:`rubexp.theory.contact_1x_m` added when an eccentricity is
         known), ``whirl_at_measured_whirl`` (the rotor's whirl radius alone, mm) and
         ``normal_at_measured_whirl``, ``ratio_at_measured_whirl`` (N and the ``T / N`` that
-        whirl needs); empty arrays without such windows.
+        whirl needs); only where that whirl admits full rub (``N > 0``); empty arrays
+        without such windows.
     """
     from rubexp import theory
 
@@ -44,11 +45,17 @@ def slipping_at_measured_whirl(results: pd.DataFrame, rig: Rig,
     w = cols["whirl_hz"][sel] if sel.any() else np.empty(0)
     e = eccentricity_m if eccentricity_m is not None else rig.eccentricity_m
     r = theory.runouts_at_whirl(rig, w, sp, eccentricity_m=e)
-    return {"rotor_at_measured_whirl": np.column_stack([sp, r.rotor_runout_m * _MM]),
-            "stator_at_measured_whirl": np.column_stack([sp, r.stator_runout_m * _MM]),
-            "whirl_at_measured_whirl": np.column_stack([sp, r.rotor_whirl_m * _MM]),
-            "normal_at_measured_whirl": np.column_stack([sp, r.normal_force_n]),
-            "ratio_at_measured_whirl": np.column_stack([sp, np.abs(r.friction_ratio)])}
+    ok = r.admissible  # N > 0: else no full rub at that whirl, nothing to compare with
+    sp = sp[ok]
+
+    def at(y: np.ndarray) -> np.ndarray:
+        return np.column_stack([sp, np.asarray(y)[ok]])
+
+    return {"rotor_at_measured_whirl": at(r.rotor_runout_m * _MM),
+            "stator_at_measured_whirl": at(r.stator_runout_m * _MM),
+            "whirl_at_measured_whirl": at(r.rotor_whirl_m * _MM),
+            "normal_at_measured_whirl": at(r.normal_force_n),
+            "ratio_at_measured_whirl": at(np.abs(r.friction_ratio))}
 
 
 def friction_for_theory(rig: Rig, friction_coefficient: float | None,

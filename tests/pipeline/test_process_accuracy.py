@@ -19,6 +19,7 @@ import pytest
 from rubexp.analysis.truth import compare_with_truth
 from rubexp.io import read_run
 from rubexp.pipeline.process import process_run
+from rubexp.rig import load_rig
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "data_samples"
@@ -99,6 +100,35 @@ def test_samples_show_every_regime_of_their_case(
         # case 2: forward whirl and backward rolling, no backward slipping (paper Sec. 6.2)
         assert {"forward_whirl", "backward_rolling"} <= found
         assert "backward_slipping" not in found
+
+
+@pytest.mark.slow
+def test_sample_slipping_runouts_follow_the_whirl_they_slip_at(
+        processed_sample: tuple[Path, pd.DataFrame, dict]) -> None:
+    """Case 1's slipping windows: the rotor runout within 5 % of Eq. 7 at the window's
+    measured whirl plus the 1X in contact (with the run's eccentricity), and the rotor orbit's
+    whirl line within 5 % of Eq. 7's rotor radius up to 7.5 Hz (measured 0-3.3 % and
+    0.1-1.4 %). The friction-limited branch (2.43 mm) they miss by 2-12 %: the windows slip
+    slower (-17.84 to -18.13 Hz against -18.23 Hz), with a mean T/N of 0.18-0.26 against mu =
+    0.3, and the radii are steep there. Above 8 Hz the stick-slip cycle smears the whirl line
+    (5-13 % low) and swings the stator's radius (its 0-peak 8-25 % above Eq. 7), so neither is
+    asserted there. Case 2 has no backward slipping."""
+    from rubexp import theory
+
+    run_dir, df, prov = processed_sample
+    slip = df[df["regime"] == "backward_slipping"]
+    if not run_dir.parent.name.startswith("choi1994-case1"):
+        assert slip.empty
+        return
+    rig = load_rig("choi1994-case1")
+    e = prov["eccentricity"]["eccentricity_mm"] * 1e-3
+    at = theory.runouts_at_whirl(rig, slip["whirl_hz"].to_numpy(), slip["speed_hz"].to_numpy(),
+                                 eccentricity_m=e)
+    assert len(slip) >= 8
+    np.testing.assert_allclose(slip["rotor_runout_mm"], at.rotor_runout_m * 1e3, rtol=0.05)
+    low = (slip["speed_hz"] < 7.75).to_numpy()
+    np.testing.assert_allclose(slip.loc[low, "rotor_whirl_line_mm"],
+                               at.rotor_whirl_m[low] * 1e3, rtol=0.05)
 
 
 @pytest.fixture(scope="module")

@@ -42,6 +42,7 @@ def _table(rig=CASE1) -> pd.DataFrame:
                         "whirl_hz": w, "regime": reg, "confidence": 0.9 - 0.01 * j,
                         "rotor_runout_mm": rot, "stator_runout_mm": sta,
                         "stator_noise_floor_mm": floor, "whirl_amplitude_mm": wa,
+                        "rotor_whirl_line_mm": wa,
                         "x1_forward_mm": x1, "sweep_direction": direction})
     return pd.DataFrame(out)
 
@@ -96,7 +97,10 @@ def test_legend_lists_only_lines_that_are_drawn() -> None:
     for ax in fd.figure.axes:
         legend = ax.get_legend()
         labels = [t.get_text() for t in legend.get_texts()]
-        assert not any("slipping" in lab for lab in labels if lab.startswith("theory")), labels
+        # no slipping branch; the theory at the table's own slipping windows (case 1's
+        # values here) is drawn, as a mark at each
+        assert not any("slipping" in lab for lab in labels if lab.startswith("theory")
+                       and "measured whirl" not in lab), labels
         for line in ax.get_lines():
             if line.get_label() in labels:
                 assert np.isfinite(np.asarray(line.get_ydata(), dtype=float)).any()
@@ -303,7 +307,7 @@ def test_runout_components_explain_the_rise_above_14_hz() -> None:
     # measured: the whirl line where it is not the 1X, the 1X everywhere, as in the table
     whirl = fd.measured["whirl_component"]
     not_1x = np.abs(df["whirl_hz"] - df["speed_hz"]) > 0.02 * df["speed_hz"]
-    np.testing.assert_array_equal(whirl[:, 1], df.loc[not_1x, "whirl_amplitude_mm"])
+    np.testing.assert_array_equal(whirl[:, 1], df.loc[not_1x, "rotor_whirl_line_mm"])
     np.testing.assert_array_equal(fd.measured["x1_component"][:, 1], df["x1_forward_mm"])
     comp = fd.figure.axes[2]
     gids = {ln.get_gid() for ln in comp.get_lines()}

@@ -250,3 +250,65 @@ def test_case1_simulated_slipping_whirl() -> None:
         motion = _run_up(rig, rolling, speed)
         assert _slipped(motion)
         assert _mean_whirl_hz(motion) == pytest.approx(root, rel=0.02)
+
+
+# --- the runouts of steady slipping (issue 30) -------------------------------------------------
+
+#: Speed of the slipping whose runouts are compared, as a fraction above the slip onset: the
+#: steady slip of Eq. 4-7 is linearly unstable and the simulator slips in a stick-slip cycle
+#: about it, which swings the orbit's radius more the farther above the onset it runs.
+STEADY_MARGIN = 0.02
+
+
+@pytest.fixture(scope="module")
+def steady_slipping() -> list[tuple[Rig, object]]:
+    """Case 1 as bundled (e = 0.5 mm) at 6.0 Hz (1.7 % above the onset at 5.90 Hz), and the
+    first 4 rigs of a seeded draw that the theory says can slip and that do slip, at
+    ``STEADY_MARGIN`` above their onset, each with its simulated motion."""
+    rolling = CASE1.clearance_m * 13.0 / CASE1.contact_radius_m
+    out: list[tuple[Rig, object]] = [(CASE1, _run_up(CASE1, rolling, 6.0))]
+    rng = np.random.default_rng(2024)
+    tried = 0
+    while len(out) < 5:
+        rig = _random_rig(rng)
+        plan = _plan(rig, STEADY_MARGIN)
+        if plan is None:
+            continue
+        tried += 1
+        assert tried <= 10, "fewer than 4 of 10 admissible rigs slip"
+        motion = _run_up(rig, plan[1], plan[2])
+        if _slipped(motion):
+            out.append((rig, motion))
+    return out
+
+
+def test_simulated_slipping_runouts_are_eq7_at_the_simulated_whirl(steady_slipping) -> None:  # noqa: ANN001
+    """Rotor and stator 0-peak runouts (as the pipeline measures them, the 99 % radius of
+    the orbit about its mean) within 5 % of Eq. 7 at the whirl the simulator slips at, plus
+    the 1X in contact (``|U / D_rs(Omega)|``, case 1); the mean radius within 1.5 %.
+
+    Measured at 2 % above the onset on the 16 rigs of the first 24 admissible ones of this
+    draw that slip: 0-peak +0.8 to +2.4 % (rotor) and +1.1 to +2.0 % (stator), mean radius
+    +0.1 to +1.0 %; case 1 as bundled +0.1 % and +1.3 %. The mean radius is above Eq. 7 by the
+    penalty contact's compliance: the radii scale with the clearance, which the contact
+    enlarges by ``N / k_c`` (0.2-1 % of C here, see ``_plan``); the 0-peak is above the mean
+    by the stick-slip cycle's swing of the radius (at 5 % above the onset up to +4.8 %).
+    The whirl the rig slips at sets the runouts: Eq. 7 at the friction-limited whirl itself
+    misses case 1 by -7 % (rotor) and -12 % (stator), as the bundled sample does (its
+    eccentricity slows the whirl to -18.05 Hz from -18.23 Hz), and fresh rigs by up to 10 %
+    (the radii are steep near ``w_rs+``; the cycle's mean whirl lags the root by 0.02-0.9 %).
+    """
+    from rubexp.analysis.features import orbit_runout
+
+    assert len(steady_slipping) == 5
+    for rig, motion in steady_slipping:
+        w = _mean_whirl_hz(motion)
+        speed = float(np.mean(motion.speed_hz))
+        want = theory.runouts_at_whirl(rig, w, speed)
+        for z, r_want, r_whirl in ((motion.rotor_m, want.rotor_runout_m, want.rotor_whirl_m),
+                                   (motion.stator_m, want.stator_runout_m,
+                                    want.stator_whirl_m)):
+            assert orbit_runout(z)[0] == pytest.approx(float(r_want), rel=0.05), rig
+            if rig.eccentricity_m == 0.0:
+                mean_r = float(np.mean(np.abs(z - z.mean())))
+                assert mean_r == pytest.approx(float(r_whirl), rel=0.015), rig
