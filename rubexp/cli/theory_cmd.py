@@ -93,7 +93,7 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
     a bundled case: choi1994-case1, choi1994-case2)."""
     from rubexp._validate import RubexpError, check_number
     from rubexp.rig import RIG_LIMITS
-    from rubexp.theory import slipping_runout_json, transitions
+    from rubexp.theory import transitions
 
     r = rig_argument(rig)  # a bad rig file is a failed input (exit 1)
     if friction_coefficient is not None:
@@ -105,7 +105,6 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
         r = r.replace(friction_coefficient=friction_coefficient)
     t = call_api(transitions, r, criterion)
     d = t.to_dict()
-    d.update(slipping_runout_json(r))
     if as_json:
         click.echo(json.dumps(d, indent=2, allow_nan=False))
     else:

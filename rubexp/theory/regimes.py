@@ -29,6 +29,7 @@ from rubexp.rig import Rig
 from rubexp.theory._poly import Band, positive_bands
 from rubexp.theory.eccentric import omega_slip_hz
 from rubexp.theory.jeffcott import free_contact_band_hz
+from rubexp.theory.runout import slipping_runout_json
 from rubexp.theory.steady import (
     force_polynomial,
     friction_limit_polynomial,
@@ -101,6 +102,9 @@ class Transitions:
     whirl
     (:func:`~rubexp.theory.slipping_whirl_friction_hz`, signed, negative = backward) beside the
     paper's ``-w_rs+``; None when it has no root or there is no friction coefficient.
+    ``slipping_runout_*_mm`` (rotor, stator, relative) and ``slipping_contact_force_*_n``
+    (normal, tangential) are Eq. 4-7 at that whirl and at ``-w_rs+``
+    (:func:`~rubexp.theory.slipping_runout_json`).
     """
 
     rig_name: str
@@ -122,6 +126,10 @@ class Transitions:
     friction_backward_slipping_from_hz: float | None
     friction_rolling_down_to_hz: float | None
     criteria_disagree: list[str] = field(default_factory=list)
+    slipping_runout_friction_mm: dict[str, float | None] | None = None
+    slipping_contact_force_friction_n: dict[str, float | None] | None = None
+    slipping_runout_w_rs_plus_mm: dict[str, float | None] | None = None
+    slipping_contact_force_w_rs_plus_n: dict[str, float | None] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-able dict (bands as ``[low, high]`` lists, ``high`` None if unbounded)."""
@@ -286,6 +294,7 @@ def _transitions(rig: Rig, criterion: Criterion, mu: float | None) -> Transition
         friction_backward_slipping_from_hz=None if fr_scheme is None else fr_scheme["slip_from"],
         friction_rolling_down_to_hz=None if fr_scheme is None else fr_scheme["down_to"],
         criteria_disagree=notes,
+        **slipping_runout_json(rig, mu),
     )
 
 
