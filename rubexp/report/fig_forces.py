@@ -151,7 +151,7 @@ def _draw(results: pd.DataFrame, rig: Rig, e: float | None,
                                 "(Eq. 11-12)")
     labels = {"normal_rolling": "theory: N, backward rolling (Eq. 4-7)",
               "normal_slipping_friction": slipping_friction_label(rig, mu_line, mu_source,
-                                                                  "N, "),
+                                                                  "N, ", eq="Eq. 4-7"),
               "normal_slipping": "paper: N, slipping locked at $-\\omega_{rs}^+$ (Eq. 4-7)"}
     for i, key in enumerate(labels):
         if key in lines:

@@ -87,8 +87,10 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
         ``rotor_rolling``, ``stator_rolling`` (Eq. 7 at ``-a Omega / C``),
         ``rotor_slipping_friction``, ``stator_slipping_friction`` (Eq. 7 at the
         friction-limited slipping whirl, over the speeds of the whirl figure's line of it;
-        only with a coefficient and a root), ``rotor_slipping``, ``stator_slipping`` (the
-        paper's Eq. 7 at ``-w_rs+``), and when an
+        only with a coefficient and a root; with an eccentricity also
+        ``rotor_slipping_friction_total``, ``stator_slipping_friction_total``, the 1X in
+        contact added), ``rotor_slipping``, ``stator_slipping`` (the paper's Eq. 7 at
+        ``-w_rs+``), and when an
         eccentricity is known ``rotor_band_min``, ``rotor_band_max`` (beat band around
         rolling), ``rotor_free`` (``|z|`` of the Jeffcott response), ``x1_contact`` (the
         1X of full rub, :func:`synchronous_in_contact_m`, where rolling can exist) and
@@ -121,13 +123,17 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
     }
     w_f = whirl_theory_lines(rig, speed, friction_coefficient).get(
         "backward_slipping_friction")
+    e = eccentricity_m if eccentricity_m is not None else rig.eccentricity_m
     if w_f is not None:  # one decision of where the friction-limited slipping applies
         ok = np.isfinite(w_f[:, 1])
-        fric = theory.runouts_at_whirl(rig, np.where(ok, w_f[:, 1], 0.0))
+        fric = theory.runouts_at_whirl(rig, np.where(ok, w_f[:, 1], 0.0), speed,
+                                       eccentricity_m=e)
         lines["rotor_slipping_friction"] = line(fric.rotor_whirl_m, ok)
         lines["stator_slipping_friction"] = line(fric.stator_whirl_m, ok)
+        if e is not None:
+            lines["rotor_slipping_friction_total"] = line(fric.rotor_runout_m, ok)
+            lines["stator_slipping_friction_total"] = line(fric.stator_runout_m, ok)
     notes: list[str] = []
-    e = eccentricity_m if eccentricity_m is not None else rig.eccentricity_m
     if e is None:
         notes.append("no eccentricity known (no baseline fit, none in rig.toml): "
                      "no eccentricity band, no free response and no 1X in contact")
@@ -225,10 +231,14 @@ def _draw_runout(results: pd.DataFrame, rig: Rig, ax: Any, eccentricity_m: float
         plot_theory_line(a, speed, lines[f"{who}_rolling"][:, 1],
                          label="theory: backward rolling (Eq. 7)", gid=f"theory:{who}_rolling",
                          **theory_line_style(0))
-        if f"{who}_slipping_friction" in lines:
-            plot_theory_line(a, speed, lines[f"{who}_slipping_friction"][:, 1],
-                             label=slipping_friction_label(rig, mu, mu_source),
-                             gid=f"theory:{who}_slipping_friction", **theory_line_style(1))
+        # the 0-peak runout: the whirl radius plus the 1X in contact when it is known
+        for key, eq in ((f"{who}_slipping_friction_total", "Eq. 7 + 1X in contact"),
+                        (f"{who}_slipping_friction", "Eq. 7")):
+            if key in lines:
+                plot_theory_line(a, speed, lines[key][:, 1],
+                                 label=slipping_friction_label(rig, mu, mu_source, eq=eq),
+                                 gid=f"theory:{key}", **theory_line_style(1))
+                break
         plot_theory_line(a, speed, lines[f"{who}_slipping"][:, 1], label=PAPER_SLIPPING_LABEL,
                          gid=f"theory:{who}_slipping", **PAPER_SLIPPING_STYLE)
         xy = marks[f"{who}_at_measured_whirl"]

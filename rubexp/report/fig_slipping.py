@@ -67,7 +67,8 @@ def friction_for_theory(rig: Rig, friction_coefficient: float | None,
     return friction_coefficient, source
 
 
-def slipping_friction_label(rig: Rig, mu: float | None, source: str, what: str = "") -> str:
+def slipping_friction_label(rig: Rig, mu: float | None, source: str, what: str = "",
+                            eq: str = "Eq. 7") -> str:
     """Legend label of the friction-limited slipping branch: its whirl, coefficient, source."""
     from rubexp import theory
 
@@ -76,7 +77,7 @@ def slipping_friction_label(rig: Rig, mu: float | None, source: str, what: str =
     w = theory.slipping_whirl_friction_hz(rig, mu)
     at = "" if w is None else f" {w:.2f} Hz"
     return (f"theory: {what}slipping at the friction-limited whirl{at} "
-            f"(T/N = $\\mu$ = {mu:.3g}, {source}; Eq. 7)")
+            f"(T/N = $\\mu$ = {mu:.3g}, {source}; {eq})")
 
 
 #: Legend label of the paper's slipping branch.

@@ -64,13 +64,21 @@ def test_runout_draws_the_friction_limited_branch_and_the_papers() -> None:
         # over the speeds the whirl figure draws that whirl at, at Eq. 7's value there
         np.testing.assert_array_equal(ok, mask)
         np.testing.assert_allclose(line[ok, 1], float(r) * 1e3, rtol=1e-12)
+        # drawn as the 0-peak runout: that radius plus the 1X in contact
+        total = fd.theory[f"{who}_slipping_friction_total"]
+        x1 = theory.contact_1x_m(CASE1, line[ok, 0], E)
+        np.testing.assert_allclose(total[ok, 1], line[ok, 1] + x1 * 1e3, rtol=1e-12)
+        assert np.isnan(total[~ok, 1]).all()
         paper = fd.theory[f"{who}_slipping"]
         assert np.nanmax(paper[:, 1]) > 1.6 * float(r) * 1e3  # 4.1 and 4.0 mm: near the peak
     assert line[ok, 0].min() == pytest.approx(
         CASE1.clearance_m * abs(w_f) / CASE1.contact_radius_m, abs=speed[1] - speed[0])
+    drawn = {ln.get_gid() for ax in fd.figure.axes[:2] for ln in ax.get_lines()}
+    assert {"theory:rotor_slipping_friction_total",
+            "theory:stator_slipping_friction_total"} <= drawn
     labels = _labels(fd)
     assert any("friction-limited whirl -18.23 Hz" in s and "0.3" in s and "rig.toml" in s
-               for s in labels), labels
+               and "+ 1X in contact" in s for s in labels), labels
     assert any(s.startswith("paper:") and "Eq. 7" in s for s in labels), labels
     # the theory at each slipping window's measured whirl, with the 1X in contact
     slip = df[df["regime"] == "backward_slipping"]
