@@ -165,7 +165,8 @@ def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
     ----------
     results : DataFrame
         Results table (``speed_hz``, ``rotor_runout_mm``, ``stator_runout_mm``, ``regime``;
-        ``whirl_amplitude_mm``, ``x1_forward_mm``, ``stator_noise_floor_mm`` when present).
+        ``whirl_hz``, ``rotor_whirl_line_mm``, ``x1_forward_mm``, ``stator_noise_floor_mm``
+        when present).
     rig : Rig
     ax : sequence of three matplotlib Axes, optional
         (rotor, stator, components) axes to draw into.

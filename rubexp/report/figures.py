@@ -55,8 +55,8 @@ _SWEEP = ("record", "t_start_s", "sweep_direction")  # the sweep direction of ea
 FIGURE_COLUMNS: dict[str, tuple[str, ...]] = {
     "whirl": ("speed_hz", "whirl_hz", "regime", *_SWEEP),
     "runout": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "rotor_runout_mm",
-               "stator_runout_mm", "stator_noise_floor_mm", "whirl_amplitude_mm",
-               "x1_forward_mm", "rotor_whirl_line_mm"),
+               "stator_runout_mm", "stator_noise_floor_mm", "rotor_whirl_line_mm",
+               "x1_forward_mm"),
     "forces": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "normal_force_n", "friction_ratio",
                "normal_force_p5_n", "normal_force_p95_n", "kinetic_friction_ratio"),
 }

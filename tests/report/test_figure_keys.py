@@ -49,7 +49,9 @@ def test_a_figure_handed_its_columns_is_the_figure_of_the_whole_table(results,  
     inputs = summary._inputs(results, rig, ecc_m, ())
     whole = {"whirl": lambda t: plot_whirl(t, rig, friction_coefficient=(
                  inputs.friction or {}).get("estimate")),
-             "runout": lambda t: plot_runout(t, rig, eccentricity_m=ecc_m),
+             "runout": lambda t: plot_runout(t, rig, eccentricity_m=ecc_m,
+                                             friction_coefficient=(inputs.friction or {})
+                                             .get("estimate")),
              "forces": lambda t: plot_forces(t, rig, eccentricity_m=ecc_m,
                                              friction=inputs.friction)}[name](results.table)
     assert _png(draw_figure(name, inputs).figure) == _png(whole.figure)
