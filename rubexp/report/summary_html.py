@@ -141,6 +141,18 @@ def _slipping_whirl_text(rig: Rig, results: RunResults) -> str | None:
     return text + "."
 
 
+def _slipping_runout_text(rig: Rig, results: RunResults,
+                          eccentricity_m: float | None) -> str | None:
+    """The measured slipping runouts against the friction-limited branch (rig.toml's
+    coefficient, else the run's measured one, as the runout figure draws it)."""
+    from rubexp.report.fig_slipping import friction_for_theory, slipping_runout_text
+
+    friction = results.run_level.get("friction_coefficient")
+    est = friction.get("estimate") if isinstance(friction, Mapping) else None
+    mu, source = friction_for_theory(rig, est if isinstance(est, (int, float)) else None)
+    return slipping_runout_text(results.table, rig, mu, source, eccentricity_m)
+
+
 def _noise_text(noise: Any) -> str | None:
     if not isinstance(noise, Mapping) or noise.get("acc_noise_rms_g") is None:
         return None
@@ -225,6 +237,9 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
     slip = _slipping_whirl_text(rig, results)
     if slip:
         parts.append(f"<p id='slipping-whirl'>{html.escape(slip)}</p>")
+    runout = _slipping_runout_text(rig, results, eccentricity_m)
+    if runout:
+        parts.append(f"<p id='slipping-runout'>{html.escape(runout)}</p>")
     noise = _noise_text(results.run_level.get("stator_noise"))
     if noise:
         parts.append(f"<p>{noise}</p>")

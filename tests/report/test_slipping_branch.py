@@ -158,3 +158,36 @@ def test_forces_mark_the_theory_at_each_measured_whirl() -> None:
     # the rig has a coefficient: it is the one used, and the legend says so
     assert any("friction-limited whirl" in s and "rig.toml" in s for s in labels), labels
     assert any(s.startswith("paper: N") for s in labels), labels
+
+
+def test_summary_compares_slipping_runouts_and_names_the_cause() -> None:
+    import numpy as np
+    import pandas as pd
+
+    from rubexp import theory
+    from rubexp.report.fig_slipping import slipping_runout_text
+    from rubexp.rig import load_rig
+
+    rig = load_rig("choi1994-case1")
+    w_f = theory.slipping_whirl_friction_hz(rig, 0.3)
+    speeds = np.array([6.0, 7.0, 8.0])
+
+    def table(whirl: np.ndarray) -> pd.DataFrame:
+        r = theory.runouts_at_whirl(rig, whirl, speeds)
+        return pd.DataFrame({"speed_hz": speeds, "whirl_hz": whirl,
+                             "regime": ["backward_slipping"] * 3,
+                             "rotor_runout_mm": r.rotor_runout_m * 1e3,
+                             "stator_runout_mm": r.stator_runout_m * 1e3})
+
+    # runouts exactly on the branch: within 10 %, no cause needed
+    on = slipping_runout_text(table(np.full(3, w_f)), rig, 0.3, "rig.toml")
+    assert on is not None and "All within 10 %" in on and "+0.0%" in on
+    # slower slips (as a stick-slip cycle gives): off the branch, on their own whirl, and
+    # the text says they slip slower than the friction-limited whirl
+    slow = slipping_runout_text(table(np.full(3, w_f + 0.4)), rig, 0.3, "rig.toml")
+    assert slow is not None and "Beyond 10 %" in slow and "slower than" in slow
+    assert "at each window's measured whirl +0.0% to +0.0%" in slow
+    # a slip near the rolling whirl lies on another branch and is left out of the comparison
+    mixed = table(np.array([w_f, w_f, -59.0]))
+    assert "1 more slip(s)" in (slipping_runout_text(mixed, rig, 0.3, "rig.toml") or "")
+    assert slipping_runout_text(table(np.full(3, w_f)), rig, None, "") is None
