@@ -7,7 +7,9 @@ Modules: :mod:`~rubexp.theory.stiffness` (dynamic stiffness, receptance, crossin
 :mod:`~rubexp.theory.steady` (Eq. 4-7), :mod:`~rubexp.theory.eccentric` (Eq. 11-12),
 :mod:`~rubexp.theory.synchronous` (forward synchronous whirl with eccentricity),
 :mod:`~rubexp.theory.stability`, :mod:`~rubexp.theory.jeffcott` (free rotor),
-:mod:`~rubexp.theory.regimes` (transition speeds, regimes against speed).
+:mod:`~rubexp.theory.regimes` (transition speeds, regimes against speed),
+:mod:`~rubexp.theory.model` (the type of the model's own transitions, which
+:mod:`rubexp.sim.model_transitions` computes).
 """
 
 from rubexp.theory.eccentric import (
@@ -20,6 +22,7 @@ from rubexp.theory.eccentric import (
     runout_band,
 )
 from rubexp.theory.jeffcott import free_contact_band_hz, jeffcott_response
+from rubexp.theory.model import ModelEdge, ModelTransitions
 from rubexp.theory.regimes import (
     CRITERIA,
     REGIME_NAMES,
@@ -58,6 +61,8 @@ __all__ = [
     "EccentricBand",
     "EccentricRub",
     "FullRub",
+    "ModelEdge",
+    "ModelTransitions",
     "Stability",
     "SynchronousRub",
     "Transitions",
