@@ -13,10 +13,14 @@ What a step sees: after ``settle_s`` the motion is labelled over ``judge_s``
 judged samples carry the branch's regime. ``settle_s`` is ``settle_time_constants`` times
 the slowest free decay time of the rig, ``2 / (eta w_n)`` of the rotor or the stator (out of
 contact nothing decays faster; in contact the contact's damping and friction only shorten
-it). Near an edge the state's decay rate falls to zero, so a state judged on the branch
-may still be leaving it: each edge's good end is judged again after twice the settling
-(:func:`Edge.settling_checked`), and an edge whose verdict changes is widened to its
-continuation step (its ``error_hz`` says so).
+it). Near an edge the state's decay rate falls to zero, and near some edges the motion is
+intermittent (a slip that lifts off now and then as the unbalance beats against the whirl),
+so a verdict there depends on how long one waits: each edge is bisected twice from the same
+coarse bracket, with the settling once and twice as long (:data:`SETTLE_FACTORS`), and the
+edge is the middle of the span of both final brackets, its error half that span. Where the
+two disagree by more than ``tolerance_hz`` (``settling_limited``: an intermittent edge),
+the span reaches inward to the nearest speed that holds with four times the settling
+(:func:`_inner_bound`).
 """
 
 from __future__ import annotations
@@ -154,15 +158,15 @@ class Edge:
     good_hz, bad_hz : float
         The final bracket; the edge is its middle (``value_hz``).
     error_hz : float
-        Half the bracket, or the continuation step when twice the settling moved the
-        verdict at ``good_hz`` (the state was still leaving the branch).
+        Half the bracket (the span of the bisections with both settling times).
     became : str
         The regime the motion took beyond the edge.
     steps : tuple of Step
         The steps on the branch, in sweep order (for the whirl along it).
     settling_limited : bool
     after : Step
-        The first step beyond the edge (its state continues the next branch).
+        The nearest step beyond the edge with the first settling (its state continues the
+        next branch).
     """
 
     good_hz: float
@@ -204,25 +208,71 @@ def follow_branch(rig: Rig, start: Step, regime: Branch, direction: int, limit_h
         return _bisect(rig, good, trial, regime, steps, settings, progress)
 
 
-def _bisect(rig: Rig, good: Step, bad: Step, regime: Branch, steps: list[Step],
-            settings: ContinuationSettings, progress: Callable[[Step], None] | None) -> Edge:
+#: Settling factors of the independent bisections of each edge (their spread is the
+#: settling's part of the error).
+SETTLE_FACTORS: tuple[float, ...] = (1.0, 2.0)
+
+
+def _bisect_once(rig: Rig, good: Step, bad: Step, branch: Branch, steps: list[Step],
+                 settings: ContinuationSettings, factor: float,
+                 progress: Callable[[Step], None] | None) -> tuple[Step, Step]:
     while abs(bad.speed_hz - good.speed_hz) > settings.tolerance_hz:
         mid = 0.5 * (good.speed_hz + bad.speed_hz)
-        trial = step_to(rig, mid, good.state, settings, from_hz=good.speed_hz)
+        trial = step_to(rig, mid, good.state, settings, from_hz=good.speed_hz,
+                        settle_factor=factor)
         if progress is not None:
             progress(trial)
-        if _holds(trial, regime):
+        if _holds(trial, branch):
             good = trial
             steps.append(trial)
         else:
             bad = trial
-    half = 0.5 * abs(bad.speed_hz - good.speed_hz)
-    # the state judged on the branch at the good end, judged again after twice the settling
-    again = step_to(rig, good.speed_hz, good.state, settings, settle_factor=2.0)
-    limited = not _holds(again, regime)
-    error = max(half, settings.step_hz) if limited else half
-    return Edge(good.speed_hz, bad.speed_hz, error, _became(bad, regime), tuple(steps), limited,
-                bad)
+    return good, bad
+
+
+def _bisect(rig: Rig, good: Step, bad: Step, regime: Branch, steps: list[Step],
+            settings: ContinuationSettings, progress: Callable[[Step], None] | None) -> Edge:
+    """Bisect the coarse bracket ``(good, bad)`` once per settling factor; the edge is the
+    middle of the outermost final brackets, its error half their span."""
+    ends = []
+    for factor in SETTLE_FACTORS:
+        ends.append(_bisect_once(rig, good, bad, regime, steps, settings, factor, progress))
+    speeds = [s.speed_hz for pair in ends for s in pair]
+    direction = 1.0 if bad.speed_hz > good.speed_hz else -1.0
+    first = ends[0]
+    limited = any(abs(g.speed_hz - first[0].speed_hz) > settings.tolerance_hz
+                  for g, _ in ends[1:])
+    if limited:
+        speeds.append(_inner_bound(rig, good, ends, regime, steps, settings, direction))
+    lo, hi = min(speeds), max(speeds)
+    good_end, bad_end = (lo, hi) if direction > 0 else (hi, lo)
+    return Edge(good_end, bad_end, 0.5 * (hi - lo), _became(first[1], regime), tuple(steps),
+                limited, first[1])
+
+
+def _inner_bound(rig: Rig, coarse_good: Step, ends: list[tuple[Step, Step]], branch: Branch,
+                 steps: list[Step], settings: ContinuationSettings, direction: float) -> float:
+    """Where an edge whose bisections disagree (an intermittent motion) holds for certain:
+    from the inner good end, away from the edge by 2, 4, 8 ... tolerances, the first speed
+    whose state, settled :data:`PROBE_FACTOR` times as long, stays on the branch (the coarse
+    good step when none does nearer)."""
+    inner = min((g for g, _ in ends), key=lambda g: direction * g.speed_hz)
+    d = 2 * settings.tolerance_hz
+    while d < abs(inner.speed_hz - coarse_good.speed_hz):
+        f = inner.speed_hz - direction * d
+        # the nearest branch state further inside than f
+        inside = [st for st in steps if direction * (st.speed_hz - f) <= 0]
+        src = max(inside, key=lambda st: direction * st.speed_hz) if inside else coarse_good
+        probe = step_to(rig, f, src.state, settings, from_hz=src.speed_hz,
+                        settle_factor=PROBE_FACTOR)
+        if _holds(probe, branch):
+            return f
+        d *= 2
+    return coarse_good.speed_hz
+
+
+#: Settling of the probes that bound an intermittent edge from inside.
+PROBE_FACTOR = 4.0
 
 
 def whirl_range_hz(steps: tuple[Step, ...] | list[Step]) -> tuple[float, float]:
