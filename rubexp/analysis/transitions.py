@@ -9,7 +9,13 @@ the report can tabulate measured against predicted.
 Measured definitions (run-up = ``"up"`` rows, coast-down = ``"down"`` rows):
 
 ``backward_rolling_from_hz``
-    Lowest run-up speed classified ``backward_rolling``.
+    Lowest run-up speed classified ``backward_rolling``. Its bracket: the rolling state
+    exists at or below that speed; a lower tested speed bounds it only where backward whirl
+    was there and could not roll - on the run-up, the previous speed in contact (a previous
+    ``no_rub`` speed, out of contact, never tested rolling: a backward whirl seen first
+    after it was started from outside, by a tap, and the states coexist), and on the
+    coast-down, the speed below the lowest rolling one, where rolling followed down was lost
+    (:func:`_rolling_onset_bracket`).
 ``backward_rolling_to_hz``
     Top of the run-up rolling stretch that starts at ``backward_rolling_from_hz`` (the
     highest speed reached through speeds whose windows all roll).
@@ -189,6 +195,36 @@ def _stretch_end(speeds: np.ndarray, is_regime: np.ndarray
     return end, (end, float(above.min()) if above.size else None)
 
 
+def _rolling_onset_bracket(up_speeds: np.ndarray, up_regimes: np.ndarray,
+                           down_speeds: np.ndarray, down_regimes: np.ndarray
+                           ) -> tuple[float | None, tuple[float | None, float | None]]:
+    """Lowest run-up rolling speed and the bracket of where rolling becomes possible.
+
+    Upper end: the lowest speed seen rolling, on the run-up or the coast-down. Lower end: the
+    highest of (the run-up speed below the first rolling one, if its rows were in contact;
+    the coast-down speed below its lowest rolling one, if it does not roll); None when no
+    tested speed shows rolling lost.
+    """
+    first, (below, _) = _first_seen(up_speeds, up_regimes == "backward_rolling")
+    if first is None:
+        return None, (None, None)
+    lows: list[float] = []
+    if below is not None and not (up_regimes[up_speeds == below] == "no_rub").all():
+        lows.append(below)
+    high = first
+    rolling_down = down_regimes == "backward_rolling"
+    if rolling_down.any():
+        lowest = float(down_speeds[rolling_down].min())
+        high = min(high, lowest)
+        under = down_speeds[down_speeds < lowest]
+        if under.size:
+            nxt = float(under.max())
+            if not (down_regimes[down_speeds == nxt] == "backward_rolling").any():
+                lows.append(nxt)
+    low = max((x for x in lows if x < high), default=None)
+    return first, (low, high)
+
+
 #: A backward whirl at this fraction of the rolling whirl or more is still on the rolling line.
 ROLLING_LINE_RATIO = 0.9
 
@@ -259,8 +295,9 @@ def measured_transitions(results: pd.DataFrame, *, source: str = "results"
 
     brackets: dict[str, tuple[float | None, float | None]] = {}
     values: dict[str, float | None] = {}
-    for key, reg, fn in (("backward_rolling_from_hz", "backward_rolling", _first_seen),
-                         ("backward_rolling_to_hz", "backward_rolling", _stretch_end),
+    values["backward_rolling_from_hz"], brackets["backward_rolling_from_hz"] = (
+        _rolling_onset_bracket(speed[up], regime[up], speed[down], regime[down]))
+    for key, reg, fn in (("backward_rolling_to_hz", "backward_rolling", _stretch_end),
                          ("backward_slipping_from_hz", "backward_slipping", _first_seen),
                          ("omega_slip_hz", "backward_slipping", _stretch_end)):
         values[key], brackets[key] = fn(speed[up], regime[up] == reg)
@@ -315,8 +352,20 @@ def _value(d: Mapping[str, Any], key: str, near: Mapping[str, Any] | None = None
     return lo if side == "low" else hi
 
 
+def _model_error(model: Mapping[str, Any], key: str) -> float:
+    err = model.get("error_hz") or {}
+    if "." not in key:
+        return as_float(err.get(key))
+    base, side = key.split(".")
+    pair = err.get(base)
+    if not isinstance(pair, (list, tuple)) or len(pair) != 2:
+        return math.nan
+    return as_float(pair[0] if side == "low" else pair[1])
+
+
 def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
-                     predicted: Mapping[str, Any]) -> pd.DataFrame:
+                     predicted: Mapping[str, Any],
+                     model: Mapping[str, Any] | None = None) -> pd.DataFrame:
     """Measured against predicted transitions, one row per key of :data:`TRANSITION_KEYS`.
 
     Parameters
@@ -324,7 +373,11 @@ def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
     measured : MeasuredTransitions or mapping
         From :func:`measured_transitions` (or its ``to_dict()``).
     predicted : mapping
-        The theory's ``transitions(rig).to_dict()``; keys it lacks give NaN.
+        The theory's ``transitions(rig).to_dict()`` (the paper's criteria); keys it lacks
+        give NaN.
+    model : mapping, optional
+        The model's own transitions (``rubexp.sim.model_transitions``' ``to_dict()``, with
+        ``error_hz``); adds the model's columns.
 
     Returns
     -------
@@ -332,7 +385,10 @@ def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
         Columns ``key``, ``quantity``, ``predicted_hz``, ``measured_hz``, ``difference_hz``
         (measured - predicted), ``bracket_low_hz``, ``bracket_high_hz``, ``within_bracket``
         (the prediction lies between the tested speeds that bracket the observation; None
-        where there is no bracket).
+        where there is no bracket); with ``model``: ``model_hz``, ``model_error_hz``,
+        ``model_within_bracket`` (the measurement agrees with the model: the model's value,
+        give or take its error, reaches into the bracket; None where there is no bracket)
+        and ``paper_minus_model_hz`` (how far the paper's criterion is from the model).
     """
     m = measured.to_dict() if isinstance(measured, MeasuredTransitions) else dict(measured)
     br = m.get("brackets", {}) or {}
@@ -341,12 +397,23 @@ def transition_table(measured: MeasuredTransitions | Mapping[str, Any],
         p, v = _value(predicted, key, near=m), _value(m, key)
         lo, hi = (list(br.get(key) or [None, None]) + [None, None])[:2]
         lo_f, hi_f = as_float(lo), as_float(hi)
+        a = lo_f if math.isfinite(lo_f) else -math.inf
+        b = hi_f if math.isfinite(hi_f) else math.inf
+        bracketed = math.isfinite(v) and key in br
         within: bool | None = None
-        if math.isfinite(p) and math.isfinite(v) and key in br:
-            a = lo_f if math.isfinite(lo_f) else -math.inf
-            b = hi_f if math.isfinite(hi_f) else math.inf
+        if math.isfinite(p) and bracketed:
             within = bool(a <= p <= b)
-        rows.append({"key": key, "quantity": label, "predicted_hz": p, "measured_hz": v,
-                     "difference_hz": v - p, "bracket_low_hz": lo_f, "bracket_high_hz": hi_f,
-                     "within_bracket": within})
+        row: dict[str, Any] = {
+            "key": key, "quantity": label, "predicted_hz": p, "measured_hz": v,
+            "difference_hz": v - p, "bracket_low_hz": lo_f, "bracket_high_hz": hi_f,
+            "within_bracket": within}
+        if model is not None:
+            mv, me = _value(model, key, near=m), _model_error(model, key)
+            agree: bool | None = None
+            if math.isfinite(mv) and bracketed:
+                e = me if math.isfinite(me) else 0.0
+                agree = bool(a - e <= mv <= b + e)
+            row.update(model_hz=mv, model_error_hz=me, model_within_bracket=agree,
+                       paper_minus_model_hz=p - mv)
+        rows.append(row)
     return pd.DataFrame(rows)

@@ -45,6 +45,14 @@ _ROWS: tuple[tuple[str, str], ...] = (
 )
 
 
+#: Rows the model's transitions fill (:mod:`rubexp.sim.model_transitions`).
+_MODEL_ROWS = frozenset({
+    "rolling_whirl_bands_hz", "backward_rolling_from_hz", "backward_rolling_to_hz",
+    "backward_slipping_from_hz", "backward_slipping_whirl_hz", "omega_slip_hz",
+    "backward_slipping_to_hz", "rolling_down_to_hz", "forward_whirl_bands_hz",
+    "free_contact_band_hz"})
+
+
 def _fmt(v: Any) -> str:
     if v is None:
         return "none"
@@ -59,17 +67,49 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def format_table(d: dict[str, Any], paper: dict[str, Any]) -> str:
-    """The transition table as aligned text: quantity, value, paper value."""
-    rows = [("quantity", "rubexp", "paper")]
+def _fmt_model(model: dict[str, Any], key: str) -> str:
+    """A model value with its numerical error (``9.10 +- 0.15``; bands per edge)."""
+    v, e = model.get(key), (model.get("error_hz") or {}).get(key)
+    if v is None or (isinstance(v, list) and not v):
+        return "none"
+    if isinstance(v, float) and isinstance(e, float):
+        return f"{v:.2f} +- {e:.2f}"
+    if isinstance(v, list) and len(v) == 1 and isinstance(v[0], list):
+        v = v[0]
+    if (isinstance(v, list) and len(v) == 2 and isinstance(e, list) and len(e) == 2
+            and not isinstance(v[0], list)):
+        parts = [("beyond top" if x is None else f"{x:.2f}"
+                  + ("" if ex is None else f" +- {ex:.2f}")) for x, ex in zip(v, e, strict=True)]
+        return " to ".join(parts)
+    return _fmt(v)
+
+
+def format_table(d: dict[str, Any], paper: dict[str, Any],
+                 model: dict[str, Any] | None = None) -> str:
+    """The transition table as aligned text: quantity, value (the paper's criteria), the
+    model's own value with its error (when given), the paper's quoted value."""
+    head: tuple[str, ...] = (("quantity", "paper's criteria", "model (simulated)", "paper")
+                             if model else ("quantity", "rubexp", "paper"))
+    rows: list[tuple[str, ...]] = [head]
     for key, label in _ROWS:
-        rows.append((label, _fmt(d.get(key)), _fmt(paper[key]) if key in paper else ""))
-    widths = [max(len(r[i]) for r in rows) for i in range(3)]
+        row = [label, _fmt(d.get(key))]
+        if model is not None:
+            row.append(_fmt_model(model, key) if key in _MODEL_ROWS else "")
+        row.append(_fmt(paper[key]) if key in paper else "")
+        rows.append(tuple(row))
+    n = len(head)
+    widths = [max(len(r[i]) for r in rows) for i in range(n)]
     lines = ["  ".join(c.ljust(wd) for c, wd in zip(r, widths, strict=True)).rstrip()
              for r in rows]
     lines.insert(1, "  ".join("-" * wd for wd in widths))
     for note in d.get("criteria_disagree", []):
         lines.append(f"criteria disagree: {note}")
+    if model is not None:
+        step, top = model["settings"]["step_hz"], model["top_hz"]
+        settle = model["settle_s"]
+        lines.append(f"model: the simulator's steady branches followed in {step:g} Hz steps "
+                     f"up to {top:.2f} Hz, each edge bisected with {settle:.2f} s of settling "
+                     "and twice that; +- is the numerical error")
     return "\n".join(lines)
 
 
@@ -81,10 +121,14 @@ def format_table(d: dict[str, Any], paper: dict[str, Any]) -> str:
               help="Slip criterion: the paper's receptance comparison or Black's |T/N| <= mu.")
 @click.option("--friction", "friction_coefficient", type=float, default=None,
               help="Coulomb friction coefficient (default: the rig's).")
+@click.option("--model", "with_model", is_flag=True,
+              help="Also compute the model's own transitions (the simulator's steady branches "
+                   "followed along the speed; cached per rig) and print them beside the "
+                   "paper's criteria; --json adds them as \"model\".")
 @click.option("--save-figures", "figures_dir", type=click.Path(file_okay=False), default=None,
               help="Write the theory figures (PNG and PDF) into this directory.")
 def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float | None,
-            figures_dir: str | None) -> None:
+            with_model: bool, figures_dir: str | None) -> None:
     """Predicted whirl frequencies and transition speeds of RIG (a rig.toml, a run directory or
     a bundled case: choi1994-case1, choi1994-case2)."""
     from rubexp._validate import RubexpError, check_number
@@ -101,12 +145,21 @@ def command(rig: str, as_json: bool, criterion: str, friction_coefficient: float
         r = r.replace(friction_coefficient=friction_coefficient)
     t = call_api(transitions, r, criterion)
     d = t.to_dict()
+    model = None
+    if with_model:
+        from rubexp.report.model_cache import cached_model_transitions
+
+        if r.friction_coefficient is None:
+            raise click.UsageError("--model needs a friction coefficient: --friction or the "
+                                   "rig's [contact] friction_coefficient")
+        model = call_api(cached_model_transitions, r, jobs=2)
+        d["model"] = model
     if as_json:
         click.echo(json.dumps(d, indent=2, allow_nan=False))
     else:
         mu = "none" if r.friction_coefficient is None else f"{r.friction_coefficient:g}"
         click.echo(f"rig: {r.name}   criterion: {criterion}   friction coefficient: {mu}")
-        click.echo(format_table(d, PAPER_VALUES.get(r.name, {})))
+        click.echo(format_table(d, PAPER_VALUES.get(r.name, {}), model))
     if figures_dir is not None:
         from rubexp.report.theory_figures import save_theory_figures
 

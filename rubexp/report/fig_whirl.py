@@ -1,14 +1,20 @@
 """Whirl frequency against rotor speed (the paper's Figs. 10 and 12), measured over theory.
 
 Measured windows are marked by regime (marker shape) and sweep direction (run-up filled,
-coast-down open, larger and on top). The theory lines: backward rolling ``-a Omega / C`` where
-rolling can exist, backward slipping at ``-w_rs+`` up to ``Omega_slip``, the friction-limited
-slipping whirl (``T / N = mu`` with the rig's coefficient, else the run's measured one) beside
-it, the 1X line, and hatched bands where each regime can exist on the run-up.
+coast-down open, larger and on top). The paper's criteria (thin lines): backward rolling
+``-a Omega / C`` where rolling can exist, backward slipping at ``-w_rs+`` up to
+``Omega_slip``, the friction-limited slipping whirl (``T / N = mu`` with the rig's
+coefficient, else the run's measured one) beside it, the 1X line. The model's own branches
+(:mod:`rubexp.sim.model_transitions`, thick pale lines): rolling on the run-up and on the
+coast-down, slipping at its own whirl. Above the plot, a regime map draws where each regime
+can exist on the run-up and on the coast-down, by the paper's criteria and by the model:
+the hysteresis (case 1 rolls from 20 Hz down to 9 Hz on the coast-down, but only up to
+6 Hz on the run-up) as two branches.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -22,11 +28,11 @@ from rubexp.report.fig_common import (
     REGIME_LABELS,
     REGIME_MARKERS,
     FigureData,
+    contiguous_bands,
     finish_axes,
     new_figure,
     plot_theory_line,
     report_style,
-    shade_bands,
     theory_line_style,
 )
 from rubexp.rig import Rig
@@ -161,9 +167,126 @@ def scatter_by_regime(ax: Any, pts: pd.DataFrame, y_column: str, *, scale: float
                     **DIRECTION_MARKER[direction])
 
 
+#: Rows of the regime map above the whirl plot, top to bottom: (source, direction).
+MAP_ROWS: tuple[tuple[str, str], ...] = (("paper", "up"), ("paper", "down"),
+                                         ("model", "up"), ("model", "down"))
+#: Regimes the map draws, with their colour (shared style series).
+MAP_REGIMES: tuple[str, ...] = ("backward_rolling", "backward_slipping", "forward_whirl",
+                                "partial_rub")
+
+
+def _model_band(model: Mapping[str, Any], lo_key: str, hi: float | None
+                ) -> tuple[float, float] | None:
+    lo = model.get(lo_key)
+    if not isinstance(lo, (int, float)) or hi is None:
+        return None
+    return float(lo), float(hi)
+
+
+def model_regime_bands(model: Mapping[str, Any], top_hz: float
+                       ) -> dict[tuple[str, str], list[tuple[float, float]]]:
+    """Where the model's branches exist, by (direction, regime): rolling and slipping on the
+    run-up, rolling on the coast-down (to ``top_hz``, the top of the plot, when the model
+    rolled from its own top speed), forward whirl on the run-up (reached from rest)."""
+    out: dict[tuple[str, str], list[tuple[float, float]]] = {}
+
+    def add(direction: str, regime: str, band: tuple[float, float] | None) -> None:
+        if band is not None and band[1] > band[0]:
+            out.setdefault((direction, regime), []).append(band)
+
+    to = model.get("backward_rolling_to_hz")
+    add("up", "backward_rolling", _model_band(model, "backward_rolling_from_hz",
+                                              to if isinstance(to, (int, float)) else top_hz))
+    add("up", "backward_slipping", _model_band(model, "backward_slipping_from_hz",
+                                               model.get("omega_slip_hz")))
+    add("down", "backward_rolling", _model_band(model, "rolling_down_to_hz", top_hz))
+    for b in model.get("forward_whirl_bands_hz") or ():  # reached from rest on the run-up
+        if b and b[0] is not None:
+            add("up", "forward_whirl", (float(b[0]), top_hz if b[1] is None else float(b[1])))
+    return out
+
+
+def paper_regime_bands(rig: Rig, speed_hz: np.ndarray
+                       ) -> dict[tuple[str, str], list[tuple[float, float]]]:
+    """Where the paper's criteria allow each regime, by (direction, regime)."""
+    from rubexp import theory
+
+    out: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for direction in ("up", "down"):
+        possible = theory.regimes_at(rig, speed_hz, direction=direction)
+        for reg in MAP_REGIMES:
+            bands = contiguous_bands(speed_hz, possible[reg])
+            if bands:
+                out[(direction, reg)] = bands
+    return out
+
+
+def _draw_regime_map(ax: Any, paper: Mapping[tuple[str, str], list[tuple[float, float]]],
+                     model: Mapping[tuple[str, str], list[tuple[float, float]]] | None
+                     ) -> dict[str, np.ndarray]:
+    """The regime map: one row per (source, direction), a bar per band; returns the bands
+    drawn as ``"map:<source>:<direction>:<regime>"`` -> (k, 2) arrays."""
+    from rubexp.report.style import series
+
+    drawn: dict[str, np.ndarray] = {}
+    rows = [r for r in MAP_ROWS if r[0] == "paper" or model is not None]
+    for i, (source, direction) in enumerate(rows):
+        y = len(rows) - 1 - i
+        bands = paper if source == "paper" else (model or {})
+        for k, reg in enumerate(MAP_REGIMES):
+            spans = bands.get((direction, reg), [])
+            if not spans:
+                continue
+            colour = series(k + 1).color
+            ax.broken_barh([(lo, hi - lo) for lo, hi in spans], (y - 0.35, 0.7),
+                           facecolors=colour, alpha=0.75 if source == "model" else 0.45,
+                           edgecolor=colour, label=f"{REGIME_LABELS[reg]} possible",
+                           gid=f"map:{source}:{direction}:{reg}")
+            drawn[f"map:{source}:{direction}:{reg}"] = np.array(spans, dtype=float)
+    ax.set_yticks(range(len(rows)))
+    ax.set_yticklabels([f"{'paper' if s == 'paper' else 'model'}, "
+                        f"{'run-up' if d == 'up' else 'coast-down'}" for s, d in rows][::-1],
+                       fontsize="small")
+    ax.set_ylim(-0.6, len(rows) - 0.4)
+    ax.grid(False)
+    return drawn
+
+
+def _model_lines(rig: Rig, speed: np.ndarray, model: Mapping[str, Any]
+                 ) -> dict[str, np.ndarray]:
+    """The model's branches as whirl lines: rolling ``-a Omega / C`` on the run-up and on the
+    coast-down where the model rolls, slipping at the model's slipping whirl."""
+    bands = model_regime_bands(model, float(speed[-1]))
+    rolling = -rig.contact_radius_m * speed / rig.clearance_m
+    lines: dict[str, np.ndarray] = {}
+    for direction in ("up", "down"):
+        mask = np.zeros(speed.shape, dtype=bool)
+        for lo, hi in bands.get((direction, "backward_rolling"), []):
+            mask |= (speed >= lo) & (speed <= hi)
+        if mask.any():
+            lines[f"model:backward_rolling_{direction}"] = _masked(speed, rolling, mask)
+    w = model.get("backward_slipping_whirl_hz")
+    slip = bands.get(("up", "backward_slipping"), [])
+    if isinstance(w, (int, float)) and slip:
+        mask = np.zeros(speed.shape, dtype=bool)
+        for lo, hi in slip:
+            mask |= (speed >= lo) & (speed <= hi)
+        lines["model:backward_slipping_up"] = _masked(speed, np.full(speed.shape, float(w)),
+                                                      mask)
+    return lines
+
+
+MODEL_LABELS: dict[str, str] = {
+    "model:backward_rolling_up": "model: backward rolling, run-up",
+    "model:backward_rolling_down": "model: backward rolling, coast-down",
+    "model:backward_slipping_up": "model: backward slipping, run-up",
+}
+
+
 def plot_whirl(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
                friction_coefficient: float | None = None,
-               friction_source: str = "run's estimate") -> FigureData:
+               friction_source: str = "run's estimate",
+               model: Mapping[str, Any] | None = None) -> FigureData:
     """Whirl frequency against rotor speed: measured windows over the theory lines.
 
     Parameters
@@ -174,35 +297,38 @@ def plot_whirl(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
     rig : Rig
         The rig (theory lines, title).
     ax : matplotlib Axes, optional
-        Draw into these axes instead of a new figure.
+        Draw into these axes instead of a new figure (then without the regime map).
     friction_coefficient : float, optional
         The run's measured coefficient, for the friction-limited whirl when the rig has none
         (the rig's is used when it has one).
     friction_source : str
         What ``friction_coefficient`` is, for the legend.
+    model : mapping, optional
+        The model's own transitions (``to_dict()`` of
+        :func:`rubexp.sim.model_transitions.model_transitions`): its branches and map rows.
 
     Returns
     -------
     FigureData
         ``measured``: ``speed_hz``, ``whirl_hz``, ``regime``, ``direction`` of the points
-        drawn; ``theory``: the lines of :func:`whirl_theory_lines`.
+        drawn; ``theory``: the lines of :func:`whirl_theory_lines`, the model's
+        (``model:*``) and the regime map's bands (``map:<source>:<direction>:<regime>``).
     """
     with report_style():
-        return _draw_whirl(results, rig, ax, friction_coefficient, friction_source)
+        return _draw_whirl(results, rig, ax, friction_coefficient, friction_source, model)
 
 
 def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any, mu_run: float | None,
-                mu_source: str) -> FigureData:
-    from rubexp import theory
-
+                mu_source: str, model: Mapping[str, Any] | None) -> FigureData:
+    map_ax = None
     if ax is None:
-        fig, axes = new_figure(width_in=9.0)
-        ax = axes[0, 0]
+        fig, axes = new_figure(2, 1, width_in=9.5, height_in=6.2, sharex=True,
+                               gridspec_kw={"height_ratios": [1.0, 4.2]})
+        map_ax, ax = axes[0, 0], axes[1, 0]
     else:
         fig = ax.figure
     pts = measured_points(results, "whirl_hz")
     speed = speed_grid_hz(results)
-    shade_bands(ax, speed, theory.regimes_at(rig, speed, direction="up"))
     mu, source = ((rig.friction_coefficient, "rig.toml") if rig.friction_coefficient is not None
                   else (mu_run, mu_source))
     lines = whirl_theory_lines(rig, speed, mu)
@@ -214,16 +340,40 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any, mu_run: float | None,
             "the theory allows no backward slipping on this rig" if not slipping
             else "no friction coefficient (none in rig.toml, none measured)" if mu is None
             else f"no backward whirl where T/N = {mu:.3g}"))
+    if model is None:
+        notes.append("the model's own transitions were not computed (no friction "
+                     "coefficient): the paper's criteria only")
     labels = {**WHIRL_LABELS, "backward_slipping_friction": friction_label(mu, source)}
+    labels = {k: v.replace("theory:", "paper:") for k, v in labels.items()}
+    mlines = _model_lines(rig, speed, model) if model is not None else {}
+    for key, xy in mlines.items():
+        # the map's colour of the regime; the coast-down branch narrower, beside the run-up's
+        style = theory_line_style(MAP_REGIMES.index(
+            "backward_rolling" if "rolling" in key else "backward_slipping"))
+        down = key.endswith("_down")
+        style.update(linewidth=3.5 if down else 7.0, alpha=0.55 if down else 0.3,
+                     linestyle="solid", solid_capstyle="butt")
+        plot_theory_line(ax, xy[:, 0], xy[:, 1], label=MODEL_LABELS[key], gid=key, **style)
     for i, (key, xy) in enumerate(lines.items()):
         plot_theory_line(ax, xy[:, 0], xy[:, 1], label=labels[key], gid=f"theory:{key}",
                          **theory_line_style(i))
     scatter_by_regime(ax, pts, "whirl_hz")
     ax.axhline(0.0, color="black", linewidth=0.5)
     ax.set_xlim(0.0, speed[-1])
+    bands: dict[str, np.ndarray] = {}
+    if map_ax is not None:
+        mbands = (model_regime_bands(model, float(speed[-1])) if model is not None else None)
+        bands = _draw_regime_map(map_ax, paper_regime_bands(rig, speed), mbands)
+        from rubexp.report import style as _style
+
+        _style.title(map_ax, "Whirl frequency against rotor speed", rig.name)
+        handles, texts = map_ax.get_legend_handles_labels()
+        seen = dict(zip(texts, handles, strict=True))
+        map_ax.legend(list(seen.values()), list(seen.keys()), loc="upper left",
+                      bbox_to_anchor=(1.01, 1.05), fontsize="small", frameon=False)
     finish_axes(ax, xlabel="rotor speed $\\Omega$ (Hz)",
                 ylabel="whirl frequency (Hz, backward < 0)",
-                title="Whirl frequency against rotor speed", rig_name=rig.name,
-                legend_loc="outside")
+                title=None if map_ax is not None else "Whirl frequency against rotor speed",
+                rig_name=rig.name, legend_loc="outside")
     measured = {c: pts[c].to_numpy() for c in ("speed_hz", "whirl_hz", "regime", "direction")}
-    return FigureData("whirl", fig, measured, lines, tuple(notes))
+    return FigureData("whirl", fig, measured, {**lines, **mlines, **bands}, tuple(notes))

@@ -81,6 +81,8 @@ class ReportInputs:
     run_level : mapping
         The run-level results (``run.json``): the eccentricity fit and its baseline vectors
         (Bode, polar), the run's friction coefficient (whirl, forces).
+    model : mapping or None
+        The model's own transitions (whirl figure), None when not computed.
     """
 
     rig: Rig
@@ -89,6 +91,7 @@ class ReportInputs:
     eccentricity_m: float | None = None
     records: tuple[str, ...] = field(default_factory=tuple)
     run_level: Mapping[str, Any] = field(default_factory=dict)
+    model: Mapping[str, Any] | None = None
 
     @property
     def friction(self) -> Mapping[str, Any] | None:
@@ -168,7 +171,7 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
 
         est = (inputs.friction or {}).get("estimate")
         return plot_whirl(figure_table(name, inputs.results), inputs.rig,
-                          friction_coefficient=est)
+                          friction_coefficient=est, model=inputs.model)
     if name == "runout":
         from rubexp.report.fig_runout import plot_runout
 

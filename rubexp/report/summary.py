@@ -103,6 +103,33 @@ def _theory_rig(results: RunResults, rig: Rig) -> tuple[Rig, float | None, str]:
     return rig, None, "none"
 
 
+def model_rig(results: RunResults, rig: Rig) -> Rig | None:
+    """The rig whose model transitions the report shows: rig.toml's (its eccentricity, else
+    the run's fitted one; its friction coefficient, else the run's measured one), so that
+    every run of one rig shares one computation; None without a friction coefficient."""
+    theory_rig = _theory_rig(results, rig)[0]
+    use = rig if rig.eccentricity_m is not None else theory_rig
+    if use.friction_coefficient is None:
+        fit = results.run_level.get("friction_coefficient")
+        est = fit.get("estimate") if isinstance(fit, Mapping) else None
+        if not isinstance(est, (int, float)) or not math.isfinite(est) or est < 0:
+            return None
+        try:
+            use = dataclasses.replace(use, friction_coefficient=float(est))
+        except rubexp.RubexpError:
+            return None
+    return use
+
+
+def report_model(results: RunResults, rig: Rig) -> dict[str, Any] | None:
+    """The model's own transitions for the report (:func:`model_rig`; computed once per rig
+    fingerprint, :mod:`rubexp.report.model_cache`), or None without a friction coefficient."""
+    from rubexp.report.model_cache import cached_model_transitions
+
+    use = model_rig(results, rig)
+    return None if use is None else cached_model_transitions(use, jobs=2)
+
+
 def _results_id(results: RunResults) -> str:
     """What a figure drawn from these results depends on: their fingerprint and files."""
     prov = results.provenance
@@ -118,6 +145,8 @@ RIG_ONLY: frozenset[str] = frozenset({"theory"})
 #: rig's name (:func:`~rubexp.report.figures.draw_figure` hands them nothing else): kept
 #: when the rub records change and the baseline does not.
 FIT_ONLY: frozenset[str] = frozenset({"bode", "polar"})
+#: Figures that draw the model's own transitions (their key holds its fingerprint).
+MODEL_FIGURES: frozenset[str] = frozenset({"whirl"})
 
 
 @functools.lru_cache(maxsize=1)
@@ -151,6 +180,11 @@ def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
     elif name in FIGURE_COLUMNS:
         theory_rig, ecc_m, _ = _theory_rig(results, rig)
         cols = figure_table(name, results.table)
+        if name in MODEL_FIGURES:
+            from rubexp.report.model_cache import model_key
+
+            use = model_rig(results, rig)
+            base["model"] = None if use is None else model_key(use)
         base.update(rig=theory_rig.to_dict(), eccentricity_m=ecc_m,
                     friction=results.run_level.get("friction_coefficient"),
                     dtypes=[(c, str(t)) for c, t in cols.dtypes.items()],
@@ -250,7 +284,9 @@ def make_report(
         if missing:
             notes.append(f"{name}: not drawn, the results lack {', '.join(missing)}")
     table = results.table
-    inputs = _inputs(results, theory_rig, ecc_m, tuple(records or ()))
+    model = (report_model(results, rig) if results.transitions is not None or any(
+        n in MODEL_FIGURES for n in asked) else None)
+    inputs = _inputs(results, theory_rig, ecc_m, tuple(records or ()), model)
     man = read_json(report_dir / MANIFEST) or {}
     old_figs: dict[str, Any] = dict(man.get("figures", {})) if isinstance(
         man.get("figures"), Mapping) else {}
@@ -304,7 +340,7 @@ def make_report(
                              "pdf": file_digest(report_dir / f"{name}.pdf")}
     fig_entries = {n: fig_entries[n] for n in resolve_figures(None) if n in fig_entries}
     notes.extend(f"{n}: {m}" for n in resolve_figures(None) for m in fig_notes.get(n, ()))
-    trans_table, trans_csv = _transition_table(theory_rig, results, report_dir)
+    trans_table, trans_csv = _transition_table(theory_rig, results, report_dir, model)
     pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
             if n in fig_entries}
     page = render_summary_html(rig, results, trans_table, pngs, ecc_m, ecc_source, notes)
@@ -357,15 +393,17 @@ def draw_saved(job: tuple[str, str, float, tuple[str, ...]]
     returns ``(name, png path, pdf path, notes)``."""
     name, out_dir, dpi, records = job
     results = _read_once(out_dir)
-    theory_rig, ecc_m, _ = _theory_rig(results, run_rig(results))
-    return _draw_one(name, _inputs(results, theory_rig, ecc_m, records),
+    rig = run_rig(results)
+    theory_rig, ecc_m, _ = _theory_rig(results, rig)
+    model = report_model(results, rig) if name in MODEL_FIGURES else None
+    return _draw_one(name, _inputs(results, theory_rig, ecc_m, records, model),
                      Path(out_dir) / REPORT_DIR, dpi)[1]
 
 
 def _inputs(results: RunResults, theory_rig: Rig, ecc_m: float | None,
-            records: tuple[str, ...]) -> ReportInputs:
+            records: tuple[str, ...], model: dict[str, Any] | None = None) -> ReportInputs:
     return ReportInputs(theory_rig, results.table, results.arrays, ecc_m, records,
-                        results.run_level)
+                        results.run_level, model)
 
 
 def _draw_one(name: str, inputs: ReportInputs, report_dir: Path, dpi: float, *,
@@ -379,7 +417,8 @@ def _draw_one(name: str, inputs: ReportInputs, report_dir: Path, dpi: float, *,
     return data, (name, str(png), str(pdf), tuple(data.notes))
 
 
-def _transition_table(rig: Rig, results: RunResults, report_dir: Path
+def _transition_table(rig: Rig, results: RunResults, report_dir: Path,
+                      model: dict[str, Any] | None = None
                       ) -> tuple[pd.DataFrame | None, str | None]:
     """Measured against predicted transitions; written as transitions.csv and .json."""
     from rubexp import theory
@@ -390,11 +429,11 @@ def _transition_table(rig: Rig, results: RunResults, report_dir: Path
     if measured is None:
         return None, None
     predicted = theory.transitions(rig).to_dict()
-    table = transition_table(measured, predicted)
+    table = transition_table(measured, predicted, model)
     path = report_dir / "transitions.csv"
     with atomic_path(path) as tmp:
         table.to_csv(tmp, index=False, float_format="%.6g")
     with atomic_path(report_dir / "transitions.json") as tmp:
-        tmp.write_text(json.dumps({"measured": measured, "predicted": predicted},
-                                  indent=2, default=str) + "\n")
+        tmp.write_text(json.dumps({"measured": measured, "predicted": predicted,
+                                   "model": model}, indent=2, default=str) + "\n")
     return table, str(path)

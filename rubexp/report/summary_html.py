@@ -21,7 +21,7 @@ from rubexp.results import RunResults
 from rubexp.rig import Rig
 
 __all__ = ["render_summary_html", "TABLE_COLUMNS", "transition_agreement", "friction_text",
-           "WITHIN_BRACKET_NOTE"]
+           "WITHIN_BRACKET_NOTE", "model_agreement", "model_verdict", "MODEL_NOTE"]
 
 #: Columns of the results table shown in the summary (those present).
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -77,11 +77,68 @@ def transition_agreement(row: Mapping[str, Any]) -> str:
     return f"predicted {p:.2f} Hz lies {side} the bracket {span}: measured {m - p:+.2f} Hz off"
 
 
+def model_agreement(row: Mapping[str, Any]) -> str:
+    """One line on how a measured transition compares with the model's own."""
+    mv, me = as_float(row.get("model_hz")), as_float(row.get("model_error_hz"))
+    m = as_float(row.get("measured_hz"))
+    lo = as_float(row.get("bracket_low_hz"))
+    if not math.isfinite(m):
+        return "not observed"
+    if not math.isfinite(mv):
+        return "the model has none"
+    agree = row.get("model_within_bracket")
+    if agree is None or (isinstance(agree, float) and math.isnan(agree)):
+        return f"measured {m - mv:+.2f} Hz from the model"
+    if agree:
+        return "agrees with the model"
+    side = "below" if (math.isfinite(lo) and mv + me < lo) else "above"
+    return (f"the model's {mv:.2f} +- {me:.2f} Hz lies {side} the bracket: the rig differs "
+            "from its model here")
+
+
+def model_verdict(table: pd.DataFrame) -> str | None:
+    """The sentence on how many bracketed transitions agree with the model (None without the
+    model's columns or a bracketed transition)."""
+    if "model_within_bracket" not in table.columns:
+        return None
+    judged = [v for v in table["model_within_bracket"] if isinstance(v, bool)]
+    if not judged:
+        return "No bracketed transition to compare with the model."
+    n_ok = sum(judged)
+    rows = table[table["model_within_bracket"].map(lambda v: v is False)]
+    text = (f"The model's own transitions: {n_ok} of {len(judged)} bracketed transitions "
+            "agree with the measurement (the model's value, give or take its numerical "
+            "error, lies within the measured bracket)")
+    if n_ok == len(judged):
+        return text + "."
+    return text + "; they disagree for " + ", ".join(str(k) for k in rows["key"]) + "."
+
+
+#: What the model's columns mean, shown under the table.
+MODEL_NOTE = (
+    "<b>model</b>: the full model's own transitions (rotor, flexible stator, contact, "
+    "Coulomb friction, unbalance), found by following the simulator's steady states along "
+    "the speed and bisecting each edge (<code>rubexp theory RIG --model</code>), with their "
+    "numerical error. The paper's criteria approximate that model; <b>paper - model</b> is "
+    "how far the approximation is off. A measurement that disagrees with the model, not with "
+    "the paper, is what points at the rig.")
+
+
 def _transitions_html(table: pd.DataFrame) -> str:
     df = table.drop(columns=["key"]).copy()
     df["agreement"] = [transition_agreement(r) for r in table.to_dict("records")]
+    note = f"<p>{WITHIN_BRACKET_NOTE}</p>"
+    verdict = model_verdict(table)
+    if "model_hz" in df.columns:
+        df["agreement with the model"] = [model_agreement(r)
+                                          for r in table.to_dict("records")]
+        df = df.rename(columns={"model_within_bracket": "model within the bracket",
+                                "paper_minus_model_hz": "paper - model (Hz)",
+                                "model_error_hz": "model error (Hz)"})
+        note += f"<p>{MODEL_NOTE}</p>"
     df = df.rename(columns={"within_bracket": "prediction within the bracket"})
-    return _html_table(df) + f"<p>{WITHIN_BRACKET_NOTE}</p>"
+    head = f"<p id='model-agreement'><b>{html.escape(verdict)}</b></p>" if verdict else ""
+    return head + _html_table(df) + note
 
 
 def friction_text(friction: Mapping[str, Any] | None, rig_value: float | None) -> str:
@@ -211,7 +268,8 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
     else:
         parts.append(_transitions_html(transitions))
         parts.append("<p>Measured: first/last speed at which the regime was seen. Predicted: "
-                     "<code>rubexp.theory.transitions</code> (receptance criterion).</p>")
+                     "<code>rubexp.theory.transitions</code> (the paper's receptance "
+                     "criterion). Model: <code>rubexp.sim.model_transitions</code>.</p>")
     parts.append("<h2>Friction coefficient</h2>")
     friction = friction_text(results.run_level.get("friction_coefficient"),
                              rig.friction_coefficient)
