@@ -124,8 +124,12 @@ _SCHEMA: dict[str, dict[str, _Key]] = {
         "lowpass_order": _Key(False, "int", "lowpass_order"),
     },
     "contact": {"friction_coefficient": _Key(False, "num", "friction_coefficient")},
+    "report": {"amplitude": _Key(False, "str", "report_amplitude")},
 }
-_OPTIONAL_TABLES = {"contact"}
+_OPTIONAL_TABLES = {"contact", "report"}
+#: How the report gives vibration amplitudes (``[report] amplitude``): 0-peak (a radius) or
+#: peak-to-peak (twice it, as Bently instruments read).
+REPORT_AMPLITUDES: tuple[str, ...] = ("0-peak", "pp")
 #: Rig field -> the rig.toml key that sets it (for messages in the file's terms).
 _TOML_KEY_OF: dict[str, str] = {k.field: f"{table}.{key}" for table, keys in _SCHEMA.items()
                                 for key, k in keys.items()}
@@ -181,6 +185,9 @@ class Rig:
         the order assumed (:data:`DEFAULT_LOWPASS_ORDER` when None).
     spin : {"x_to_y", "y_to_x"}
         Spin direction: rotor spin turns from the x probe towards the y probe, or the reverse.
+    report_amplitude : {"0-peak", "pp"}
+        How the report's Bode, polar and orbit figures give amplitudes (``[report]
+        amplitude``; 0-peak by default, ``"pp"`` peak-to-peak).
     gear_missing_teeth : int
         Consecutive tooth positions without a tooth (``[gear] missing_teeth``; 0 by default).
         ``gear_teeth = 60, gear_missing_teeth = 2`` is the common "60-2" wheel; the gap is a
@@ -211,6 +218,7 @@ class Rig:
     lowpass_order: int | None = None
     spin: Spin = "x_to_y"
     gear_missing_teeth: int = 0
+    report_amplitude: str = "0-peak"
     source: str | None = dataclasses.field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -222,6 +230,8 @@ class Rig:
             if getattr(self, f) is not None:
                 _check_field(f, getattr(self, f), source=src)
         check_option(self.spin, ("x_to_y", "y_to_x"), "spin", source=src, error=RigError)
+        check_option(self.report_amplitude, REPORT_AMPLITUDES, "report_amplitude", source=src,
+                     error=RigError)
         _check_missing_teeth(self.gear_missing_teeth, self.gear_teeth, "gear_missing_teeth",
                              src)
 
@@ -293,6 +303,8 @@ class Rig:
         d["acquisition"] = acq
         if self.friction_coefficient is not None:
             d["contact"] = {"friction_coefficient": self.friction_coefficient}
+        if self.report_amplitude != "0-peak":
+            d["report"] = {"amplitude": self.report_amplitude}
         return d
 
 

@@ -25,6 +25,7 @@ from rubexp.record import REGIMES
 from rubexp.report.fig_common import (
     DIRECTION_FILL,
     DIRECTION_MARKER,
+    REGIME_HATCH,
     REGIME_LABELS,
     REGIME_MARKERS,
     FigureData,
@@ -240,7 +241,8 @@ def _draw_regime_map(ax: Any, paper: Mapping[tuple[str, str], list[tuple[float, 
             colour = series(k + 1).color
             ax.broken_barh([(lo, hi - lo) for lo, hi in spans], (y - 0.35, 0.7),
                            facecolors=colour, alpha=0.75 if source == "model" else 0.45,
-                           edgecolor=colour, label=f"{REGIME_LABELS[reg]} possible",
+                           edgecolor=colour, hatch=REGIME_HATCH.get(reg, ""),
+                           linewidth=0.5, label=f"{REGIME_LABELS[reg]} possible",
                            gid=f"map:{source}:{direction}:{reg}")
             drawn[f"map:{source}:{direction}:{reg}"] = np.array(spans, dtype=float)
     ax.set_yticks(range(len(rows)))
@@ -322,9 +324,12 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any, mu_run: float | None,
                 mu_source: str, model: Mapping[str, Any] | None) -> FigureData:
     map_ax = None
     if ax is None:
-        fig, axes = new_figure(2, 1, width_in=9.5, height_in=6.2, sharex=True,
-                               gridspec_kw={"height_ratios": [1.0, 4.2]})
-        map_ax, ax = axes[0, 0], axes[1, 0]
+        fig, axes = new_figure(width_in=9.5, height_in=6.2)
+        ax = axes[0, 0]  # the whirl plot stays the figure's first axes, the map above it
+        grid = fig.add_gridspec(2, 1, height_ratios=[1.0, 4.2])
+        ax.set_subplotspec(grid[1])
+        map_ax = fig.add_subplot(grid[0], sharex=ax)
+        map_ax.tick_params(labelbottom=False)
     else:
         fig = ax.figure
     pts = measured_points(results, "whirl_hz")
@@ -364,9 +369,8 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any, mu_run: float | None,
     if map_ax is not None:
         mbands = (model_regime_bands(model, float(speed[-1])) if model is not None else None)
         bands = _draw_regime_map(map_ax, paper_regime_bands(rig, speed), mbands)
-        from rubexp.report import style as _style
-
-        _style.title(map_ax, "Whirl frequency against rotor speed", rig.name)
+        map_ax.set_ylabel("(source, sweep)", fontsize="small")
+        fig.suptitle(f"Whirl frequency against rotor speed - {rig.name}")
         handles, texts = map_ax.get_legend_handles_labels()
         seen = dict(zip(texts, handles, strict=True))
         map_ax.legend(list(seen.values()), list(seen.keys()), loc="upper left",

@@ -139,7 +139,7 @@ def plot_theory(rig: Rig) -> FigureData:
     from rubexp.report import theory_figures as tf
 
     with report_style():
-        fig, axes = new_figure(2, 2, width_in=10.0, height_in=7.5)
+        fig, axes = new_figure(2, 2, width_in=10.0, height_in=9.0)
         panels: Sequence[tuple[str, Callable[..., object], dict[str, object]]] = (
             ("stiffness", tf.plot_stiffness, {"kind": "stiffness"}),
             ("receptance", tf.plot_stiffness, {"kind": "receptance"}),
@@ -149,6 +149,7 @@ def plot_theory(rig: Rig) -> FigureData:
         lines: dict[str, np.ndarray] = {}
         for ax, (panel, fn, kw) in zip(axes.ravel(), panels, strict=True):
             plot = fn(rig, ax=ax, **kw)
+            tf.as_page_panel(ax, rig)
             for key, (x, y) in plot.data.items():  # type: ignore[attr-defined]
                 lines[f"{panel}:{key}"] = np.column_stack([x, y])
         fig.suptitle(f"Theory (Choi 1994, Eq. 4-7) - {rig.name}")
@@ -187,7 +188,8 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
         from rubexp.report.fig_bently import plot_bode, plot_polar
 
         ecc = inputs.run_level.get("eccentricity")
-        return (plot_bode if name == "bode" else plot_polar)(ecc, inputs.rig.name)
+        return (plot_bode if name == "bode" else plot_polar)(
+            ecc, inputs.rig.name, inputs.rig.report_amplitude)
     from rubexp.report.fig_spectra import (
         choose_orbit_windows,
         plot_cascade,

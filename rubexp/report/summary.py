@@ -177,6 +177,7 @@ def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
     elif name in FIT_ONLY:
         base["fit"] = results.run_level.get("eccentricity")
         base["rig_name"] = rig.name
+        base["amplitude"] = rig.report_amplitude
     elif name in FIGURE_COLUMNS:
         theory_rig, ecc_m, _ = _theory_rig(results, rig)
         cols = figure_table(name, results.table)

@@ -263,6 +263,22 @@ def plot_regimes(rig: Rig, ax: Axes | None = None, speed_hz: np.ndarray | None =
     return out
 
 
+def as_page_panel(ax: Axes, rig: Rig) -> None:
+    """Make a theory plot one panel of a page titled with the rig's name: its own title
+    without the name (the page's title carries it once) and its legend below the axes, off
+    the curves (inside, it covered the forces and runouts near +-w_rs+ on case 1)."""
+    what = ax.get_title()
+    suffix = f" - {rig.name}"
+    if what.endswith(suffix):
+        ax.set_title(what[: -len(suffix)], fontsize=style.RC["axes.titlesize"])
+    leg = ax.get_legend()
+    if leg is not None:
+        handles, labels = ax.get_legend_handles_labels()
+        leg.remove()
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.16),
+                  ncols=2, fontsize="small", frameon=False)
+
+
 #: Figure name -> drawing function, for :func:`save_theory_figures`.
 THEORY_FIGURES: dict[str, Callable[[Rig], TheoryPlot]] = {
     "theory_forces": plot_forces,

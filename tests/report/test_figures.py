@@ -74,7 +74,9 @@ def test_whirl_points_equal_the_table_and_lines_equal_the_theory() -> None:
     assert abs(down[dok, 0].max() - t.rolling_down_to_hz) <= step
     assert not (sok & dok).any()
     np.testing.assert_array_equal(lines["theory:1x"][:, 0], lines["theory:1x"][:, 1])
-    assert "choi1994-case1" in fd.figure.axes[0].get_title()
+    # the figure's title (over the regime map above the plot) names the rig, once
+    titles = [a.get_title() for a in fd.figure.axes] + [t.get_text() for t in fd.figure.texts]
+    assert sum("choi1994-case1" in t for t in titles) == 1
 
 
 def test_runout_points_and_theory() -> None:

@@ -69,7 +69,9 @@ def test_polar_draws_the_vectors_in_the_unbalance_frame() -> None:
     assert r[0] < 1e-3 and xy[-1, 0] == pytest.approx(-fit.eccentricity_m * 1e3, rel=0.05)
     np.testing.assert_allclose(fd.theory["f_n"][0, 1], -fit.eccentricity_m * 1e3 /
                                fit.loss_factor, rtol=1e-9)
-    assert fd.notes  # the resonance circle (19 mm) lies outside the view of the vectors
+    # true polar axes (issue 26): the whole resonance loop (19 mm at f_n) in view on the left
+    ax = fd.figure.axes[0]
+    assert ax.name == "polar" and ax.get_ylim()[1] >= abs(fd.theory["f_n"][0, 1])
 
 
 @pytest.mark.parametrize("plot", [plot_bode, plot_polar])
