@@ -48,7 +48,8 @@ def model_key(rig: Rig, settings: Any = None) -> str:
     from rubexp.sim.continuation import ContinuationSettings
 
     s = settings or ContinuationSettings()
-    blob = json.dumps({"rig": rig.to_dict(), "settings": asdict(s), "code": _code_digest()},
+    params = {k: v for k, v in rig.to_dict().items() if k != "report"}  # no dynamics there
+    blob = json.dumps({"rig": params, "settings": asdict(s), "code": _code_digest()},
                       sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()
 

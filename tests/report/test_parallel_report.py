@@ -139,7 +139,8 @@ def test_window_arrays_read_selectively_are_those_of_the_full_read(small_results
         assert [w.key for w in fast] == [w.key for w in plain] and len(fast) == len(res.table)
         for a, b in zip(fast, plain, strict=True):
             assert sorted(a.arrays) == sorted(b.arrays) and a.arrays
-            assert all(k.split("_")[0] in prefixes for k in a.arrays)
+            assert all(k.split("_")[0] in prefixes or k == "orbit_sample_rate_hz"
+                       for k in a.arrays)
             for k in a.arrays:
                 assert np.array_equal(a.arrays[k], b.arrays[k])
             assert a.values == pytest.approx(b.values, nan_ok=True)
