@@ -347,7 +347,7 @@ def _draw_whirl(results: pd.DataFrame, rig: Rig, ax: Any, mu_run: float | None,
             else f"no backward whirl where T/N = {mu:.3g}"))
     if model is None:
         notes.append("the model's own transitions were not computed (no friction "
-                     "coefficient): the paper's criteria only")
+                     "coefficient, or the simulation failed): the paper's criteria only")
     labels = {**WHIRL_LABELS, "backward_slipping_friction": friction_label(mu, source)}
     labels = {k: v.replace("theory:", "paper:") for k, v in labels.items()}
     mlines = _model_lines(rig, speed, model) if model is not None else {}

@@ -123,11 +123,17 @@ def model_rig(results: RunResults, rig: Rig) -> Rig | None:
 
 def report_model(results: RunResults, rig: Rig) -> dict[str, Any] | None:
     """The model's own transitions for the report (:func:`model_rig`; computed once per rig
-    fingerprint, :mod:`rubexp.report.model_cache`), or None without a friction coefficient."""
+    fingerprint, :mod:`rubexp.report.model_cache`), or None without a friction coefficient
+    or when the simulation fails on the rig's values."""
     from rubexp.report.model_cache import cached_model_transitions
 
     use = model_rig(results, rig)
-    return None if use is None else cached_model_transitions(use, jobs=2)
+    if use is None:
+        return None
+    try:
+        return cached_model_transitions(use, jobs=2)
+    except rubexp.RubexpError:  # a simulation the rig's values make fail: the paper's only
+        return None
 
 
 def _results_id(results: RunResults) -> str:

@@ -26,6 +26,7 @@ the span reaches inward to the nearest speed that holds with four times the sett
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -35,6 +36,7 @@ from rubexp._validate import SettingsError, check_number
 from rubexp.record import REGIMES
 from rubexp.rig import Rig
 from rubexp.sim.dynamics import simulate_motion
+from rubexp.sim.penetration import PenetrationWarning
 from rubexp.sim.profiles import SpeedProfile
 from rubexp.sim.state import SimState, Trigger
 
@@ -120,9 +122,13 @@ def step_to(rig: Rig, speed_hz: float, state: SimState | None, settings: Continu
     else:
         profile = SpeedProfile.piecewise([-settle, ramp_end], [from_hz, speed_hz])
     triggers = (Trigger(ramp_end, backward_whirl=True),) if tap else ()
-    motion, end = simulate_motion(rig, profile, settings.judge_s, settle_s=settle,
-                                  initial_state=state, triggers=triggers,
-                                  output_rate_hz=settings.output_rate_hz)
+    with warnings.catch_warnings():
+        # a soft contact's penetration shifts the rolling whirl by as much; the branches are
+        # the model's as simulated, and the hundreds of steps would repeat the warning
+        warnings.simplefilter("ignore", PenetrationWarning)
+        motion, end = simulate_motion(rig, profile, settings.judge_s, settle_s=settle,
+                                      initial_state=state, triggers=triggers,
+                                      output_rate_hz=settings.output_rate_hz)
     shares = np.bincount(motion.regime, minlength=len(REGIMES)) / motion.regime.size
     return Step(float(speed_hz), REGIMES[int(shares.argmax())],
                 tuple(float(s) for s in shares), float(np.median(motion.whirl_hz)), end)
