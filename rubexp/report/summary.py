@@ -131,9 +131,11 @@ def report_model(results: RunResults, rig: Rig) -> dict[str, Any] | None:
     if use is None:
         return None
     try:
-        return cached_model_transitions(use, jobs=2)
+        model = cached_model_transitions(use, jobs=2)
     except rubexp.RubexpError:  # a simulation the rig's values make fail: the paper's only
         return None
+    model.pop("cached", None)  # the report is the same whether it was computed now or not
+    return model
 
 
 def _results_id(results: RunResults) -> str:

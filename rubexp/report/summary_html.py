@@ -91,7 +91,15 @@ def model_agreement(row: Mapping[str, Any]) -> str:
         return f"measured {m - mv:+.2f} Hz from the model"
     if agree:
         return "agrees with the model"
-    side = "below" if (math.isfinite(lo) and mv + me < lo) else "above"
+    hi = as_float(row.get("bracket_high_hz"))
+    below = math.isfinite(lo) and mv + me < lo
+    side = "below" if below else "above"
+    gap = (lo - (mv + me)) if below else ((mv - me) - hi)
+    width = hi - lo if math.isfinite(lo) and math.isfinite(hi) else math.nan
+    if math.isfinite(width) and gap <= width:
+        return (f"the model's {mv:.2f} +- {me:.2f} Hz lies {gap:.2f} Hz {side} the bracket, "
+                "within one speed step: a sweep faster than quasi-static can leave a branch "
+                "a step early")
     return (f"the model's {mv:.2f} +- {me:.2f} Hz lies {side} the bracket: the rig differs "
             "from its model here")
 

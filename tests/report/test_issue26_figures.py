@@ -112,7 +112,9 @@ def test_transition_rows_compare_with_the_model() -> None:
     t2 = transition_table(m, predicted, off)
     row = t2.set_index("key").loc["omega_slip_hz"]
     assert row["model_within_bracket"] is False
-    assert "above the bracket" in model_agreement(row.to_dict())
+    assert "above the bracket: the rig differs" in model_agreement(row.to_dict())
+    near = dict(row.to_dict(), model_hz=9.7, model_error_hz=0.1)  # 0.1 Hz above (9.0, 9.5)
+    assert "within one speed step" in model_agreement(near)
     assert "4 of 5" in model_verdict(t2) and "omega_slip_hz" in model_verdict(t2)
     # without the model, the table is today's
     assert "model_hz" not in transition_table(m, predicted).columns
