@@ -2,8 +2,9 @@
 rig fingerprint and kept beside the theory figures' cache (:mod:`rubexp.report.theory_cache`).
 
 The fingerprint covers every parameter of the rig, the continuation settings and the source
-of the code that decides the values (the simulator, the rig, the regime labels and the
-measured rolling-line rule), so a changed model is never answered from an old entry. An
+of the code that decides the values and their keys (the simulator, the rig, the regime
+labels, the measured rolling-line rule, the result type and the paper's transition keys), so
+a changed model is never answered from an old entry. An
 entry is JSON (``<cache>/model/<key>.json``) written atomically; one that cannot be read is
 computed again. A cache that cannot be written is no error.
 """
@@ -24,7 +25,8 @@ from rubexp.rig import Rig
 __all__ = ["model_key", "cached_model_transitions"]
 
 #: The modules whose code decides the model's values (relative to the rubexp package).
-_MODEL_CODE = ("sim", "rig.py", "record.py", "analysis/transitions.py", "theory/jeffcott.py")
+_MODEL_CODE = ("sim", "rig.py", "record.py", "analysis/transitions.py", "theory/jeffcott.py",
+               "theory/model.py", "theory/regimes.py")
 
 
 @functools.lru_cache(maxsize=1)

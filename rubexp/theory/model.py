@@ -70,7 +70,14 @@ class ModelTransitions:
         def band(b: tuple[float, float | None] | None) -> list[float | None] | None:
             return None if b is None else [b[0], b[1]]
 
-        return {
+        from dataclasses import fields
+
+        from rubexp.theory.regimes import Transitions
+
+        # every key of the paper's transitions (None where the model has no such quantity)
+        out: dict[str, Any] = {f.name: None for f in fields(Transitions)}
+        out["dry_whip_whirl_hz"] = None
+        out.update({
             "rig_name": self.rig_name, "criterion": MODEL_CRITERION,
             "w_rs_plus_hz": self.w_rs_plus_hz, "w_rs_minus_hz": None,
             "positive_normal_force_whirl_bands_hz": None,
@@ -92,4 +99,5 @@ class ModelTransitions:
                       for k, e in self.edges.items()},
             "settings": dict(self.settings), "settle_s": self.settle_s,
             "top_hz": self.top_hz, "cpu_s": self.cpu_s,
-        }
+        })
+        return out
