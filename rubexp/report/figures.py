@@ -81,6 +81,8 @@ class ReportInputs:
     run_level : mapping
         The run-level results (``run.json``): the eccentricity fit and its baseline vectors
         (Bode, polar), the run's friction coefficient (whirl, runout, forces).
+    model : mapping or None
+        The model's own transitions (whirl figure), None when not computed.
     """
 
     rig: Rig
@@ -89,6 +91,7 @@ class ReportInputs:
     eccentricity_m: float | None = None
     records: tuple[str, ...] = field(default_factory=tuple)
     run_level: Mapping[str, Any] = field(default_factory=dict)
+    model: Mapping[str, Any] | None = None
 
     @property
     def friction(self) -> Mapping[str, Any] | None:
@@ -136,7 +139,7 @@ def plot_theory(rig: Rig) -> FigureData:
     from rubexp.report import theory_figures as tf
 
     with report_style():
-        fig, axes = new_figure(2, 2, width_in=10.0, height_in=7.5)
+        fig, axes = new_figure(2, 2, width_in=10.0, height_in=9.0)
         panels: Sequence[tuple[str, Callable[..., object], dict[str, object]]] = (
             ("stiffness", tf.plot_stiffness, {"kind": "stiffness"}),
             ("receptance", tf.plot_stiffness, {"kind": "receptance"}),
@@ -146,6 +149,7 @@ def plot_theory(rig: Rig) -> FigureData:
         lines: dict[str, np.ndarray] = {}
         for ax, (panel, fn, kw) in zip(axes.ravel(), panels, strict=True):
             plot = fn(rig, ax=ax, **kw)
+            tf.as_page_panel(ax, rig)
             for key, (x, y) in plot.data.items():  # type: ignore[attr-defined]
                 lines[f"{panel}:{key}"] = np.column_stack([x, y])
         fig.suptitle(f"Theory (Choi 1994, Eq. 4-7) - {rig.name}")
@@ -168,7 +172,7 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
 
         est = (inputs.friction or {}).get("estimate")
         return plot_whirl(figure_table(name, inputs.results), inputs.rig,
-                          friction_coefficient=est)
+                          friction_coefficient=est, model=inputs.model)
     if name == "runout":
         from rubexp.report.fig_runout import plot_runout
 
@@ -185,7 +189,8 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
         from rubexp.report.fig_bently import plot_bode, plot_polar
 
         ecc = inputs.run_level.get("eccentricity")
-        return (plot_bode if name == "bode" else plot_polar)(ecc, inputs.rig.name)
+        return (plot_bode if name == "bode" else plot_polar)(
+            ecc, inputs.rig.name, inputs.rig.report_amplitude)
     from rubexp.report.fig_spectra import (
         choose_orbit_windows,
         plot_cascade,

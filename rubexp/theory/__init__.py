@@ -8,6 +8,8 @@ Modules: :mod:`~rubexp.theory.stiffness` (dynamic stiffness, receptance, crossin
 :mod:`~rubexp.theory.synchronous` (forward synchronous whirl with eccentricity),
 :mod:`~rubexp.theory.stability`, :mod:`~rubexp.theory.jeffcott` (free rotor),
 :mod:`~rubexp.theory.regimes` (transition speeds, regimes against speed),
+the type of the model's own transitions, which :mod:`rubexp.sim.model_transitions`
+computes (:mod:`~rubexp.theory.model`),
 :mod:`~rubexp.theory.runout` (runouts and force of full rub at a given whirl, slipping).
 """
 
@@ -21,6 +23,7 @@ from rubexp.theory.eccentric import (
     runout_band,
 )
 from rubexp.theory.jeffcott import free_contact_band_hz, jeffcott_response
+from rubexp.theory.model import ModelEdge, ModelTransitions
 from rubexp.theory.regimes import (
     CRITERIA,
     REGIME_NAMES,
@@ -67,6 +70,8 @@ __all__ = [
     "EccentricBand",
     "EccentricRub",
     "FullRub",
+    "ModelEdge",
+    "ModelTransitions",
     "RubRunout",
     "Stability",
     "SynchronousRub",
