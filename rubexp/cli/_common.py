@@ -34,7 +34,7 @@ from rubexp.pipeline.workers import hard_exit_later
 T = TypeVar("T")
 
 __all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed",
-           "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt"]
+           "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt", "say_waiting"]
 
 _UNIT_SUFFIXES = ("_hz", "_s", "_m", "_mm", "_kg")
 
@@ -59,6 +59,11 @@ def fail(message: str, code: int = 1) -> NoReturn:
     """Print ``error: message`` (one line) on stderr and exit with ``code``."""
     click.echo(f"error: {' '.join(str(message).split())}", err=True)
     sys.exit(code)
+
+
+def say_waiting(line: str) -> None:
+    """Tell the user (on stderr) that this command waits for another writer."""
+    click.echo(line, err=True)
 
 
 def call_api(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:

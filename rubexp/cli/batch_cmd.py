@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api, option_name
+from rubexp.cli._common import Progress, call_api, option_name, say_waiting
 
 __all__ = ["command"]
 
@@ -51,12 +51,15 @@ class _Progress(Progress):
               default=None, help="TOML file of processing settings.")
 @click.option("--report/--no-report", default=None,
               help="Also write each run's report (a pipeline file may ask for it).")
+@click.option("--no-wait", is_flag=True,
+              help="A run whose results folder another rubexp is writing fails at once "
+                   "(default: wait for it, saying so).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress and no closing table.")
 @click.pass_context
 def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             scheduler: str | None, dask_local: bool, out_dir: Path | None, force: bool,
             only: tuple[str, ...], settings_file: str | None, report: bool | None,
-            quiet: bool) -> None:
+            no_wait: bool, quiet: bool) -> None:
     """Reprocess every run directory under ROOT, or the runs of a pipeline file.
 
     ROOT is a campaign folder (every folder under it holding rig.toml and records/ is a run)
@@ -93,11 +96,11 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             pipeline = call_api(load_pipeline, root)
             result = call_api(run_pipeline, pipeline, executor=spec, force=force,
                               out_dir=out_dir, settings=settings, only=only_t, report=report,
-                              progress=progress)
+                              progress=progress, wait=not no_wait, on_wait=say_waiting)
         else:
             result = call_api(run_batch, root, out_dir=out_dir, settings=settings, only=only_t,
                               force=force, report=bool(report), executor=spec,
-                              progress=progress)
+                              progress=progress, wait=not no_wait, on_wait=say_waiting)
     if not result.outcomes and not result.interrupted:
         raise click.BadParameter(f"{root}: no run directories (rig.toml + records/) under it",
                                  param_hint="ROOT")

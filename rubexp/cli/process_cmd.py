@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api, exit_if_failed
+from rubexp.cli._common import Progress, call_api, exit_if_failed, say_waiting
 from rubexp.vocabulary import OUTPUTS
 
 __all__ = ["command", "parse_set", "print_summary"]
@@ -58,11 +58,14 @@ def _list_settings(ctx: click.Context, _param: Any, value: bool) -> None:
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
               help="Worker processes for the records (default: one per CPU; 1: all in this "
                    "process). The results do not depend on it.")
+@click.option("--no-wait", is_flag=True,
+              help="Fail at once when another rubexp is writing the same results folder "
+                   "(default: wait for it, saying so).")
 @click.option("--verbose", "-v", is_flag=True, help="Also print the full results table.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: bool,
-            no_report: bool, set_: tuple[str, ...], jobs: int | None, verbose: bool,
-            quiet: bool) -> None:
+            no_report: bool, set_: tuple[str, ...], jobs: int | None, no_wait: bool,
+            verbose: bool, quiet: bool) -> None:
     """Process RUN_DIR: speed, whirl, runout and rub regime of every record.
 
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
@@ -90,7 +93,7 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     with Progress("records", enabled=None if not quiet else False) as bar:
         result = call_api(process_run, run_dir, out_dir=out_dir, settings=settings,
                           only=outputs, force=force, report=not no_report and not only,
-                          progress=bar, jobs=jobs)
+                          progress=bar, jobs=jobs, wait=not no_wait, on_wait=say_waiting)
     exit_if_failed(result)
     if not quiet:
         print_summary(result, verbose=verbose)

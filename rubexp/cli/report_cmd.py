@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from rubexp.cli._common import Progress, call_api, fail
+from rubexp.cli._common import Progress, call_api, fail, say_waiting
 from rubexp.vocabulary import FIGURES
 
 __all__ = ["command"]
@@ -29,9 +29,12 @@ def _figure_names() -> str:
               help="Record(s) for the orbit figure (default: one per regime found).")
 @click.option("--dpi", type=click.FloatRange(min=10, max=1200), default=150.0,
               show_default=True, help="PNG resolution.")
+@click.option("--no-wait", is_flag=True,
+              help="Fail at once when another rubexp is writing the same results folder "
+                   "(default: wait for it, saying so).")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
-            records: tuple[str, ...], dpi: float, quiet: bool) -> None:
+            records: tuple[str, ...], dpi: float, no_wait: bool, quiet: bool) -> None:
     """Write the report of RUN_DIR: whirl, runout, cascade, orbits, theory and summary.html.
 
     Drawn from the run's results; when they are missing or stale the run is processed
@@ -53,7 +56,7 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     with Progress("records", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
-                        dpi=dpi, progress=bar)
+                        dpi=dpi, progress=bar, wait=not no_wait, on_wait=say_waiting)
     res, rep = done.results, done.report
     if rep.status == "failed":
         fail(rep.message)

@@ -198,6 +198,7 @@ class RunAssembler:
         self.computed: list[str] = []
         self.contacts: dict[str, dict[str, np.ndarray]] = {}
         self.n_cached = 0
+        self.changed: set[str] = set()  # input files that changed while they were read
         self._pending: dict[int, RecordOutcome] = {}
         self._next = 0
 
@@ -225,6 +226,8 @@ class RunAssembler:
         n = len(plan.records)
         if out.deferred:  # its cache entry, read now (computed when it changed meanwhile)
             out = load_cached(plan, out.index) or compute_record(plan.task(out.index))
+        if not out.cached:
+            out = self._unless_changed(out)
         self.computed.extend(out.computed)
         if out.failure is not None:
             self.failures.append(out.failure)
@@ -237,6 +240,20 @@ class RunAssembler:
                 self._save_cache(out, self.writer.projected_bytes(out.index + 1, n))
         if self.progress is not None:
             self.progress(out.index + 1, n, plan.task(out.index).name)
+
+    def _unless_changed(self, out: RecordOutcome) -> RecordOutcome:
+        """A computed outcome, or its record's failure when one of the record's files is not
+        the file that was hashed (written or replaced while it was read): nothing computed
+        from bytes other than those the provenance names is written or cached."""
+        fp = self.plan.fingerprint
+        key = self.plan.task(out.index).key
+        keys = sorted({key, *fp.own_files(key)})
+        why = fp.changed(keys)
+        if why is None:
+            return out
+        self.changed.update(keys)
+        return RecordOutcome(out.index, failure=(self.plan.records[out.index].source, why),
+                             computed=out.computed)
 
     def _save_cache(self, out: RecordOutcome, reserve_bytes: int) -> None:
         """The cache only saves time: a failure to write it is a warning, not an error, and
@@ -270,7 +287,9 @@ class RunAssembler:
         if self._next != len(plan.records):
             raise RuntimeError(f"{len(plan.records) - self._next} records not assembled")
         writer, outputs, settings = self.writer, plan.outputs, plan.settings
-        fp = plan.fingerprint
+        if eccentricity is not None:
+            eccentricity = self._baseline_unchanged(eccentricity)
+        fp = plan.fingerprint.without(self.changed) if self.changed else plan.fingerprint
         run_level: dict[str, Any] = {"rig": plan.rig.name}
         if "regime" in outputs:
             from rubexp.pipeline.regime_pass import calibrate_rolling, reassess_regimes
@@ -341,6 +360,17 @@ class RunAssembler:
                     + (f", {n_cached} from cache" if n_cached else ""),
             computed=tuple(self.computed), n_cached=n_cached,
             elapsed_s=time.time() - plan.t0_wall)
+
+    def _baseline_unchanged(self, ecc: EccentricityOutcome) -> EccentricityOutcome:
+        """The eccentricity, or its failure when a baseline file changed while it was read
+        (as :meth:`_unless_changed` for a record)."""
+        plan = self.plan
+        keys = [f"baseline/{Path(r.source).name}" for r in plan.baseline]
+        why = plan.fingerprint.changed(keys)
+        if why is None:
+            return ecc
+        self.changed.update(keys)
+        return eccentricity_failed(plan, why)
 
     def _sense_checks(self, run_level: dict[str, Any]) -> None:
         """The run's sense checks (:mod:`rubexp.analysis.spin`) into ``run_level``: every

@@ -22,6 +22,7 @@ content is refused (:func:`claim_out_dir`).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -189,6 +190,30 @@ def _run_whole_runs(tasks: Sequence[_Task], spec: ExecutorSpec, args: Callable[[
                      lambda task: failed(task, _CRASH_REASON), failed)
 
 
+def _lock_runs(tasks: Sequence[_Task], locks: contextlib.ExitStack, wait: bool,
+               on_wait: Callable[[str], None] | None, done: Callable[[RunOutcome], None]
+               ) -> list[_Task]:
+    """Lock each run's results folder into ``locks``; returns the runs locked (a run whose
+    folder another process holds, with ``wait`` False, is a failed outcome given to ``done``)."""
+    from rubexp.atomic.lock import LockedError
+    from rubexp.pipeline.process import results_lock
+    from rubexp.results import results_dir
+
+    free = []
+    for t in tasks:
+        if not Path(t.run_dir).is_dir():
+            free.append(t)
+            continue
+        try:
+            locks.enter_context(results_lock(results_dir(t.run_dir, t.out_dir), wait=wait,
+                                             on_wait=on_wait))
+        except LockedError as exc:
+            done(RunOutcome(t.run, t.run_dir, t.out_dir, "failed", str(exc.strerror)))
+            continue
+        free.append(t)
+    return free
+
+
 def _plain_settings(settings: Any, process_fn: ProcessFn | None) -> dict[str, Any] | None:
     if settings is None:
         return None
@@ -277,6 +302,8 @@ def run_batch(
     process_fn: ProcessFn | None = None,
     progress: Callable[[int, int, RunOutcome | None], None] | None = None,
     campaign: bool = True,
+    wait: bool = True,
+    on_wait: Callable[[str], None] | None = None,
 ) -> BatchResult:
     """Reprocess every run directory under a root (or in a list) and join their results.
 
@@ -310,6 +337,10 @@ def run_batch(
         arrives.
     campaign : bool
         Write the campaign table ``campaign.csv``.
+    wait, on_wait
+        As :func:`~rubexp.pipeline.process.process_run`: each run's results folder is
+        locked for the batch (waiting while another process writes it, or with
+        ``wait=False`` that run fails at once, naming the other process).
 
     Returns
     -------
@@ -358,18 +389,22 @@ def run_batch(
     description = spec.describe()
     if progress is not None:
         progress(0, len(tasks), None)
+    locks = contextlib.ExitStack()
     try:
         if tasks and process_fn is None:  # records are the unit of work
             from rubexp.pipeline.batch_records import RunJob, run_record_batch
 
+            free = _lock_runs(tasks, locks, wait, on_wait, done)
             description = run_record_batch(
                 [RunJob(t.run, t.run_dir, t.out_dir, plain, only_t, force, report)
-                 for t in tasks], spec, done)
+                 for t in free], spec, done)
         elif tasks:  # a stand-in processes whole runs
             description = _run_whole_runs(tasks, spec, lambda t: (
                 process_fn, t.run, t.run_dir, t.out_dir, plain, only_t, force, report), done)
     except KeyboardInterrupt as exc:  # SIGINT, or SIGTERM mapped by the command line
         interrupted = str(getattr(exc, "signal_name", "SIGINT"))
+    finally:
+        locks.close()
     ordered = tuple(outcomes[t.run] for t in tasks if t.run in outcomes)
     notes: tuple[str, ...] = ()
     csv_path, campaign_error = None, ""

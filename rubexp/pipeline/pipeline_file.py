@@ -175,6 +175,8 @@ def run_pipeline(
     report: bool | None = None,
     process_fn: ProcessFn | None = None,
     progress: Callable[[int, int, RunOutcome | None], None] | None = None,
+    wait: bool = True,
+    on_wait: Callable[[str], None] | None = None,
 ) -> BatchResult:
     """Run a pipeline file as a batch (see :func:`rubexp.pipeline.batch.run_batch`).
 
@@ -182,7 +184,7 @@ def run_pipeline(
     ----------
     pipeline : str, Path or Pipeline
         The pipeline file (validated with :func:`load_pipeline`) or a loaded one.
-    executor, force, process_fn, progress
+    executor, force, process_fn, progress, wait, on_wait
         As for :func:`~rubexp.pipeline.batch.run_batch`.
     out_dir, only, report : optional
         Override the file's ``out``, ``only`` and ``report``.
@@ -203,5 +205,5 @@ def run_pipeline(
         list(p.runs), out_dir=out_dir if out_dir is not None else p.out_dir, settings=merged,
         only=only if only is not None else p.only, force=force,
         report=report if report is not None else p.report, executor=executor,
-        process_fn=process_fn, progress=progress,
+        process_fn=process_fn, progress=progress, wait=wait, on_wait=on_wait,
     )

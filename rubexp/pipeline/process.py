@@ -17,13 +17,15 @@ the records one after the other, to the byte.
 
 from __future__ import annotations
 
+import contextlib
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from rubexp._validate import RubexpError, SettingsError, check_number, check_option
 from rubexp.atomic import os_error_message
+from rubexp.atomic.lock import LockedError
 from rubexp.pipeline.assemble import (
     EccentricityOutcome,
     Progress,
@@ -49,7 +51,7 @@ from rubexp.results import (
 )
 
 __all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Progress",
-           "plan_run", "assemble_run", "resolve_jobs"]
+           "plan_run", "assemble_run", "resolve_jobs", "results_lock"]
 
 #: Record outcome of a worker that died on it.
 CRASHED = "the worker process died while processing this record (crash, os._exit or kill)"
@@ -117,6 +119,8 @@ def process_run(
     report: bool | None = None,
     progress: Progress | None = None,
     jobs: int | None = None,
+    wait: bool = True,
+    on_wait: Callable[[str], None] | None = None,
 ) -> RunResults:
     """Process one run directory.
 
@@ -142,6 +146,13 @@ def process_run(
         Worker processes for the records (default: the CPUs this process may use; 1: all in
         this process). Never more than there are records to compute; the results are the
         same whatever the number.
+    wait : bool
+        While another process writes the same results folder (its lock,
+        :class:`~rubexp.atomic.lock.FolderLock`), wait for it (default) and then carry on
+        (usually finding its results fresh); with False the run fails at once, naming it.
+    on_wait : callable, optional
+        ``on_wait(line)``, called once when this call has to wait, with a line naming the
+        process it waits for.
 
     Returns
     -------
@@ -168,6 +179,47 @@ def process_run(
     """
     t0 = time.perf_counter()
     n_jobs = resolve_jobs(jobs)
+    out = results_dir(run_dir, out_dir)
+    try:
+        # (no run directory: nothing to lock, and plan_run says so)
+        lock = (results_lock(out, wait=wait, on_wait=on_wait) if Path(run_dir).is_dir()
+                else contextlib.nullcontext())
+    except LockedError as exc:
+        return _failed(Path(run_dir), out, settings if isinstance(settings, ProcessSettings)
+                       else ProcessSettings(), str(exc.strerror))
+    with lock:
+        return _process_locked(run_dir, out_dir, settings, only, force, report, progress,
+                               n_jobs, t0)
+
+
+def results_lock(out: Path, *, wait: bool = True, on_wait: Callable[[str], None] | None = None
+                 ) -> contextlib.AbstractContextManager[Any]:
+    """The lock of results folder ``out``, held (:class:`~rubexp.atomic.lock.FolderLock`);
+    a folder where no lock can be made (read-only, no permission) is not locked: nothing can
+    be written there, which the writer reports.
+
+    Raises
+    ------
+    LockedError
+        When another process holds it and ``wait`` is False.
+    """
+    from rubexp.atomic.lock import FolderLock
+
+    lock = FolderLock(out, wait=wait, on_wait=on_wait, what="rubexp process")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)  # (the writer makes it anyway)
+        lock.acquire()
+    except LockedError:
+        raise
+    except OSError:
+        return contextlib.nullcontext()
+    return lock
+
+
+def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: Any,
+                    only: Iterable[str] | str | None, force: bool, report: bool | None,
+                    progress: Progress | None, n_jobs: int, t0: float) -> RunResults:
+    """:func:`process_run` once its results folder is locked."""
     with EarlyEccentricity(enabled=n_jobs > 1 and _server_ready()) as early:
         planned = plan_run(run_dir, out_dir=out_dir, settings=settings, only=only,
                            force=force, report=report, prestart=n_jobs > 1, jobs=n_jobs,

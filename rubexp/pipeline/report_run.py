@@ -10,10 +10,11 @@ overwritten with other settings than the ones they were made with, and it says s
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+import contextlib
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rubexp.pipeline.process import Progress, process_run
 from rubexp.pipeline.settings import ProcessSettings
@@ -37,20 +38,46 @@ class ReportRun:
 def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
                figures: Iterable[str] | str | None = None,
                records: Sequence[str] | None = None, dpi: float = 150.0,
-               progress: Progress | None = None, jobs: int | None = None) -> ReportRun:
+               progress: Progress | None = None, jobs: int | None = None,
+               wait: bool = True, on_wait: Callable[[str], None] | None = None) -> ReportRun:
     """Draw the report of a run (see the module notes for when it processes first); its
-    figures on ``jobs`` worker processes (default: the CPUs available; 1: here).
+    figures on ``jobs`` worker processes (default: the CPUs available; 1: here). The results
+    folder is locked meanwhile (``wait``, ``on_wait``: as for
+    :func:`~rubexp.pipeline.process.process_run`).
 
     Raises
     ------
     RubexpError
         For an unknown figure or record name, or bad recorded settings.
     """
-    from rubexp.report.figures import outputs_for, resolve_figures
-    from rubexp.report.summary import make_report
+    from rubexp.atomic.lock import LockedError
+    from rubexp.pipeline.process import results_lock
+    from rubexp.report.figures import resolve_figures
 
     out = results_dir(run_dir, out_dir)
     names = resolve_figures(figures)
+    try:
+        lock = (results_lock(out, wait=wait, on_wait=on_wait) if Path(run_dir).is_dir()
+                else contextlib.nullcontext())
+    except LockedError as exc:
+        from rubexp.report.summary import ReportResult
+
+        failed = RunResults(str(run_dir), str(out), "failed", message=str(exc.strerror))
+        return ReportRun(failed, ReportResult(str(out / "report"), "failed",
+                                              message=str(exc.strerror)), "")
+    with lock:
+        return _report_locked(run_dir, out_dir, out, names, figures, records, dpi, progress,
+                              jobs)
+
+
+def _report_locked(run_dir: str | Path, out_dir: str | Path | None, out: Path,
+                   names: Any, figures: Iterable[str] | str | None,
+                   records: Sequence[str] | None, dpi: float, progress: Progress | None,
+                   jobs: int | None) -> ReportRun:
+    """:func:`report_run` once the results folder is locked."""
+    from rubexp.report.figures import outputs_for
+    from rubexp.report.summary import make_report
+
     prov = read_json(out / "provenance.json")
     recorded = prov.get("settings") if isinstance(prov, dict) else None
     settings = (ProcessSettings.from_dict(recorded, source=out / "provenance.json")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,7 @@ from rubexp.atomic import (
 )
 
 __all__ = ["RESULT_COLUMNS", "RunResults", "ResultsError", "WindowStore", "read_results",
-           "check_results", "results_frame", "results_dir"]
+           "check_results", "results_frame", "results_dir", "h5_stamp"]
 
 #: The contract columns of the results table, in order (more columns follow them).
 RESULT_COLUMNS: tuple[str, ...] = (
@@ -98,16 +99,29 @@ def _read_table(h5: Any) -> pd.DataFrame:
 
 
 # --- per-window arrays ----------------------------------------------------------------------
+def h5_stamp(path: Path) -> tuple[int, ...]:
+    """What tells one ``results.h5`` from another without reading it: device, inode, size,
+    modification and change time (a new set is a new file, never one rewritten)."""
+    st = os.stat(path)
+    return (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+
+
 class WindowStore(Mapping[str, Mapping[str, np.ndarray]]):
     """Per-window arrays of ``results.h5``, read on access: ``arrays["<record>/window_<k>"]``.
 
     Each value maps array names (``rotor_spectrum_freq_hz``, ``relative_orbit_m``, ...) to
     numpy arrays; scalar attributes (``orbit_sample_rate_hz``) come as 0-d arrays.
+
+    The arrays are those of the set the table came from: with ``stamp`` (of
+    :func:`h5_stamp`) a ``results.h5`` that a later run has replaced since is refused
+    (:class:`ResultsError`), never read as if it belonged to this table.
     """
 
-    def __init__(self, h5_path: Path | None, keys: Sequence[str] = ()) -> None:
+    def __init__(self, h5_path: Path | None, keys: Sequence[str] = (),
+                 stamp: tuple[int, ...] | None = None) -> None:
         self.h5_path = h5_path
         self._keys = tuple(keys)
+        self.stamp = stamp
 
     def __getitem__(self, key: str) -> Mapping[str, np.ndarray]:
         if key not in self:
@@ -132,7 +146,15 @@ class WindowStore(Mapping[str, Mapping[str, np.ndarray]]):
         import h5py
 
         out: dict[str, dict[str, np.ndarray]] = {}
-        with h5py.File(self.h5_path, "r") as f:
+        try:
+            f = h5py.File(self.h5_path, "r")
+        except OSError as exc:
+            raise ResultsError(f"cannot be read: {exc}", source=self.h5_path,
+                               expected="the results set these results were read from "
+                               "(read_results again)") from exc
+        with f:
+            if self.stamp is not None:
+                self._check_same(f)
             records = f["records"]
             for key in held:
                 g = records[key]
@@ -140,6 +162,18 @@ class WindowStore(Mapping[str, Mapping[str, np.ndarray]]):
                 got.update({k: np.asarray(v) for k, v in g.attrs.items() if select(k)})
                 out[key] = got
         return out
+
+    def _check_same(self, f: Any) -> None:
+        """Refuse a ``results.h5`` that is not the file this store was made for (checked on
+        the file opened, so that a swap between the check and the read cannot slip by)."""
+        assert self.h5_path is not None
+        st = os.fstat(f.id.get_vfd_handle()) if _has_handle(f) else os.stat(self.h5_path)
+        now = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns, st.st_ctime_ns)
+        if now != self.stamp:
+            raise ResultsError(
+                "was replaced by a later run since these results were read: its arrays "
+                "belong to another results set", source=self.h5_path,
+                expected="read_results() again for the current set")
 
     def __contains__(self, key: object) -> bool:
         return self.h5_path is not None and key in self._keys
@@ -149,6 +183,13 @@ class WindowStore(Mapping[str, Mapping[str, np.ndarray]]):
 
     def __len__(self) -> int:
         return len(self._keys)
+
+
+def _has_handle(f: Any) -> bool:
+    try:
+        return isinstance(f.id.get_vfd_handle(), int)
+    except Exception:  # noqa: BLE001 - a driver without a file descriptor: stat the path
+        return False
 
 
 # --- the object -----------------------------------------------------------------------------
@@ -293,6 +334,44 @@ def check_results(out_dir: str | Path) -> str | None:
     return None
 
 
+#: Times a set that another run swaps in while it is read is read again.
+_READ_ATTEMPTS = 3
+
+
+def _read_set(out: Path) -> tuple[dict[str, Any], dict[str, Any], pd.DataFrame, list[str],
+                                  tuple[int, ...]] | None:
+    """The provenance, run level, table, window keys and ``results.h5``'s stamp of the set
+    in ``out``, all of one set; None when the set was replaced while it was read."""
+    import h5py
+
+    try:
+        stamp: tuple[int, ...] | None = h5_stamp(out / RESULTS_H5)
+    except OSError:
+        stamp = None
+    why = check_results(out)
+    if why is not None:
+        raise ResultsError(f"results cannot be trusted: {why}", source=out,
+                           expected="a whole results set (run `rubexp process` again)")
+    if stamp is None:  # it came meanwhile
+        return None
+    prov = read_json(out / PROVENANCE_JSON) or {}
+    run_level = read_json(out / RUN_JSON) or {}
+    try:
+        with h5py.File(out / RESULTS_H5, "r") as f:
+            table = _read_table(f)
+            keys = json.loads(str(f.attrs.get("window_keys", "[]")))
+    except (OSError, KeyError, ValueError) as exc:
+        raise ResultsError(f"unreadable: {exc}", source=out / RESULTS_H5) from exc
+    try:
+        same = h5_stamp(out / RESULTS_H5) == stamp
+    except OSError:
+        same = False
+    # the set checked is the set read: the file read is the one provenance.json describes
+    if not same or prov.get("files", {}).get(RESULTS_H5, {}).get("size") != stamp[2]:
+        return None
+    return prov, run_level, table, keys, stamp
+
+
 def read_results(path: str | Path) -> RunResults:
     """Read a run's results back: the same :class:`RunResults` that processing returned.
 
@@ -326,23 +405,17 @@ def read_results(path: str | Path) -> RunResults:
     if not out.is_dir():
         raise ResultsError("no results", source=p, expected="a processed run directory "
                            "(run `rubexp process` first) or its results folder")
-    why = check_results(out)
-    if why is not None:
-        raise ResultsError(f"results cannot be trusted: {why}", source=out,
-                           expected="a whole results set (run `rubexp process` again)")
-    import h5py
-
-    prov = read_json(out / PROVENANCE_JSON) or {}
-    run_level = read_json(out / RUN_JSON) or {}
-    try:
-        with h5py.File(out / RESULTS_H5, "r") as f:
-            table = _read_table(f)
-            keys = json.loads(str(f.attrs.get("window_keys", "[]")))
-    except (OSError, KeyError, ValueError) as exc:
-        raise ResultsError(f"unreadable: {exc}", source=out / RESULTS_H5) from exc
+    for _attempt in range(_READ_ATTEMPTS):
+        loaded = _read_set(out)
+        if loaded is not None:
+            break
+    else:
+        raise ResultsError("replaced by another run each time it was read", source=out,
+                           expected="a results folder that one run at a time writes")
+    prov, run_level, table, keys, stamp = loaded
     return RunResults(
         run_dir=str(prov.get("run_dir", out.parent)), out_dir=str(out), status="loaded",
-        table=table, arrays=WindowStore(out / RESULTS_H5, keys), run_level=run_level,
+        table=table, arrays=WindowStore(out / RESULTS_H5, keys, stamp), run_level=run_level,
         provenance=prov, failures=tuple((str(a), str(b)) for a, b in prov.get("failures", [])),
         warnings=tuple((str(a), str(b)) for a, b in prov.get("warnings", [])),
         message=f"read from {out}")

@@ -42,6 +42,7 @@ from rubexp.results._set import (
     RunResults,
     WindowStore,
     check_results,
+    h5_stamp,
     results_frame,
 )
 from rubexp.results.packed import DEFLATE_LEVEL, PackedArray, pack_array, stored_dtype
@@ -221,11 +222,12 @@ class ResultsWriter:
         prov["files"] = {n: file_digest(stage / n) for n in RESULT_FILES}
         write_file(stage / PROVENANCE_JSON, json_bytes(prov))
         fsync_files(stage)
+        stamp = h5_stamp(stage / RESULTS_H5)  # (the same file once the folder is swapped in)
         swap_folder(stage, self.out_dir, carry=_CARRIED)
         self._staging = None
         return RunResults(
             run_dir=str(run_dir), out_dir=str(self.out_dir), table=table,
-            arrays=WindowStore(self.out_dir / RESULTS_H5, self.keys),
+            arrays=WindowStore(self.out_dir / RESULTS_H5, self.keys, stamp),
             run_level=dict(run_level), provenance=prov, **result)
 
 
