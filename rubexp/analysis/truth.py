@@ -10,6 +10,7 @@ import numpy as np
 import pandas as pd
 
 from rubexp.record import REGIMES
+from rubexp.vocabulary import text_name
 
 __all__ = ["truth_table", "compare_with_truth"]
 
@@ -25,7 +26,7 @@ def truth_table(records: Iterable[Any], windows: pd.DataFrame) -> pd.DataFrame:
     windows : DataFrame
         Rows with ``record``, ``window``, ``t_start_s``, ``t_end_s`` (a results table).
     """
-    by_name = {Path(r.source).name: r for r in records}
+    by_name = {text_name(Path(r.source).name): r for r in records}
     out = []
     for row in windows.itertuples(index=False):
         rec = by_name.get(row.record)

@@ -48,6 +48,7 @@ from rubexp.record import Record
 from rubexp.results import ResultsError, ResultsWriter, RunResults, results_frame, writer_failure
 from rubexp.results.packed import PackedArray, unpack
 from rubexp.rig import Rig
+from rubexp.vocabulary import text_name
 
 __all__ = ["RunPlan", "EccentricityOutcome", "RunAssembler", "compute_eccentricity",
            "load_cached", "Progress", "catch_write_failure", "draw_report",
@@ -330,7 +331,10 @@ class RunAssembler:
             run_level["friction_coefficient"], friction_warn = friction_run_level(
                 plausible(writer.rows), plan.rig, run_level.get("eccentricity"))
             self.warnings.extend(friction_warn)
-        failures, warnings, n_cached = self.failures, self.warnings, self.n_cached
+        # as text every format can hold (a file name's bytes that are not UTF-8 escaped)
+        failures = [(text_name(a), text_name(b)) for a, b in self.failures]
+        warnings = [(text_name(a), text_name(b)) for a, b in self.warnings]
+        n_cached = self.n_cached
         prov = {
             "rubexp_version": rubexp.__version__,
             "run_dir": plan.run_dir,

@@ -19,6 +19,7 @@ import multiprocessing
 import os
 import re
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
@@ -277,9 +278,28 @@ class GuardedProcessPool(ProcessPoolExecutor):
         manager = getattr(self, "_executor_manager_thread", None)
         self.shutdown(wait=False, cancel_futures=True)
         if manager is not None:
+            _end_result_wait(manager)
             # let the pool's manager thread close its wake-up pipe now: closed while the
             # interpreter's exit hook wakes it, the pipe's write failed (EBADF, a traceback)
             manager.join(grace_s)
+
+
+def _end_result_wait(manager: threading.Thread) -> None:
+    """End the wait of a stopped pool's manager thread on a result that cannot come whole.
+
+    A worker stopped while it sent its result (an idle worker exits at once on SIGTERM, and
+    a result larger than a pipe's buffer is sent in pieces) leaves part of a message in the
+    result pipe; the manager thread then waits for the rest for good, since this process
+    holds the pipe's writing end too, and the interpreter's exit joins that thread: the
+    process hung after its error line (one full-disk run in 49). With the workers gone, what
+    is in the pipe is all there will be: closing this process's writing end lets the reader
+    read it and then meet the end of the file, and the thread ends (the pool broken).
+    """
+    queue = getattr(manager, "result_queue", None)  # (the pool's is gone once it shut down)
+    writer = getattr(queue, "_writer", None)
+    if writer is not None:
+        with contextlib.suppress(OSError):
+            writer.close()
 
 
 #: What the forkserver imports once for every worker: the batch and the record processing

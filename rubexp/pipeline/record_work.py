@@ -33,6 +33,7 @@ from rubexp.pipeline.settings import ProcessSettings
 from rubexp.record import Record
 from rubexp.results.packed import PackedArray, pack_arrays
 from rubexp.rig import Rig
+from rubexp.vocabulary import text_name
 
 __all__ = ["RecordTask", "RecordOutcome", "compute_record", "compute_records", "record_rows",
            "record_outputs", "internal_error"]
@@ -66,8 +67,9 @@ class RecordTask:
 
     @property
     def name(self) -> str:
-        """The record's file name (the ``record`` column)."""
-        return Path(self.record.source).name
+        """The record's file name as text (the ``record`` column; bytes that are not UTF-8
+        escaped, :func:`~rubexp.vocabulary.text_name`)."""
+        return text_name(Path(self.record.source).name)
 
     @property
     def key(self) -> str:

@@ -48,7 +48,7 @@ from rubexp.results._set import (
 from rubexp.results.packed import DEFLATE_LEVEL, PackedArray, pack_array, stored_dtype
 
 __all__ = ["RESULT_ENTRIES", "ResultsWriter", "foreign_entries", "writer_failure",
-           "clean_leftovers"]
+           "clean_leftovers", "inert_text"]
 
 # --- the writer -----------------------------------------------------------------------------
 #: What a results folder may hold: the set, the per-record cache and the report.
@@ -214,8 +214,8 @@ class ResultsWriter:
         self._h5 = None
         self._guard.check()
         self._guard.close()
-        write_file(stage / RESULTS_CSV, table.to_csv(index=False, float_format="%.9g",
-                                                     lineterminator="\n").encode("utf-8"))
+        write_file(stage / RESULTS_CSV, inert_text(table).to_csv(
+            index=False, float_format="%.9g", lineterminator="\n").encode("utf-8"))
         write_file(stage / RUN_JSON, json_bytes(run_level))
         prov = dict(provenance)
         prov["results_format_version"] = RESULTS_FORMAT_VERSION
@@ -229,6 +229,27 @@ class ResultsWriter:
             run_dir=str(run_dir), out_dir=str(self.out_dir), table=table,
             arrays=WindowStore(self.out_dir / RESULTS_H5, self.keys, stamp),
             run_level=dict(run_level), provenance=prov, **result)
+
+
+#: What a spreadsheet reads as the start of a formula in a cell (OWASP's CSV injection list).
+_FORMULA_START = ("=", "+", "-", "@", "\t", "\r")
+
+
+def inert_text(table: Any) -> Any:
+    """``table`` for ``results.csv``: a text cell that a spreadsheet would run as a formula
+    (a record named ``=HYPERLINK(...)``) starts with ``'``, which makes it text there.
+    Numbers are not text cells, so a negative number stays a number."""
+    out = table
+    for col in table.columns:
+        if table[col].dtype != object:
+            continue
+        values = table[col]
+        risky = values.map(lambda v: isinstance(v, str) and v.startswith(_FORMULA_START))
+        if risky.any():
+            if out is table:
+                out = table.copy()
+            out[col] = values.where(~risky, "'" + values.astype(str))
+    return out
 
 
 def writer_failure(exc: OSError, out_dir: str | Path) -> str:
