@@ -34,7 +34,8 @@ from rubexp.pipeline.workers import hard_exit_later
 T = TypeVar("T")
 
 __all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed",
-           "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt", "say_waiting"]
+           "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt",
+           "tell"]
 
 _UNIT_SUFFIXES = ("_hz", "_s", "_m", "_mm", "_kg")
 
@@ -61,8 +62,9 @@ def fail(message: str, code: int = 1) -> NoReturn:
     sys.exit(code)
 
 
-def say_waiting(line: str) -> None:
-    """Tell the user (on stderr) that this command waits for another writer."""
+def tell(line: str) -> None:
+    """One line for the user on stderr, while the command goes on (that it waits for
+    another writer of its results folder; that ``--jobs`` was capped)."""
     click.echo(line, err=True)
 
 

@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api, option_name, say_waiting
+from rubexp.cli._common import Progress, call_api, option_name, tell
 
 __all__ = ["command"]
 
@@ -78,9 +78,11 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
                                                                    else ()))
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch
-    from rubexp.pipeline.executors import as_spec, check_dask_available
+    from rubexp.pipeline.executors import as_spec, capped_jobs, check_dask_available
     from rubexp.pipeline.pipeline_file import load_pipeline, run_pipeline
 
+    if jobs is not None and not serial:
+        jobs = capped_jobs(jobs, tell)
     try:
         spec = as_spec(serial=serial, jobs=jobs, scheduler=scheduler, dask_local=dask_local)
     except RubexpError as exc:  # checked here, before anything is tried: a usage error
@@ -96,11 +98,11 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             pipeline = call_api(load_pipeline, root)
             result = call_api(run_pipeline, pipeline, executor=spec, force=force,
                               out_dir=out_dir, settings=settings, only=only_t, report=report,
-                              progress=progress, wait=not no_wait, on_wait=say_waiting)
+                              progress=progress, wait=not no_wait, on_wait=tell)
         else:
             result = call_api(run_batch, root, out_dir=out_dir, settings=settings, only=only_t,
                               force=force, report=bool(report), executor=spec,
-                              progress=progress, wait=not no_wait, on_wait=say_waiting)
+                              progress=progress, wait=not no_wait, on_wait=tell)
     if not result.outcomes and not result.interrupted:
         raise click.BadParameter(f"{root}: no run directories (rig.toml + records/) under it",
                                  param_hint="ROOT")

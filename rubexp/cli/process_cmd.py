@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api, exit_if_failed, say_waiting
+from rubexp.cli._common import Progress, call_api, exit_if_failed, tell
 from rubexp.vocabulary import OUTPUTS
 
 __all__ = ["command", "parse_set", "print_summary"]
@@ -71,8 +71,10 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
     """
     from rubexp._validate import SettingsError
-    from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
+    from rubexp.pipeline.executors import REPORT_PRELOAD, capped_jobs, default_jobs, prestart_pool
 
+    if jobs is not None:
+        jobs = capped_jobs(jobs, tell)
     if (jobs or default_jobs()) > 1:
         # the workers' server imports the stack while this process does (and matplotlib
         # when the report is to be drawn)
@@ -93,7 +95,7 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     with Progress("records", enabled=None if not quiet else False) as bar:
         result = call_api(process_run, run_dir, out_dir=out_dir, settings=settings,
                           only=outputs, force=force, report=not no_report and not only,
-                          progress=bar, jobs=jobs, wait=not no_wait, on_wait=say_waiting)
+                          progress=bar, jobs=jobs, wait=not no_wait, on_wait=tell)
     exit_if_failed(result)
     if not quiet:
         print_summary(result, verbose=verbose)

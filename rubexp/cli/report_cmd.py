@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from rubexp.cli._common import Progress, call_api, fail, say_waiting
+from rubexp.cli._common import Progress, call_api, fail, tell
 from rubexp.vocabulary import FIGURES
 
 __all__ = ["command"]
@@ -56,7 +56,7 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     with Progress("records", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
-                        dpi=dpi, progress=bar, wait=not no_wait, on_wait=say_waiting)
+                        dpi=dpi, progress=bar, wait=not no_wait, on_wait=tell)
     res, rep = done.results, done.report
     if rep.status == "failed":
         fail(rep.message)

@@ -59,11 +59,29 @@ def truth_path(path: Path) -> Path:
     return p.with_name(p.stem + ".truth.csv")
 
 
+#: Bytes the header row may take: the first line is read from this prefix, never further (a
+#: file without a newline would otherwise be read whole as its "first line"); the format's
+#: header (time_s and five channels) takes under 100 bytes, this allows hundreds of columns.
+HEADER_MAX_BYTES = 64 * 1024
+
+
 def _header(path: Path) -> list[str]:
-    """The header row's names: BOM, quotes and spaces around each name removed."""
-    with open(path, encoding="utf-8", errors="replace", newline="") as f:
-        line = f.readline()
-    row = next(_csv.reader([line.lstrip("\ufeff")]), [])
+    """The header row's names: BOM, quotes and spaces around each name removed.
+
+    Raises
+    ------
+    RecordError
+        When the first :data:`HEADER_MAX_BYTES` bytes hold no line end (and the file goes on).
+    """
+    with open(path, "rb") as f:
+        head = f.read(HEADER_MAX_BYTES + 1)
+    end = head.find(b"\n")
+    if end < 0 and len(head) > HEADER_MAX_BYTES:
+        raise RecordError(f"no line end in the first {HEADER_MAX_BYTES // 1024} KiB: not a CSV "
+                          "with a header row", source=path, field="header",
+                          expected="a first line naming time_s and the channels")
+    line = head[: end if end >= 0 else len(head)].decode("utf-8", errors="replace")
+    row = next(_csv.reader([line.rstrip("\r").lstrip("\ufeff")]), [])
     return [c.strip().strip("\ufeff") for c in row]
 
 
@@ -113,6 +131,21 @@ def _read_column(path: Path, name: str) -> np.ndarray:
     return col.to_numpy()
 
 
+def _data_commas(path: Path) -> int | None:
+    """Commas after the header row (None when there is no line end), read in pieces of
+    1 MiB so that memory does not follow the file."""
+    count, seen_header = 0, False
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            if not seen_header:
+                end = block.find(b"\n")
+                if end < 0:
+                    continue
+                block, seen_header = block[end + 1:], True
+            count += block.count(b",")
+    return count if seen_header else None
+
+
 def _check_row_widths(path: Path, n_cols: int, n_rows: int) -> None:
     """Refuse a row with more or fewer cells than the header.
 
@@ -120,9 +153,7 @@ def _check_row_widths(path: Path, n_cols: int, n_rows: int) -> None:
     rows hold ``n_rows * (n_cols - 1)`` commas when every row is as wide as the header (one
     pass over the bytes); only when they do not is the first odd row looked for.
     """
-    data = path.read_bytes()
-    start = data.find(b"\n") + 1
-    if start == 0 or data.count(b",", start) == n_rows * (n_cols - 1):
+    if _data_commas(path) in (None, n_rows * (n_cols - 1)):
         return
     with open(path, encoding="utf-8", errors="replace", newline="") as f:
         next(f)

@@ -39,6 +39,11 @@ __all__ = ["HDF5Backend", "sniff", "read", "write", "read_truth_group", "write_t
 _SIGNATURE = b"\x89HDF\r\n\x1a\n"
 #: Samples per chunk along time (64 Ki samples: 128 KiB of int16, 512 KiB of float64).
 CHUNK_SAMPLES = 65536
+#: Largest compressed (filtered) chunk a channel may have, inflated: any sample of such a
+#: chunk costs inflating all of it, for every slice that reads it (a long record is read
+#: segment by segment). 32 times this writer's chunks of float64; the five channels' chunks
+#: inflated at once stay under 100 MB. Unfiltered chunks of any size are read in pieces.
+MAX_FILTERED_CHUNK_BYTES = 16 * 1024 * 1024
 
 
 def sniff(path: Path) -> bool:
@@ -54,6 +59,22 @@ def _open(path: Path) -> h5py.File:
     except OSError as exc:
         raise RecordError(f"cannot open as HDF5 (truncated or corrupt file?): {exc}",
                           source=path, field="file", expected="a complete HDF5 file") from exc
+
+
+def _check_chunk_size(ds: h5py.Dataset, path: Path, fld: str) -> None:
+    """Refuse a compressed dataset whose chunks inflate to more than
+    :data:`MAX_FILTERED_CHUNK_BYTES` each (an 800 MB chunk per channel made a 22 h record
+    inflate gigabytes for every segment, and the run made no visible progress)."""
+    if ds.chunks is None or ds.id.get_create_plist().get_nfilters() == 0:
+        return
+    chunk_bytes = math.prod(ds.chunks) * ds.dtype.itemsize
+    if chunk_bytes > MAX_FILTERED_CHUNK_BYTES:
+        raise RecordError(
+            f"compressed in chunks of {chunk_bytes / 2**20:.0f} MiB, each inflated whole to "
+            f"read any sample of it (at most {MAX_FILTERED_CHUNK_BYTES // 2**20} MiB)",
+            source=path, field=fld,
+            expected=f"chunks of at most {MAX_FILTERED_CHUNK_BYTES // 2**20} MiB (e.g. "
+                     f"h5repack -l CHUNK={CHUNK_SAMPLES}), or no compression")
 
 
 def _check_storage(ds: h5py.Dataset, file_size: int, path: Path, fld: str) -> None:
@@ -238,6 +259,7 @@ def read(path: Path) -> Record:
                                       expected="a dataset")
                 check_dataset(ds, path, fld)
                 if name in CHANNELS and ds.ndim == 1:
+                    _check_chunk_size(ds, path, fld)
                     _check_storage(ds, size, path, fld)
                 ch = read_attrs(ds, path, f"{fld}.")
                 metas[name] = ChannelMeta(tuple(ds.shape), ds.dtype, ch.get("units"),

@@ -33,7 +33,7 @@ import rubexp
 from rubexp._validate import RubexpError
 from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline.blas import single_threaded_blas
-from rubexp.pipeline.cache import cache_path, load_cache, save_cache
+from rubexp.pipeline.cache import EntryLimit, cache_path, load_cache, save_cache
 from rubexp.pipeline.caps import cap_confidence, plausibility_warnings, plausible
 from rubexp.pipeline.fingerprint import RunFingerprint
 from rubexp.pipeline.graph import Context
@@ -104,8 +104,10 @@ def load_cached(plan: RunPlan, index: int) -> RecordOutcome | None:
     if plan.force or not outputs:
         return None
     task = plan.task(index)
+    rec = plan.records[index]
     entry = load_cache(plan.cache_file(index), plan.record_fingerprint(index), outputs,
-                       task.name)
+                       task.name, EntryLimit.of(rec.n_samples, rec.sample_rate_hz,
+                                                plan.settings))
     return None if entry is None else RecordOutcome(index, entry[0], entry[1], cached=True)
 
 

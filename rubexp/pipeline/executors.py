@@ -52,6 +52,22 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def capped_jobs(jobs: int, warn: Callable[[str], None] | None = None) -> int:
+    """``jobs``, or the CPUs available when it asks for more (more workers than CPUs only
+    share them, each with its memory); ``warn(line)`` is told when it was capped (default:
+    a line on stderr)."""
+    cpus = default_jobs()
+    if jobs <= cpus:
+        return jobs
+    line = (f"warning: --jobs {jobs}: only {cpus} CPU(s) available to this process; "
+            f"using {cpus} worker(s)")
+    if warn is not None:
+        warn(line)
+    else:
+        print(line, file=sys.stderr)
+    return cpus
+
+
 class SerialExecutor(Executor):
     """An executor that runs each task at once, in the calling process.
 
@@ -499,6 +515,15 @@ def as_spec(
         raise SettingsError("choose one executor, got " + " and ".join(chosen), field="executor")
     if serial:
         return ExecutorSpec(kind="serial")
+    if scheduler is not None and scheduler.strip().startswith("inproc://"):
+        # (an in-process scheduler is reachable only from the Python process it runs in: a
+        # new command's connection waited 20 s and ended in a bare TimeoutError)
+        check_scheduler_address(scheduler)
+        raise SettingsError(f"invalid address {scheduler!r}: an inproc:// scheduler lives "
+                            "inside one Python process, which a command cannot reach",
+                            field="scheduler", expected=_ADDRESS_HINT)
+    if jobs is not None and jobs > default_jobs():
+        jobs = capped_jobs(jobs)
     if scheduler is not None or dask_local:
         return ExecutorSpec(kind="dask", jobs=jobs, scheduler=scheduler)
     return ExecutorSpec(kind="process", jobs=jobs)

@@ -247,13 +247,14 @@ def _server_ready() -> bool:
 
 
 def resolve_jobs(jobs: int | None) -> int:
-    """Worker processes for ``jobs`` (None: the CPUs available), validated."""
+    """Worker processes for ``jobs`` (None: the CPUs available), validated; never more than
+    the CPUs available (the command line says so when it caps ``--jobs``)."""
     from rubexp.pipeline.executors import default_jobs
 
     if jobs is None:
         return default_jobs()
     check_number(jobs, "jobs", integer=True, minimum=1, error=SettingsError)
-    return int(jobs)
+    return min(int(jobs), default_jobs())
 
 
 def plan_run(
