@@ -239,9 +239,11 @@ def inert_text(table: Any) -> Any:
     """``table`` for ``results.csv``: a text cell that a spreadsheet would run as a formula
     (a record named ``=HYPERLINK(...)``) starts with ``'``, which makes it text there.
     Numbers are not text cells, so a negative number stays a number."""
+    from pandas.api.types import is_bool_dtype, is_numeric_dtype
+
     out = table
     for col in table.columns:
-        if table[col].dtype != object:
+        if is_numeric_dtype(table[col].dtype) or is_bool_dtype(table[col].dtype):
             continue
         values = table[col]
         risky = values.map(lambda v: isinstance(v, str) and v.startswith(_FORMULA_START))
