@@ -106,3 +106,18 @@ def kill_session(leader: int) -> None:
             os.kill(pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
+
+
+def send_half_a_result(wait_s: float = 60.0) -> None:
+    """A pool task that leaves the start of a message (its length, then 1000 of the 1 MiB it
+    announces) in its pool's result pipe, as a worker stopped while it sends a large result
+    does, then waits to be stopped."""
+    import struct
+
+    frame = sys._getframe()
+    while frame is not None and "result_queue" not in frame.f_locals:
+        frame = frame.f_back
+    assert frame is not None, "not in a concurrent.futures worker"
+    writer = frame.f_locals["result_queue"]._writer
+    os.write(writer.fileno(), struct.pack("!i", 1 << 20) + b"x" * 1000)
+    time.sleep(wait_s)
