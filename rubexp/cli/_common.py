@@ -17,6 +17,7 @@ No Python traceback reaches a user: anything unexpected is one ``internal error`
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import signal
@@ -204,6 +205,17 @@ def _end_now(code: int, say: Callable[[], None] | None = None) -> NoReturn:
     os._exit(code)
 
 
+def _ignore_late_signals() -> None:
+    """The program's last exit function: a signal from now on is ignored. Its work is done
+    and its output flushed; what is left is the interpreter freeing memory, where Python's
+    default handlers (put back after the exit functions) ended it with -2 for a Ctrl-C
+    instead of the command's exit code."""
+    for name in _SIGNALS:
+        if hasattr(signal, name):
+            with contextlib.suppress(ValueError, OSError):
+                signal.signal(getattr(signal, name), signal.SIG_IGN)
+
+
 def _exit_quietly(signum: int, _frame: Any) -> None:
     # outside a command's work (parsing, after it, the interpreter's teardown) there is
     # nothing to unwind: end now, with the output so far, as the signal would
@@ -247,6 +259,20 @@ def _end_teardown(code: int) -> None:
     _end_now(code, say)
 
 
+#: The warning multiprocessing's resource tracker prints when the process that started it
+#: ended without releasing its pools' semaphores (a SIGKILL): the tracker releases them then,
+#: and its line reached the user's terminal after the kill ("5 leaked semaphore objects").
+_TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
+
+
+def quiet_resource_tracker() -> None:
+    """Have the resource tracker this program starts (with its first pool) clean up after a
+    kill without a warning on the terminal: it takes this process's ``-W`` options, and gets
+    this one. The program only: a library does not set warning filters."""
+    if _TRACKER_WARNING not in sys.warnoptions:
+        sys.warnoptions.append(_TRACKER_WARNING)
+
+
 class RubexpGroup(click.Group):
     """A click group whose commands never show a traceback (see the module notes)."""
 
@@ -259,6 +285,10 @@ class RubexpGroup(click.Group):
                 if hasattr(signal, name):
                     signal.signal(getattr(signal, name), _exit_quietly)
             _AS_PROGRAM.append(True)
+            # the first exit function registered runs last, just before Python puts the
+            # default handlers back (after which a signal would end the process with -N)
+            atexit.register(_ignore_late_signals)
+        quiet_resource_tracker()
         return super().__call__(*args, **kwargs)
 
     def invoke(self, ctx: click.Context) -> Any:

@@ -221,3 +221,50 @@ def test_workers_stop_processing_when_their_batch_is_killed(tmp_path: Path) -> N
         kill_session(proc.pid)
         if proc.stderr is not None:
             proc.stderr.close()
+
+
+def test_no_leaked_semaphore_warning_after_a_kill(tiny_run: Path, tmp_path: Path) -> None:
+    """SIGKILL of ``rubexp process`` on two workers: its resource tracker releases the pools'
+    semaphores without a word (before: "There appear to be 5 leaked semaphore objects" on the
+    terminal, after the kill)."""
+    run = copy_run(tiny_run, tmp_path / "run")
+    proc = _start("process", str(run), "-j", "2", "--no-report", "-q")
+    try:
+        # the tracker, the forkserver and a worker at least: the pool's semaphores exist
+        assert wait_until(lambda: len(session_pids(proc.pid)) >= 3, 60.0)
+        time.sleep(0.3)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        assert wait_until(lambda: not session_pids(proc.pid), 15.0), session_pids(proc.pid)
+        assert proc.stderr is not None
+        err = proc.stderr.read()
+    finally:
+        kill_session(proc.pid)
+    assert "leaked" not in err, err
+
+
+_LATE_SIGINT = """
+import os, signal, sys, time
+
+
+class Late:
+    def __del__(self):  # run as the interpreter clears __main__, after its signal teardown
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.3)
+
+
+late = Late()
+from rubexp.cli import main
+sys.argv = ["rubexp", "settings"]
+main()
+"""
+
+
+def test_a_signal_in_the_last_teardown_does_not_end_a_finished_command(tmp_path: Path) -> None:
+    """A Ctrl-C that lands after the command finished, once Python has put the default
+    handlers back (the issue's: SIGINT just after a batch finished, exit -2 with its results
+    complete): ignored, the command's own exit code."""
+    proc = subprocess.run([sys.executable, "-c", _LATE_SIGINT], env=child_env(),
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert "window_s" in proc.stdout  # the command's output, whole
