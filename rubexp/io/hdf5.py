@@ -78,7 +78,9 @@ def _check_chunk_size(ds: h5py.Dataset, path: Path, fld: str) -> None:
 
 
 def _check_storage(ds: h5py.Dataset, file_size: int, path: Path, fld: str) -> None:
-    """Refuse a dataset whose stored bytes lie beyond the end of the file or are missing."""
+    """Refuse a dataset whose stored bytes lie beyond the end of the file or are missing, or
+    whose compressed chunks are too large to read (:func:`_check_chunk_size`)."""
+    _check_chunk_size(ds, path, fld)
     shape = tuple(ds.shape or ())
     n = math.prod(shape) if shape else 0
     if ds.chunks is None:
@@ -259,7 +261,6 @@ def read(path: Path) -> Record:
                                       expected="a dataset")
                 check_dataset(ds, path, fld)
                 if name in CHANNELS and ds.ndim == 1:
-                    _check_chunk_size(ds, path, fld)
                     _check_storage(ds, size, path, fld)
                 ch = read_attrs(ds, path, f"{fld}.")
                 metas[name] = ChannelMeta(tuple(ds.shape), ds.dtype, ch.get("units"),

@@ -43,6 +43,11 @@ MATLAB_CLASSES: dict[str, str] = {
 }
 #: Variables larger than this many elements are not loaded as metadata.
 _SMALL = 4096
+#: Most samples a MAT v5 channel may hold: it is read whole (and inflated whole, when
+#: compressed) for every stretch of it analysed, so 16 Mi samples (128 MiB in SI float64,
+#: 70 min at 4 kHz) keep a run's memory bounded whatever its directory declares; longer
+#: records belong in MAT v7.3 or HDF5, which are read segment by segment.
+MAX_V5_CHANNEL_SAMPLES = 16 * 1024 * 1024
 
 
 def mat_version(path: Path) -> str | None:
@@ -174,6 +179,13 @@ def read(path: Path) -> Record:
                           f"{exc}", source=path, field="file",
                           expected="a complete MAT-file") from exc
     directory = {name: (tuple(shape), cls) for name, shape, cls in who}
+    for name, (shape, _cls) in directory.items():
+        if name in CHANNELS and int(np.prod(shape)) > MAX_V5_CHANNEL_SAMPLES:
+            raise RecordError(f"holds {int(np.prod(shape))} samples, which MAT v5 can only "
+                              f"read whole (at most {MAX_V5_CHANNEL_SAMPLES})", source=path,
+                              field=f"channels/{name}",
+                              expected="a long record saved as MAT v7.3 (save -v7.3) or "
+                                       "HDF5, read segment by segment")
     small = [n for n, (shape, cls) in directory.items()
              if n not in CHANNELS and n != "truth" and int(np.prod(shape)) <= _SMALL]
     values = _load(path, small) if small else {}

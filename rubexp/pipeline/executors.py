@@ -522,8 +522,6 @@ def as_spec(
         raise SettingsError(f"invalid address {scheduler!r}: an inproc:// scheduler lives "
                             "inside one Python process, which a command cannot reach",
                             field="scheduler", expected=_ADDRESS_HINT)
-    if jobs is not None and jobs > default_jobs():
-        jobs = capped_jobs(jobs)
     if scheduler is not None or dask_local:
         return ExecutorSpec(kind="dask", jobs=jobs, scheduler=scheduler)
     return ExecutorSpec(kind="process", jobs=jobs)

@@ -81,6 +81,8 @@ def test_a_new_or_empty_out_folder_is_taken_and_marked(tmp_path: Path) -> None:
 @pytest.mark.parametrize("address", [
     "tcp://host:notaport", "localhost", "tcp://:8786", "http://host:8786",
     "tcp://host:99999", "tcp://ho st:8786", "tcp://host:", "inproc://",
+    "inproc://x",  # well formed, but only the process it runs in reaches it (before: 20 s,
+                   # then a bare TimeoutError)
 ])
 def test_a_malformed_scheduler_is_a_usage_error_at_once(
         address: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -138,3 +140,27 @@ def test_a_campaign_table_cut_by_a_kill_is_cleaned(tmp_path: Path) -> None:
     stale.write_text("run,rig\n")
     res = run_batch(tmp_path, process_fn=fake_process, executor=ExecutorSpec(kind="serial"))
     assert res.exit_code == 0 and not stale.exists()
+
+
+def test_jobs_beyond_the_cpus_are_capped_with_a_warning(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``--jobs 64`` on 2 cores started 64 workers without a word."""
+    import rubexp.pipeline.executors as executors
+    from rubexp.pipeline.process import resolve_jobs
+
+    monkeypatch.setattr(executors, "default_jobs", lambda: 2)
+    assert resolve_jobs(64) == 2 and resolve_jobs(1) == 1
+    make_campaign(tmp_path, n_runs=1, n_records=1)
+    seen: list[int] = []
+    real = executors.ExecutorSpec.__post_init__
+
+    def spy(self: ExecutorSpec) -> None:
+        seen.append(self.n_workers)
+        real(self)
+
+    monkeypatch.setattr(executors.ExecutorSpec, "__post_init__", spy)
+    res = _invoke(str(tmp_path), "--jobs", "64", "-q")
+    lines = [ln for ln in res.output.splitlines() if ln.startswith("warning: --jobs")]
+    assert lines == ["warning: --jobs 64: only 2 CPU(s) available to this process; "
+                     "using 2 worker(s)"], res.output
+    assert seen and max(seen) == 2, seen

@@ -83,7 +83,7 @@ def _bomb_member(zf: zipfile.ZipFile, name: str, n_bytes: int) -> None:
     with zf._lock:  # type: ignore[attr-defined]
         zf.fp.seek(zf.start_dir)  # type: ignore[union-attr]
         info.header_offset = zf.fp.tell()  # type: ignore[union-attr]
-        zf.fp.write(info.FileHeader(False))  # type: ignore[union-attr]
+        zf.fp.write(info.FileHeader(info.file_size > 0xFFFFFFFF))  # type: ignore[union-attr]
         zf.fp.write(data)  # type: ignore[union-attr]
         zf.start_dir = zf.fp.tell()  # type: ignore[union-attr]
         zf.filelist.append(info)
@@ -191,3 +191,23 @@ def test_an_hdf5_record_in_huge_compressed_chunks_is_refused_by_name(
                 read_record(path)
         else:
             assert read_record(path).n_samples == n
+
+
+def test_a_mat_v5_channel_too_long_to_read_whole_is_refused_by_name(tmp_path: Path) -> None:
+    """MAT v5 reads a variable whole (inflated whole when compressed): a 50 kB file whose
+    channels declare 17 Mi samples each is refused at opening, before any is read."""
+    import scipy.io
+
+    from rubexp.io.mat import MAX_V5_CHANNEL_SAMPLES
+
+    n = MAX_V5_CHANNEL_SAMPLES + 1
+    zeros = np.zeros((n, 1), dtype=np.int8)
+    path = tmp_path / "long.mat"
+    scipy.io.savemat(path, {"prox_x": zeros, "prox_y": zeros, "gear": zeros,
+                            "sample_rate_hz": 4000.0, "stator_present": 0,
+                            "units_prox_x": "mm", "units_prox_y": "mm", "units_gear": "V"},
+                     do_compression=True)
+    assert path.stat().st_size < 1_000_000
+    with pytest.raises(RecordError, match=r"channels/prox_x: holds \d+ samples, which MAT v5 "
+                                          "can only read whole"):
+        read_record(path)
