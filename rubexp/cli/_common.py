@@ -36,7 +36,7 @@ T = TypeVar("T")
 
 __all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed",
            "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt",
-           "tell"]
+           "tell", "capped_jobs"]
 
 _UNIT_SUFFIXES = ("_hz", "_s", "_m", "_mm", "_kg")
 
@@ -67,6 +67,19 @@ def tell(line: str) -> None:
     """One line for the user on stderr, while the command goes on (that it waits for
     another writer of its results folder; that ``--jobs`` was capped)."""
     click.echo(line, err=True)
+
+
+def capped_jobs(jobs: int, warn: Callable[[str], None] = tell) -> int:
+    """``--jobs``, or the CPUs available when it asks for more (more workers than CPUs only
+    share them, each with its memory), saying so with ``warn(line)``."""
+    from rubexp.pipeline.executors import default_jobs
+
+    cpus = default_jobs()
+    if jobs <= cpus:
+        return jobs
+    warn(f"warning: --jobs {jobs}: only {cpus} CPU(s) available to this process; using "
+         f"{cpus} worker(s)")
+    return cpus
 
 
 def call_api(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:

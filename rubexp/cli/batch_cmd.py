@@ -8,7 +8,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api, option_name, tell
+from rubexp.cli._common import Progress, call_api, capped_jobs, option_name, tell
 
 __all__ = ["command"]
 
@@ -78,11 +78,11 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
                                                                    else ()))
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch
-    from rubexp.pipeline.executors import as_spec, capped_jobs, check_dask_available
+    from rubexp.pipeline.executors import as_spec, check_dask_available
     from rubexp.pipeline.pipeline_file import load_pipeline, run_pipeline
 
     if jobs is not None and not serial:
-        jobs = capped_jobs(jobs, tell)
+        jobs = capped_jobs(jobs)
     try:
         spec = as_spec(serial=serial, jobs=jobs, scheduler=scheduler, dask_local=dask_local)
     except RubexpError as exc:  # checked here, before anything is tried: a usage error

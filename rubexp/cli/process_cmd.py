@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import Progress, call_api, exit_if_failed, tell
+from rubexp.cli._common import Progress, call_api, capped_jobs, exit_if_failed, tell
 from rubexp.vocabulary import OUTPUTS
 
 __all__ = ["command", "parse_set", "print_summary"]
@@ -71,10 +71,10 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
     """
     from rubexp._validate import SettingsError
-    from rubexp.pipeline.executors import REPORT_PRELOAD, capped_jobs, default_jobs, prestart_pool
+    from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
 
     if jobs is not None:
-        jobs = capped_jobs(jobs, tell)
+        jobs = capped_jobs(jobs)
     if (jobs or default_jobs()) > 1:
         # the workers' server imports the stack while this process does (and matplotlib
         # when the report is to be drawn)

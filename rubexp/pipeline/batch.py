@@ -206,7 +206,7 @@ def _lock_runs(tasks: Sequence[_Task], locks: contextlib.ExitStack, wait: bool,
             continue
         try:
             locks.enter_context(results_lock(results_dir(t.run_dir, t.out_dir), wait=wait,
-                                             on_wait=on_wait))
+                                             on_wait=on_wait, what="rubexp batch"))
         except LockedError as exc:
             done(RunOutcome(t.run, t.run_dir, t.out_dir, "failed", str(exc.strerror)))
             continue

@@ -52,22 +52,6 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def capped_jobs(jobs: int, warn: Callable[[str], None] | None = None) -> int:
-    """``jobs``, or the CPUs available when it asks for more (more workers than CPUs only
-    share them, each with its memory); ``warn(line)`` is told when it was capped (default:
-    a line on stderr)."""
-    cpus = default_jobs()
-    if jobs <= cpus:
-        return jobs
-    line = (f"warning: --jobs {jobs}: only {cpus} CPU(s) available to this process; "
-            f"using {cpus} worker(s)")
-    if warn is not None:
-        warn(line)
-    else:
-        print(line, file=sys.stderr)
-    return cpus
-
-
 class SerialExecutor(Executor):
     """An executor that runs each task at once, in the calling process.
 
@@ -303,13 +287,11 @@ class GuardedProcessPool(ProcessPoolExecutor):
 def _end_result_wait(manager: threading.Thread) -> None:
     """End the wait of a stopped pool's manager thread on a result that cannot come whole.
 
-    A worker stopped while it sent its result (an idle worker exits at once on SIGTERM, and
-    a result larger than a pipe's buffer is sent in pieces) leaves part of a message in the
-    result pipe; the manager thread then waits for the rest for good, since this process
-    holds the pipe's writing end too, and the interpreter's exit joins that thread: the
-    process hung after its error line (one full-disk run in 49). With the workers gone, what
-    is in the pipe is all there will be: closing this process's writing end lets the reader
-    read it and then meet the end of the file, and the thread ends (the pool broken).
+    A worker stopped while it sent a result larger than a pipe's buffer (an idle worker exits
+    at once on SIGTERM) leaves part of a message in the result pipe, and the manager thread
+    waited for the rest for good (this process holds the pipe's writing end too), and so did
+    the interpreter's exit, which joins it (one full-disk run in 49 hung after its error
+    line). With the workers gone, closing that end lets the reader meet the end of the file.
     """
     queue = getattr(manager, "result_queue", None)  # (the pool's is gone once it shut down)
     writer = getattr(queue, "_writer", None)

@@ -192,11 +192,12 @@ def process_run(
                                n_jobs, t0)
 
 
-def results_lock(out: Path, *, wait: bool = True, on_wait: Callable[[str], None] | None = None
-                 ) -> contextlib.AbstractContextManager[Any]:
+def results_lock(out: Path, *, wait: bool = True, on_wait: Callable[[str], None] | None = None,
+                 what: str = "rubexp process") -> contextlib.AbstractContextManager[Any]:
     """The lock of results folder ``out``, held (:class:`~rubexp.atomic.lock.FolderLock`);
     a folder where no lock can be made (read-only, no permission) is not locked: nothing can
-    be written there, which the writer reports.
+    be written there, which the writer reports. ``what``: what this process does, for the
+    line another writer shows.
 
     Raises
     ------
@@ -205,7 +206,7 @@ def results_lock(out: Path, *, wait: bool = True, on_wait: Callable[[str], None]
     """
     from rubexp.atomic.lock import FolderLock
 
-    lock = FolderLock(out, wait=wait, on_wait=on_wait, what="rubexp process")
+    lock = FolderLock(out, wait=wait, on_wait=on_wait, what=what)
     try:
         out.parent.mkdir(parents=True, exist_ok=True)  # (the writer makes it anyway)
         lock.acquire()

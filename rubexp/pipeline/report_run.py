@@ -57,7 +57,8 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
     out = results_dir(run_dir, out_dir)
     names = resolve_figures(figures)
     try:
-        lock = (results_lock(out, wait=wait, on_wait=on_wait) if Path(run_dir).is_dir()
+        lock = (results_lock(out, wait=wait, on_wait=on_wait, what="rubexp report")
+                if Path(run_dir).is_dir()
                 else contextlib.nullcontext())
     except LockedError as exc:
         from rubexp.report.summary import ReportResult

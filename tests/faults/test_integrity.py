@@ -18,6 +18,7 @@ import os
 import select
 import shutil
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -177,3 +178,30 @@ def test_results_held_in_python_refuse_a_replaced_set(tiny_run: Path,
             held.arrays[key]
     fresh = read_results(run)
     assert fresh.settings["spectrum_window"] == "flattop" and len(fresh.arrays[key])
+
+
+def test_a_batch_locks_each_run_it_writes(tiny_run: Path, tmp_path: Path) -> None:
+    """A run of a batch whose results folder another process holds fails at once with
+    ``wait=False`` (the others are processed); waiting, the batch says for whom."""
+    from rubexp.pipeline.batch import run_batch
+    from rubexp.pipeline.executors import ExecutorSpec
+
+    root = tmp_path / "campaign"
+    for name in ("a", "b"):
+        copy_run(tiny_run, root / name)
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from rubexp.atomic.lock import FolderLock; "
+         "FolderLock(sys.argv[1], what='test writer').acquire(); print('held', flush=True); "
+         "time.sleep(120)", str(root / "a" / "results")],
+        env=child_env(), stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout is not None and holder.stdout.readline().strip() == "held"
+        res = run_batch(root, only=["speed"], executor=ExecutorSpec(kind="serial"),
+                        wait=False, campaign=False)
+    finally:
+        holder.kill()
+        holder.wait()
+    by_run = {o.run: o for o in res.outcomes}
+    assert by_run["b"].status == "processed", by_run["b"]
+    assert by_run["a"].status == "failed" and f"pid {holder.pid}" in by_run["a"].reason
+    assert not (root / "a" / "results").exists()
