@@ -19,6 +19,7 @@ import multiprocessing
 import os
 import re
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
@@ -288,9 +289,26 @@ class GuardedProcessPool(ProcessPoolExecutor):
         manager = getattr(self, "_executor_manager_thread", None)
         self.shutdown(wait=False, cancel_futures=True)
         if manager is not None:
+            _end_result_wait(manager)
             # let the pool's manager thread close its wake-up pipe now: closed while the
             # interpreter's exit hook wakes it, the pipe's write failed (EBADF, a traceback)
             manager.join(grace_s)
+
+
+def _end_result_wait(manager: threading.Thread) -> None:
+    """End the wait of a stopped pool's manager thread on a result that cannot come whole.
+
+    A worker stopped while it sent a result larger than a pipe's buffer (an idle worker exits
+    at once on SIGTERM) leaves part of a message in the result pipe, and the manager thread
+    waited for the rest for good (this process holds the pipe's writing end too), and so did
+    the interpreter's exit, which joins it (one full-disk run in 49 hung after its error
+    line). With the workers gone, closing that end lets the reader meet the end of the file.
+    """
+    queue = getattr(manager, "result_queue", None)  # (the pool's is gone once it shut down)
+    writer = getattr(queue, "_writer", None)
+    if writer is not None:
+        with contextlib.suppress(OSError):
+            writer.close()
 
 
 #: What the forkserver imports once for every worker: the batch and the record processing
@@ -514,6 +532,13 @@ def as_spec(
         raise SettingsError("choose one executor, got " + " and ".join(chosen), field="executor")
     if serial:
         return ExecutorSpec(kind="serial")
+    if scheduler is not None and scheduler.strip().startswith("inproc://"):
+        # (an in-process scheduler is reachable only from the Python process it runs in: a
+        # new command's connection waited 20 s and ended in a bare TimeoutError)
+        check_scheduler_address(scheduler)
+        raise SettingsError(f"invalid address {scheduler!r}: an inproc:// scheduler lives "
+                            "inside one Python process, which a command cannot reach",
+                            field="scheduler", expected=_ADDRESS_HINT)
     if scheduler is not None or dask_local:
         return ExecutorSpec(kind="dask", jobs=jobs, scheduler=scheduler)
     return ExecutorSpec(kind="process", jobs=jobs)
