@@ -33,7 +33,7 @@ import rubexp
 from rubexp._validate import RubexpError
 from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline.blas import single_threaded_blas
-from rubexp.pipeline.cache import cache_path, load_cache, save_cache
+from rubexp.pipeline.cache import EntryLimit, cache_path, load_cache, save_cache
 from rubexp.pipeline.caps import cap_confidence, plausibility_warnings, plausible
 from rubexp.pipeline.fingerprint import RunFingerprint
 from rubexp.pipeline.graph import Context
@@ -48,6 +48,7 @@ from rubexp.record import Record
 from rubexp.results import ResultsError, ResultsWriter, RunResults, results_frame, writer_failure
 from rubexp.results.packed import PackedArray, unpack
 from rubexp.rig import Rig
+from rubexp.vocabulary import text_name
 
 __all__ = ["RunPlan", "EccentricityOutcome", "RunAssembler", "compute_eccentricity",
            "load_cached", "Progress", "catch_write_failure", "draw_report",
@@ -103,8 +104,10 @@ def load_cached(plan: RunPlan, index: int) -> RecordOutcome | None:
     if plan.force or not outputs:
         return None
     task = plan.task(index)
+    rec = plan.records[index]
     entry = load_cache(plan.cache_file(index), plan.record_fingerprint(index), outputs,
-                       task.name)
+                       task.name, EntryLimit.of(rec.n_samples, rec.sample_rate_hz,
+                                                plan.settings))
     return None if entry is None else RecordOutcome(index, entry[0], entry[1], cached=True)
 
 
@@ -199,6 +202,7 @@ class RunAssembler:
         self.computed: list[str] = []
         self.contacts: dict[str, dict[str, np.ndarray]] = {}
         self.n_cached = 0
+        self.changed: set[str] = set()  # input files that changed while they were read
         self._pending: dict[int, RecordOutcome] = {}
         self._next = 0
 
@@ -226,6 +230,8 @@ class RunAssembler:
         n = len(plan.records)
         if out.deferred:  # its cache entry, read now (computed when it changed meanwhile)
             out = load_cached(plan, out.index) or compute_record(plan.task(out.index))
+        if not out.cached:
+            out = self._unless_changed(out)
         self.computed.extend(out.computed)
         if out.failure is not None:
             self.failures.append(out.failure)
@@ -238,6 +244,20 @@ class RunAssembler:
                 self._save_cache(out, self.writer.projected_bytes(out.index + 1, n))
         if self.progress is not None:
             self.progress(out.index + 1, n, plan.task(out.index).name)
+
+    def _unless_changed(self, out: RecordOutcome) -> RecordOutcome:
+        """A computed outcome, or its record's failure when one of the record's files is not
+        the file that was hashed (written or replaced while it was read): nothing computed
+        from bytes other than those the provenance names is written or cached."""
+        fp = self.plan.fingerprint
+        key = self.plan.task(out.index).key
+        keys = sorted({key, *fp.own_files(key)})
+        why = fp.changed(keys)
+        if why is None:
+            return out
+        self.changed.update(keys)
+        return RecordOutcome(out.index, failure=(self.plan.records[out.index].source, why),
+                             computed=out.computed)
 
     def _save_cache(self, out: RecordOutcome, reserve_bytes: int) -> None:
         """The cache only saves time: a failure to write it is a warning, not an error, and
@@ -271,7 +291,9 @@ class RunAssembler:
         if self._next != len(plan.records):
             raise RuntimeError(f"{len(plan.records) - self._next} records not assembled")
         writer, outputs, settings = self.writer, plan.outputs, plan.settings
-        fp = plan.fingerprint
+        if eccentricity is not None:
+            eccentricity = self._baseline_unchanged(eccentricity)
+        fp = plan.fingerprint.without(self.changed) if self.changed else plan.fingerprint
         run_level: dict[str, Any] = {"rig": plan.rig.name}
         if "regime" in outputs:
             from rubexp.pipeline.regime_pass import calibrate_rolling, reassess_regimes
@@ -312,7 +334,10 @@ class RunAssembler:
             run_level["friction_coefficient"], friction_warn = friction_run_level(
                 plausible(writer.rows), plan.rig, run_level.get("eccentricity"))
             self.warnings.extend(friction_warn)
-        failures, warnings, n_cached = self.failures, self.warnings, self.n_cached
+        # as text every format can hold (a file name's bytes that are not UTF-8 escaped)
+        failures = [(text_name(a), text_name(b)) for a, b in self.failures]
+        warnings = [(text_name(a), text_name(b)) for a, b in self.warnings]
+        n_cached = self.n_cached
         prov = {
             "rubexp_version": rubexp.__version__,
             "run_dir": plan.run_dir,
@@ -342,6 +367,17 @@ class RunAssembler:
                     + (f", {n_cached} from cache" if n_cached else ""),
             computed=tuple(self.computed), n_cached=n_cached,
             elapsed_s=time.time() - plan.t0_wall)
+
+    def _baseline_unchanged(self, ecc: EccentricityOutcome) -> EccentricityOutcome:
+        """The eccentricity, or its failure when a baseline file changed while it was read
+        (as :meth:`_unless_changed` for a record)."""
+        plan = self.plan
+        keys = [f"baseline/{Path(r.source).name}" for r in plan.baseline]
+        why = plan.fingerprint.changed(keys)
+        if why is None:
+            return ecc
+        self.changed.update(keys)
+        return eccentricity_failed(plan, why)
 
     def _sense_checks(self, run_level: dict[str, Any]) -> None:
         """The run's sense checks (:mod:`rubexp.analysis.spin`) into ``run_level``: every
