@@ -42,7 +42,8 @@ from numpy.typing import ArrayLike, NDArray
 from rubexp.analysis.eccentricity import COVARIANCE_PARAMETERS, ResponseBand
 
 __all__ = ["anisotropic_model", "BaselineFit", "AnisotropyTest", "FULL_PARAMETERS",
-           "N_ISO", "N_ANISO", "model_arguments", "jacobian", "forward_band", "run_json_band"]
+           "N_ISO", "N_ANISO", "model_arguments", "jacobian", "forward_band", "run_json_band",
+           "run_json_free_radius_m"]
 
 #: Order of the parameters of :attr:`BaselineFit.covariance_full` (the first six are
 #: :data:`~rubexp.analysis.eccentricity.COVARIANCE_PARAMETERS`).
@@ -318,3 +319,24 @@ def jacobian(fun: Callable[[NDArray], NDArray], p: NDArray) -> NDArray:
     return np.stack(cols, axis=-1)
 
 
+
+
+
+def run_json_free_radius_m(ecc: Mapping[str, Any] | None
+                           ) -> Callable[[ArrayLike], NDArray[np.float64]] | None:
+    """The free rotor's largest 1X radius (m) against speed (Hz) from
+    ``run.json["eccentricity"]``: the ellipse's semi-major axis ``|F| + |B|`` of an
+    anisotropic fit (the 0-peak runout a free anisotropic rotor shows); None unless the fit
+    found the rig anisotropic."""
+    if not isinstance(ecc, Mapping) or not ecc.get("anisotropic"):
+        return None
+    params = np.array([float(ecc["eccentricity_mm"]) * 1e-3, float(ecc["natural_frequency_hz"]),
+                       float(ecc["loss_factor"]), 0.0, 0.0, float(ecc["phase_rad"]),
+                       math.log(float(ecc["natural_frequency_ratio"])), 0.0])
+
+    def radius(speed_hz: ArrayLike) -> NDArray[np.float64]:
+        fwd, bwd = anisotropic_model(np.asarray(speed_hz, dtype=float),
+                                     *model_arguments(params))
+        return np.abs(fwd) + np.abs(bwd)
+
+    return radius

@@ -24,6 +24,7 @@ the theory's rotor whirl radius, and its forward 1X over the theory's 1X.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -68,7 +69,8 @@ def synchronous_in_contact_m(rig: Rig, speed_hz: np.ndarray, eccentricity_m: flo
 
 
 def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | None = None,
-                        friction_coefficient: float | None = None
+                        friction_coefficient: float | None = None,
+                        free_radius_m: Callable[[np.ndarray], np.ndarray] | None = None
                         ) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     """Theory runouts over a speed grid, each an (n, 2) array of (speed Hz, runout mm).
 
@@ -80,6 +82,10 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
         Defaults to the rig's.
     friction_coefficient : float, optional
         For the friction-limited slipping whirl; defaults to the rig's.
+    free_radius_m : callable, optional
+        The free rotor's 0-peak 1X radius (m) against speed (Hz) when the run's baseline fit
+        found the supports anisotropic (the ellipse's semi-major axis); by default the
+        isotropic Jeffcott response of the rig.
 
     Returns
     -------
@@ -92,7 +98,8 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
         contact added), ``rotor_slipping``, ``stator_slipping`` (the paper's Eq. 7 at
         ``-w_rs+``), and when an
         eccentricity is known ``rotor_band_min``, ``rotor_band_max`` (beat band around
-        rolling), ``rotor_free`` (``|z|`` of the Jeffcott response), ``x1_contact`` (the
+        rolling), ``rotor_free`` (``|z|`` of the Jeffcott response, or ``free_radius_m``),
+        ``x1_contact`` (the
         1X of full rub, :func:`synchronous_in_contact_m`, where rolling can exist) and
         ``rotor_rolling_total``, ``stator_rolling_total`` (rolling plus that 1X: the two
         radii added); NaN outside the speeds where each applies.
@@ -146,7 +153,8 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
         lo[sel], hi[sel] = np.asarray(b_lo), np.asarray(b_hi)
     lines["rotor_band_min"] = np.column_stack([speed, lo * _MM])
     lines["rotor_band_max"] = np.column_stack([speed, hi * _MM])
-    free = np.abs(theory.jeffcott_response(rig, speed, eccentricity_m=e))
+    free = (np.abs(theory.jeffcott_response(rig, speed, eccentricity_m=e))
+            if free_radius_m is None else free_radius_m(speed))
     lines["rotor_free"] = np.column_stack([speed, free * _MM])
     x1 = theory.contact_1x_m(rig, speed, e)
     lines["x1_contact"] = line(x1, rolling_ok)
@@ -157,7 +165,8 @@ def runout_theory_lines(rig: Rig, speed_hz: np.ndarray, eccentricity_m: float | 
 
 def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
                 eccentricity_m: float | None = None, friction_coefficient: float | None = None,
-                friction_source: str = "run's estimate") -> FigureData:
+                friction_source: str = "run's estimate",
+                free_radius_m: Callable[[np.ndarray], np.ndarray] | None = None) -> FigureData:
     """Rotor (top) and stator (middle) runout against rotor speed, and the rotor's whirl and
     1X components (bottom), measured over theory.
 
@@ -177,6 +186,9 @@ def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
         has none (the legend says which is used).
     friction_source : str
         What ``friction_coefficient`` is, for the legend.
+    free_radius_m : callable, optional
+        The free rotor's 0-peak 1X radius against speed from an anisotropic baseline fit
+        (:func:`runout_theory_lines`).
 
     Returns
     -------
@@ -190,11 +202,13 @@ def plot_runout(results: pd.DataFrame, rig: Rig, ax: Any = None, *,
     """
     with report_style():
         return _draw_runout(results, rig, ax, eccentricity_m,
-                            friction_for_theory(rig, friction_coefficient, friction_source))
+                            friction_for_theory(rig, friction_coefficient, friction_source),
+                            free_radius_m)
 
 
 def _draw_runout(results: pd.DataFrame, rig: Rig, ax: Any, eccentricity_m: float | None,
-                 friction: tuple[float | None, str]) -> FigureData:
+                 friction: tuple[float | None, str],
+                 free_radius_m: Callable[[np.ndarray], np.ndarray] | None) -> FigureData:
     if ax is None:
         fig, axes = new_figure(3, 1, width_in=9.0, height_in=9.5, sharex=True)
         ax_r, ax_s, ax_c = axes[0, 0], axes[1, 0], axes[2, 0]
@@ -203,7 +217,7 @@ def _draw_runout(results: pd.DataFrame, rig: Rig, ax: Any, eccentricity_m: float
         fig = ax_r.figure
     speed = speed_grid_hz(results)
     mu, mu_source = friction
-    lines, theory_notes = runout_theory_lines(rig, speed, eccentricity_m, mu)
+    lines, theory_notes = runout_theory_lines(rig, speed, eccentricity_m, mu, free_radius_m)
     notes = list(theory_notes)
     if "rotor_slipping_friction" not in lines:
         notes.append("no friction-limited slipping branch: " + (

@@ -174,11 +174,14 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
         return plot_whirl(figure_table(name, inputs.results), inputs.rig,
                           friction_coefficient=est, model=inputs.model)
     if name == "runout":
+        from rubexp.analysis.eccentricity_aniso import run_json_free_radius_m
         from rubexp.report.fig_runout import plot_runout
 
         return plot_runout(figure_table(name, inputs.results), inputs.rig,
                            eccentricity_m=inputs.eccentricity_m,
-                           friction_coefficient=(inputs.friction or {}).get("estimate"))
+                           friction_coefficient=(inputs.friction or {}).get("estimate"),
+                           free_radius_m=run_json_free_radius_m(
+                               inputs.run_level.get("eccentricity")))
     if name == "forces":
         from rubexp.report.fig_forces import plot_forces
 

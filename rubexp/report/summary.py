@@ -194,6 +194,10 @@ def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
 
             use = model_rig(results, rig)
             base["model"] = None if use is None else model_key(use)
+        if name == "runout":  # an anisotropic fit draws the free rotor's semi-major axis
+            ecc = results.run_level.get("eccentricity")
+            base["anisotropic_fit"] = (ecc if isinstance(ecc, Mapping) and ecc.get("anisotropic")
+                                       else None)
         base.update(rig=theory_rig.to_dict(), eccentricity_m=ecc_m,
                     friction=results.run_level.get("friction_coefficient"),
                     dtypes=[(c, str(t)) for c, t in cols.dtypes.items()],
