@@ -6,13 +6,12 @@ Per sample, the relative radius ``rho`` is compared with the contact threshold
 ``C (1 - clearance tolerance) - k sigma_rho``; full contact, the rotor at the bore 99 % of
 the time or more (:data:`~rubexp.analysis.kinematics.FULL_CONTACT_FRACTION`), and no rub,
 never there, are judged on the 1st and 99th percentiles of ``rho`` in units of
-``sigma_rho``, over the whole window (:func:`contact_state`) or its blocks of two shaft
-revolutions (:func:`radius_stats`, :func:`judge_contact`, :func:`contact_blocks`).
+``sigma_rho``, over the window's blocks of two shaft revolutions (:func:`radius_stats`,
+:func:`judge_contact`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -21,8 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rubexp.analysis.kinematics import FULL_CONTACT_FRACTION, K_SIGMA, phi
 
-__all__ = ["ContactState", "contact_state", "RadiusStats", "radius_stats", "judge_contact",
-           "contact_blocks"]
+__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact"]
 
 _Z99 = 2.326  # the standard normal's 99th percentile
 
@@ -55,32 +53,6 @@ class ContactState:
     state: str
     confidence: float
     mask: NDArray[np.bool_]
-
-
-def contact_state(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
-                  clearance_tolerance: float) -> ContactState:
-    """Judge the contact from the per-sample relative radius (see the module notes)."""
-    rho = np.asarray(rho_m, dtype=float)
-    sig = max(float(sigma_rho_m), 1e-12 * clearance_m)
-    c_lo = clearance_m * (1.0 - clearance_tolerance)
-    thr = c_lo - K_SIGMA * sig
-    # noise lifts the 99th percentile by z99 sigma above the orbit's true largest radius: an
-    # orbit that touches the bore shows hi >= c_lo + z99 sigma, one that never does hi below
-    # its true top + z99 sigma; contact is claimed from c_lo + (z99 - K) sigma up
-    thr_top = c_lo + (_Z99 - K_SIGMA) * sig
-    mask = rho >= thr
-    frac = float(np.mean(mask)) if rho.size else math.nan
-    lo, hi = (float(np.percentile(rho, 100 * (1 - FULL_CONTACT_FRACTION))),
-              float(np.percentile(rho, 100 * FULL_CONTACT_FRACTION))) if rho.size else (
-        math.nan, math.nan)
-    if lo >= thr:
-        state, conf = "full", phi((lo - thr) / sig)
-    elif hi < thr_top:
-        state, conf = "none", phi((thr_top - hi) / sig)
-    else:
-        state = "partial"
-        conf = min(phi((hi - thr_top) / sig), phi((thr - lo) / sig))
-    return ContactState(frac, thr, sig, lo, hi, state, conf, mask)
 
 
 @dataclass(frozen=True)
@@ -174,13 +146,3 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
         conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
     return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
                         conf * consistent, np.zeros(0, dtype=bool))
-
-
-def contact_blocks(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
-                   clearance_tolerance: float, block_samples: int) -> ContactState:
-    """:func:`judge_contact` of the per-sample relative radius ``rho_m``, with the per-sample
-    contact mask at the threshold found."""
-    rho = np.asarray(rho_m, dtype=float)
-    c = judge_contact(radius_stats(rho, block_samples), clearance_m, sigma_rho_m,
-                      clearance_tolerance=clearance_tolerance)
-    return dataclasses.replace(c, mask=rho >= c.threshold_m)

@@ -48,9 +48,9 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = ["K_SIGMA", "FULL_CONTACT_FRACTION", "LOWPASS_CORNER_TOLERANCE", "OrbitLines",
            "line_frequency_sigma_hz",
            "orbit_lines", "SlipEstimate", "slip_estimate", "phi", "white_floor",
-           "lowband_noise", "corner_tolerance_term", "undo_acquisition", "integrated_noise",
+           "lowband_noise", "corner_tolerance_term", "undo_acquisition",
            "undo_acquisition_over", "DECONVOLUTION_PAD_S",
-           "AngularRate", "angular_rate", "block_rates", "quiet_floor", "noise_path_factor"]
+           "AngularRate", "angular_rate", "block_rates", "noise_path_factor"]
 
 #: Standard uncertainties a statistic must lie beyond its physical value to reject it.
 K_SIGMA = 3.0
@@ -116,14 +116,6 @@ class OrbitLines:
     def coherent_radius_m(self) -> float:
         """``sqrt(sum |A_k|^2)``: the rms radius of the lines' orbit (Parseval)."""
         return float(np.sqrt(np.sum(np.abs(self.amp_m) ** 2)))
-
-    @property
-    def sigma_coherent_radius_m(self) -> float:
-        """Standard uncertainty of :attr:`coherent_radius_m` (first order)."""
-        r = self.coherent_radius_m
-        if r == 0:
-            return math.inf
-        return float(np.sqrt(np.sum((np.abs(self.amp_m) * self.sigma_amp_m) ** 2)) / r)
 
     def sigma_freq_hz(self, k: int = 0, sigma_amp_m: float | None = None) -> float:
         """Cramer-Rao standard uncertainty of line ``k``'s frequency (with the amplitude
@@ -202,55 +194,6 @@ def lowband_noise(residual: NDArray[np.complex128], sample_rate_hz: float, highp
     dens = integration_gain(f, highpass_hz, lowpass_hz) ** 2 / f ** 4
     share = float(np.sum(dens[f <= 1.5 * highpass_hz]) / np.sum(dens))
     return math.sqrt(power / share) if share > 0 else 0.0
-
-
-def quiet_floor(x: NDArray[np.complex128], sample_rate_hz: float, f_lo_hz: float,
-                f_hi_hz: float) -> float:
-    """Per-sample rms of the white noise in ``x``, from its quietest stretches.
-
-    ``x`` is band-passed to ``[f_lo_hz, f_hi_hz]`` (both signs), cut into stretches of 8
-    periods of the band's width, and the 20th percentile of their rms is scaled back from the
-    band to the whole spectrum (white complex noise puts ``2 (f_hi - f_lo) / fs`` of its power
-    in the band). Impacts and transients raise some stretches, not the quietest: the estimate
-    is the sensor's noise, as long as a fifth of the record is free of impacts.
-    """
-    fs = float(sample_rate_hz)
-    n = x.shape[0]
-    width = f_hi_hz - f_lo_hz
-    if n < 64 or width <= 0:
-        return 0.0
-    spec = np.fft.fft(x - x.mean())
-    af = np.abs(np.fft.fftfreq(n, 1.0 / fs))
-    spec[(af < f_lo_hz) | (af > f_hi_hz)] = 0.0
-    xb = np.fft.ifft(spec)
-    seg = int(max(16, 8.0 * fs / width))
-    k = n // seg
-    if k < 5:
-        rms = float(np.sqrt(np.mean(np.abs(xb) ** 2)))
-    else:
-        per = np.sqrt(np.mean(np.abs(xb[: k * seg].reshape(k, seg)) ** 2, axis=1))
-        rms = float(np.percentile(per, 20))
-    return rms / math.sqrt(2.0 * width / fs)
-
-
-def integrated_noise(acc_residual: NDArray[np.complex128], sample_rate_hz: float,
-                     highpass_hz: float, lowpass_hz: float) -> float:
-    """Rms displacement that the accelerometer's white floor makes through the residual path.
-
-    The floor is the acceleration residual's white level in ``[0.6, 0.9] lowpass_hz`` (above
-    most motion; impacts raise it, so this over-estimates the noise of a rubbing record),
-    carried through ``G(f)^2 / (2 pi f)^4``.
-    """
-    from rubexp.signal.integrate import integration_gain
-
-    fs = float(sample_rate_hz)
-    sig = white_floor(acc_residual, fs, 0.6 * lowpass_hz, min(0.9 * lowpass_hz, 0.45 * fs))
-    if sig == 0:
-        return 0.0
-    f = np.linspace(0.5 * highpass_hz, 1.25 * lowpass_hz, 4096)
-    df = float(f[1] - f[0])
-    dens = integration_gain(f, highpass_hz, lowpass_hz) ** 2 / (2 * np.pi * f) ** 4
-    return math.sqrt(2.0 * sig ** 2 / fs * float(np.sum(dens)) * df)
 
 
 def noise_path_factor(sample_rate_hz: float, highpass_hz: float, lowpass_hz: float) -> float:

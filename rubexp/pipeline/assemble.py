@@ -289,7 +289,7 @@ class RunAssembler:
         out = Path(plan.out_dir)
         self._sense_checks(run_level)  # (none without the whirl's and the regime's columns)
         if any("stator_acc_noise_density" in r for r in writer.rows):
-            from rubexp.pipeline.products_forces import noise_run_level
+            from rubexp.pipeline.products.forces import noise_run_level
 
             run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
         from rubexp.pipeline.window_checks import apply_window_checks, window_checks
@@ -306,7 +306,7 @@ class RunAssembler:
         if trans is not None:
             run_level["transitions"] = trans
         if "forces" in outputs:
-            from rubexp.pipeline.products_forces import friction_run_level
+            from rubexp.pipeline.products.forces import friction_run_level
 
             run_level["friction_coefficient"], friction_warn = friction_run_level(
                 plausible(writer.rows), plan.rig, run_level.get("eccentricity"))

@@ -23,7 +23,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-__all__ = ["single_threaded_blas", "blas_thread_counts"]
+__all__ = ["single_threaded_blas"]
 
 #: (set, get) thread-count functions, by library name pattern.
 _API: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
@@ -88,11 +88,6 @@ def _blas() -> list[tuple[Any, Any]]:
                 out.append(c)
         _found.update(modules=len(sys.modules), controls=out)
     return list(_found["controls"])
-
-
-def blas_thread_counts() -> list[int]:
-    """The thread count of each BLAS library this module controls (loaded now)."""
-    return [int(get()) for _, get in _blas()]
 
 
 @contextlib.contextmanager

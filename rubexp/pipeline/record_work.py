@@ -23,7 +23,6 @@ import numpy as np
 
 from rubexp._validate import RubexpError
 from rubexp.pipeline import products as _products  # noqa: F401  (registers the products)
-from rubexp.pipeline import products_forces as _products_forces  # noqa: F401  (the same)
 from rubexp.pipeline.blas import single_threaded_blas
 from rubexp.pipeline.caps import mark_quality
 from rubexp.pipeline.graph import Context

@@ -8,7 +8,6 @@ matplotlib is imported only when a figure is made.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,7 +17,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["SeriesStyle", "SERIES", "HATCHES", "RC", "apply_style", "use", "series",
-           "new_figure", "title", "save_figure", "FIGURE_FORMATS", "shade", "iter_styles"]
+           "new_figure", "title", "save_figure", "FIGURE_FORMATS"]
 
 #: File formats written by :func:`save_figure`.
 FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf")
@@ -117,13 +116,6 @@ def title(ax: Axes, what: str, rig_name: str) -> None:
     ax.set_title(f"{what} - {rig_name}", fontsize=RC["axes.titlesize"])
 
 
-def shade(ax: Axes, low: float, high: float, i: int, label: str | None = None) -> None:
-    """Shade a vertical band with the colour and hatch of series ``i``."""
-    s = series(i)
-    ax.axvspan(low, high, facecolor=s.color, alpha=0.12, hatch=HATCHES[i % len(HATCHES)],
-               edgecolor=s.color, linewidth=0.0, label=label)
-
-
 def save_figure(fig: Figure, directory: str | Path, name: str,
                 formats: tuple[str, ...] = FIGURE_FORMATS) -> list[Path]:
     """Write ``fig`` as ``<directory>/<name>.<fmt>`` for each format; returns the paths."""
@@ -138,11 +130,3 @@ def save_figure(fig: Figure, directory: str | Path, name: str,
             fig.savefig(p, format=fmt)
             paths.append(p)
     return paths
-
-
-def iter_styles() -> Iterator[SeriesStyle]:
-    """Endless iterator over the series styles."""
-    i = 0
-    while True:
-        yield series(i)
-        i += 1

@@ -288,7 +288,7 @@ def test_run_friction_interval_covers_mu_despite_windows_of_wrong_slip_direction
     direction is wrong on a sixth of their samples: weighted by ``friction_ratio_std``
     alone the two would pull the run's coefficient 30 % low with an interval that misses
     mu; weighted by ``kinetic_friction_ratio_std`` it stays within 5 % and covers mu."""
-    from rubexp.pipeline.products_forces import friction_run_level
+    from rubexp.pipeline.products.forces import friction_run_level
 
     rows = []
     for seed in range(5):
@@ -384,10 +384,7 @@ def test_forces_average_over_the_regimes_contact(case1_run_dir) -> None:
     """The forces use the samples the regime's contact judgement uses: the window's settled
     stretch and its per-sample contact mask (one definition of which samples touch)."""
     from rubexp.io import read_run
-    from rubexp.pipeline import (
-        products,  # noqa: F401  (registers the products)
-        products_forces,  # noqa: F401
-    )
+    from rubexp.pipeline import products  # noqa: F401  (registers the products)
     from rubexp.pipeline.graph import Context
     from rubexp.pipeline.settings import ProcessSettings
 
@@ -565,7 +562,7 @@ def test_run_level_friction_without_a_baseline_fit() -> None:
     """Without a baseline fit the probes' runout is unknown: left out of the interval, said
     so (``systematic_std`` None), and a rig value outside that partial interval is no
     warning; with the fit's slow roll it widens the interval and a value outside warns."""
-    from rubexp.pipeline.products_forces import friction_run_level
+    from rubexp.pipeline.products.forces import friction_run_level
 
     rows = [{"regime": "forward_whirl", "kinetic_friction_ratio": 0.29,
              "friction_ratio_std": 0.005}] * 4 + [

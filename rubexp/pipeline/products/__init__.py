@@ -9,15 +9,15 @@ Levels and their typed inputs (:class:`~rubexp.pipeline.graph.Context` attribute
 Modules: :mod:`~.record` (prepared record, rotor orbit, gear, speed, windows),
 :mod:`~.stator` (stator acceleration and its integration, relative orbit), :mod:`~.window`
 (settled stretches, spectra, runouts, stored arrays), :mod:`~.regime` (the relative orbit's
-lines, whirl, contact, features, regime), :mod:`~.run` (eccentricity). Importing this package
-registers them all.
+lines, whirl, contact, features, regime), :mod:`~.forces` (contact forces, the stator's noise
+floor), :mod:`~.run` (eccentricity). Importing this package registers them all.
 
 Orbits are complex, in the spin frame (positive frequency = forward whirl), SI, mean removed.
 """
 
 from __future__ import annotations
 
-from rubexp.pipeline.products import record, regime, run, stator, window  # noqa: F401
+from rubexp.pipeline.products import forces, record, regime, run, stator, window  # noqa: F401
 from rubexp.pipeline.products.record import MIN_REVOLUTIONS, SHORT_REVOLUTIONS, Speed, Windows
 from rubexp.pipeline.products.run import EccentricityResult, baseline_point
 

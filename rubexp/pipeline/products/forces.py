@@ -1,8 +1,8 @@
 """The products of the ``forces`` output: contact forces from the stator model, the contact
 mask they are averaged over, the stator's noise floor, and the run's friction coefficient.
 
-Registered in the graph of :mod:`rubexp.pipeline.graph` when imported (by
-:mod:`rubexp.pipeline.process`, beside :mod:`rubexp.pipeline.products`). The physics is in
+Registered in the graph of :mod:`rubexp.pipeline.graph` with the other products (importing
+:mod:`rubexp.pipeline.products` registers them all). The physics is in
 :mod:`rubexp.analysis.forces`; here it is put on records and windows:
 
 * ``stator_force`` (record): ``M_s a + C_s v + K_s z`` with the acquisition's low-pass undone;
