@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -135,3 +137,21 @@ class RubFeatures:
 
     def to_dict(self) -> dict[str, float | str]:
         return asdict(self)
+
+    def columns(self) -> dict[str, float | str]:
+        """The ``feature_*`` columns of a results row (``speed_hz`` and ``whirl_hz`` are
+        columns of their own)."""
+        return {f"feature_{k}": v for k, v in asdict(self).items()
+                if k not in ("speed_hz", "whirl_hz")}
+
+    @classmethod
+    def from_row(cls, row: Mapping[str, Any]) -> RubFeatures:
+        """The features back from a results row's columns (:meth:`columns`)."""
+        vals: dict[str, Any] = {}
+        for f in fields(cls):
+            v = row.get(f.name if f.name in ("speed_hz", "whirl_hz") else f"feature_{f.name}")
+            if f.name == "contact_state":
+                vals[f.name] = v if isinstance(v, str) else ""
+            else:
+                vals[f.name] = math.nan if v is None else float(v)
+        return cls(**vals)

@@ -34,7 +34,7 @@ from rubexp._validate import RubexpError
 from rubexp.atomic import free_bytes, os_error_message
 from rubexp.pipeline.blas import single_threaded_blas
 from rubexp.pipeline.cache import cache_path, load_cache, save_cache
-from rubexp.pipeline.caps import cap_confidence, plausibility_warnings, plausible
+from rubexp.pipeline.caps import plausibility_warnings, plausible
 from rubexp.pipeline.fingerprint import RunFingerprint
 from rubexp.pipeline.graph import Context
 from rubexp.pipeline.record_work import (
@@ -272,14 +272,11 @@ class RunAssembler:
         writer, outputs, settings = self.writer, plan.outputs, plan.settings
         fp = plan.fingerprint
         run_level: dict[str, Any] = {"rig": plan.rig.name}
-        if "regime" in outputs:
-            from rubexp.pipeline.regime_pass import calibrate_rolling, reassess_regimes
+        from rubexp.pipeline.verdict_run import decide_run, sense_checks, window_verdicts
 
-            floor = reassess_regimes(writer.rows, self.contacts, plan.rig, settings)
-            run_level["accelerometer_noise_floor_m_s2"] = floor
-            ref, ref_warn = calibrate_rolling(writer.rows, settings, plan.run_dir)
-            self.warnings.extend(ref_warn)
-            run_level["rolling_reference"] = None if ref is None else ref.to_dict()
+        verdict, verdict_warn = decide_run(writer.rows, self.contacts, plan.rig, settings,
+                                           outputs, plan.run_dir, run_level)
+        self.warnings.extend(verdict_warn)
         if eccentricity is not None:
             ecc = eccentricity.result
             self.computed.extend(eccentricity.computed)
@@ -287,18 +284,20 @@ class RunAssembler:
             self.warnings.extend(ecc.warnings)
             run_level["eccentricity"] = _ecc_dict(ecc)
         out = Path(plan.out_dir)
-        self._sense_checks(run_level)  # (none without the whirl's and the regime's columns)
+        # (none without the whirl's and the regime's columns)
+        self.failures.extend(sense_checks(verdict, writer.rows, plan.rig, plan.run_dir,
+                                          run_level))
         if any("stator_acc_noise_density" in r for r in writer.rows):
             from rubexp.pipeline.products.forces import noise_run_level
 
             run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
-        from rubexp.pipeline.window_checks import apply_window_checks, window_checks
-
         ecc_result = None if eccentricity is None else eccentricity.result
         fit = ecc_result.fit if ecc_result is not None and ecc_result.source == "baseline_fit" \
             else None
-        self.warnings.extend((plan.run_dir, w) for w in apply_window_checks(
-            writer.rows, window_checks(plan.rig, settings, run_level, fit), run_level))
+        self.warnings.extend(window_verdicts(verdict, writer.rows, plan.rig, settings,
+                                             plan.run_dir, run_level, fit))
+        if "regime" in outputs or any("regime" in r for r in writer.rows):
+            run_level["decision_log"] = verdict.ledger.to_dict(writer.rows)
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
         trans, trans_warn = _transitions(results_frame(plausible(writer.rows)), outputs,
                                          str(out / "results.csv"))
@@ -341,31 +340,6 @@ class RunAssembler:
                     + (f", {n_cached} from cache" if n_cached else ""),
             computed=tuple(self.computed), n_cached=n_cached,
             elapsed_s=time.time() - plan.t0_wall)
-
-    def _sense_checks(self, run_level: dict[str, Any]) -> None:
-        """The run's sense checks (:mod:`rubexp.analysis.spin`) into ``run_level``: every
-        row's ``flag_spin_reversed`` and ``flag_stator_mirrored`` (where the outputs asked
-        for give the columns a check reads); where the rotor's 1X
-        whirls backward (a failure of ``rig.toml``) or the stator whirls against the rotor
-        (a failure of the records' accelerometers), confidence 0 and exit 1."""
-        from rubexp.analysis.spin import spin_check, stator_sense_check
-
-        rows = self.writer.rows
-        sane = [r for r in rows if not r.get("flag_implausible_runout")]
-        run = Path(self.plan.run_dir)
-        for key, flag, check, where in (
-                ("spin_check", "flag_spin_reversed", spin_check(sane), run / "rig.toml"),
-                ("stator_sense_check", "flag_stator_mirrored", stator_sense_check(sane),
-                 run / "records")):
-            if check is None:  # not asked for (no flag: nothing was checked)
-                continue
-            for r in rows:
-                r[flag] = check.reversed
-                if check.reversed:
-                    cap_confidence(r)
-            run_level[key] = check.to_dict()
-            if check.reversed:
-                self.failures.append((str(where), check.message(self.plan.rig.spin)))
 
 
 def eccentricity_failed(plan: RunPlan, why: str) -> EccentricityOutcome:

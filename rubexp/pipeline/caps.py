@@ -1,4 +1,6 @@
-"""What a window's flags let its confidence be: every cap in one place.
+"""What a window's flags let its confidence be (the caps are checks of
+:mod:`rubexp.pipeline.verdict`, which applies each once), the record's quality flags, and
+the rows the run's fits may use.
 
 A regime's confidence says how sure the kinematics are, given the data are what they claim.
 Some flags say they may not be, and cap it whatever the kinematics say:
@@ -33,77 +35,16 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, MutableMapping
 from typing import Any
 
-__all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "cap_confidence",
-           "flag_window", "mark_quality", "plausible", "plausibility_warnings"]
+from rubexp.pipeline.verdict import FLAG_CAPS, KEPT_OUT_OF_FITS, LOW_CONFIDENCE, Ledger
 
-#: Below this a window is ``flag_low_confidence``.
-LOW_CONFIDENCE = 0.7
-
-#: The cap each flag puts on the confidence, and why.
-FLAG_CAPS: dict[str, tuple[float, str]] = {
-    "flag_clipped": (0.5, "a clipped channel understates runouts and distorts the spectrum"),
-    "flag_dead_channel": (0.5, "a dead accelerometer: the stator's motion on that axis is "
-                               "unknown"),
-    "flag_implausible_runout": (0.0, "runouts beyond what the rig allows"),
-    "flag_spin_reversed": (0.0, "the run's 1X whirls backward: the spin in rig.toml or the "
-                                "probes are the wrong way round, every direction mirrored"),
-    "flag_stator_mirrored": (0.0, "the run's stator whirls against its rotor: the "
-                                  "accelerometers are mirrored, the relative orbit is wrong"),
-    "flag_unexplained_whirl": (0.5, "out of contact, a whirl no free rotor makes: the contact "
-                                    "may be misjudged"),
-    "flag_stator_driven": (0.5, "out of contact, a stator moving with its rotor: the contact "
-                                "may be misjudged"),
-    "flag_rolling_off_clearance": (0.5, "in partial contact, a whirl at the rolling ratio: the "
-                                        "relative orbit's scales may differ by axis"),
-    "flag_free_orbit_beyond_clearance": (0.5, "out of contact where a free rotor's 1X exceeds "
-                                              "the clearance: the contact is misjudged"),
-    "flag_contact_radius_off": (0.5, "the run's rolling contradicts rig.toml's contact radius: "
-                                     "the rolling test is off"),
-}
-
-
-#: Flags whose windows the run's fits (friction, transitions) leave out.
-KEPT_OUT_OF_FITS = ("flag_implausible_runout", "flag_spin_reversed", "flag_stator_mirrored",
-                    "flag_unexplained_whirl", "flag_stator_driven",
-                    "flag_rolling_off_clearance", "flag_contact_radius_off",
-                    "flag_free_orbit_beyond_clearance")
-
-
-def cap_confidence(row: MutableMapping[str, Any]) -> None:
-    """Cap ``row["confidence"]`` by its flags (in place), each cap's reason added once to
-    ``reasons``, and ``flag_low_confidence`` set from the result. A row without a
-    confidence (no regime asked for) is left as it is."""
-    if "confidence" not in row:
-        return
-    conf = float(row["confidence"])
-    reasons = [r for r in str(row.get("reasons") or "").split("; ") if r]
-
-    def cap(value: float, why: str) -> None:
-        nonlocal conf
-        if conf > value:
-            conf = value
-            text = f"confidence capped at {value:g}: {why}"
-            if text not in reasons:
-                reasons.append(text)
-
-    cap(float(row.get("speed_confidence_cap", 1.0)), f"speed from {row.get('speed_source')}")
-    for flag, (value, why) in FLAG_CAPS.items():
-        if row.get(flag):
-            cap(value, why)
-    row.update({"confidence": conf, "reasons": "; ".join(reasons),
-                "flag_low_confidence": bool(conf < LOW_CONFIDENCE)})
-
-
-def flag_window(row: MutableMapping[str, Any], flag: str, why: str) -> None:
-    """Set ``row[flag]``, add ``why`` to its ``reasons`` and cap its confidence (in place)."""
-    row[flag] = True
-    row["reasons"] = "; ".join(x for x in (str(row.get("reasons") or ""), why) if x)
-    cap_confidence(row)
+__all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "mark_quality", "plausible",
+           "plausibility_warnings"]
 
 
 def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
                  dead: Mapping[str, str]) -> None:
-    """The record's quality columns on each of its rows (in place), then the caps.
+    """The record's quality columns on each of its rows (in place), then each row's verdict
+    from what the record shows (:func:`rubexp.pipeline.verdict.record_entries`).
 
     ``flags`` are the :class:`rubexp.io.quality.QualityFlag` found while converting the
     channels; ``dead`` the record's dead channels (``channel_health``: only accelerometers
@@ -118,7 +59,7 @@ def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
         row["flag_flat"] = any(f.kind == "flat" for f in flags)
         row["flag_dead_channel"] = bool(dead)
         row["quality"] = "; ".join(notes)
-        cap_confidence(row)
+        Ledger().render(row)
 
 
 def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str

@@ -51,9 +51,9 @@ from rubexp.analysis.classify import classify_regime
 from rubexp.analysis.contact import judge_contact
 from rubexp.analysis.features import RubFeatures
 from rubexp.analysis.kinematics import K_SIGMA
-from rubexp.pipeline.caps import cap_confidence, flag_window
 from rubexp.pipeline.products.regime import WindowContact
 from rubexp.pipeline.settings import ProcessSettings
+from rubexp.pipeline.verdict import Entry, Ledger
 from rubexp.rig import Rig
 
 __all__ = ["MIN_WINDOWS", "MIN_ROLLING", "RollingReference", "run_accelerometer_floor",
@@ -70,30 +70,24 @@ _FLOOR_PERCENTILE = 25.0
 
 def run_accelerometer_floor(contacts: Mapping[str, Mapping[str, np.ndarray]]) -> float | None:
     """The run's accelerometer white floor (m/s^2 per sample), or None with too few windows."""
-    floors = [float(np.asarray(a["contact_noise"])[2]) for a in contacts.values()
-              if "contact_noise" in a and float(np.asarray(a["contact_noise"])[4]) > 0
-              and float(np.asarray(a["contact_noise"])[2]) > 0]
+    parts = [WindowContact.noise_parts(a) for a in contacts.values() if "contact_noise" in a]
+    floors = [p.acc_floor for p in parts if p.stator_noise and p.acc_floor > 0]
     if len(floors) < MIN_WINDOWS:
         return None
     return float(np.percentile(floors, _FLOOR_PERCENTILE))
 
 
-def _features(row: Mapping[str, Any]) -> RubFeatures:
-    names = [f.name for f in dataclasses.fields(RubFeatures)]
-    vals = {n: row.get(f"feature_{n}") for n in names if n not in ("speed_hz", "whirl_hz")}
-    return RubFeatures(speed_hz=float(row["speed_hz"]), whirl_hz=float(row["whirl_hz"]),
-                       **vals)  # type: ignore[arg-type]
-
-
 def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
                      contacts: Mapping[str, Mapping[str, np.ndarray]], rig: Rig,
-                     settings: ProcessSettings) -> float | None:
+                     settings: ProcessSettings, ledger: Ledger | None = None) -> float | None:
     """Judge every window's contact and regime again with the run's accelerometer floor.
 
-    ``rows`` are updated in place (``regime``, ``confidence``, ``reasons``, the contact
-    features, ``flag_low_confidence``); ``contacts`` maps ``<record>/window_<k>`` to the
-    arrays of :meth:`WindowContact.arrays`. Returns the run's floor (None when not used).
+    ``rows`` are updated in place (the contact features, and the verdict: ``regime``,
+    ``confidence``, ``reasons``, ``flag_low_confidence``, through ``ledger``'s logs);
+    ``contacts`` maps ``<record>/window_<k>`` to the arrays of :meth:`WindowContact.arrays`.
+    Returns the run's floor (None when not used).
     """
+    ledger = Ledger() if ledger is None else ledger
     floor = run_accelerometer_floor(contacts)
     if floor is None:
         return None
@@ -102,20 +96,18 @@ def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
         key = f"{row['record']}/window_{row['window']}"
         if "regime" not in row or key not in contacts or "contact_noise" not in contacts[key]:
             continue
-        stats, noise = WindowContact.from_arrays(contacts[key])
-        white, lowband, own, path, use = (float(v) for v in noise)
-        sig = white if not use else math.hypot(white, min(lowband, path * min(own, floor)))
+        stats, _ = WindowContact.from_arrays(contacts[key])
+        p = WindowContact.noise_parts(contacts[key])
+        sig = p.white_m if not p.stator_noise else math.hypot(
+            p.white_m, min(p.lowband_m, p.path_factor * min(p.acc_floor, floor)))
         c = judge_contact(stats, C, sig, clearance_tolerance=settings.clearance_tolerance)
         f = dataclasses.replace(
-            _features(row), contact_fraction=c.fraction, contact_threshold_ratio=c.threshold_m / C,
+            RubFeatures.from_row(row), contact_fraction=c.fraction,
+            contact_threshold_ratio=c.threshold_m / C,
             contact_low_ratio=c.low_m / C, contact_high_ratio=c.high_m / C,
             noise_ratio=c.sigma_rho_m / C, contact_state=c.state, contact_confidence=c.confidence)
-        d = classify_regime(f)
-        row.update({"regime": d.regime, "confidence": d.confidence,
-                    "reasons": "; ".join(d.reasons)})
-        cap_confidence(row)
-        row.update({f"feature_{k}": v for k, v in f.to_dict().items()
-                    if k not in ("speed_hz", "whirl_hz")})
+        ledger.decide(row, classify_regime(f))
+        row.update(f.columns())
     return floor
 
 
@@ -222,7 +214,8 @@ def rolling_reference(rows: Sequence[Mapping[str, Any]], tolerance: float
 
 
 def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: ProcessSettings,
-                      source: str) -> tuple[RollingReference | None, list[tuple[str, str]]]:
+                      source: str, ledger: Ledger | None = None
+                      ) -> tuple[RollingReference | None, list[tuple[str, str]]]:
     """Check every full backward window's rolling test against the run's rolling reference
     (``rows`` updated in place: ``confidence``, ``reasons``, ``slip_vs_run`` and
     ``slip_vs_run_sigma``). Returns the reference and the warnings (``(source, message)``).
@@ -232,11 +225,16 @@ def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: Proces
     run's own rolling windows decides otherwise keeps the complement of that decision's
     confidence, one that agrees the smaller of the two.
     """
+    ledger = Ledger() if ledger is None else ledger
     tol = settings.contact_radius_tolerance
-    for row in rows:
-        if "regime" in row:
-            row["flag_contact_radius_off"] = False
     ref = rolling_reference(rows, tol)
+    off = ref is not None and not ref.used
+    full_ids = {id(r) for r in rows if r.get("regime") in ("backward_rolling",
+                                                            "backward_slipping")
+                and r.get("feature_contact_state") == "full"}
+    for row in rows:
+        if "regime" in row and not (off and id(row) in full_ids):
+            ledger.flag(row, "contact_radius", False)
     if ref is None:
         return None, []
     full = [r for r in rows if r.get("regime") in ("backward_rolling", "backward_slipping")
@@ -250,7 +248,7 @@ def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: Proces
                f"contact radius of rig.toml, beyond {K_SIGMA:g} x its tolerance "
                f"({100 * tol:g} %): the run rolls on a = {1 - ref.slip:.4g} x rig.toml's")
         for row in full:
-            flag_window(row, "flag_contact_radius_off", why)
+            ledger.flag(row, "contact_radius", True, why, ref.slip, K_SIGMA * tol)
         return ref, [(source, f"{why}: check [rotor] contact_radius_mm (and [clearance] "
                       f"radial_mm); slips judged against the rig's value, the {len(full)} "
                       "full backward windows' confidence capped")]
@@ -261,16 +259,16 @@ def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: Proces
         scale = (1.0 - x) / (1.0 - ref.slip)
         slip = 1.0 - scale
         sigma = math.hypot(_measured_sigma(x, sig, tol), ref.sigma) * scale
-        d = classify_regime(dataclasses.replace(_features(row), slip=slip, slip_sigma=sigma,
+        d = classify_regime(dataclasses.replace(RubFeatures.from_row(row), slip=slip,
+                                                slip_sigma=sigma,
                                                 rolling_ratio=scale))
         agree = d.regime == row["regime"]
-        conf = min(float(row["confidence"]), d.confidence if agree else 1.0 - d.confidence)
+        bound = d.confidence if agree else 1.0 - d.confidence
         why = (f"against the run's {ref.n_windows} rolling windows (theirs "
                f"{100 * ref.slip:+.2f} % +- {100 * ref.sigma:.2f} %) the slip is "
                f"{100 * slip:+.2f} % +- {100 * sigma:.2f} %: "
                + ("the same decision" if agree else f"{d.regime.replace('backward_', '')}"))
-        reasons = [r for r in str(row.get("reasons") or "").split("; ") if r]
-        row.update({"confidence": conf, "reasons": "; ".join((*reasons, why)),
-                    "slip_vs_run": slip, "slip_vs_run_sigma": sigma})
-        cap_confidence(row)
+        row.update({"slip_vs_run": slip, "slip_vs_run_sigma": sigma})
+        ledger.add(row, Entry("slip_vs_run", "cap", slip / sigma if sigma > 0 else math.nan,
+                              K_SIGMA, bound, reason=why))
     return ref, []

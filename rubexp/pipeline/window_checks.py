@@ -1,12 +1,12 @@
 """The run's checks of each window's regime against what its motion allows
 (:mod:`rubexp.analysis.free_whirl`), applied to the rows of a run (in place).
 
-Each check judges one window at a time from its row and the rig (a reason, or None); a window
-it judges gets the check's flag, the reason added to ``reasons`` and its confidence capped
-(:data:`rubexp.pipeline.caps.FLAG_CAPS`), and is kept out of the run's fits
-(:data:`~rubexp.pipeline.caps.KEPT_OUT_OF_FITS`); the run gets one warning per check that
-judged any window, and ``run.json`` a count under the check's key. A check whose columns the
-outputs asked for do not give is not run (and sets no flag).
+Each is a check of :data:`rubexp.pipeline.verdict.CHECKS` (its flag, cap and whether its
+windows are kept out of the fits are there); here are its judges. A judge looks at one window
+at a time, from its row and the rig (a reason, or None); a window it judges gets an entry in
+its decision log (the check's flag, the reason and the cap), and the run one warning per check
+that judged any window, and ``run.json`` a count under the check's key. A check whose columns
+the outputs asked for do not give is not run (and sets no flag).
 """
 
 from __future__ import annotations
@@ -16,8 +16,8 @@ from collections.abc import Callable, Mapping, MutableMapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from rubexp.pipeline.caps import FLAG_CAPS, flag_window
 from rubexp.pipeline.settings import ProcessSettings
+from rubexp.pipeline.verdict import CHECK, Ledger
 from rubexp.rig import Rig
 
 if TYPE_CHECKING:
@@ -28,11 +28,12 @@ __all__ = ["WindowCheck", "window_checks", "apply_window_checks"]
 
 @dataclass(frozen=True)
 class WindowCheck:
-    """One check: its flag, the ``run.json`` key of its counts and the name of the count of
-    the windows it judged, the regime it judges, the columns it reads, what the run's warning
-    says of the windows it judged, the judge, and what ``run.json`` adds."""
+    """One check's judge: the check's name (:data:`rubexp.pipeline.verdict.CHECKS`), the
+    ``run.json`` key of its counts and the name of the count of the windows it judged, the
+    regime it judges, the columns it reads, what the run's warning says of the windows it
+    judged, the judge, and what ``run.json`` adds."""
 
-    flag: str
+    check: str
     key: str
     count: str
     regime: str
@@ -61,24 +62,24 @@ def window_checks(rig: Rig, settings: ProcessSettings, run_level: Mapping[str, A
     ratio_tol = math.hypot(settings.contact_radius_tolerance, settings.clearance_tolerance)
     return (
         WindowCheck(
-            "flag_unexplained_whirl", "free_whirl_check", "n_unexplained", "no_rub",
+            "free_whirl", "free_whirl_check", "n_unexplained", "no_rub",
             ("rotor_free_line_hz",),
             "judged out of contact whirl as no free rotor does",
             lambda r: fw.unexplained_whirl(r, fn, fn_std, eta, fitted=fitted),
             {"natural_frequency_hz": fn,
              "natural_frequency_source": "baseline_fit" if fitted else "rig"}),
         WindowCheck(
-            "flag_stator_driven", "driven_stator_check", "n_driven", "no_rub",
+            "driven_stator", "driven_stator_check", "n_driven", "no_rub",
             ("stator_noise_floor_mm", "stator_sense_hz"),
             "judged out of contact have a stator that moves with its rotor",
             lambda r: fw.driven_stator(r, fs, eta_s), {"stator_natural_frequency_hz": fs}),
         WindowCheck(
-            "flag_rolling_off_clearance", "rolling_check", "n_rolling", "partial_rub",
+            "rolling_off_clearance", "rolling_check", "n_rolling", "partial_rub",
             ("whirl_hz", "regime"), "judged in partial contact roll on the bore",
             lambda r: fw.rolling_off_clearance(r, ratio, ratio_tol),
             {"rolling_ratio": ratio, "rolling_ratio_tolerance": ratio_tol}),
         WindowCheck(
-            "flag_free_orbit_beyond_clearance", "free_orbit_check", "n_beyond", "no_rub",
+            "free_orbit", "free_orbit_check", "n_beyond", "no_rub",
             ("speed_hz", "regime"),  # (flags nothing without a baseline fit)
             "judged out of contact turn where a free rotor's 1X exceeds the clearance",
             lambda r: fw.free_orbit_beyond_clearance(r, fit, rig.clearance_m,
@@ -88,9 +89,11 @@ def window_checks(rig: Rig, settings: ProcessSettings, run_level: Mapping[str, A
 
 
 def apply_window_checks(rows: Sequence[MutableMapping[str, Any]],
-                        checks: Sequence[WindowCheck], run_level: dict[str, Any]
-                        ) -> list[str]:
-    """Run ``checks`` on ``rows`` (in place; counts into ``run_level``); the run's warnings."""
+                        checks: Sequence[WindowCheck], run_level: dict[str, Any],
+                        ledger: Ledger | None = None) -> list[str]:
+    """Run ``checks`` on ``rows`` (in place, through ``ledger``'s logs; counts into
+    ``run_level``); the run's warnings."""
+    ledger = Ledger() if ledger is None else ledger
     warnings: list[str] = []
     for check in checks:
         if not any(all(c in r for c in check.columns) for r in rows):
@@ -98,9 +101,8 @@ def apply_window_checks(rows: Sequence[MutableMapping[str, Any]],
         bad: list[tuple[Mapping[str, Any], str]] = []
         for r in rows:
             why = check.judge(r)
-            r[check.flag] = False
+            ledger.flag(r, check.check, why is not None, why or "")
             if why is not None:
-                flag_window(r, check.flag, why)
                 bad.append((r, why))
         run_level[check.key] = {
             f"n_{check.regime}": sum(1 for r in rows if r.get("regime") == check.regime),
@@ -109,6 +111,6 @@ def apply_window_checks(rows: Sequence[MutableMapping[str, Any]],
             first, why = bad[0]
             warnings.append(
                 f"{len(bad)} window(s) {check.finding} (first {first['record']}: {why}); "
-                f"confidence capped at {FLAG_CAPS[check.flag][0]:g}, kept out of the "
+                f"confidence capped at {CHECK[check.check].cap:g}, kept out of the "
                 "transitions")
     return warnings

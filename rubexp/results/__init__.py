@@ -21,6 +21,7 @@ damaged or mixed set is recognised and never trusted (:func:`check_results`).
 
 from rubexp.atomic import file_digest, read_json, write_json
 from rubexp.results._set import (
+    DECISION_LOG_COLUMNS,
     PROVENANCE_JSON,
     RESULT_COLUMNS,
     RESULT_FILES,
@@ -32,6 +33,7 @@ from rubexp.results._set import (
     RunResults,
     WindowStore,
     check_results,
+    decision_log_frame,
     read_results,
     results_dir,
     results_frame,
@@ -50,5 +52,5 @@ __all__ = [
     "RESULT_FILES", "RunResults", "ResultsError", "ResultsWriter", "WindowStore",
     "read_results", "check_results", "results_frame", "results_dir", "file_digest",
     "write_json", "read_json", "clean_leftovers", "foreign_entries", "writer_failure",
-    "RESULT_ENTRIES", "RESULTS_FORMAT_VERSION",
+    "RESULT_ENTRIES", "RESULTS_FORMAT_VERSION", "DECISION_LOG_COLUMNS", "decision_log_frame",
 ]

@@ -20,7 +20,8 @@ from rubexp.atomic import (
 )
 
 __all__ = ["RESULT_COLUMNS", "RunResults", "ResultsError", "WindowStore", "read_results",
-           "check_results", "results_frame", "results_dir"]
+           "check_results", "results_frame", "results_dir", "DECISION_LOG_COLUMNS",
+           "decision_log_frame"]
 
 #: The contract columns of the results table, in order (more columns follow them).
 RESULT_COLUMNS: tuple[str, ...] = (
@@ -95,6 +96,35 @@ def _read_table(h5: Any) -> pd.DataFrame:
                            dtype=object)
         data[col] = a
     return pd.DataFrame(data, columns=order)
+
+
+#: The columns of the windows' decision logs (:attr:`RunResults.decision_log`), one row per
+#: entry of :class:`rubexp.pipeline.verdict.Entry`, in each window's order (``step``).
+DECISION_LOG_COLUMNS: tuple[str, ...] = (
+    "record", "window", "step", "check", "outcome", "statistic", "threshold", "bound",
+    "regime", "reason", "cap_reason")
+
+
+def decision_log_frame(log: Mapping[str, Any]) -> pd.DataFrame:
+    """``run.json["decision_log"]`` as a table (:data:`DECISION_LOG_COLUMNS`)."""
+    cols: dict[str, list[Any]] = {c: [] for c in DECISION_LOG_COLUMNS}
+    for key, entries in (log.get("windows") or {}).items():
+        record, _, window = str(key).rpartition("/window_")
+        for step, e in enumerate(entries):
+            cols["record"].append(record)
+            cols["window"].append(int(window))
+            cols["step"].append(step)
+            for c in DECISION_LOG_COLUMNS[3:]:
+                v = e.get(c, 1.0 if c == "bound" else None)  # (a bound of 1: none)
+                if c in ("statistic", "threshold", "bound"):
+                    cols[c].append(math.nan if v is None else float(v))
+                else:
+                    cols[c].append("" if v is None else str(v))
+    df = pd.DataFrame({c: np.asarray(v, dtype=np.int64 if c in ("window", "step") else
+                                     np.float64 if c in ("statistic", "threshold", "bound")
+                                     else object) for c, v in cols.items()},
+                      columns=list(DECISION_LOG_COLUMNS))
+    return df
 
 
 # --- per-window arrays ----------------------------------------------------------------------
@@ -246,6 +276,14 @@ class RunResults:
         """The run's eccentricity (fit or rig value) and its uncertainty, when computed."""
         e = self.run_level.get("eccentricity")
         return dict(e) if isinstance(e, Mapping) else None
+
+    @property
+    def decision_log(self) -> pd.DataFrame:
+        """Every window's decision log, one row per entry (:data:`DECISION_LOG_COLUMNS`): how
+        its regime and confidence were decided (:mod:`rubexp.pipeline.verdict`); empty when
+        no regime was computed."""
+        log = self.run_level.get("decision_log")
+        return decision_log_frame(log if isinstance(log, Mapping) else {})
 
     @property
     def transitions(self) -> dict[str, Any] | None:

@@ -42,6 +42,7 @@ from rubexp.results._set import (
     RunResults,
     WindowStore,
     check_results,
+    decision_log_frame,
     results_frame,
 )
 from rubexp.results.packed import DEFLATE_LEVEL, PackedArray, pack_array, stored_dtype
@@ -209,6 +210,9 @@ class ResultsWriter:
             else:
                 tab.create_dataset(col, data=values)
         self._h5.attrs["window_keys"] = json.dumps(self.keys)
+        log = run_level.get("decision_log")
+        if isinstance(log, Mapping):
+            _write_decision_log(self._h5, log)
         self._h5.close()
         self._h5 = None
         self._guard.check()
@@ -227,6 +231,24 @@ class ResultsWriter:
             run_dir=str(run_dir), out_dir=str(self.out_dir), table=table,
             arrays=WindowStore(self.out_dir / RESULTS_H5, self.keys),
             run_level=dict(run_level), provenance=prov, **result)
+
+
+def _write_decision_log(h5: Any, log: Mapping[str, Any]) -> None:
+    """The windows' decision logs (``run.json["decision_log"]``) as the columns of
+    ``results.h5``'s ``decision_log`` group, one row per entry (:data:`DECISION_LOG_COLUMNS`)."""
+    import h5py
+
+    table = decision_log_frame(log)
+    g = h5.create_group("decision_log")
+    g.attrs["columns"] = json.dumps(list(table.columns))
+    g.attrs["checks"] = json.dumps(list(log.get("checks", [])))
+    for col in table.columns:
+        values = table[col].to_numpy()
+        if values.dtype == object:
+            g.create_dataset(col, data=np.asarray([str(x) for x in values],
+                                                  dtype=h5py.string_dtype()))
+        else:
+            g.create_dataset(col, data=values)
 
 
 def writer_failure(exc: OSError, out_dir: str | Path) -> str:

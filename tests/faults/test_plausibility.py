@@ -17,7 +17,7 @@ import pytest
 
 from rubexp.analysis import plausibility as P
 from rubexp.analysis.eccentricity import fit_jeffcott_robust, jeffcott_model
-from rubexp.pipeline.caps import FLAG_CAPS, cap_confidence
+from rubexp.pipeline.caps import FLAG_CAPS
 from rubexp.pipeline.process import process_run
 
 SAMPLES = Path(__file__).resolve().parents[2] / "data_samples"
@@ -140,16 +140,6 @@ def test_dead_axes_rules() -> None:
     assert set(P.dead_axes({"x": 1e-12, "y": 2e-12}, 1e-9, "m")) == {"x", "y"}
     assert P.ac_rms(np.array([1e30, -1e30] * 4)) == pytest.approx(1e30)
     assert P.ac_rms(np.full(8, 3.0)) == 0.0
-
-
-def test_caps_are_applied_once_with_their_reason() -> None:
-    row = {"confidence": 0.9, "reasons": "r", "speed_confidence_cap": 0.8,
-           "speed_source": "nominal", "flag_dead_channel": True}
-    cap_confidence(row)
-    cap_confidence(row)
-    assert row["confidence"] == 0.5 and row["flag_low_confidence"]
-    assert row["reasons"].count("capped at 0.5") == 1
-    assert row["reasons"].count("capped at 0.8") == 1
 
 
 @pytest.fixture(scope="module")

@@ -74,7 +74,8 @@ def test_no_reference_from_too_few_rolling_windows() -> None:
 
 
 def test_a_reference_beyond_the_tolerance_is_not_used_and_said() -> None:
-    rows = [_row(0.03, 3e-4, "backward_rolling", k) for k in range(5)]  # beyond 3 x 0.5 %
+    # beyond 3 x 0.5 %, and rolling by each window's own test (slip within 3 of its sigma)
+    rows = [_row(0.03, 0.012, "backward_rolling", k) for k in range(5)]
     before = [dict(r) for r in rows]
     ref, warnings = calibrate_rolling(rows, ProcessSettings(), "run")
     assert ref is not None and not ref.used and ref.source == "rolling"

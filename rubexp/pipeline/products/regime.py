@@ -13,7 +13,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -259,6 +259,16 @@ def _free_relative_line(ctx: Context, lines: OrbitLines | None,
     return None
 
 
+class NoiseParts(NamedTuple):
+    """A window's radius noise parts, as :class:`WindowContact` stores them."""
+
+    white_m: float
+    lowband_m: float
+    acc_floor: float
+    path_factor: float
+    stator_noise: bool
+
+
 @dataclass(frozen=True)
 class WindowContact:
     """A window's contact: the radius statistics, the parts of its noise, and the judgement
@@ -287,6 +297,12 @@ class WindowContact:
                 "contact_block_high_m": self.stats.block_high_m,
                 "contact_noise": np.array([self.white_m, self.lowband_m, self.acc_floor,
                                            self.path_factor, float(self.stator_noise)])}
+
+    @staticmethod
+    def noise_parts(a: Mapping[str, np.ndarray]) -> NoiseParts:
+        """The noise parts back from :meth:`arrays`, by name."""
+        white, lowband, acc, path, use = (float(v) for v in np.asarray(a["contact_noise"]))
+        return NoiseParts(white, lowband, acc, path, bool(use))
 
     @classmethod
     def from_arrays(cls, a: Mapping[str, np.ndarray]) -> tuple[RadiusStats, np.ndarray]:
@@ -442,22 +458,15 @@ def _features(ctx: Context) -> RubFeatures:
                          if ro["rotor_runout_mm"] > 0 else nan))
 
 
-@product("regime", "window", needs=("features", "speed_summary"))
+@product("regime", "window", needs=("features",))
 def _regime(ctx: Context) -> dict[str, Any]:
-    """Rub regime with its confidence, reasons and the features behind it.
-
-    The confidence is capped by what the speed rests on (a nominal speed is a set point, not
-    a measurement: see :data:`rubexp.signal.speed_estimate.CONFIDENCE_CAP`).
-    """
+    """Rub regime from the kinematics, with its confidence, reasons and the features behind
+    it: the window's first verdict, which :mod:`rubexp.pipeline.verdict` completes (the caps
+    of what the speed rests on, :data:`rubexp.signal.speed_estimate.CONFIDENCE_CAP`, of the
+    record's quality and of the run's checks)."""
     f = ctx["features"]
     d = classify_regime(f)
-    cap = float(ctx["speed_summary"]["speed_confidence_cap"])
-    reasons = list(d.reasons)
-    if d.confidence > cap:
-        reasons.append(f"confidence capped at {cap:g}: speed from "
-                       f"{ctx['speed_summary']['speed_source']}")
-    row: dict[str, Any] = {"regime": d.regime, "confidence": min(d.confidence, cap),
-                           "reasons": "; ".join(reasons)}
-    row.update({f"feature_{k}": v for k, v in f.to_dict().items()
-                if k not in ("speed_hz", "whirl_hz")})
+    row: dict[str, Any] = {"regime": d.regime, "confidence": d.confidence,
+                           "reasons": "; ".join(d.reasons)}
+    row.update(f.columns())
     return row
