@@ -28,7 +28,10 @@ from dataclasses import dataclass, field
 from rubexp.analysis.features import RubFeatures
 from rubexp.analysis.kinematics import K_SIGMA, phi
 
-__all__ = ["KinematicTest", "RegimeDecision", "classify_regime"]
+_Z99 = 2.326  # the standard normal's 99th percentile
+
+__all__ = ["KinematicTest", "RegimeDecision", "classify_regime", "corroborate_contact",
+           "stator_force_z"]
 
 
 @dataclass(frozen=True)
@@ -65,14 +68,18 @@ def _contact_test(f: RubFeatures) -> KinematicTest:
                          f.contact_confidence)
 
 
+def _contact_text(f: RubFeatures) -> str:
+    return (f"relative radius {f.contact_low_ratio:.3f}-{f.contact_high_ratio:.3f} C "
+            f"(1-99 %), contact from {f.contact_threshold_ratio:.3f} C "
+            f"(sample noise {f.noise_ratio:.3f} C)")
+
+
 def classify_regime(f: RubFeatures) -> RegimeDecision:
     """Decide the regime from :class:`RubFeatures` (see the module docstring for the rules)."""
     if not f.contact_state:
         return _decision("no_rub", ("no stator measured: the contact is unknown",),
                          KinematicTest("stator_measured", 0.0, 1.0, 0.5))
-    contact = (f"relative radius {f.contact_low_ratio:.3f}-{f.contact_high_ratio:.3f} C "
-               f"(1-99 %), contact from {f.contact_threshold_ratio:.3f} C "
-               f"(sample noise {f.noise_ratio:.3f} C)")
+    contact = _contact_text(f)
     touch = _contact_test(f)
     if f.contact_state == "none":
         return _decision("no_rub", ("never at the clearance", contact), touch)
@@ -110,3 +117,64 @@ def classify_regime(f: RubFeatures) -> RegimeDecision:
                          KinematicTest("slip_z", z, K_SIGMA, phi(K_SIGMA - abs(z))))
     return _decision("backward_slipping", (full, direction, slip, "slipping"), touch, sense,
                      KinematicTest("slip_z", z, K_SIGMA, phi(z - K_SIGMA)))
+
+
+#: The normal quantile of the stator noise floor's bound (``stator_noise_floor_mm`` is the
+#: runout the accelerometers' noise stays below in 95 % of windows).
+_Z95 = 1.645
+
+
+def stator_force_z(same_mm: float, other_mm: float, sigma_mm: float, runout_mm: float,
+                   floor_mm: float, floor_factor: float, *, line_hz: float = math.nan,
+                   speed_hz: float = math.nan, bin_hz: float = 0.0) -> float:
+    """How far the stator moves beyond its noise, in standard uncertainties: the larger of its
+    line at the rotor orbit's strongest line ``line_hz`` (either sense: impacts push along a
+    line as much as round the bore) over its line noise, unless that line is the 1X (within
+    ``bin_hz`` of ``speed_hz``: the unbalance moves a stator through the base without any
+    contact), and its runout over the runout its noise alone
+    gives (``floor_mm / floor_factor``, whose scatter the floor's 95 % bound gives:
+    ``(floor_factor - 1) / 1.645`` of it; impacts ring the stator at its own frequency, not at
+    the rotor's). NaN when neither is measured."""
+    z = []
+    on_1x = abs(abs(line_hz) - abs(speed_hz)) <= bin_hz if math.isfinite(line_hz) and \
+        math.isfinite(speed_hz) else False
+    if math.isfinite(same_mm) and math.isfinite(other_mm) and sigma_mm > 0 and not on_1x:
+        z.append(max(same_mm, other_mm) / sigma_mm)
+    if math.isfinite(runout_mm) and floor_mm > 0 and floor_factor > 1:
+        z.append((runout_mm * floor_factor / floor_mm - 1.0) / ((floor_factor - 1.0) / _Z95))
+    return max(z) if z else math.nan
+
+
+def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> RegimeDecision:
+    """The contact decision ``d`` weighed with the force it needs.
+
+    A rotor at the bore pushes the stator, which then moves beyond its noise (``stator_z``,
+    :func:`stator_force_z`, at least ``K_SIGMA``: on the bundled samples every contact
+    window's line stands 194 sigma or more, every window out of contact's 0.7 or less). Where
+    it does not, the contact rests on the radius alone, and the radius cannot say whether an
+    orbit that reaches the clearance within its tolerance touches: the probability that it
+    does is the probability that the bore lies within the orbit's top, ``Phi((R - C) /
+    (tol C))``, with ``R`` the 99th percentile of the relative radius less its noise
+    (``z99 sigma``) and ``tol`` the clearance's relative standard uncertainty (the threshold's
+    ``C (1 - tol)`` read back from the features). Below one half the window is ``no_rub``
+    with the complement. Windows judged out of contact, or without the stator's lines, are
+    returned as they are.
+    """
+    if d.regime == "no_rub" or not f.contact_state or not math.isfinite(stator_z) \
+            or stator_z >= K_SIGMA:
+        return d
+    tol = 1.0 - (f.contact_threshold_ratio + K_SIGMA * f.noise_ratio)  # c_lo = C (1 - tol)
+    top = f.contact_high_ratio - _Z99 * f.noise_ratio
+    if not (math.isfinite(tol) and tol > 0 and math.isfinite(top)):
+        return d
+    p = phi((top - 1.0) / tol)
+    why = (f"no force on the stator: it moves {stator_z:.2g} sigma beyond its noise (a "
+           f"contact pushes it beyond {K_SIGMA:g}), so the contact rests on the "
+           f"radius: the orbit's top {top:.3f} C reaches the bore with probability {p:.2f} "
+           f"(clearance +- {100 * tol:.3g} %)")
+    force = KinematicTest("stator_force", stator_z, K_SIGMA, 1.0)
+    if p >= 0.5:
+        return RegimeDecision(d.regime, min(d.confidence, p), (*d.reasons, why),
+                              (*d.tests, force, KinematicTest("bore_reached", top, 1.0, p)))
+    return _decision("no_rub", (why, _contact_text(f)), force,
+                     KinematicTest("bore_reached", top, 1.0, 1.0 - p))

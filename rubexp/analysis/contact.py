@@ -114,25 +114,51 @@ def _judge(low: float, high: float, clearance_m: float, sig: float,
     return "partial", min(phi((high - thr_top) / sig), phi((thr - low) / sig)), thr
 
 
+#: The 1st-to-99th percentile span of n_eff normal samples is ``2 z99 sigma`` within a relative
+#: standard error of ``sqrt(2) * 3.73 / (2 z99 sqrt(n_eff))`` (a percentile's standard error,
+#: ``sqrt(p (1 - p) / n) / pdf(z_p)``); with ``n_eff >= 100`` (two revolutions at a 100 Hz
+#: low-pass or more) ``K_SIGMA`` of it is 34 %: a noise wider than the span by more than this
+#: is no noise the data hold.
+SPAN_ALLOWANCE = 1.0 + K_SIGMA * math.sqrt(2.0) * 3.73 / (2 * _Z99 * math.sqrt(100.0))
+
+
 def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
-                  clearance_tolerance: float) -> ContactState:
+                  clearance_tolerance: float, penetration_bound_m: float = 0.0
+                  ) -> ContactState:
     """The contact of a window from its radius statistics, judged block by block.
 
     Each block's contact is judged on its own; the window's state is the one most blocks show,
     and the confidence is the smallest of that state's block confidences times the share of
     blocks that agree: a window that is in contact for part of its length only (a beat
     touching the bore) is reported as the state that prevails, with the confidence it
-    deserves. Before that, the noise model meets the data: nothing physical lifts the relative
-    radius far above its contact level (the compliance is a few % of C), so the 99th
-    percentile's excess over ``max(C, median)`` is measurement error, and errors are symmetric:
-    when the data spread wider than the model says, the data's spread is used - and the whole
-    decision trusted less, by how far the excess lies beyond the model's own reach.
+    deserves. Before that, the noise model meets the data, both ways:
+
+    * the 99th percentile's excess over ``max(C, median)`` is measurement error or the
+      contact's compliance; errors are symmetric, so when the data spread wider than the
+      model says, the data's spread is used; and the whole decision is trusted less by how far
+      the excess lies beyond the model's own reach and beyond what the compliance can give: a
+      contact is no softer than the stator's mount (``k_c >= K_s``), so its penetration
+      ``N / k_c`` is at most the stator's own displacement under that force
+      (``penetration_bound_m``, from the stator's measured motion: a steady rolling contact,
+      whose force moves the stator far, may spread the radius beyond its noise);
+    * a noise cannot be wider than the radius it is part of: a model sigma beyond the
+      1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
+      own scatter) is no measurement error but motion (a partial rub's impacts raising the
+      accelerometers' floor), and the span's bound is used (for the data's spread too). So
+      the contact threshold never falls below ``C (1 - tolerance)`` by more than the data
+      allow.
     """
     model = max(float(sigma_rho_m), 1e-12 * clearance_m)
+    span = stats.high_m - stats.low_m
+    if math.isfinite(span):
+        model = min(model, max(SPAN_ALLOWANCE * span / (2 * _Z99), 1e-12 * clearance_m))
     level = max(clearance_m, stats.median_m)
     excess = stats.high_m - level
     sig = max(model, excess / K_SIGMA)
-    consistent = phi(2 * K_SIGMA - excess / model)
+    if math.isfinite(span):
+        sig = min(sig, max(SPAN_ALLOWANCE * span / (2 * _Z99), model))
+    unexplained = excess - max(float(penetration_bound_m), 0.0)
+    consistent = phi(2 * K_SIGMA - unexplained / model)
     state, conf, thr = _judge(stats.low_m, stats.high_m, clearance_m, sig, clearance_tolerance)
     k = stats.block_low_m.size
     if k > 1:

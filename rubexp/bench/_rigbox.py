@@ -60,9 +60,10 @@ from rubexp._validate import SettingsError, check_number
 from rubexp.rig import Rig, rig_to_toml
 
 __all__ = ["BOX", "RigSpec", "SweepPlan", "random_rig", "rig_from_draw", "plan_sweep",
+           "near_miss_hz", "HUM_HZ", "HUM_V",
            "sensor_ranges", "simulate_box_run", "make_suite", "SuiteRun", "MANIFEST"]
 
-#: The box: name -> (low, high). Log-uniform when high / low >= 10.
+#: The box: name -> (low, high). Log-uniform when high / low >= 10 (and low > 0).
 BOX: dict[str, tuple[float, float]] = {
     "mass_ratio": (0.3, 3.0),               # M_s / M_r
     "frequency_ratio": (0.5, 3.0),          # f_s / f_r
@@ -72,9 +73,15 @@ BOX: dict[str, tuple[float, float]] = {
     "friction_coefficient": (0.05, 0.5),
     "eccentricity_ratio": (0.05, 0.5),      # e / C
     "noise": (0.5, 3.0),                    # x the default sensor noise
-    "sample_rate_hz": (2000.0, 20000.0),
+    "sample_rate_hz": (2560.0, 20000.0),   # a DAQ's rates
     "record_length_s": (1.0, 8.0),
+    "stiffness_ratio_y": (0.75, 1.0),       # K_y / K_x of the rotor's supports
+    "speed_fluctuation": (0.0, 0.005),      # the drive's, relative
+    "near_miss_ratio": (0.95, 1.0),         # the free 1X of the near-miss step, over C
 }
+#: Mains frequencies (one drawn per rig) and the hum each vibration channel picks up.
+HUM_HZ = (50.0, 60.0)
+HUM_V = 1e-3
 #: What the box fixes around the paper's rigs (see the module notes).
 ROTOR_MASS_KG = (0.2, 1.0)
 ROTOR_FREQUENCY_HZ = (10.0, 18.0)
@@ -113,7 +120,7 @@ MANIFEST = "rigbox.json"
 
 
 def _draw(rng: np.random.Generator, lo: float, hi: float) -> float:
-    if hi / lo >= 10:
+    if lo > 0 and hi / lo >= 10:
         return float(math.exp(rng.uniform(math.log(lo), math.log(hi))))
     return float(rng.uniform(lo, hi))
 
@@ -155,6 +162,7 @@ def random_rig(rng: np.random.Generator, name: str = "box-rig") -> RigSpec:
     d["record_length_s"] = round(d["record_length_s"], 3)
     d["spin"] = "x_to_y" if rng.uniform() < 0.5 else "y_to_x"
     d["eccentricity_phase_rad"] = float(rng.uniform(0.0, 2 * math.pi))
+    d["hum_hz"] = HUM_HZ[int(rng.integers(len(HUM_HZ)))]
     return rig_from_draw(d, name)
 
 
@@ -180,6 +188,19 @@ def rig_from_draw(draw: dict[str, Any], name: str = "box-rig") -> RigSpec:
         lowpass_order=LOWPASS_ORDER, spin="x_to_y" if d["spin"] == "x_to_y" else "y_to_x")
     return RigSpec(rig, d, d["contact_stiffness_n_m"], d["noise"], d["sample_rate_hz"],
                    d["record_length_s"], d["eccentricity_phase_rad"])
+
+
+def near_miss_hz(rig: Rig, ratio: float) -> float | None:
+    """The speed below the rotor's critical where its free 1X (the isotropic Jeffcott rotor's
+    ``e x^2 / |1 - x^2 + i eta|``, ``x = Omega / f_n``) is ``ratio`` of the clearance: a free
+    orbit that nearly touches. None when the free 1X never gets there below the critical."""
+    e, c = rig.eccentricity_m, rig.clearance_m
+    if e is None:
+        return None
+    x = np.linspace(0.05, 1.0, 4000)
+    amp = e * x**2 / np.abs(1.0 - x**2 + 1j * rig.rotor_loss_factor)
+    hit = np.flatnonzero(amp >= ratio * c)
+    return None if hit.size == 0 else float(x[hit[0]] * rig.rotor_natural_frequency_hz)
 
 
 @dataclass(frozen=True)
@@ -291,7 +312,9 @@ def plan_sweep(spec: RigSpec, n_speeds: int = 10) -> SweepPlan:
     slip = on_grid(_band_point(t.backward_slipping_from_hz, slip_end, top))
     contact = on_grid(_band_point(free[0], free[1], top) if free else None)
     fwd = on_grid(None if fwd_lo is None else 1.05 * fwd_lo)
-    speeds = _grid(lo, top, n_speeds, [m for m in (roll, slip, contact, fwd) if m is not None])
+    near = on_grid(near_miss_hz(rig, spec.draw.get("near_miss_ratio", 0.975)))
+    speeds = _grid(lo, top, n_speeds, [m for m in (roll, slip, contact, fwd, near)
+                                       if m is not None])
     # the taps: on the run-up where backward rolling starts when the rolling band ends below
     # the top (the run-up then shows rolling, slipping and what follows); at the top before the
     # coast-down when backward whirl can hold there (rolling, or slipping below Omega_slip).
@@ -379,7 +402,12 @@ def simulate_box_run(rig_spec: RigSpec, out_dir: str | Path, seed: int, *, n_spe
     from rubexp import __version__
     from rubexp.sim.penetration import PenetrationWarning
     from rubexp.sim.sensors import SensorSettings
-    from rubexp.sim.settings import ContactSettings, IntegratorSettings, SimSettings
+    from rubexp.sim.settings import (
+        ContactSettings,
+        IntegratorSettings,
+        SimSettings,
+        SupportSettings,
+    )
     from rubexp.sim.sweeps import simulate_run
 
     t0, c0 = time.perf_counter(), time.process_time()
@@ -390,7 +418,8 @@ def simulate_box_run(rig_spec: RigSpec, out_dir: str | Path, seed: int, *, n_spe
     sensors = SensorSettings(noise=rig_spec.noise, adc_bits=ADC_BITS,
                              prox_sensitivity_v_per_mm=ranges["prox_sensitivity_v_per_mm"],
                              acc_sensitivity_v_per_g=ranges["acc_sensitivity_v_per_g"],
-                             hardware_seed=int(seed) % 2**31)
+                             hardware_seed=int(seed) % 2**31,
+                             hum_hz=float(rig_spec.draw.get("hum_hz", 50.0)), hum_v=HUM_V)
     options: dict[str, Any] = dict(
         speeds_hz=plan.speeds_hz, sweep="both", duration_s=rig_spec.record_length_s,
         min_revolutions=2.0, settle_s=SETTLE_S, sample_rate_hz=plan.sample_rate_hz,
@@ -398,13 +427,16 @@ def simulate_box_run(rig_spec: RigSpec, out_dir: str | Path, seed: int, *, n_spe
         baseline_speeds_hz=plan.baseline_speeds_hz, baseline_settle_s=BASELINE_SETTLE_S,
         backward_trigger_hz=plan.backward_trigger_hz, coast_down_from=plan.coast_down_from,
         eccentricity_phase_rad=rig_spec.eccentricity_phase_rad,
-        output_rate_hz=plan.output_rate_hz)
+        output_rate_hz=plan.output_rate_hz,
+        speed_fluctuation=float(rig_spec.draw.get("speed_fluctuation", 0.0)))
     with warnings.catch_warnings(record=True) as seen:
         warnings.simplefilter("always", PenetrationWarning)
         out = simulate_run(rig, out_dir, sensor_settings=sensors, overwrite=overwrite,
                            sim_settings=SimSettings(
                                ContactSettings(contact_stiffness_n_m=rig_spec.contact_stiffness_n_m),
-                               IntegratorSettings(rtol=INTEGRATOR_RTOL)),
+                               IntegratorSettings(rtol=INTEGRATOR_RTOL),
+                               SupportSettings(stiffness_ratio_y=float(
+                                   rig_spec.draw.get("stiffness_ratio_y", 1.0)))),
                            **options)
     pen_warnings = [str(w.message) for w in seen if issubclass(w.category, PenetrationWarning)]
     if not rig_knows_unknowns:

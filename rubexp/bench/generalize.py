@@ -9,8 +9,10 @@ default settings and scored against the truth stored in the records:
 * per rig and overall, the share of windows whose regime is the truth's majority regime;
 * the whirl, within ``max(1 %, one bin)`` of the truth wherever the truth is one whirl line
   (its interquartile spread over the window within the same tolerance);
-* the reliability table: windows binned by confidence, the share right in each bin, and the
-  mean confidence of right and of wrong answers.
+* the reliability diagram: windows binned by confidence (tenths), the mean confidence and the
+  share right in each bin, and the expected calibration error (:func:`calibration_error`:
+  the windows' share-weighted gap between the two); the mean and median confidence of right
+  and of wrong answers.
 
 :func:`score_suite` is what the test suite runs (tests/pipeline/test_generalize.py).
 """
@@ -25,7 +27,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["SEED", "score_suite", "reliability_table", "per_rig_table", "whirl_one_line", "run"]
+__all__ = ["SEED", "score_suite", "reliability_table", "reliability_diagram",
+           "calibration_error", "per_rig_table", "whirl_one_line", "run"]
 
 #: The suite's seed (drawn once; nothing was tuned on it).
 SEED = 42
@@ -90,17 +93,43 @@ def reliability_table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({"windows": g.size(), "right": g.mean()}).reset_index()
 
 
-def run() -> str:
-    """The benchmark's tables as text."""
+#: The reliability diagram's bins: tenths of confidence.
+DIAGRAM_BINS = tuple(k / 10 for k in range(11))
+
+
+def reliability_diagram(df: pd.DataFrame) -> pd.DataFrame:
+    """Windows binned by confidence in tenths: count, mean confidence and share right (a
+    calibrated confidence has the two equal in every bin)."""
+    cut = pd.cut(df["confidence"], DIAGRAM_BINS, include_lowest=True)
+    g = df.groupby(cut, observed=False)
+    return pd.DataFrame({"windows": g.size(), "mean_confidence": g["confidence"].mean(),
+                         "right": g["regime_ok"].mean()}).reset_index()
+
+
+def calibration_error(df: pd.DataFrame) -> float:
+    """The expected calibration error: ``sum_b n_b / N |right_b - mean confidence_b|`` over the
+    bins of :func:`reliability_diagram`."""
+    d = reliability_diagram(df)
+    d = d[d["windows"] > 0]
+    n = float(d["windows"].sum())
+    return float((d["windows"] / n * (d["right"] - d["mean_confidence"]).abs()).sum()) \
+        if n else float("nan")
+
+
+def run(seed: int = SEED) -> str:
+    """The benchmark's tables as text (the suite of ``seed``)."""
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        df = score_suite(Path(tmp) / "suite")
+        df = score_suite(Path(tmp) / "suite", seed=seed)
     wall = time.perf_counter() - t0
     right, wrong = df[df["regime_ok"]], df[~df["regime_ok"]]
-    lines = [f"generalization suite: 10 rigs, seed {SEED}, {len(df)} windows, {wall:.0f} s",
-             "", per_rig_table(df).to_string(index=False, float_format=lambda v: f"{v:.3f}"),
-             "", "reliability (confidence bin: windows, share right)",
-             reliability_table(df).to_string(index=False, float_format=lambda v: f"{v:.3f}"),
-             "", f"mean confidence: right {right['confidence'].mean():.3f}, wrong "
-                 f"{wrong['confidence'].mean():.3f}"]
+    fmt = {"float_format": lambda v: f"{v:.3f}"}
+    lines = [f"generalization suite: 10 rigs, seed {seed}, {len(df)} windows, {wall:.0f} s",
+             "", per_rig_table(df).to_string(index=False, **fmt),  # type: ignore[arg-type]
+             "", "reliability diagram (confidence bin: windows, mean confidence, share right)",
+             reliability_diagram(df).to_string(index=False, **fmt),  # type: ignore[arg-type]
+             "", f"expected calibration error: {calibration_error(df):.3f}",
+             f"confidence: right mean {right['confidence'].mean():.3f}, median "
+             f"{right['confidence'].median():.3f}; wrong mean {wrong['confidence'].mean():.3f}"
+             f", above 0.8: {int((wrong['confidence'] > 0.8).sum())}"]
     return "\n".join(lines)

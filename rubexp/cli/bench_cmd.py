@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import inspect
 import pkgutil
 
 import click
@@ -18,7 +19,9 @@ def _available() -> list[str]:
 @click.command("bench")
 @click.argument("names", nargs=-1)
 @click.option("--list", "list_", is_flag=True, help="List the benchmarks and exit.")
-def command(names: tuple[str, ...], list_: bool) -> None:
+@click.option("--seed", type=click.IntRange(min=0), default=None,
+              help="Seed of the benchmarks that draw at random (generalize).")
+def command(names: tuple[str, ...], list_: bool, seed: int | None) -> None:
     """Run benchmarks NAMES (default: all) and print time-against-error tables.
 
     Benchmarks time things on purpose (tests never do); run them on a quiet machine and
@@ -35,5 +38,6 @@ def command(names: tuple[str, ...], list_: bool) -> None:
     for n in names or tuple(avail):
         mod = importlib.import_module(f"rubexp.bench.{n}")
         click.echo(f"== {n} ==")
-        click.echo(mod.run())
+        takes_seed = "seed" in inspect.signature(mod.run).parameters
+        click.echo(mod.run(seed=seed) if seed is not None and takes_seed else mod.run())
         click.echo("")

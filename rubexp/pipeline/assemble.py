@@ -274,6 +274,12 @@ class RunAssembler:
         run_level: dict[str, Any] = {"rig": plan.rig.name}
         from rubexp.pipeline.verdict_run import decide_run, sense_checks, window_verdicts
 
+        if any("stator_acc_noise_density" in r for r in writer.rows):
+            # the stator's noise floor from the run's noise, before the verdict reads it
+            from rubexp.pipeline.products.forces import noise_run_level
+
+            run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
+
         verdict, verdict_warn = decide_run(writer.rows, self.contacts, plan.rig, settings,
                                            outputs, plan.run_dir, run_level)
         self.warnings.extend(verdict_warn)
@@ -287,10 +293,6 @@ class RunAssembler:
         # (none without the whirl's and the regime's columns)
         self.failures.extend(sense_checks(verdict, writer.rows, plan.rig, plan.run_dir,
                                           run_level))
-        if any("stator_acc_noise_density" in r for r in writer.rows):
-            from rubexp.pipeline.products.forces import noise_run_level
-
-            run_level["stator_noise"] = noise_run_level(writer.rows, plan.rig.lowpass_hz)
         ecc_result = None if eccentricity is None else eccentricity.result
         fit = ecc_result.fit if ecc_result is not None and ecc_result.source == "baseline_fit" \
             else None

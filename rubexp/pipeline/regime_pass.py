@@ -53,7 +53,7 @@ from rubexp.analysis.features import RubFeatures
 from rubexp.analysis.kinematics import K_SIGMA
 from rubexp.pipeline.products.regime import WindowContact
 from rubexp.pipeline.settings import ProcessSettings
-from rubexp.pipeline.verdict import Entry, Ledger
+from rubexp.pipeline.verdict import Entry, Ledger, kinematic_decision
 from rubexp.rig import Rig
 
 __all__ = ["MIN_WINDOWS", "MIN_ROLLING", "RollingReference", "run_accelerometer_floor",
@@ -100,13 +100,14 @@ def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
         p = WindowContact.noise_parts(contacts[key])
         sig = p.white_m if not p.stator_noise else math.hypot(
             p.white_m, min(p.lowband_m, p.path_factor * min(p.acc_floor, floor)))
-        c = judge_contact(stats, C, sig, clearance_tolerance=settings.clearance_tolerance)
+        c = judge_contact(stats, C, sig, clearance_tolerance=settings.clearance_tolerance,
+                          penetration_bound_m=WindowContact.penetration_bound(contacts[key]))
         f = dataclasses.replace(
             RubFeatures.from_row(row), contact_fraction=c.fraction,
             contact_threshold_ratio=c.threshold_m / C,
             contact_low_ratio=c.low_m / C, contact_high_ratio=c.high_m / C,
             noise_ratio=c.sigma_rho_m / C, contact_state=c.state, contact_confidence=c.confidence)
-        ledger.decide(row, classify_regime(f))
+        ledger.decide(row, kinematic_decision(f, row))
         row.update(f.columns())
     return floor
 

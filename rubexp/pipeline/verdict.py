@@ -29,12 +29,18 @@ from collections.abc import Iterable, Mapping, MutableMapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any, Literal
 
-from rubexp.analysis.classify import RegimeDecision, classify_regime
+from rubexp._validate import as_float
+from rubexp.analysis.classify import (
+    RegimeDecision,
+    classify_regime,
+    corroborate_contact,
+    stator_force_z,
+)
 from rubexp.analysis.features import RubFeatures
 
 __all__ = ["Check", "CHECKS", "CHECK", "FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE",
            "Entry", "Verdict", "rebuild", "Ledger", "window_key", "kinematic_entries",
-           "record_entries"]
+           "record_entries", "kinematic_decision"]
 
 #: Below this a window is ``flag_low_confidence``.
 LOW_CONFIDENCE = 0.7
@@ -180,6 +186,9 @@ class Entry:
     cap_reason : str
         Where its bound lowers the confidence: ``confidence capped at <bound>: <cap_reason>``
         follows in ``reasons``.
+    test : str
+        The decisive test's name (``test`` entries: ``contact_full``, ``whirl_sense``,
+        ``slip_z``, ``stator_force``, ``bore_reached``, ...).
     """
 
     check: str
@@ -190,6 +199,7 @@ class Entry:
     regime: str | None = None
     reason: str = ""
     cap_reason: str = ""
+    test: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready, without the fields at their defaults (:meth:`from_dict` restores
@@ -203,11 +213,11 @@ class Entry:
     def from_dict(cls, d: Mapping[str, Any]) -> Entry:
         return cls(str(d["check"]), d["outcome"], d.get("statistic"), d.get("threshold"),
                    float(d.get("bound", 1.0)), d.get("regime"), str(d.get("reason", "")),
-                   str(d.get("cap_reason", "")))
+                   str(d.get("cap_reason", "")), str(d.get("test", "")))
 
 
 _DEFAULTS: dict[str, Any] = {"statistic": None, "threshold": None, "bound": 1.0,
-                             "regime": None, "reason": "", "cap_reason": ""}
+                             "regime": None, "reason": "", "cap_reason": "", "test": ""}
 
 
 @dataclass(frozen=True)
@@ -255,8 +265,21 @@ def kinematic_entries(d: RegimeDecision) -> list[Entry]:
     test with the confidence it allows."""
     out = [Entry("kinematics", "decide", regime=d.regime, reason="; ".join(d.reasons))]
     out.extend(Entry("kinematics", "test", t.statistic, t.threshold, t.confidence,
-                     reason="", cap_reason="") for t in d.tests)
+                     test=t.name) for t in d.tests)
     return out
+
+
+def kinematic_decision(f: RubFeatures, row: Mapping[str, Any]) -> RegimeDecision:
+    """The kinematic decision of a window from its features, weighed with the force its
+    contact needs (:func:`rubexp.analysis.classify.corroborate_contact`, from the row's
+    stator lines)."""
+    duration = as_float(row.get("t_end_s")) - as_float(row.get("t_start_s"))
+    z = stator_force_z(*(as_float(row.get(c)) for c in (
+        "stator_same_sense_mm", "stator_other_sense_mm", "stator_sense_sigma_mm",
+        "stator_runout_mm", "stator_noise_floor_mm", "stator_noise_floor_factor")),
+        line_hz=as_float(row.get("stator_sense_hz")), speed_hz=as_float(row.get("speed_hz")),
+        bin_hz=1.0 / duration if duration > 0 else 0.0)
+    return corroborate_contact(classify_regime(f), f, z)
 
 
 def _flag_entry(row: Mapping[str, Any], name: str) -> Entry:
@@ -274,7 +297,8 @@ def record_entries(row: Mapping[str, Any], decision: RegimeDecision | None = Non
     speed's source, then the quality flags of :func:`rubexp.pipeline.caps.mark_quality`."""
     out: list[Entry] = []
     if "regime" in row:
-        d = decision if decision is not None else classify_regime(RubFeatures.from_row(row))
+        d = decision if decision is not None else kinematic_decision(
+            RubFeatures.from_row(row), row)
         out.extend(kinematic_entries(d))
         cap = float(row.get("speed_confidence_cap", 1.0))
         out.append(Entry("speed_source", "cap", cap, 1.0, cap,

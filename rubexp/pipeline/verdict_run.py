@@ -54,6 +54,9 @@ def decide_run(rows: Sequence[MutableMapping[str, Any]],
     from rubexp.pipeline.regime_pass import calibrate_rolling, reassess_regimes
 
     out = RunVerdict()
+    for row in rows:  # every window's log from what its record showed, with the run's floors
+        out.ledger.log(row)
+        out.ledger.render(row)
     warnings: list[tuple[str, str]] = []
     if "regime" in outputs:
         floor = reassess_regimes(rows, contacts, rig, settings, out.ledger)

@@ -183,6 +183,24 @@ def _pairs(items: Sequence[Sequence[Any]]) -> str:
         for a, b in items) + "</ul>"
 
 
+def verdict_table(results: RunResults) -> pd.DataFrame | None:
+    """Per check of the windows' decision logs (:attr:`RunResults.decision_log`): the windows
+    it judged, flagged, and whose confidence it is (the entry whose bound the confidence
+    equals, first in the log: what decided how sure the window is). None without logs."""
+    log = results.decision_log
+    if log.empty:
+        return None
+    log = log.assign(test=log["test"].where(log["test"] != "", log["check"]))
+    final = log.groupby(["record", "window"])["bound"].transform("min")
+    binding = log[log["bound"] == final].groupby(["record", "window"]).head(1)
+    rows = []
+    for name, g in log.groupby("test", sort=False):
+        rows.append({"check": name, "windows": int(g.groupby(["record", "window"]).ngroups),
+                     "flagged": int((g["outcome"] == "flag").sum()),
+                     "sets the confidence": int((binding["test"] == name).sum())})
+    return pd.DataFrame(rows)
+
+
 def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame | None,
                         pngs: Mapping[str, bytes], eccentricity_m: float | None,
                         eccentricity_source: str, notes: Sequence[str] = ()) -> str:
@@ -235,6 +253,12 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
                      f"</figcaption></figure>")
     if notes:
         parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
+    verdicts = verdict_table(results)
+    if verdicts is not None:
+        parts.append("<h2>How the regimes were decided</h2>" + _html_table(verdicts)
+                     + "<p>Each window's decision log (<code>run.json</code> "
+                     "<code>decision_log</code>): the kinematic tests, then the checks; a "
+                     "window's confidence is the smallest bound of its entries.</p>")
     parts.append("<h2>Rig</h2>" + _html_table(_rig_rows(rig)))
     parts.append("<h2>Results</h2>")
     table = results.table

@@ -102,7 +102,7 @@ def _read_table(h5: Any) -> pd.DataFrame:
 #: entry of :class:`rubexp.pipeline.verdict.Entry`, in each window's order (``step``).
 DECISION_LOG_COLUMNS: tuple[str, ...] = (
     "record", "window", "step", "check", "outcome", "statistic", "threshold", "bound",
-    "regime", "reason", "cap_reason")
+    "regime", "reason", "cap_reason", "test")
 
 
 def decision_log_frame(log: Mapping[str, Any]) -> pd.DataFrame:

@@ -117,7 +117,12 @@ class SensorSettings:
     adc_range_v : float
         ADC input range ``[-adc_range_v, adc_range_v)``.
     hardware_seed : int
-        Seed of the fixed imperfections (tooth errors): the same gear in every record.
+        Seed of the fixed imperfections (tooth errors, the hum's phases): the same gear and
+        wiring in every record.
+    hum_hz, hum_v : float
+        Mains hum picked up by the vibration channels' cables (50 or 60 Hz; 0 V for none):
+        a line of ``noise * hum_v`` volts on each of them before the analog low-pass, at a
+        phase of its own per channel.
     """
 
     noise: float = 1.0
@@ -145,12 +150,14 @@ class SensorSettings:
     adc_bits: int = 16
     adc_range_v: float = 10.0
     hardware_seed: int = 1994
+    hum_hz: float = 50.0
+    hum_v: float = 0.0
 
     def __post_init__(self) -> None:
         err = SettingsError
         src = "SensorSettings"
         for f in ("noise", "prox_noise_mm", "acc_noise_g", "gear_tooth_error_rms_rad",
-                  "gear_jitter_s", "gear_noise_v"):
+                  "gear_jitter_s", "gear_noise_v", "hum_hz", "hum_v"):
             check_number(getattr(self, f), f, source=src, error=err, nonnegative=True)
         for f in ("prox_sensitivity_v_per_mm", "acc_sensitivity_v_per_g", "gear_amplitude_v",
                   "adc_range_v", "gear_edge"):
@@ -364,6 +371,14 @@ def measure(
     offset: dict[str, float] = {}
     clipped: dict[str, int] = {}
 
+    hum_phase = np.random.default_rng([settings.hardware_seed, 50]).uniform(0, 2 * math.pi, 4)
+
+    def hum(i: int) -> np.ndarray | float:
+        """The mains hum on vibration channel ``i`` (volts, at the motion's instants)."""
+        if not lvl * settings.hum_v > 0:
+            return 0.0
+        return lvl * settings.hum_v * np.sin(2 * math.pi * settings.hum_hz * t_m + hum_phase[i])
+
     rotor_p = to_probe_frame(np.asarray(motion.rotor_m), rig.spin)
     angles = probe_angles_rad(rig.spin)
     for i, (name, part) in enumerate((("prox_x", rotor_p.real), ("prox_y", rotor_p.imag))):
@@ -374,7 +389,7 @@ def measure(
                                settings.electrical_runout_phase_rad)
               + shaped_noise(rng, n_m, lvl * settings.prox_noise_mm, fs_m, rig.lowpass_hz,
                              order))
-        volts = settings.prox_gap_v + settings.prox_sensitivity_v_per_mm * mm
+        volts = settings.prox_gap_v + settings.prox_sensitivity_v_per_mm * mm + hum(i)
         channels[name], clipped[name] = adc_quantise(
             _resample(t_m, analog(volts), t_rec, idx), settings.adc_bits, settings.adc_range_v)
         units[name] = "mm"
@@ -387,7 +402,7 @@ def measure(
             g = (part + settings.acc_offset_g[i]
                  + shaped_noise(rng, n_m, lvl * settings.acc_noise_g, fs_m, rig.lowpass_hz,
                                 order))
-            volts = settings.acc_sensitivity_v_per_g * g
+            volts = settings.acc_sensitivity_v_per_g * g + hum(2 + i)
             channels[name], clipped[name] = adc_quantise(
                 _resample(t_m, analog(volts), t_rec, idx), settings.adc_bits,
                 settings.adc_range_v)

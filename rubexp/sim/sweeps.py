@@ -112,9 +112,13 @@ def _motion_tail_s(duration_s: float, sample_rate_hz: float, output_rate_hz: flo
 def _step_motion(plan: StepPlan, rig: Rig, state: Any, *, duration_s: float, settle_s: float,
                  output_rate_hz: float, eccentricity_phase_rad: float,
                  friction_coefficient: float | None, sim_settings: Any,
-                 tail_s: float = 0.0) -> tuple[Any, Any]:
+                 tail_s: float = 0.0,
+                 fluctuation: tuple[float, np.random.SeedSequence] | None = None
+                 ) -> tuple[Any, Any]:
     """Integrate one planned record (settling + warm-up + record); the run clock's 0 is the
-    end of settling, the record starts at :data:`FILTER_WARMUP_S`."""
+    end of settling, the record starts at :data:`FILTER_WARMUP_S`. ``fluctuation``: the
+    drive's relative speed fluctuation and the record's random stream (see
+    :func:`_fluctuating`)."""
     from rubexp.sim.dynamics import simulate_motion
     from rubexp.sim.profiles import SpeedProfile
     from rubexp.sim.state import Trigger
@@ -136,11 +140,38 @@ def _step_motion(plan: StepPlan, rig: Rig, state: Any, *, duration_s: float, set
                                              [plan.previous_hz, plan.start_hz])
         if plan.tap:
             triggers.append(Trigger(time_s=-settle_s + change_s, backward_whirl=True))
+        if fluctuation is not None:
+            profile = _fluctuating(profile, plan.start_hz, -settle_s + change_s,
+                                   warm + duration_s + tail_s, *fluctuation)
     return simulate_motion(
         rig, profile, warm + duration_s + tail_s, output_rate_hz=output_rate_hz,
         eccentricity_phase_rad=eccentricity_phase_rad, stator_present=plan.stator_present,
         initial_state=state if plan.continues else None, triggers=tuple(triggers),
         settle_s=settle_s, friction_coefficient=friction_coefficient, settings=sim_settings)
+
+
+#: The drive's speed wanders with this correlation time (a speed controller's loop).
+_FLUCTUATION_STEP_S = 0.25
+
+
+def _fluctuating(profile: Any, speed_hz: float, t0_s: float, t1_s: float, amplitude: float,
+                 stream: np.random.SeedSequence) -> Any:
+    """``profile`` from ``t0_s`` (the set point reached) to ``t1_s`` with the speed wandering
+    within ``+-amplitude`` of ``speed_hz``: knots every :data:`_FLUCTUATION_STEP_S` at
+    uniform random relative offsets, linear between (a drive's controller holding its set
+    point), from a child of the record's stream (the record's other draws stay as they
+    were)."""
+    from rubexp.sim.profiles import SpeedProfile
+
+    rng = np.random.default_rng(np.random.SeedSequence(stream.entropy,
+                                                       spawn_key=(*stream.spawn_key, 7)))
+    t = np.arange(t0_s, t1_s + _FLUCTUATION_STEP_S, _FLUCTUATION_STEP_S)
+    f = speed_hz * (1.0 + amplitude * rng.uniform(-1.0, 1.0, t.size))
+    f[0] = speed_hz
+    times, speeds = profile.knots[0], profile.knots[1]
+    keep = times < t0_s
+    return SpeedProfile.piecewise(np.concatenate((times[keep], t)),
+                                  np.concatenate((speeds[keep], f)))
 
 
 def _prepare_out_dir(out_dir: Path, overwrite: bool) -> None:
@@ -187,6 +218,7 @@ def simulate_run(
     truth_detail: str = "compact",
     friction_coefficient: float | None = None,
     sim_settings: Any = None,
+    speed_fluctuation: float = 0.0,
     overwrite: bool = False,
     progress: Progress | None = None,
 ) -> Path:
@@ -247,6 +279,9 @@ def simulate_run(
         Coulomb coefficient (default: the rig's).
     sim_settings : optional
         Contact and integrator settings for :func:`~rubexp.sim.dynamics.simulate_motion`.
+    speed_fluctuation : float
+        The drive's relative speed fluctuation about each set point (0.005: +-0.5 %, a lab
+        drive's controller; 0: none), steady records only.
     overwrite : bool
         Replace a non-empty ``out_dir``.
     progress : callable, optional
@@ -269,6 +304,8 @@ def simulate_run(
     """
     rig = load_rig(rig)
     out = Path(out_dir)
+    fluctuation = check_number(speed_fluctuation, "speed_fluctuation", error=SettingsError,
+                               nonnegative=True, maximum=0.1)
     check_option(format, FORMATS, "format", error=SettingsError)
     check_option(truth_detail, TRUTH_DETAILS, "truth_detail", error=SettingsError)
     check_option(sweep, SWEEPS, "sweep", error=SettingsError)
@@ -318,7 +355,8 @@ def simulate_run(
                        sample_rate_hz=fs, output_rate_hz=out_rate, format=format,
                        eccentricity_phase_rad=eccentricity_phase_rad,
                        friction_coefficient=friction_coefficient, sim_settings=sim_settings,
-                       truth_detail=truth_detail, seed=int(seed), progress=progress)
+                       truth_detail=truth_detail, seed=int(seed), progress=progress,
+                       speed_fluctuation=fluctuation)
         _move_into_place(tmp, out)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -357,7 +395,7 @@ def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
                    sample_rate_hz: float, output_rate_hz: float, format: str,
                    eccentricity_phase_rad: float, friction_coefficient: float | None,
                    sim_settings: Any, truth_detail: str, seed: int,
-                   progress: Progress | None) -> None:
+                   progress: Progress | None, speed_fluctuation: float = 0.0) -> None:
     from rubexp import io
 
     state: dict[str, Any] = {"records": None, "baseline": None}
@@ -372,7 +410,8 @@ def _write_records(plans: Sequence[StepPlan], rig: Rig, root: Path,
                 settle_s=settle_s if plan.stator_present else baseline_settle_s,
                 output_rate_hz=output_rate_hz, eccentricity_phase_rad=eccentricity_phase_rad,
                 friction_coefficient=friction_coefficient, sim_settings=sim_settings,
-                tail_s=_motion_tail_s(dur, sample_rate_hz, output_rate_hz))
+                tail_s=_motion_tail_s(dur, sample_rate_hz, output_rate_hz),
+                fluctuation=(speed_fluctuation, stream) if speed_fluctuation > 0 else None)
         pen = Penetration(float(motion.attrs["max_penetration_m"]),
                           float(motion.attrs["max_penetration_fraction_c"]),
                           float(motion.attrs["window_penetration_fraction_c"]))

@@ -53,7 +53,7 @@ def test_draws_lie_in_the_box_and_make_the_rig(draws: list) -> None:
 
 
 @pytest.mark.parametrize(("key", "log"), [("contact_stiffness_n_m", True),
-                                          ("sample_rate_hz", True),
+                                          ("sample_rate_hz", False),
                                           ("friction_coefficient", True),
                                           ("clearance_mm", False), ("record_length_s", False),
                                           ("radius_ratio", False)])
@@ -150,12 +150,15 @@ def test_box_corners_simulate(tmp_path: Path, corner: str) -> None:
                 contact_stiffness_n_m=1e7, friction_coefficient=0.5, eccentricity_ratio=0.5,
                 noise=3.0, sample_rate_hz=20000.0, record_length_s=1.0, rotor_mass_kg=0.2,
                 rotor_natural_frequency_hz=18.0, stator_loss_factor=0.02, spin="y_to_x",
-                eccentricity_phase_rad=0.5)
+                eccentricity_phase_rad=0.5, stiffness_ratio_y=1.0, speed_fluctuation=0.0,
+                near_miss_ratio=0.95, hum_hz=50.0)
     if corner == "stiff":
-        base.update(contact_stiffness_n_m=1e8, mass_ratio=0.3, frequency_ratio=3.0)
+        base.update(contact_stiffness_n_m=1e8, mass_ratio=0.3, frequency_ratio=3.0,
+                    stiffness_ratio_y=0.75, speed_fluctuation=0.005, near_miss_ratio=1.0,
+                    hum_hz=60.0)
     else:
         base.update(contact_stiffness_n_m=1e6, mass_ratio=3.0, frequency_ratio=3.0,
-                    rotor_mass_kg=1.0, sample_rate_hz=2000.0)
+                    rotor_mass_kg=1.0, sample_rate_hz=2560.0)
     spec = rig_from_draw(base, f"corner-{corner}")
     out = simulate_box_run(spec, tmp_path / corner, seed=3, n_speeds=4)
     run = rubexp.read_run(out)

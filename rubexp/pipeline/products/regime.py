@@ -282,6 +282,9 @@ class WindowContact:
     path_factor: float  # rms displacement per unit of it through the residual path
     stator_noise: bool  # whether the residual path is part of the relative orbit
     state: ContactState
+    #: the most the contact can be compressed: the stator's own displacement under the force
+    #: (:func:`penetration_bound_m`)
+    penetration_bound_m: float = 0.0
 
     def sigma(self, acc_floor: float | None = None) -> float:
         """The per-sample radius uncertainty with the accelerometer floor ``acc_floor``."""
@@ -296,7 +299,14 @@ class WindowContact:
                 "contact_block_low_m": self.stats.block_low_m,
                 "contact_block_high_m": self.stats.block_high_m,
                 "contact_noise": np.array([self.white_m, self.lowband_m, self.acc_floor,
-                                           self.path_factor, float(self.stator_noise)])}
+                                           self.path_factor, float(self.stator_noise)]),
+                "contact_penetration_bound_m": np.array([self.penetration_bound_m])}
+
+    @staticmethod
+    def penetration_bound(a: Mapping[str, np.ndarray]) -> float:
+        """:attr:`penetration_bound_m` back from :meth:`arrays` (0 where not stored)."""
+        v = a.get("contact_penetration_bound_m")
+        return 0.0 if v is None else float(np.asarray(v).ravel()[0])
 
     @staticmethod
     def noise_parts(a: Mapping[str, np.ndarray]) -> NoiseParts:
@@ -313,9 +323,25 @@ class WindowContact:
                 np.asarray(a["contact_noise"], dtype=float))
 
 
+def penetration_bound_m(ctx: Context, whirl_hz: float) -> float:
+    """The most a contact can be compressed in this window: a contact is no softer than the
+    stator's mount (``k_c >= K_s``), so its penetration ``N / k_c`` is at most ``N / K_s``,
+    and the force is at most what moves the stator as measured, ``|D_s(f)| |z_s|``: so
+    ``|z_s| max(1, |1 - (f / f_s)^2|)`` (``|z_s|`` the 99th percentile of the stator orbit's
+    radius over the stretch, ``f`` the whirl; the factor bounds ``|D_s| / K_s`` from above
+    wherever the loss factor is below 1)."""
+    rotor, rel = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]), relative_stretch(ctx)
+    if rotor is None or rel is None or not rotor.size:
+        return 0.0
+    zs = rotor - rel
+    radius = float(np.percentile(np.abs(zs - zs.mean()), 99))
+    r = whirl_hz / ctx.rig.stator_natural_frequency_hz
+    return radius * max(1.0, abs(1.0 - r * r))
+
+
 @product("contact", "window", needs=("record", "contact_orbit", "relative_lines",
                                      "stator_parts", "stretch", "speed", "speed_summary",
-                                     "windows", "rotor_orbit"))
+                                     "windows", "rotor_orbit", "relative_orbit"))
 def _contact(ctx: Context) -> WindowContact | None:
     """The relative orbit against the clearance, block by block.
 
@@ -353,10 +379,13 @@ def _contact(ctx: Context) -> WindowContact | None:
     acc_floor = white_floor(parts.acc_residual[sl], fs, 0.6 * lp, min(0.9 * lp, 0.45 * fs))
     speed = max(ctx["speed_summary"]["speed_hz"], 1e-9)
     stats = radius_stats(rho, int(2.0 * fs / speed))
+    whirl = float(lines.freq_hz[lines.whirl_index()]) if len(lines) else 0.0
     wc = WindowContact(stats, white, lowband, acc_floor, noise_path_factor(fs, hp, lp), use,
-                       ContactState(0.0, 0.0, 0.0, 0.0, 0.0, "", 0.0, np.zeros(0, bool)))
+                       ContactState(0.0, 0.0, 0.0, 0.0, 0.0, "", 0.0, np.zeros(0, bool)),
+                       penetration_bound_m(ctx, whirl))
     state = judge_contact(stats, rig.clearance_m, wc.sigma(),
-                          clearance_tolerance=ctx.settings.clearance_tolerance)
+                          clearance_tolerance=ctx.settings.clearance_tolerance,
+                          penetration_bound_m=wc.penetration_bound_m)
     return dataclasses.replace(wc, state=dataclasses.replace(state, mask=rho >= state.threshold_m))
 
 
