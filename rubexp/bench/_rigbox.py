@@ -79,7 +79,8 @@ BOX: dict[str, tuple[float, float]] = {
     "speed_fluctuation": (0.0, 0.005),      # the drive's, relative
     "near_miss_ratio": (0.95, 1.0),         # the free 1X of the near-miss step, over C
 }
-#: Mains frequencies (one drawn per rig) and the hum each vibration channel picks up.
+#: Mains frequencies (one drawn per rig) and the hum each vibration channel picks up (V, times
+#: the rig's noise level).
 HUM_HZ = (50.0, 60.0)
 HUM_V = 1e-3
 #: What the box fixes around the paper's rigs (see the module notes).
@@ -419,7 +420,8 @@ def simulate_box_run(rig_spec: RigSpec, out_dir: str | Path, seed: int, *, n_spe
                              prox_sensitivity_v_per_mm=ranges["prox_sensitivity_v_per_mm"],
                              acc_sensitivity_v_per_g=ranges["acc_sensitivity_v_per_g"],
                              hardware_seed=int(seed) % 2**31,
-                             hum_hz=float(rig_spec.draw.get("hum_hz", 50.0)), hum_v=HUM_V)
+                             hum_hz=float(rig_spec.draw.get("hum_hz", 50.0)),
+                             hum_v=HUM_V * rig_spec.noise)
     options: dict[str, Any] = dict(
         speeds_hz=plan.speeds_hz, sweep="both", duration_s=rig_spec.record_length_s,
         min_revolutions=2.0, settle_s=SETTLE_S, sample_rate_hz=plan.sample_rate_hz,

@@ -121,8 +121,8 @@ class SensorSettings:
         wiring in every record.
     hum_hz, hum_v : float
         Mains hum picked up by the vibration channels' cables (50 or 60 Hz; 0 V for none):
-        a line of ``noise * hum_v`` volts on each of them before the analog low-pass, at a
-        phase of its own per channel.
+        a line of ``hum_v`` volts on each of them before the analog low-pass, at a phase of
+        its own per channel (not scaled by ``noise``).
     """
 
     noise: float = 1.0
@@ -375,9 +375,9 @@ def measure(
 
     def hum(i: int) -> np.ndarray | float:
         """The mains hum on vibration channel ``i`` (volts, at the motion's instants)."""
-        if not lvl * settings.hum_v > 0:
+        if not settings.hum_v > 0:
             return 0.0
-        return lvl * settings.hum_v * np.sin(2 * math.pi * settings.hum_hz * t_m + hum_phase[i])
+        return settings.hum_v * np.sin(2 * math.pi * settings.hum_hz * t_m + hum_phase[i])
 
     rotor_p = to_probe_frame(np.asarray(motion.rotor_m), rig.spin)
     angles = probe_angles_rad(rig.spin)

@@ -263,3 +263,28 @@ def test_lowpass_order_from_settings_over_rig(make_motion) -> None:
     fwd, _, _ = fit_lines(rec.time_s, prox_z_mm(rec), [150.0, -150.0])
     assert abs(fwd) == pytest.approx(0.5 * abs(lowpass_response(150.0, 100.0, 8)[0]), rel=5e-3)
     assert rec.truth().attrs["lowpass_order"] == 8
+
+
+@pytest.mark.parametrize("hum_hz", [50.0, 60.0])
+def test_mains_hum_is_a_line_on_each_vibration_channel(make_motion, hum_hz: float) -> None:
+    """The hum (volts on the cable, before the analog low-pass) comes out as a line at the
+    mains frequency of ``hum_v`` over the channel's sensitivity, times the low-pass's gain
+    there (fitted to 0.5 %: the record is noise-free but for the ADC's half LSB); the gear
+    carries none, and without hum the chain is as it was."""
+    motion = make_motion(rotor_radius_m=0.0, stator_radius_m=0.0, speed_hz=0.0,
+                         duration_s=1.05)
+    settings = SensorSettings.ideal(hum_hz=hum_hz, hum_v=0.01)
+    rec = measure(motion, RIG, settings, np.random.default_rng(0), warmup_s=0.05)
+    t = np.arange(rec.n_samples) / rec.sample_rate_hz
+    gain = abs(complex(lowpass_response(np.array([hum_hz]), RIG.lowpass_hz,
+                                        settings.resolved_lowpass_order(RIG))[0]))
+    for name, sens in (("prox_x", settings.prox_sensitivity_v_per_mm),
+                       ("acc_y", settings.acc_sensitivity_v_per_g)):
+        x = rec.data(name) - np.mean(rec.data(name))
+        a = fit_lines(t, x.astype(complex), [hum_hz, -hum_hz])
+        assert 2 * abs(a[0]) == pytest.approx(0.01 / sens * gain, rel=5e-3), name
+    quiet = measure(motion, RIG, SensorSettings.ideal(), np.random.default_rng(0),
+                    warmup_s=0.05)
+    assert np.ptp(quiet.raw("prox_x")) == 0
+    with pytest.raises(SettingsError, match="hum_v"):
+        SensorSettings(hum_v=-1.0)

@@ -272,3 +272,20 @@ def test_any_length_and_rate_gives_the_samples_asked_for(tmp_path: Path, duratio
     (rec,) = run.records
     assert rec.n_samples == round(duration_s * rate_hz)
     assert rec.truth().arrays["speed_hz"].shape == (rec.n_samples,)
+
+
+def test_the_drive_speed_wanders_within_its_fluctuation(tmp_path: Path) -> None:
+    """A lab drive holds its set point within +-0.5 %: the true speed wanders inside that
+    band (and over most of it), while without fluctuation it is the set point throughout."""
+    import rubexp
+
+    runs = {}
+    for f in (0.0, 0.005):
+        out = rubexp.simulate_run("choi1994-case1", tmp_path / f"run-{f}", speeds_hz=[5.0],
+                                  sweep="up", duration_s=2.0, baseline=False, seed=1,
+                                  speed_fluctuation=f)
+        runs[f] = rubexp.read_run(out).records[0].truth().arrays["speed_hz"]
+    steady, wander = runs[0.0], runs[0.005]
+    assert np.ptp(steady) < 1e-4
+    assert np.max(np.abs(wander / 5.0 - 1)) <= 0.005 + 1e-6
+    assert np.ptp(wander) / 5.0 > 0.003
