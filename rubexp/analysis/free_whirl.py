@@ -57,7 +57,7 @@ from typing import TYPE_CHECKING, Any
 
 from rubexp._validate import as_float
 from rubexp.analysis.kinematics import K_SIGMA
-from rubexp.analysis.whirl import FREE_LINE_COLUMNS
+from rubexp.analysis.whirl import FREE_LINE_COLUMNS, at_mains
 
 if TYPE_CHECKING:
     from rubexp.analysis.eccentricity import JeffcottFit
@@ -103,6 +103,8 @@ def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
         return None  # no line, or one the shaft carries (a multiple of the speed)
     if own - mirror < K_SIGMA * sigma:
         return None  # not a whirl beyond its noise (a line orbit, or noise)
+    if at_mains(f, 1.0 / duration):
+        return None  # the cables' mains hum, no motion
     band = free_band_hz(natural_frequency_hz, natural_frequency_std_hz, loss_factor, sf,
                         duration)
     if abs(abs(f) - natural_frequency_hz) <= band:

@@ -15,7 +15,8 @@ from rubexp._validate import RubexpError
 from rubexp.analysis.kinematics import K_SIGMA, line_frequency_sigma_hz
 
 __all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm",
-           "line_noise_mm", "stator_sense_mm", "FREE_LINE_COLUMNS", "free_line"]
+           "line_noise_mm", "stator_sense_mm", "FREE_LINE_COLUMNS", "free_line", "MAINS_HZ",
+           "MAINS_TOLERANCE", "at_mains"]
 
 #: Harmonic orders reported beside the 1X: label used in column names, order of the speed.
 HARMONIC_ORDERS: tuple[tuple[str, float], ...] = (
@@ -34,6 +35,17 @@ class WhirlChoice:
     reason: str
 
 
+#: The mains frequencies, and how far the grid's frequency strays from them (EN 50160: +-1 %).
+MAINS_HZ = (50.0, 60.0)
+MAINS_TOLERANCE = 0.01
+
+
+def at_mains(f_hz: float, bin_hz: float = 0.0) -> bool:
+    """Whether ``|f_hz|`` is a mains frequency (within its tolerance and half a bin): the
+    hum a lab's cables pick up, no motion."""
+    return any(abs(abs(f_hz) - m) <= MAINS_TOLERANCE * m + 0.5 * bin_hz for m in MAINS_HZ)
+
+
 def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz: float,
                  min_clearance_fraction: float, out_of_contact: bool = False) -> WhirlChoice:
     """The whirl of a rotor orbit: its strongest line, unless that is the 1X and a
@@ -46,8 +58,10 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
     track's runout (mechanical and electrical), which is the same at every speed and so
     rivals the motion at slow roll. Two probes 90 degrees apart see an n-lobed track as a
     line at +-nX (n even) or as a circle at +nX or -nX (n odd, the sense alternating with n):
-    a pattern turning with the shaft, not a whirl of the rotor about its centre. In contact
-    they stay candidates: a rolling whirl at -(a/C) X falls on a multiple when a/C is whole.
+    a pattern turning with the shaft, not a whirl of the rotor about its centre. So is a line
+    at the mains frequency (:func:`at_mains`, not a multiple of the speed): the cables' hum.
+    In contact they stay candidates: a rolling whirl at -(a/C) X falls on a multiple when a/C
+    is whole.
 
     Parameters
     ----------
@@ -68,23 +82,31 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
     sync_band = (speed_hz - half, speed_hz + half)
     peak = strongest = spec.dominant(f_min_hz=min_whirl_hz)
     runout: list[float] = []  # the runout lines passed over (each with its main lobe)
-    while out_of_contact and speed_hz > 0 and len(runout) < _MAX_RUNOUT_LINES:
+    hums: list[float] = []  # and the mains hum's
+    while out_of_contact and speed_hz > 0 and len(runout) + len(hums) < _MAX_RUNOUT_LINES:
         n = round(abs(peak.whirl_hz) / speed_hz)
         # a track's line lies at n times the window's mean speed (known to 1e-4 or better):
         # its interpolated peak within half a bin of it; a line of the rotor's own (a free
         # whirl at a natural frequency) sits there by chance only
-        if n < 2 or abs(abs(peak.whirl_hz) - n * speed_hz) > 0.5 * spec.bin_hz:
+        shaft = n >= 2 and abs(abs(peak.whirl_hz) - n * speed_hz) <= 0.5 * spec.bin_hz
+        hum = n != 1 and at_mains(peak.whirl_hz, spec.bin_hz)
+        if not (shaft or hum):
             break
-        runout.append(math.copysign(n * speed_hz, peak.whirl_hz))
+        if shaft:
+            runout.append(math.copysign(n * speed_hz, peak.whirl_hz))
+        else:
+            hums.append(float(peak.whirl_hz))
         try:
-            peak = spec.dominant(f_min_hz=min_whirl_hz, exclude=runout)
+            peak = spec.dominant(f_min_hz=min_whirl_hz, exclude=[*runout, *hums])
         except RubexpError:  # nothing left but runout: the strongest line stands
             peak = strongest
             break
     passed = "" if not runout else " (track runout at {} passed over)".format(
         ", ".join(f"{f / speed_hz:+.0f}X" for f in runout))
+    passed += "" if not hums else " (mains hum at {} passed over)".format(
+        ", ".join(f"{f:+.4g} Hz" for f in hums))
     if speed_hz > 0 and sync_band[0] <= peak.whirl_hz <= sync_band[1]:
-        other = spec.dominant(f_min_hz=min_whirl_hz, exclude=[sync_band, *runout])
+        other = spec.dominant(f_min_hz=min_whirl_hz, exclude=[sync_band, *runout, *hums])
         if other.amplitude >= min_clearance_fraction * clearance_m:
             return WhirlChoice(other, "non-synchronous line across the clearance beside the 1X"
                                + passed)

@@ -34,7 +34,12 @@ from rubexp.analysis.kinematics import (
     undo_acquisition_over,
     white_floor,
 )
-from rubexp.analysis.whirl import choose_whirl, harmonic_amplitudes_mm, line_noise_mm
+from rubexp.analysis.whirl import (
+    at_mains,
+    choose_whirl,
+    harmonic_amplitudes_mm,
+    line_noise_mm,
+)
 from rubexp.pipeline.graph import Context, product
 from rubexp.pipeline.products.window import window_slice
 
@@ -243,6 +248,8 @@ def _free_relative_line(ctx: Context, lines: OrbitLines | None,
     if lines is None or contact is None or not len(lines):
         return None
     for k in range(len(lines)):  # the first line above its noise (the others not needed)
+        if at_mains(float(lines.freq_hz[k]), 1.0 / lines.duration_s):
+            continue  # the cables' mains hum on the accelerometers, no stator motion
         sig = _free_line_sigma(ctx, lines, contact, k)
         if abs(complex(lines.amp_m[k])) >= K_SIGMA * sig:
             break
@@ -282,7 +289,7 @@ class WindowContact:
     path_factor: float  # rms displacement per unit of it through the residual path
     stator_noise: bool  # whether the residual path is part of the relative orbit
     state: ContactState
-    #: the most the contact can be compressed: the stator's own displacement under the force
+    #: how far a varying contact force can lift the radius above its median
     #: (:func:`penetration_bound_m`)
     penetration_bound_m: float = 0.0
 
@@ -324,17 +331,21 @@ class WindowContact:
 
 
 def penetration_bound_m(ctx: Context, whirl_hz: float) -> float:
-    """The most a contact can be compressed in this window: a contact is no softer than the
-    stator's mount (``k_c >= K_s``), so its penetration ``N / k_c`` is at most ``N / K_s``,
-    and the force is at most what moves the stator as measured, ``|D_s(f)| |z_s|``: so
-    ``|z_s| max(1, |1 - (f / f_s)^2|)`` (``|z_s|`` the 99th percentile of the stator orbit's
-    radius over the stretch, ``f`` the whirl; the factor bounds ``|D_s| / K_s`` from above
-    wherever the loss factor is below 1)."""
+    """How far a varying contact force can lift the relative radius above its median in this
+    window: a contact is no softer than the stator's mount (``k_c >= K_s``), so a change of
+    force ``dN`` changes its penetration by at most ``dN / K_s``, and the force changes by
+    at most what moves the stator as measured, ``|D_s(f)| d|z_s|``: so
+    ``d|z_s| max(1, |1 - (f / f_s)^2|)``, with ``d|z_s|`` the stator orbit's radius from its
+    median to its 99th percentile over the stretch (a steady contact's force, and so its
+    penetration, is constant: its stator's orbit is a circle and the bound near 0), ``f``
+    the whirl (the factor bounds ``|D_s| / K_s`` from above wherever the loss factor is
+    below 1)."""
     rotor, rel = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]), relative_stretch(ctx)
     if rotor is None or rel is None or not rotor.size:
         return 0.0
     zs = rotor - rel
-    radius = float(np.percentile(np.abs(zs - zs.mean()), 99))
+    r50, r99 = (float(v) for v in np.percentile(np.abs(zs - zs.mean()), [50, 99]))
+    radius = r99 - r50
     r = whirl_hz / ctx.rig.stator_natural_frequency_hz
     return radius * max(1.0, abs(1.0 - r * r))
 
