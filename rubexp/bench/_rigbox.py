@@ -5,7 +5,13 @@ where a range spans a decade or more, uniform otherwise); :func:`simulate_box_ru
 run directory with :func:`rubexp.simulate_run`; :func:`make_suite` writes ``n_rigs`` of them.
 Only the simulator side: no classifier threshold is written or tuned here.
 
-What the box fixes besides its ten dimensions (none is tuned on processing):
+The lab box (:data:`LAB_BOX`, ``lab=True``) draws besides what lab rigs add: anisotropic
+supports (``K_y / K_x`` 0.75-1, :class:`rubexp.sim.settings.SupportSettings`), the drive's
+speed fluctuation (up to +-0.5 %), mains hum at 50 or 60 Hz on the vibration channels
+(:data:`HUM_V` times the noise level), DAQ rates of 2.56-20 kHz, and a near-miss step: the
+speed below the critical where the free 1X is 0.95-1.0 C (:func:`near_miss_hz`).
+
+What the box fixes besides its dimensions (none is tuned on processing):
 
 - the rotor: modal mass 0.2-1 kg (log-uniform) and natural frequency 10-18 Hz around the
   paper's two rotors (0.26-0.53 kg, 11.7-16.6 Hz), loss factor 0.02 (both of the paper's);
@@ -59,7 +65,7 @@ import scipy.constants
 from rubexp._validate import SettingsError, check_number
 from rubexp.rig import Rig, rig_to_toml
 
-__all__ = ["BOX", "RigSpec", "SweepPlan", "random_rig", "rig_from_draw", "plan_sweep",
+__all__ = ["BOX", "LAB_BOX", "RigSpec", "SweepPlan", "random_rig", "rig_from_draw", "plan_sweep",
            "near_miss_hz", "HUM_HZ", "HUM_V",
            "sensor_ranges", "simulate_box_run", "make_suite", "SuiteRun", "MANIFEST"]
 
@@ -73,8 +79,13 @@ BOX: dict[str, tuple[float, float]] = {
     "friction_coefficient": (0.05, 0.5),
     "eccentricity_ratio": (0.05, 0.5),      # e / C
     "noise": (0.5, 3.0),                    # x the default sensor noise
-    "sample_rate_hz": (2560.0, 20000.0),   # a DAQ's rates
+    "sample_rate_hz": (2000.0, 20000.0),
     "record_length_s": (1.0, 8.0),
+}
+#: The lab box (``lab=True``): the box with what lab rigs add, and a DAQ's rates.
+LAB_BOX: dict[str, tuple[float, float]] = {
+    **BOX,
+    "sample_rate_hz": (2560.0, 20000.0),   # a DAQ's rates
     "stiffness_ratio_y": (0.75, 1.0),       # K_y / K_x of the rotor's supports
     "speed_fluctuation": (0.0, 0.005),      # the drive's, relative
     "near_miss_ratio": (0.95, 1.0),         # the free 1X of the near-miss step, over C
@@ -151,9 +162,12 @@ class RigSpec:
     eccentricity_phase_rad: float
 
 
-def random_rig(rng: np.random.Generator, name: str = "box-rig") -> RigSpec:
-    """Draw a rig and its simulation options over :data:`BOX` (see the module notes)."""
-    d: dict[str, Any] = {k: _draw(rng, lo, hi) for k, (lo, hi) in BOX.items()}
+def random_rig(rng: np.random.Generator, name: str = "box-rig", *, lab: bool = False
+               ) -> RigSpec:
+    """Draw a rig and its simulation options over :data:`BOX` (``lab``: :data:`LAB_BOX`,
+    and a mains frequency; see the module notes)."""
+    d: dict[str, Any] = {k: _draw(rng, lo, hi) for k, (lo, hi) in
+                         (LAB_BOX if lab else BOX).items()}
     d["rotor_mass_kg"] = _draw(rng, *ROTOR_MASS_KG)
     d["rotor_natural_frequency_hz"] = _draw(rng, *ROTOR_FREQUENCY_HZ)
     d["stator_loss_factor"] = _draw(rng, *STATOR_LOSS_FACTOR)
@@ -163,7 +177,8 @@ def random_rig(rng: np.random.Generator, name: str = "box-rig") -> RigSpec:
     d["record_length_s"] = round(d["record_length_s"], 3)
     d["spin"] = "x_to_y" if rng.uniform() < 0.5 else "y_to_x"
     d["eccentricity_phase_rad"] = float(rng.uniform(0.0, 2 * math.pi))
-    d["hum_hz"] = HUM_HZ[int(rng.integers(len(HUM_HZ)))]
+    if lab:
+        d["hum_hz"] = HUM_HZ[int(rng.integers(len(HUM_HZ)))]
     return rig_from_draw(d, name)
 
 
@@ -171,7 +186,8 @@ def rig_from_draw(draw: dict[str, Any], name: str = "box-rig") -> RigSpec:
     """The rig and options of a draw (the keys :func:`random_rig` fills), checked to lie in
     the box (a corner of the box, for example)."""
     d = dict(draw)
-    for k, (lo, hi) in {**BOX, "rotor_mass_kg": ROTOR_MASS_KG,
+    box = LAB_BOX if "stiffness_ratio_y" in d else BOX
+    for k, (lo, hi) in {**box, "rotor_mass_kg": ROTOR_MASS_KG,
                         "rotor_natural_frequency_hz": ROTOR_FREQUENCY_HZ,
                         "stator_loss_factor": STATOR_LOSS_FACTOR}.items():
         check_number(d[k], k, error=SettingsError, minimum=lo * (1 - 1e-9),
@@ -313,7 +329,8 @@ def plan_sweep(spec: RigSpec, n_speeds: int = 10) -> SweepPlan:
     slip = on_grid(_band_point(t.backward_slipping_from_hz, slip_end, top))
     contact = on_grid(_band_point(free[0], free[1], top) if free else None)
     fwd = on_grid(None if fwd_lo is None else 1.05 * fwd_lo)
-    near = on_grid(near_miss_hz(rig, spec.draw.get("near_miss_ratio", 0.975)))
+    ratio = spec.draw.get("near_miss_ratio")
+    near = None if ratio is None else on_grid(near_miss_hz(rig, float(ratio)))
     speeds = _grid(lo, top, n_speeds, [m for m in (roll, slip, contact, fwd, near)
                                        if m is not None])
     # the taps: on the run-up where backward rolling starts when the rolling band ends below
@@ -421,7 +438,8 @@ def simulate_box_run(rig_spec: RigSpec, out_dir: str | Path, seed: int, *, n_spe
                              acc_sensitivity_v_per_g=ranges["acc_sensitivity_v_per_g"],
                              hardware_seed=int(seed) % 2**31,
                              hum_hz=float(rig_spec.draw.get("hum_hz", 50.0)),
-                             hum_v=HUM_V * rig_spec.noise)
+                             hum_v=HUM_V * rig_spec.noise if "hum_hz" in rig_spec.draw
+                             else 0.0)
     options: dict[str, Any] = dict(
         speeds_hz=plan.speeds_hz, sweep="both", duration_s=rig_spec.record_length_s,
         min_revolutions=2.0, settle_s=SETTLE_S, sample_rate_hz=plan.sample_rate_hz,
@@ -497,7 +515,7 @@ class SuiteRun:
 
 
 def make_suite(root: str | Path, n_rigs: int = 10, seed: int = 20250, *, n_speeds: int = 10,
-               overwrite: bool = False) -> list[SuiteRun]:
+               overwrite: bool = False, lab: bool = False) -> list[SuiteRun]:
     """Draw ``n_rigs`` rigs from the box (fixed ``seed``) and write their run directories.
 
     ``ROOT/rig-00``, ``ROOT/rig-01``, ... and ``ROOT/suite.json`` (the seed and, per rig, its
@@ -511,12 +529,12 @@ def make_suite(root: str | Path, n_rigs: int = 10, seed: int = 20250, *, n_speed
     runs = []
     for i, ss in enumerate(streams):
         rng = np.random.default_rng(ss)
-        spec = random_rig(rng, name=f"box-{seed}-{i:02d}")
+        spec = random_rig(rng, name=f"box-{seed}-{i:02d}", lab=lab)
         t0, c0 = time.perf_counter(), time.process_time()
         path = simulate_box_run(spec, root / f"rig-{i:02d}", int(rng.integers(2**31)),
                                 n_speeds=n_speeds, overwrite=overwrite)
         runs.append(SuiteRun(path, spec, time.perf_counter() - t0, time.process_time() - c0))
-    index = {"seed": int(seed), "n_rigs": int(n_rigs), "n_speeds": int(n_speeds),
+    index = {"seed": int(seed), "n_rigs": int(n_rigs), "n_speeds": int(n_speeds), "lab": lab,
              "runs": [{"dir": r.path.name, "rig": r.spec.rig.name, "wall_s": r.wall_s,
                        "cpu_s": r.cpu_s} for r in runs]}
     (root / "suite.json").write_text(json.dumps(index, indent=1) + "\n", encoding="utf-8")

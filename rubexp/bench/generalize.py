@@ -3,8 +3,11 @@
 Ten rigs drawn at random with a fixed seed over the physical box of
 :mod:`rubexp.bench._rigbox` (mass ratio 0.3-3, f_s/f_r 0.5-3, C 0.3-2 mm, a/C 1.5-6, contact
 stiffness 1e6-1e8 N/m, friction 0.05-0.5, e 0.05-0.5 C, noise x0.5-3, 2-20 kHz, records
-1-8 s), each swept up and down with backward-whirl taps by the simulator, processed with the
-default settings and scored against the truth stored in the records:
+1-8 s, either spin; the lab box, ``lab=True`` and what ``rubexp bench generalize`` runs, adds
+supports Ky/Kx 0.75-1, the drive's speed fluctuation up to +-0.5 %, mains hum at 50 or 60 Hz,
+DAQ rates 2.56-20 kHz and a near-miss step whose free 1X is 0.95-1.0 C), each swept up and
+down with backward-whirl taps by the simulator, processed with the default settings and
+scored against the truth stored in the records:
 
 * per rig and overall, the share of windows whose regime is the truth's majority regime;
 * the whirl, within ``max(1 %, one bin)`` of the truth wherever the truth is one whirl line
@@ -35,7 +38,8 @@ SEED = 42
 _BINS = (0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 1.0)
 
 
-def score_suite(root: str | Path, *, n_rigs: int = 10, seed: int = SEED) -> pd.DataFrame:
+def score_suite(root: str | Path, *, n_rigs: int = 10, seed: int = SEED, lab: bool = False
+                ) -> pd.DataFrame:
     """Simulate the suite under ``root``, process every run, and join the truth.
 
     Returns one row per window: the results columns, ``rig``, the ``true_*`` columns and
@@ -48,7 +52,7 @@ def score_suite(root: str | Path, *, n_rigs: int = 10, seed: int = SEED) -> pd.D
     root = Path(root)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the simulator's penetration warnings: soft contacts
-        runs = make_suite(root, n_rigs=n_rigs, seed=seed)
+        runs = make_suite(root, n_rigs=n_rigs, seed=seed, lab=lab)
     frames = []
     for r in runs:
         res = process_run(r.path, only=["whirl", "regime"])
@@ -116,15 +120,17 @@ def calibration_error(df: pd.DataFrame) -> float:
         if n else float("nan")
 
 
-def run(seed: int = SEED) -> str:
-    """The benchmark's tables as text (the suite of ``seed``)."""
+def run(seed: int = SEED, lab: bool = True) -> str:
+    """The benchmark's tables as text (the suite of ``seed``, on the lab box by default)."""
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        df = score_suite(Path(tmp) / "suite", seed=seed)
+        df = score_suite(Path(tmp) / "suite", seed=seed, lab=lab)
     wall = time.perf_counter() - t0
     right, wrong = df[df["regime_ok"]], df[~df["regime_ok"]]
     fmt = {"float_format": lambda v: f"{v:.3f}"}
-    lines = [f"generalization suite: 10 rigs, seed {seed}, {len(df)} windows, {wall:.0f} s",
+    box = "lab box" if lab else "box"
+    lines = [f"generalization suite: 10 rigs of the {box}, seed {seed}, {len(df)} windows, "
+             f"{wall:.0f} s",
              "", per_rig_table(df).to_string(index=False, **fmt),  # type: ignore[arg-type]
              "", "reliability diagram (confidence bin: windows, mean confidence, share right)",
              reliability_diagram(df).to_string(index=False, **fmt),  # type: ignore[arg-type]

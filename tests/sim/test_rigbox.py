@@ -53,7 +53,7 @@ def test_draws_lie_in_the_box_and_make_the_rig(draws: list) -> None:
 
 
 @pytest.mark.parametrize(("key", "log"), [("contact_stiffness_n_m", True),
-                                          ("sample_rate_hz", False),
+                                          ("sample_rate_hz", True),
                                           ("friction_coefficient", True),
                                           ("clearance_mm", False), ("record_length_s", False),
                                           ("radius_ratio", False)])
