@@ -75,13 +75,14 @@ def free_band_hz(natural_frequency_hz: float, natural_frequency_std_hz: float,
 
 def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
                       natural_frequency_std_hz: float, loss_factor: float, *,
-                      fitted: bool = True) -> str | None:
+                      fitted: bool = True, hum_below_mm: float = 0.0) -> str | None:
     """Why a window judged out of contact whirls as no free rotor does, or None.
 
     ``row`` holds the window's ``regime``, ``t_start_s``, ``t_end_s``, ``speed_hz`` and the
     columns of :func:`rubexp.analysis.whirl.free_line`; only ``no_rub`` windows are judged.
     ``fitted``: the natural frequency is the baseline fit's (else rig.toml's, which the
-    reason then names among what to check).
+    reason then names among what to check). A line at the mains frequency smaller than
+    ``hum_below_mm`` is the cables' hum (:func:`rubexp.analysis.whirl.at_mains`), no whirl.
 
     Examples
     --------
@@ -103,7 +104,7 @@ def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
         return None  # no line, or one the shaft carries (a multiple of the speed)
     if own - mirror < K_SIGMA * sigma:
         return None  # not a whirl beyond its noise (a line orbit, or noise)
-    if at_mains(f, 1.0 / duration):
+    if own < hum_below_mm and at_mains(f, 1.0 / duration):
         return None  # the cables' mains hum, no motion
     band = free_band_hz(natural_frequency_hz, natural_frequency_std_hz, loss_factor, sf,
                         duration)

@@ -59,7 +59,8 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
     rivals the motion at slow roll. Two probes 90 degrees apart see an n-lobed track as a
     line at +-nX (n even) or as a circle at +nX or -nX (n odd, the sense alternating with n):
     a pattern turning with the shaft, not a whirl of the rotor about its centre. So is a line
-    at the mains frequency (:func:`at_mains`, not a multiple of the speed): the cables' hum.
+    at the mains frequency (:func:`at_mains`, not a multiple of the speed) smaller than
+    ``min_clearance_fraction`` of the clearance: the cables' hum.
     In contact they stay candidates: a rolling whirl at -(a/C) X falls on a multiple when a/C
     is whole.
 
@@ -89,7 +90,10 @@ def choose_whirl(spec: Any, speed_hz: float, clearance_m: float, *, min_whirl_hz
         # its interpolated peak within half a bin of it; a line of the rotor's own (a free
         # whirl at a natural frequency) sits there by chance only
         shaft = n >= 2 and abs(abs(peak.whirl_hz) - n * speed_hz) <= 0.5 * spec.bin_hz
-        hum = n != 1 and at_mains(peak.whirl_hz, spec.bin_hz)
+        # a cable's hum is millivolts, micrometres: a line at the mains that spans a share of
+        # the clearance a whirl does is motion (a slip whirl may sit at 50 Hz)
+        hum = (n != 1 and at_mains(peak.whirl_hz, spec.bin_hz)
+               and peak.amplitude < min_clearance_fraction * clearance_m)
         if not (shaft or hum):
             break
         if shaft:

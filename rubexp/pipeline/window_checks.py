@@ -65,7 +65,9 @@ def window_checks(rig: Rig, settings: ProcessSettings, run_level: Mapping[str, A
             "free_whirl", "free_whirl_check", "n_unexplained", "no_rub",
             ("rotor_free_line_hz",),
             "judged out of contact whirl as no free rotor does",
-            lambda r: fw.unexplained_whirl(r, fn, fn_std, eta, fitted=fitted),
+            lambda r: fw.unexplained_whirl(
+                r, fn, fn_std, eta, fitted=fitted,
+                hum_below_mm=settings.whirl_min_clearance_fraction * rig.clearance_m * 1e3),
             {"natural_frequency_hz": fn,
              "natural_frequency_source": "baseline_fit" if fitted else "rig"}),
         WindowCheck(

@@ -248,7 +248,8 @@ def _free_relative_line(ctx: Context, lines: OrbitLines | None,
     if lines is None or contact is None or not len(lines):
         return None
     for k in range(len(lines)):  # the first line above its noise (the others not needed)
-        if at_mains(float(lines.freq_hz[k]), 1.0 / lines.duration_s):
+        if at_mains(float(lines.freq_hz[k]), 1.0 / lines.duration_s) and abs(complex(
+                lines.amp_m[k])) < ctx.settings.whirl_min_clearance_fraction * ctx.rig.clearance_m:
             continue  # the cables' mains hum on the accelerometers, no stator motion
         sig = _free_line_sigma(ctx, lines, contact, k)
         if abs(complex(lines.amp_m[k])) >= K_SIGMA * sig:
