@@ -156,8 +156,11 @@ def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> R
     does is the probability that the bore lies within the orbit's top, ``Phi((R - C) /
     (tol C))``, with ``R`` the 99th percentile of the relative radius less its noise
     (``z99 sigma``) and ``tol`` the clearance's relative standard uncertainty (the threshold's
-    ``C (1 - tol)`` read back from the features). Below one half the window is ``no_rub``
-    with the complement. Windows judged out of contact, or without the stator's lines, are
+    ``C (1 - tol)`` read back from the features): the decision's confidence is at most that,
+    and at most one half where it is below one half (a grazing contact, whose force the stator
+    cannot show, and a free orbit just short of the bore look alike: on the issue-10 box a
+    synchronous rub at 0.993 C with its stator within its noise, beside the lab box's near
+    misses at 0.997 C). Windows judged out of contact, or without the stator's lines, are
     returned as they are.
     """
     if d.regime == "no_rub" or not f.contact_state or not math.isfinite(stator_z) \
@@ -173,8 +176,6 @@ def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> R
            f"radius: the orbit's top {top:.3f} C reaches the bore with probability {p:.2f} "
            f"(clearance +- {100 * tol:.3g} %)")
     force = KinematicTest("stator_force", stator_z, K_SIGMA, 1.0)
-    if p >= 0.5:
-        return RegimeDecision(d.regime, min(d.confidence, p), (*d.reasons, why),
-                              (*d.tests, force, KinematicTest("bore_reached", top, 1.0, p)))
-    return _decision("no_rub", (why, _contact_text(f)), force,
-                     KinematicTest("bore_reached", top, 1.0, 1.0 - p))
+    bound = max(p, 0.5)
+    return RegimeDecision(d.regime, min(d.confidence, bound), (*d.reasons, why),
+                          (*d.tests, force, KinematicTest("bore_reached", top, 1.0, bound)))

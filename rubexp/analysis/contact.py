@@ -123,8 +123,7 @@ SPAN_ALLOWANCE = 1.0 + K_SIGMA * math.sqrt(2.0) * 3.73 / (2 * _Z99 * math.sqrt(1
 
 
 def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
-                  clearance_tolerance: float, penetration_bound_m: float = 0.0
-                  ) -> ContactState:
+                  clearance_tolerance: float) -> ContactState:
     """The contact of a window from its radius statistics, judged block by block.
 
     Each block's contact is judged on its own; the window's state is the one most blocks show,
@@ -133,15 +132,11 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     touching the bore) is reported as the state that prevails, with the confidence it
     deserves. Before that, the noise model meets the data, both ways:
 
-    * the 99th percentile's excess over ``max(C, median)`` is measurement error or the
-      contact's compliance; errors are symmetric, so when the data spread wider than the
-      model says, the data's spread is used; and the whole decision is trusted less by how far
-      the excess lies beyond the model's own reach and beyond what the compliance can give: a
-      contact is no softer than the stator's mount (``k_c >= K_s``), so a varying force
-      changes its penetration by at most the stator's own displacement change under it
-      (``penetration_bound_m``, from the stator's measured motion: a contact force that
-      varies round an elliptical orbit spreads the radius beyond its noise; a steady one does
-      not);
+    * nothing physical lifts the relative radius far above its contact level (the compliance
+      is a few % of C), so the 99th percentile's excess over ``max(C, median)`` is
+      measurement error, and errors are symmetric: when the data spread wider than the model
+      says, the data's spread is used - and the whole decision trusted less, by how far the
+      excess lies beyond the model's own reach;
     * a noise cannot be wider than the radius it is part of: a model sigma beyond the
       1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
       own scatter) is no measurement error but motion (a partial rub's impacts raising the
@@ -158,6 +153,7 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     sig = max(model, excess / K_SIGMA)
     if math.isfinite(span):
         sig = min(sig, max(SPAN_ALLOWANCE * span / (2 * _Z99), model))
+    consistent = phi(2 * K_SIGMA - excess / model)
     state, conf, thr = _judge(stats.low_m, stats.high_m, clearance_m, sig, clearance_tolerance)
     k = stats.block_low_m.size
     if k > 1:
@@ -169,10 +165,5 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
         order = {"full": 0, "partial": 1, "none": 2}
         state = max(counts, key=lambda s: (counts[s], -order[s]))
         conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
-    # only a contact held all the time is compressed by its force all the time: a partial
-    # decision keeps the whole excess as the model's miss (a scale error on one axis spreads
-    # the radius as widely, and the stator moves as much, as a varying force would)
-    unexplained = excess - (max(float(penetration_bound_m), 0.0) if state == "full" else 0.0)
-    consistent = phi(2 * K_SIGMA - unexplained / model)
     return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
                         conf * consistent, np.zeros(0, dtype=bool))

@@ -100,8 +100,7 @@ def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
         p = WindowContact.noise_parts(contacts[key])
         sig = p.white_m if not p.stator_noise else math.hypot(
             p.white_m, min(p.lowband_m, p.path_factor * min(p.acc_floor, floor)))
-        c = judge_contact(stats, C, sig, clearance_tolerance=settings.clearance_tolerance,
-                          penetration_bound_m=WindowContact.penetration_bound(contacts[key]))
+        c = judge_contact(stats, C, sig, clearance_tolerance=settings.clearance_tolerance)
         f = dataclasses.replace(
             RubFeatures.from_row(row), contact_fraction=c.fraction,
             contact_threshold_ratio=c.threshold_m / C,

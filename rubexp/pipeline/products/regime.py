@@ -290,9 +290,6 @@ class WindowContact:
     path_factor: float  # rms displacement per unit of it through the residual path
     stator_noise: bool  # whether the residual path is part of the relative orbit
     state: ContactState
-    #: how far a varying contact force can lift the radius above its median
-    #: (:func:`penetration_bound_m`)
-    penetration_bound_m: float = 0.0
 
     def sigma(self, acc_floor: float | None = None) -> float:
         """The per-sample radius uncertainty with the accelerometer floor ``acc_floor``."""
@@ -307,14 +304,7 @@ class WindowContact:
                 "contact_block_low_m": self.stats.block_low_m,
                 "contact_block_high_m": self.stats.block_high_m,
                 "contact_noise": np.array([self.white_m, self.lowband_m, self.acc_floor,
-                                           self.path_factor, float(self.stator_noise)]),
-                "contact_penetration_bound_m": np.array([self.penetration_bound_m])}
-
-    @staticmethod
-    def penetration_bound(a: Mapping[str, np.ndarray]) -> float:
-        """:attr:`penetration_bound_m` back from :meth:`arrays` (0 where not stored)."""
-        v = a.get("contact_penetration_bound_m")
-        return 0.0 if v is None else float(np.asarray(v).ravel()[0])
+                                           self.path_factor, float(self.stator_noise)])}
 
     @staticmethod
     def noise_parts(a: Mapping[str, np.ndarray]) -> NoiseParts:
@@ -331,29 +321,9 @@ class WindowContact:
                 np.asarray(a["contact_noise"], dtype=float))
 
 
-def penetration_bound_m(ctx: Context, whirl_hz: float) -> float:
-    """How far a varying contact force can lift the relative radius above its median in this
-    window: a contact is no softer than the stator's mount (``k_c >= K_s``), so a change of
-    force ``dN`` changes its penetration by at most ``dN / K_s``, and the force changes by
-    at most what moves the stator as measured, ``|D_s(f)| d|z_s|``: so
-    ``d|z_s| max(1, |1 - (f / f_s)^2|)``, with ``d|z_s|`` the stator orbit's radius from its
-    median to its 99th percentile over the stretch (a steady contact's force, and so its
-    penetration, is constant: its stator's orbit is a circle and the bound near 0), ``f``
-    the whirl (the factor bounds ``|D_s| / K_s`` from above wherever the loss factor is
-    below 1)."""
-    rotor, rel = window_slice(ctx, ctx["rotor_orbit"], ctx["stretch"]), relative_stretch(ctx)
-    if rotor is None or rel is None or not rotor.size:
-        return 0.0
-    zs = rotor - rel
-    r50, r99 = (float(v) for v in np.percentile(np.abs(zs - zs.mean()), [50, 99]))
-    radius = r99 - r50
-    r = whirl_hz / ctx.rig.stator_natural_frequency_hz
-    return radius * max(1.0, abs(1.0 - r * r))
-
-
 @product("contact", "window", needs=("record", "contact_orbit", "relative_lines",
                                      "stator_parts", "stretch", "speed", "speed_summary",
-                                     "windows", "rotor_orbit", "relative_orbit"))
+                                     "windows", "rotor_orbit"))
 def _contact(ctx: Context) -> WindowContact | None:
     """The relative orbit against the clearance, block by block.
 
@@ -391,13 +361,10 @@ def _contact(ctx: Context) -> WindowContact | None:
     acc_floor = white_floor(parts.acc_residual[sl], fs, 0.6 * lp, min(0.9 * lp, 0.45 * fs))
     speed = max(ctx["speed_summary"]["speed_hz"], 1e-9)
     stats = radius_stats(rho, int(2.0 * fs / speed))
-    whirl = float(lines.freq_hz[lines.whirl_index()]) if len(lines) else 0.0
     wc = WindowContact(stats, white, lowband, acc_floor, noise_path_factor(fs, hp, lp), use,
-                       ContactState(0.0, 0.0, 0.0, 0.0, 0.0, "", 0.0, np.zeros(0, bool)),
-                       penetration_bound_m(ctx, whirl))
+                       ContactState(0.0, 0.0, 0.0, 0.0, 0.0, "", 0.0, np.zeros(0, bool)))
     state = judge_contact(stats, rig.clearance_m, wc.sigma(),
-                          clearance_tolerance=ctx.settings.clearance_tolerance,
-                          penetration_bound_m=wc.penetration_bound_m)
+                          clearance_tolerance=ctx.settings.clearance_tolerance)
     return dataclasses.replace(wc, state=dataclasses.replace(state, mask=rho >= state.threshold_m))
 
 
