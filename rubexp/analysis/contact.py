@@ -140,20 +140,17 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     * a noise cannot be wider than the radius it is part of: a model sigma beyond the
       1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
       own scatter) is no measurement error but motion (a partial rub's impacts raising the
-      accelerometers' floor), and the span's bound is used (for the data's spread too). So
-      the contact threshold never falls below ``C (1 - tolerance)`` by more than the data
-      allow.
+      accelerometers' floor), and the span's bound is used. So the contact threshold never
+      falls below ``C (1 - tolerance)`` by more than the data allow.
     """
     model = max(float(sigma_rho_m), 1e-12 * clearance_m)
-    span = stats.high_m - stats.low_m
-    if math.isfinite(span):
-        model = min(model, max(SPAN_ALLOWANCE * span / (2 * _Z99), 1e-12 * clearance_m))
     level = max(clearance_m, stats.median_m)
     excess = stats.high_m - level
-    sig = max(model, excess / K_SIGMA)
-    if math.isfinite(span):
-        sig = min(sig, max(SPAN_ALLOWANCE * span / (2 * _Z99), model))
     consistent = phi(2 * K_SIGMA - excess / model)
+    sig = max(model, excess / K_SIGMA)
+    span = stats.high_m - stats.low_m
+    if math.isfinite(span):  # the widest noise the data hold
+        sig = min(sig, max(SPAN_ALLOWANCE * span / (2 * _Z99), 1e-12 * clearance_m))
     state, conf, thr = _judge(stats.low_m, stats.high_m, clearance_m, sig, clearance_tolerance)
     k = stats.block_low_m.size
     if k > 1:
