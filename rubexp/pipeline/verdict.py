@@ -87,7 +87,10 @@ class Check:
     fails_run: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        """JSON-ready (what ``run.json`` reads back)."""
+        d = asdict(self)
+        d["reads"] = list(self.reads)
+        return d
 
 
 _MISJUDGED = "the contact may be misjudged"
