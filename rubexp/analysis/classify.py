@@ -28,32 +28,67 @@ from dataclasses import dataclass, field
 from rubexp.analysis.features import RubFeatures
 from rubexp.analysis.kinematics import K_SIGMA, phi
 
-__all__ = ["RegimeDecision", "classify_regime"]
+_Z99 = 2.326  # the standard normal's 99th percentile
+
+__all__ = ["KinematicTest", "RegimeDecision", "classify_regime", "corroborate_contact",
+           "stator_force_z"]
+
+
+@dataclass(frozen=True)
+class KinematicTest:
+    """One decisive test of the decision: its statistic against its threshold (in the
+    statistic's units), and the confidence it gives (``Phi`` of their distance)."""
+
+    name: str
+    statistic: float
+    threshold: float
+    confidence: float
 
 
 @dataclass(frozen=True)
 class RegimeDecision:
-    """The regime of one window, why, and how sure."""
+    """The regime of one window, why, and how sure: the confidence is the smallest of the
+    decisive tests' (``tests``)."""
 
     regime: str
     confidence: float
     reasons: tuple[str, ...] = field(default_factory=tuple)
+    tests: tuple[KinematicTest, ...] = field(default_factory=tuple)
+
+
+def _decision(regime: str, reasons: tuple[str, ...], *tests: KinematicTest) -> RegimeDecision:
+    return RegimeDecision(regime, min(t.confidence for t in tests), reasons, tests)
+
+
+def _contact_test(f: RubFeatures) -> KinematicTest:
+    """The contact's test: the 1st (full contact) or 99th (otherwise) percentile of the
+    relative radius against the contact threshold, over C."""
+    stat = f.contact_low_ratio if f.contact_state == "full" else f.contact_high_ratio
+    return KinematicTest(f"contact_{f.contact_state}", stat, f.contact_threshold_ratio,
+                         f.contact_confidence)
+
+
+def _contact_text(f: RubFeatures) -> str:
+    return (f"relative radius {f.contact_low_ratio:.3f}-{f.contact_high_ratio:.3f} C "
+            f"(1-99 %), contact from {f.contact_threshold_ratio:.3f} C "
+            f"(sample noise {f.noise_ratio:.3f} C)")
 
 
 def classify_regime(f: RubFeatures) -> RegimeDecision:
     """Decide the regime from :class:`RubFeatures` (see the module docstring for the rules)."""
     if not f.contact_state:
-        return RegimeDecision("no_rub", 0.5, ("no stator measured: the contact is unknown",))
-    contact = (f"relative radius {f.contact_low_ratio:.3f}-{f.contact_high_ratio:.3f} C "
-               f"(1-99 %), contact from {f.contact_threshold_ratio:.3f} C "
-               f"(sample noise {f.noise_ratio:.3f} C)")
+        return _decision("no_rub", ("no stator measured: the contact is unknown",),
+                         KinematicTest("stator_measured", 0.0, 1.0, 0.5))
+    contact = _contact_text(f)
+    touch = _contact_test(f)
     if f.contact_state == "none":
-        return RegimeDecision("no_rub", f.contact_confidence, ("never at the clearance", contact))
+        return _decision("no_rub", ("never at the clearance", contact), touch)
     if f.contact_state == "partial":
-        return RegimeDecision("partial_rub", f.contact_confidence,
-                              (f"at the clearance {100 * f.contact_fraction:.1f} % of the time",
-                               contact))
+        return _decision("partial_rub",
+                         (f"at the clearance {100 * f.contact_fraction:.1f} % of the time",
+                          contact), touch)
     dir_conf = phi(f.direction_z) if math.isfinite(f.direction_z) else 0.5
+    sense = KinematicTest("whirl_sense", f.direction_z, 0.0, dir_conf)
     full = f"full contact ({100 * f.contact_fraction:.1f} %)"
     # in full contact the whirl is the orbit's mean angular rate (exact for a varying whirl)
     whirl, sigma_w = ((f.rate_whirl_hz, f.rate_whirl_sigma_hz) if math.isfinite(f.rate_whirl_hz)
@@ -66,21 +101,81 @@ def classify_regime(f: RubFeatures) -> RegimeDecision:
         sigma = max(sigma_w, 1e-9)
         note = ("synchronous" if sync <= K_SIGMA * sigma + 1e-9 * f.speed_hz else
                 f"not synchronous ({whirl / f.speed_hz:.3f} X)")
-        return RegimeDecision("forward_whirl", min(f.contact_confidence, dir_conf),
-                              (full, direction, note, contact))
+        return _decision("forward_whirl", (full, direction, note, contact), touch, sense)
     z = f.slip / f.slip_sigma if f.slip_sigma > 0 else math.nan
     slip = (f"slip {100 * f.slip:+.2f} % of a Omega +- {100 * f.slip_sigma:.2f} % "
             f"(r = {f.relative_radius_ratio:.4f} C)")
     if not math.isfinite(z):
-        return RegimeDecision("backward_slipping", 0.5, (full, direction, "slip unknown"))
+        return _decision("backward_slipping", (full, direction, "slip unknown"),
+                         KinematicTest("slip_known", 0.0, 1.0, 0.5))
     if z <= K_SIGMA:
         reasons = [full, direction, slip, "no slip at the contact"]
         if z < -K_SIGMA:
             reasons.append("whirl faster than rolling at the measured radius: check the "
                            "contact radius, the clearance and the low-pass in rig.toml")
-        conf = phi(K_SIGMA - abs(z))
-        return RegimeDecision("backward_rolling", min(f.contact_confidence, dir_conf, conf),
-                              tuple(reasons))
-    return RegimeDecision("backward_slipping",
-                          min(f.contact_confidence, dir_conf, phi(z - K_SIGMA)),
-                          (full, direction, slip, "slipping"))
+        return _decision("backward_rolling", tuple(reasons), touch, sense,
+                         KinematicTest("slip_z", z, K_SIGMA, phi(K_SIGMA - abs(z))))
+    return _decision("backward_slipping", (full, direction, slip, "slipping"), touch, sense,
+                     KinematicTest("slip_z", z, K_SIGMA, phi(z - K_SIGMA)))
+
+
+#: The normal quantile of the stator noise floor's bound (``stator_noise_floor_mm`` is the
+#: runout the accelerometers' noise stays below in 95 % of windows).
+_Z95 = 1.645
+
+
+def stator_force_z(same_mm: float, other_mm: float, sigma_mm: float, runout_mm: float,
+                   floor_mm: float, floor_factor: float, *, line_hz: float = math.nan,
+                   speed_hz: float = math.nan, bin_hz: float = 0.0) -> float:
+    """How far the stator moves beyond its noise, in standard uncertainties: the larger of its
+    line at the rotor orbit's strongest line ``line_hz`` (either sense: impacts push along a
+    line as much as round the bore) over its line noise, unless that line is the 1X (within
+    ``bin_hz`` of ``speed_hz``: the unbalance moves a stator through the base without any
+    contact), and its runout over the runout its noise alone
+    gives (``floor_mm / floor_factor``, whose scatter the floor's 95 % bound gives:
+    ``(floor_factor - 1) / 1.645`` of it; impacts ring the stator at its own frequency, not at
+    the rotor's). NaN when neither is measured."""
+    z = []
+    on_1x = abs(abs(line_hz) - abs(speed_hz)) <= bin_hz if math.isfinite(line_hz) and \
+        math.isfinite(speed_hz) else False
+    if math.isfinite(same_mm) and math.isfinite(other_mm) and sigma_mm > 0 and not on_1x:
+        z.append(max(same_mm, other_mm) / sigma_mm)
+    if math.isfinite(runout_mm) and floor_mm > 0 and floor_factor > 1:
+        z.append((runout_mm * floor_factor / floor_mm - 1.0) / ((floor_factor - 1.0) / _Z95))
+    return max(z) if z else math.nan
+
+
+def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> RegimeDecision:
+    """The contact decision ``d`` weighed with the force it needs.
+
+    A rotor at the bore pushes the stator, which then moves beyond its noise (``stator_z``,
+    :func:`stator_force_z`, at least ``K_SIGMA``: on the bundled samples every contact
+    window's line stands 194 sigma or more, every window out of contact's 0.7 or less). Where
+    it does not, the contact rests on the radius alone, and the radius cannot say whether an
+    orbit that reaches the clearance within its tolerance touches: the probability that it
+    does is the probability that the bore lies within the orbit's top, ``Phi((R - C) /
+    (tol C))``, with ``R`` the 99th percentile of the relative radius less its noise
+    (``z99 sigma``) and ``tol`` the clearance's relative standard uncertainty (the threshold's
+    ``C (1 - tol)`` read back from the features): the decision's confidence is at most that,
+    and at most one half where it is below one half (a grazing contact, whose force the stator
+    cannot show, and a free orbit just short of the bore look alike: on the issue-10 box a
+    synchronous rub at 0.993 C with its stator within its noise, beside the lab box's near
+    misses at 0.997 C). Windows judged out of contact, or without the stator's lines, are
+    returned as they are.
+    """
+    if d.regime == "no_rub" or not f.contact_state or not math.isfinite(stator_z) \
+            or stator_z >= K_SIGMA:
+        return d
+    tol = 1.0 - (f.contact_threshold_ratio + K_SIGMA * f.noise_ratio)  # c_lo = C (1 - tol)
+    top = f.contact_high_ratio - _Z99 * f.noise_ratio
+    if not (math.isfinite(tol) and tol > 0 and math.isfinite(top)):
+        return d
+    p = phi((top - 1.0) / tol)
+    why = (f"no force on the stator: it moves {stator_z:.2g} sigma beyond its noise (a "
+           f"contact pushes it beyond {K_SIGMA:g}), so the contact rests on the "
+           f"radius: the orbit's top {top:.3f} C reaches the bore with probability {p:.2f} "
+           f"(clearance +- {100 * tol:.3g} %)")
+    force = KinematicTest("stator_force", stator_z, K_SIGMA, 1.0)
+    bound = max(p, 0.5)
+    return RegimeDecision(d.regime, min(d.confidence, bound), (*d.reasons, why),
+                          (*d.tests, force, KinematicTest("bore_reached", top, 1.0, bound)))

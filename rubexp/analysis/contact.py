@@ -6,13 +6,12 @@ Per sample, the relative radius ``rho`` is compared with the contact threshold
 ``C (1 - clearance tolerance) - k sigma_rho``; full contact, the rotor at the bore 99 % of
 the time or more (:data:`~rubexp.analysis.kinematics.FULL_CONTACT_FRACTION`), and no rub,
 never there, are judged on the 1st and 99th percentiles of ``rho`` in units of
-``sigma_rho``, over the whole window (:func:`contact_state`) or its blocks of two shaft
-revolutions (:func:`radius_stats`, :func:`judge_contact`, :func:`contact_blocks`).
+``sigma_rho``, over the window's blocks of two shaft revolutions (:func:`radius_stats`,
+:func:`judge_contact`).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -21,8 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rubexp.analysis.kinematics import FULL_CONTACT_FRACTION, K_SIGMA, phi
 
-__all__ = ["ContactState", "contact_state", "RadiusStats", "radius_stats", "judge_contact",
-           "contact_blocks"]
+__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact"]
 
 _Z99 = 2.326  # the standard normal's 99th percentile
 
@@ -55,32 +53,6 @@ class ContactState:
     state: str
     confidence: float
     mask: NDArray[np.bool_]
-
-
-def contact_state(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
-                  clearance_tolerance: float) -> ContactState:
-    """Judge the contact from the per-sample relative radius (see the module notes)."""
-    rho = np.asarray(rho_m, dtype=float)
-    sig = max(float(sigma_rho_m), 1e-12 * clearance_m)
-    c_lo = clearance_m * (1.0 - clearance_tolerance)
-    thr = c_lo - K_SIGMA * sig
-    # noise lifts the 99th percentile by z99 sigma above the orbit's true largest radius: an
-    # orbit that touches the bore shows hi >= c_lo + z99 sigma, one that never does hi below
-    # its true top + z99 sigma; contact is claimed from c_lo + (z99 - K) sigma up
-    thr_top = c_lo + (_Z99 - K_SIGMA) * sig
-    mask = rho >= thr
-    frac = float(np.mean(mask)) if rho.size else math.nan
-    lo, hi = (float(np.percentile(rho, 100 * (1 - FULL_CONTACT_FRACTION))),
-              float(np.percentile(rho, 100 * FULL_CONTACT_FRACTION))) if rho.size else (
-        math.nan, math.nan)
-    if lo >= thr:
-        state, conf = "full", phi((lo - thr) / sig)
-    elif hi < thr_top:
-        state, conf = "none", phi((thr_top - hi) / sig)
-    else:
-        state = "partial"
-        conf = min(phi((hi - thr_top) / sig), phi((thr - lo) / sig))
-    return ContactState(frac, thr, sig, lo, hi, state, conf, mask)
 
 
 @dataclass(frozen=True)
@@ -142,6 +114,14 @@ def _judge(low: float, high: float, clearance_m: float, sig: float,
     return "partial", min(phi((high - thr_top) / sig), phi((thr - low) / sig)), thr
 
 
+#: The 1st-to-99th percentile span of n_eff normal samples is ``2 z99 sigma`` within a relative
+#: standard error of ``sqrt(2) * 3.73 / (2 z99 sqrt(n_eff))`` (a percentile's standard error,
+#: ``sqrt(p (1 - p) / n) / pdf(z_p)``); with ``n_eff >= 100`` (two revolutions at a 100 Hz
+#: low-pass or more) ``K_SIGMA`` of it is 34 %: a noise wider than the span by more than this
+#: is no noise the data hold.
+SPAN_ALLOWANCE = 1.0 + K_SIGMA * math.sqrt(2.0) * 3.73 / (2 * _Z99 * math.sqrt(100.0))
+
+
 def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
                   clearance_tolerance: float) -> ContactState:
     """The contact of a window from its radius statistics, judged block by block.
@@ -150,17 +130,32 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     and the confidence is the smallest of that state's block confidences times the share of
     blocks that agree: a window that is in contact for part of its length only (a beat
     touching the bore) is reported as the state that prevails, with the confidence it
-    deserves. Before that, the noise model meets the data: nothing physical lifts the relative
-    radius far above its contact level (the compliance is a few % of C), so the 99th
-    percentile's excess over ``max(C, median)`` is measurement error, and errors are symmetric:
-    when the data spread wider than the model says, the data's spread is used - and the whole
-    decision trusted less, by how far the excess lies beyond the model's own reach.
+    deserves. Before that, the noise model meets the data, both ways:
+
+    * nothing physical lifts the relative radius far above its contact level (the compliance
+      is a few % of C), so the 99th percentile's excess over ``max(C, median)`` is
+      measurement error, and errors are symmetric: when the data spread wider than the model
+      says, the data's spread is used - and the whole decision trusted less, by how far the
+      excess lies beyond the model's own reach;
+    * a noise cannot be wider than the radius it is part of: a model sigma beyond the
+      1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
+      own scatter) is no measurement error but motion (a partial rub's impacts raising the
+      accelerometers' floor); where only such a sigma would make the window a full contact,
+      the span's bound is used. So no full contact rests on a threshold further below
+      ``C (1 - tolerance)`` than the data allow.
     """
     model = max(float(sigma_rho_m), 1e-12 * clearance_m)
     level = max(clearance_m, stats.median_m)
     excess = stats.high_m - level
-    sig = max(model, excess / K_SIGMA)
     consistent = phi(2 * K_SIGMA - excess / model)
+    sig = max(model, excess / K_SIGMA)
+    span = stats.high_m - stats.low_m
+    if math.isfinite(span):  # the widest noise the data hold
+        widest = max(SPAN_ALLOWANCE * span / (2 * _Z99), 1e-12 * clearance_m)
+        if widest < sig and _judge(stats.low_m, stats.high_m, clearance_m, sig,
+                                   clearance_tolerance)[0] == "full" and _judge(
+                stats.low_m, stats.high_m, clearance_m, widest, clearance_tolerance)[0] != "full":
+            sig = widest  # a full contact only a noise the data cannot hold would allow
     state, conf, thr = _judge(stats.low_m, stats.high_m, clearance_m, sig, clearance_tolerance)
     k = stats.block_low_m.size
     if k > 1:
@@ -174,13 +169,3 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
         conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
     return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
                         conf * consistent, np.zeros(0, dtype=bool))
-
-
-def contact_blocks(rho_m: ArrayLike, clearance_m: float, sigma_rho_m: float, *,
-                   clearance_tolerance: float, block_samples: int) -> ContactState:
-    """:func:`judge_contact` of the per-sample relative radius ``rho_m``, with the per-sample
-    contact mask at the threshold found."""
-    rho = np.asarray(rho_m, dtype=float)
-    c = judge_contact(radius_stats(rho, block_samples), clearance_m, sigma_rho_m,
-                      clearance_tolerance=clearance_tolerance)
-    return dataclasses.replace(c, mask=rho >= c.threshold_m)

@@ -3,14 +3,19 @@
 Ten rigs drawn at random with a fixed seed over the physical box of
 :mod:`rubexp.bench._rigbox` (mass ratio 0.3-3, f_s/f_r 0.5-3, C 0.3-2 mm, a/C 1.5-6, contact
 stiffness 1e6-1e8 N/m, friction 0.05-0.5, e 0.05-0.5 C, noise x0.5-3, 2-20 kHz, records
-1-8 s), each swept up and down with backward-whirl taps by the simulator, processed with the
-default settings and scored against the truth stored in the records:
+1-8 s, either spin; the lab box, ``lab=True`` and what ``rubexp bench generalize`` runs, adds
+supports Ky/Kx 0.75-1, the drive's speed fluctuation up to +-0.5 %, mains hum at 50 or 60 Hz,
+DAQ rates 2.56-20 kHz and a near-miss step whose free 1X is 0.95-1.0 C), each swept up and
+down with backward-whirl taps by the simulator, processed with the default settings and
+scored against the truth stored in the records:
 
 * per rig and overall, the share of windows whose regime is the truth's majority regime;
 * the whirl, within ``max(1 %, one bin)`` of the truth wherever the truth is one whirl line
   (its interquartile spread over the window within the same tolerance);
-* the reliability table: windows binned by confidence, the share right in each bin, and the
-  mean confidence of right and of wrong answers.
+* the reliability diagram: windows binned by confidence (tenths), the mean confidence and the
+  share right in each bin, and the expected calibration error (:func:`calibration_error`:
+  the windows' share-weighted gap between the two); the mean and median confidence of right
+  and of wrong answers.
 
 :func:`score_suite` is what the test suite runs (tests/pipeline/test_generalize.py).
 """
@@ -25,14 +30,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-__all__ = ["SEED", "score_suite", "reliability_table", "per_rig_table", "whirl_one_line", "run"]
+__all__ = ["SEED", "score_suite", "reliability_table", "reliability_diagram",
+           "calibration_error", "per_rig_table", "whirl_one_line", "run"]
 
 #: The suite's seed (drawn once; nothing was tuned on it).
 SEED = 42
 _BINS = (0.0, 0.5, 0.6, 0.7, 0.8, 0.9, 0.95, 0.99, 1.0)
 
 
-def score_suite(root: str | Path, *, n_rigs: int = 10, seed: int = SEED) -> pd.DataFrame:
+def score_suite(root: str | Path, *, n_rigs: int = 10, seed: int = SEED, lab: bool = False
+                ) -> pd.DataFrame:
     """Simulate the suite under ``root``, process every run, and join the truth.
 
     Returns one row per window: the results columns, ``rig``, the ``true_*`` columns and
@@ -45,7 +52,7 @@ def score_suite(root: str | Path, *, n_rigs: int = 10, seed: int = SEED) -> pd.D
     root = Path(root)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the simulator's penetration warnings: soft contacts
-        runs = make_suite(root, n_rigs=n_rigs, seed=seed)
+        runs = make_suite(root, n_rigs=n_rigs, seed=seed, lab=lab)
     frames = []
     for r in runs:
         res = process_run(r.path, only=["whirl", "regime"])
@@ -90,17 +97,45 @@ def reliability_table(df: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame({"windows": g.size(), "right": g.mean()}).reset_index()
 
 
-def run() -> str:
-    """The benchmark's tables as text."""
+#: The reliability diagram's bins: tenths of confidence.
+DIAGRAM_BINS = tuple(k / 10 for k in range(11))
+
+
+def reliability_diagram(df: pd.DataFrame) -> pd.DataFrame:
+    """Windows binned by confidence in tenths: count, mean confidence and share right (a
+    calibrated confidence has the two equal in every bin)."""
+    cut = pd.cut(df["confidence"], DIAGRAM_BINS, include_lowest=True)
+    g = df.groupby(cut, observed=False)
+    return pd.DataFrame({"windows": g.size(), "mean_confidence": g["confidence"].mean(),
+                         "right": g["regime_ok"].mean()}).reset_index()
+
+
+def calibration_error(df: pd.DataFrame) -> float:
+    """The expected calibration error: ``sum_b n_b / N |right_b - mean confidence_b|`` over the
+    bins of :func:`reliability_diagram`."""
+    d = reliability_diagram(df)
+    d = d[d["windows"] > 0]
+    n = float(d["windows"].sum())
+    return float((d["windows"] / n * (d["right"] - d["mean_confidence"]).abs()).sum()) \
+        if n else float("nan")
+
+
+def run(seed: int = SEED, lab: bool = True) -> str:
+    """The benchmark's tables as text (the suite of ``seed``, on the lab box by default)."""
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
-        df = score_suite(Path(tmp) / "suite")
+        df = score_suite(Path(tmp) / "suite", seed=seed, lab=lab)
     wall = time.perf_counter() - t0
     right, wrong = df[df["regime_ok"]], df[~df["regime_ok"]]
-    lines = [f"generalization suite: 10 rigs, seed {SEED}, {len(df)} windows, {wall:.0f} s",
-             "", per_rig_table(df).to_string(index=False, float_format=lambda v: f"{v:.3f}"),
-             "", "reliability (confidence bin: windows, share right)",
-             reliability_table(df).to_string(index=False, float_format=lambda v: f"{v:.3f}"),
-             "", f"mean confidence: right {right['confidence'].mean():.3f}, wrong "
-                 f"{wrong['confidence'].mean():.3f}"]
+    fmt = {"float_format": lambda v: f"{v:.3f}"}
+    box = "lab box" if lab else "box"
+    lines = [f"generalization suite: 10 rigs of the {box}, seed {seed}, {len(df)} windows, "
+             f"{wall:.0f} s",
+             "", per_rig_table(df).to_string(index=False, **fmt),  # type: ignore[arg-type]
+             "", "reliability diagram (confidence bin: windows, mean confidence, share right)",
+             reliability_diagram(df).to_string(index=False, **fmt),  # type: ignore[arg-type]
+             "", f"expected calibration error: {calibration_error(df):.3f}",
+             f"confidence: right mean {right['confidence'].mean():.3f}, median "
+             f"{right['confidence'].median():.3f}; wrong mean {wrong['confidence'].mean():.3f}"
+             f", above 0.8: {int((wrong['confidence'] > 0.8).sum())}"]
     return "\n".join(lines)

@@ -13,7 +13,7 @@ import dataclasses
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -34,7 +34,12 @@ from rubexp.analysis.kinematics import (
     undo_acquisition_over,
     white_floor,
 )
-from rubexp.analysis.whirl import choose_whirl, harmonic_amplitudes_mm, line_noise_mm
+from rubexp.analysis.whirl import (
+    at_mains,
+    choose_whirl,
+    harmonic_amplitudes_mm,
+    line_noise_mm,
+)
 from rubexp.pipeline.graph import Context, product
 from rubexp.pipeline.products.window import window_slice
 
@@ -245,6 +250,9 @@ def _free_relative_line(ctx: Context, lines: OrbitLines | None,
     if lines is None or contact is None or not len(lines):
         return None
     for k in range(len(lines)):  # the first line above its noise (the others not needed)
+        if at_mains(float(lines.freq_hz[k]), 1.0 / lines.duration_s) and abs(complex(
+                lines.amp_m[k])) < ctx.settings.whirl_min_clearance_fraction * ctx.rig.clearance_m:
+            continue  # the cables' mains hum on the accelerometers, no stator motion
         sig = _free_line_sigma(ctx, lines, contact, k)
         if abs(complex(lines.amp_m[k])) >= K_SIGMA * sig:
             break
@@ -259,6 +267,16 @@ def _free_relative_line(ctx: Context, lines: OrbitLines | None,
     if amp / max(float(lines.gain[k]), 1e-12) >= K_SIGMA * math.sqrt(1.5) * sig:
         return k, sig
     return None
+
+
+class NoiseParts(NamedTuple):
+    """A window's radius noise parts, as :class:`WindowContact` stores them."""
+
+    white_m: float
+    lowband_m: float
+    acc_floor: float
+    path_factor: float
+    stator_noise: bool
 
 
 @dataclass(frozen=True)
@@ -289,6 +307,12 @@ class WindowContact:
                 "contact_block_high_m": self.stats.block_high_m,
                 "contact_noise": np.array([self.white_m, self.lowband_m, self.acc_floor,
                                            self.path_factor, float(self.stator_noise)])}
+
+    @staticmethod
+    def noise_parts(a: Mapping[str, np.ndarray]) -> NoiseParts:
+        """The noise parts back from :meth:`arrays`, by name."""
+        white, lowband, acc, path, use = (float(v) for v in np.asarray(a["contact_noise"]))
+        return NoiseParts(white, lowband, acc, path, bool(use))
 
     @classmethod
     def from_arrays(cls, a: Mapping[str, np.ndarray]) -> tuple[RadiusStats, np.ndarray]:
@@ -444,22 +468,15 @@ def _features(ctx: Context) -> RubFeatures:
                          if ro["rotor_runout_mm"] > 0 else nan))
 
 
-@product("regime", "window", needs=("features", "speed_summary"))
+@product("regime", "window", needs=("features",))
 def _regime(ctx: Context) -> dict[str, Any]:
-    """Rub regime with its confidence, reasons and the features behind it.
-
-    The confidence is capped by what the speed rests on (a nominal speed is a set point, not
-    a measurement: see :data:`rubexp.signal.speed_estimate.CONFIDENCE_CAP`).
-    """
+    """Rub regime from the kinematics, with its confidence, reasons and the features behind
+    it: the window's first verdict, which :mod:`rubexp.pipeline.verdict` completes (the caps
+    of what the speed rests on, :data:`rubexp.signal.speed_estimate.CONFIDENCE_CAP`, of the
+    record's quality and of the run's checks)."""
     f = ctx["features"]
     d = classify_regime(f)
-    cap = float(ctx["speed_summary"]["speed_confidence_cap"])
-    reasons = list(d.reasons)
-    if d.confidence > cap:
-        reasons.append(f"confidence capped at {cap:g}: speed from "
-                       f"{ctx['speed_summary']['speed_source']}")
-    row: dict[str, Any] = {"regime": d.regime, "confidence": min(d.confidence, cap),
-                           "reasons": "; ".join(reasons)}
-    row.update({f"feature_{k}": v for k, v in f.to_dict().items()
-                if k not in ("speed_hz", "whirl_hz")})
+    row: dict[str, Any] = {"regime": d.regime, "confidence": d.confidence,
+                           "reasons": "; ".join(d.reasons)}
+    row.update(f.columns())
     return row
