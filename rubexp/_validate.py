@@ -51,7 +51,39 @@ class RubexpError(ValueError):
         msg = problem if not parts else ": ".join(parts) + ": " + problem
         if expected is not None:
             msg += f" (expected {expected})"
+        #: every problem found together when this error stands for several (see
+        #: :func:`combine_errors`); empty for a single problem
+        self.errors: tuple[RubexpError, ...] = ()
         super().__init__(msg)
+
+
+def combine_errors(errors: list[RubexpError]) -> RubexpError:
+    """One error standing for every problem of ``errors`` (at least one), found together.
+
+    A single error is returned as it is. Several give an error of the first's class, with the
+    first's source and field (so that callers that look at them still can), whose message
+    holds one line per problem and whose ``errors`` holds them all.
+    """
+    if len(errors) == 1:
+        return errors[0]
+    first = errors[0]
+    exc = type(first)(first.problem, source=first.source, field=first.field,
+                      expected=first.expected)
+    exc.errors = tuple(errors)
+    exc.args = ("\n".join(str(e) for e in errors),)
+    return exc
+
+
+def did_you_mean(word: str, candidates: Iterable[str]) -> str:
+    """``"; did you mean 'natural_frequency_hz'?"`` for the closest candidate, or ``""``.
+
+    >>> did_you_mean("natual_frequency_hz", ["mass_kg", "natural_frequency_hz"])
+    "; did you mean 'natural_frequency_hz'?"
+    """
+    import difflib
+
+    close = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
+    return f"; did you mean {close[0]!r}?" if close else ""
 
 
 class RigError(RubexpError):

@@ -19,29 +19,29 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
-from scipy.constants import g as _G
 
 from rubexp._validate import RecordError, RubexpError, check_number, check_option
+from rubexp.sensors import CHANNELS, UNIT_NAMES, si_factor
 from rubexp.vocabulary import REGIMES
 
 __all__ = [
-    "CHANNELS", "VIBRATION_CHANNELS", "REGIMES", "UNITS_TO_SI", "ChannelInfo", "Truth",
+    "CHANNELS", "VIBRATION_CHANNELS", "REQUIRED_CHANNELS", "REGIMES", "UNITS_TO_SI",
+    "ChannelInfo", "Truth",
     "Backend", "MemoryBackend", "Record", "ProcessingStep", "channel_kind", "Segment",
     "SliceBackend",
 ]
 
-#: Channel names fixed by the record format, in file order.
-CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y", "gear")
+#: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is the standard
+#: acceleration of gravity (scipy.constants.g, exact by definition). Readers also accept the
+#: other spellings of :data:`rubexp.sensors.UNIT_ALIASES` and convert them to these.
+UNITS_TO_SI: dict[str, dict[str, float]] = {
+    kind: {u: si_factor(u) for u in names} for kind, names in UNIT_NAMES.items()}
 #: The four channels behind the acquisition's analog low-pass.
 VIBRATION_CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y")
-
-#: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is the standard
-#: acceleration of gravity (scipy.constants.g, exact by definition).
-UNITS_TO_SI: dict[str, dict[str, float]] = {
-    "displacement": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
-    "acceleration": {"m/s^2": 1.0, "g": _G},
-    "voltage": {"V": 1.0},
-}
+#: The channels every record must hold: the rotor orbit (a line has no whirl direction).
+#: Without the gear the speed comes from the orbit's 1X or the nominal speed; with one
+#: accelerometer the stator is taken from one axis (both flagged, see the pipeline).
+REQUIRED_CHANNELS: tuple[str, ...] = ("prox_x", "prox_y")
 
 
 def channel_kind(name: str) -> str:
@@ -330,13 +330,11 @@ class Record:
         if self.nominal_speed_hz is not None:
             check_number(self.nominal_speed_hz, "nominal_speed_hz", source=src,
                          error=RecordError, nonnegative=True)
-        required = ["prox_x", "prox_y", "gear"] + (["acc_x", "acc_y"]
-                                                   if self.stator_present else [])
-        for name in required:
+        for name in REQUIRED_CHANNELS:
             if name not in self.channels:
                 raise RecordError("missing channel", source=src, field=f"channels/{name}",
-                                  expected="the five channels of the record format"
-                                  if self.stator_present else "prox_x, prox_y and gear")
+                                  expected="both proximeters, prox_x and prox_y (the rotor "
+                                  "orbit)")
         for name, info in self.channels.items():
             if name != info.name:
                 raise RecordError(f"channel info named {info.name!r}", source=src, field=name)

@@ -20,7 +20,16 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
-from rubexp._validate import RigError, check_number, check_option, validate_type
+from rubexp._validate import (
+    RigError,
+    RubexpError,
+    check_number,
+    check_option,
+    combine_errors,
+    did_you_mean,
+    validate_type,
+)
+from rubexp.sensors import SENSOR_TABLES, SensorMap, sensor_map_from_tables
 
 __all__ = ["Rig", "BUNDLED_RIGS", "DEFAULT_LOWPASS_ORDER", "RIG_LIMITS", "Limit", "load_rig",
            "bundled_rig", "rig_to_toml"]
@@ -93,37 +102,55 @@ _OPTIONAL_INT_FIELDS: tuple[str, ...] = ("lowpass_order",)
 
 class _Key(NamedTuple):
     """One ``rig.toml`` key: required, kind ("num", "int" or "str"), Rig field, file units
-    per SI unit (1000 for a ``_mm`` key)."""
+    per SI unit (1000 for a ``_mm`` key), and what it means (for messages and the format
+    guide)."""
 
     required: bool
     kind: str
     field: str
     per_si: float = 1.0
+    doc: str = ""
 
 
 # rig.toml schema: table -> {key: _Key}
 _SCHEMA: dict[str, dict[str, _Key]] = {
     "rotor": {
-        "mass_kg": _Key(True, "num", "rotor_mass_kg"),
-        "natural_frequency_hz": _Key(True, "num", "rotor_natural_frequency_hz"),
-        "loss_factor": _Key(True, "num", "rotor_loss_factor"),
-        "contact_radius_mm": _Key(True, "num", "contact_radius_m", 1000.0),
-        "eccentricity_mm": _Key(False, "num", "eccentricity_m", 1000.0),
+        "mass_kg": _Key(True, "num", "rotor_mass_kg", doc="rotor modal mass"),
+        "natural_frequency_hz": _Key(True, "num", "rotor_natural_frequency_hz",
+                                     doc="rotor natural frequency (stator-free, not spinning)"),
+        "loss_factor": _Key(True, "num", "rotor_loss_factor",
+                            doc="rotor loss factor eta = 2 zeta (dimensionless)"),
+        "contact_radius_mm": _Key(True, "num", "contact_radius_m", 1000.0,
+                                  "radius a of the rotor where it touches the stator"),
+        "eccentricity_mm": _Key(False, "num", "eccentricity_m", 1000.0,
+                                "rotor mass eccentricity e, when known (the baseline fit "
+                                "measures it)"),
     },
     "stator": {
-        "mass_kg": _Key(True, "num", "stator_mass_kg"),
-        "natural_frequency_hz": _Key(True, "num", "stator_natural_frequency_hz"),
-        "loss_factor": _Key(True, "num", "stator_loss_factor"),
+        "mass_kg": _Key(True, "num", "stator_mass_kg", doc="stator modal mass"),
+        "natural_frequency_hz": _Key(True, "num", "stator_natural_frequency_hz",
+                                     doc="stator natural frequency"),
+        "loss_factor": _Key(True, "num", "stator_loss_factor",
+                            doc="stator loss factor eta = 2 zeta (dimensionless)"),
     },
-    "clearance": {"radial_mm": _Key(True, "num", "clearance_m", 1000.0)},
-    "gear": {"teeth": _Key(True, "int", "gear_teeth"),
-             "missing_teeth": _Key(False, "int", "gear_missing_teeth")},
+    "clearance": {"radial_mm": _Key(True, "num", "clearance_m", 1000.0,
+                                    "radial clearance C between rotor and stator")},
+    "gear": {"teeth": _Key(True, "int", "gear_teeth",
+                           doc="tooth positions on the speed wheel (1: a keyphasor)"),
+             "missing_teeth": _Key(False, "int", "gear_missing_teeth",
+                                   doc="consecutive positions without a tooth (60-2 wheel: 2)")},
     "acquisition": {
-        "lowpass_hz": _Key(True, "num", "lowpass_hz"),
-        "spin": _Key(True, "str", "spin"),
-        "lowpass_order": _Key(False, "int", "lowpass_order"),
+        "lowpass_hz": _Key(True, "num", "lowpass_hz",
+                           doc="analog low-pass already applied to the four vibration "
+                               "channels (not the gear)"),
+        "spin": _Key(True, "str", "spin", doc='"x_to_y": the rotor turns from the x probe '
+                     'towards the y probe; "y_to_x" otherwise'),
+        "lowpass_order": _Key(False, "int", "lowpass_order",
+                              doc="Butterworth order of that low-pass (4 when not given)"),
     },
-    "contact": {"friction_coefficient": _Key(False, "num", "friction_coefficient")},
+    "contact": {"friction_coefficient": _Key(False, "num", "friction_coefficient",
+                                             doc="Coulomb friction coefficient at the "
+                                                 "contact, when known")},
 }
 _OPTIONAL_TABLES = {"contact"}
 #: Rig field -> the rig.toml key that sets it (for messages in the file's terms).
@@ -186,6 +213,9 @@ class Rig:
         ``gear_teeth = 60, gear_missing_teeth = 2`` is the common "60-2" wheel; the gap is a
         once-per-revolution mark. At least 3 teeth must remain, so that most intervals are
         one pitch.
+    sensors : SensorMap
+        How the lab's DAQ stores the channels (``rig.toml``'s ``[channels]``, ``[units]``,
+        ``[sensitivity]``); empty: the record format's names and each file's own units.
     source : str or None
         Where the rig was read from (for error messages; not compared).
 
@@ -211,6 +241,7 @@ class Rig:
     lowpass_order: int | None = None
     spin: Spin = "x_to_y"
     gear_missing_teeth: int = 0
+    sensors: SensorMap = dataclasses.field(default_factory=SensorMap)
     source: str | None = dataclasses.field(default=None, compare=False)
 
     def __post_init__(self) -> None:
@@ -224,6 +255,7 @@ class Rig:
         check_option(self.spin, ("x_to_y", "y_to_x"), "spin", source=src, error=RigError)
         _check_missing_teeth(self.gear_missing_teeth, self.gear_teeth, "gear_missing_teeth",
                              src)
+        validate_type(self.sensors, SensorMap, "sensors", source=src, error=RigError)
 
     @property
     def effective_lowpass_order(self) -> int:
@@ -293,6 +325,7 @@ class Rig:
         d["acquisition"] = acq
         if self.friction_coefficient is not None:
             d["contact"] = {"friction_coefficient": self.friction_coefficient}
+        d.update(self.sensors.to_tables())
         return d
 
 
@@ -307,59 +340,81 @@ def _check_missing_teeth(missing: Any, teeth: int, field: str, source: str | Non
 
 
 def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
-    def err(field: str, problem: str, expected: str | None = None) -> RigError:
-        return RigError(problem, source=source, field=field, expected=expected)
+    """The Rig of ``rig.toml``'s tables, every problem of the file found before raising:
+    one RigError, or one standing for all of them (:func:`rubexp._validate.combine_errors`),
+    each naming its key, with "did you mean" for an unknown key near a known one."""
+    errors: list[RubexpError] = []
 
-    unknown = set(data) - set(_SCHEMA) - {"name"}
-    if unknown:
-        k = sorted(unknown)[0]
-        raise err(k, "unknown key", "one of name, " + ", ".join(f"[{t}]" for t in _SCHEMA))
+    def err(field: str, problem: str, expected: str | None = None) -> None:
+        errors.append(RigError(problem, source=source, field=field, expected=expected))
+
+    top = ["name", *(f"[{t}]" for t in _SCHEMA), *(f"[{t}]" for t in SENSOR_TABLES)]
+    for k in sorted(set(data) - set(_SCHEMA) - set(SENSOR_TABLES) - {"name"}):
+        err(k, "unknown key" + did_you_mean(k, [*_SCHEMA, *SENSOR_TABLES, "name"]),
+            "one of " + ", ".join(top))
+    fields: dict[str, Any] = {}
     if "name" not in data:
-        raise err("name", "missing key")
-    fields: dict[str, Any] = {
-        "name": validate_type(data["name"], str, "name", source=source, error=RigError)}
+        err("name", "missing key", "a name for the rig, e.g. name = \"my-rig\"")
+    elif not isinstance(data["name"], str):
+        err("name", f"got {type(data['name']).__name__} {data['name']!r}", "str")
+    else:
+        fields["name"] = data["name"]
     for table, keys in _SCHEMA.items():
         if table not in data:
-            if table in _OPTIONAL_TABLES:
-                continue
-            raise err(f"[{table}]", "missing table")
+            if table not in _OPTIONAL_TABLES:
+                err(f"[{table}]", "missing table",
+                    "a table with " + ", ".join(k for k, v in keys.items() if v.required))
+            continue
         tab = data[table]
         if not isinstance(tab, dict):
-            raise err(f"[{table}]", f"is a {type(tab).__name__}", "a table")
+            err(f"[{table}]", f"is a {type(tab).__name__}", "a table")
+            continue
         for key in tab:
             if key not in keys:
-                raise err(f"{table}.{key}", "unknown key",
-                          "one of " + ", ".join(keys) + " (units are part of the key name)")
+                err(f"{table}.{key}", "unknown key" + did_you_mean(key, keys),
+                    "one of " + ", ".join(keys) + " (units are part of the key name)")
         for key, spec in keys.items():
             name = f"{table}.{key}"
             if key not in tab:
-                if spec.required:
-                    raise err(name, "missing key")
+                if spec.required and not any(did_you_mean(k, [key]) for k in tab
+                                              if k not in keys):
+                    err(name, "missing key", spec.doc)
                 continue
-            v = tab[key]
-            if spec.kind == "str":
-                fields[spec.field] = validate_type(v, str, name, source=source,
-                                                        error=RigError)
-                continue
-            # the value as the user wrote it, checked in the key's units (bounds converted)
-            validate_type(v, int if spec.kind == "int" else (int, float), name, source=source,
-                          error=RigError)
-            # mm -> m as x * 1e-3 (as rubexp always converted: the same floats as before)
-            si = v if spec.per_si == 1.0 else float(v) * (1.0 / spec.per_si)
-            _check_field(spec.field, si, source=source, name=name, per_si=spec.per_si,
-                         shown=v)
-            fields[spec.field] = int(v) if spec.kind == "int" else float(si)
-    if fields["spin"] not in ("x_to_y", "y_to_x"):
-        raise err("acquisition.spin", f"invalid value {fields['spin']!r}",
-                  "'x_to_y' or 'y_to_x'")
-    if "gear_missing_teeth" in fields:
-        _check_missing_teeth(fields["gear_missing_teeth"], int(fields["gear_teeth"]),
-                             "gear.missing_teeth", source)
+            try:
+                fields[spec.field] = _table_value(tab[key], spec, name, source)
+            except RigError as exc:
+                errors.append(exc)
+    if fields.get("spin", "x_to_y") not in ("x_to_y", "y_to_x"):
+        err("acquisition.spin", f"invalid value {fields.pop('spin')!r}",
+            "'x_to_y' or 'y_to_x'")
+    if "gear_missing_teeth" in fields and "gear_teeth" in fields:
+        try:
+            _check_missing_teeth(fields["gear_missing_teeth"], int(fields["gear_teeth"]),
+                                 "gear.missing_teeth", source)
+        except RigError as exc:
+            errors.append(exc)
+    sensors = sensor_map_from_tables(data, source, errors, RigError)
+    if errors:
+        raise combine_errors(errors)
     try:
-        return Rig(**fields, source=source)
+        return Rig(**fields, sensors=sensors, source=source)
     except RigError as exc:  # pragma: no cover - every field was checked above, in file terms
         key = _TOML_KEY_OF.get(exc.field or "", exc.field)
-        raise err(str(key), exc.problem, exc.expected) from exc
+        raise RigError(exc.problem, source=source, field=str(key),
+                       expected=exc.expected) from exc
+
+
+def _table_value(v: Any, spec: _Key, name: str, source: str) -> Any:
+    """One rig.toml value as the Rig field holds it, checked in the key's units."""
+    if spec.kind == "str":
+        return validate_type(v, str, name, source=source, error=RigError)
+    # the value as the user wrote it, checked in the key's units (bounds converted)
+    validate_type(v, int if spec.kind == "int" else (int, float), name, source=source,
+                  error=RigError)
+    # mm -> m as x * 1e-3 (as rubexp always converted: the same floats as before)
+    si = v if spec.per_si == 1.0 else float(v) * (1.0 / spec.per_si)
+    _check_field(spec.field, si, source=source, name=name, per_si=spec.per_si, shown=v)
+    return int(v) if spec.kind == "int" else float(si)
 
 
 def bundled_rig(name: str) -> Rig:

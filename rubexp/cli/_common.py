@@ -56,8 +56,11 @@ def option_name(field: str | None, ctx: click.Context | None = None) -> str | No
 
 
 def fail(message: str, code: int = 1) -> NoReturn:
-    """Print ``error: message`` (one line) on stderr and exit with ``code``."""
-    click.echo(f"error: {' '.join(str(message).split())}", err=True)
+    """Print ``error: message`` on stderr and exit with ``code``: one line, or one line per
+    problem when the message lists several (each on its own line)."""
+    for line in str(message).splitlines() or [""]:
+        if line.strip():
+            click.echo(f"error: {' '.join(line.split())}", err=True)
     sys.exit(code)
 
 

@@ -17,10 +17,19 @@ from typing import Any
 import numpy as np
 
 from rubexp._validate import RecordError, check_number
-from rubexp.record import CHANNELS, UNITS_TO_SI, Backend, ChannelInfo, Record, channel_kind
+from rubexp.record import (
+    CHANNELS,
+    REQUIRED_CHANNELS,
+    UNITS_TO_SI,
+    Backend,
+    ChannelInfo,
+    Record,
+    channel_kind,
+)
+from rubexp.sensors import EXAMPLE_SENSITIVITY, accepted_units, unit_factor
 
 __all__ = [
-    "ROOT_KEYS", "ChannelMeta", "build_record", "to_python", "check_file",
+    "ROOT_KEYS", "FOLDER_SIDECAR", "ChannelMeta", "build_record", "to_python", "check_file",
     "record_root_attrs",
 ]
 
@@ -29,6 +38,9 @@ ROOT_KEYS: tuple[str, ...] = (
     "rubexp_format", "format_version", "sample_rate_hz", "stator_present", "nominal_speed_hz",
     "start_time", "description",
 )
+#: One sidecar for every CSV record of its folder: the keys and tables of a record's own
+#: ``.toml``, which, when there, overrides it key by key.
+FOLDER_SIDECAR = "sidecar.toml"
 #: Format versions this package reads.
 FORMAT_VERSIONS: tuple[int, ...] = (1,)
 
@@ -203,12 +215,15 @@ def build_record(
         if name not in CHANNELS:
             raise RecordError("unknown channel", source=src, field=f"channels/{name}",
                               expected="one of " + ", ".join(CHANNELS))
-    required = ["prox_x", "prox_y", "gear"] + (["acc_x", "acc_y"] if stator else [])
-    for name in required:
+    for name in REQUIRED_CHANNELS:
         if name not in channels:
             raise RecordError("missing channel", source=src, field=f"channels/{name}",
-                              expected="the five channels of the record format" if stator
-                              else "prox_x, prox_y and gear (stator_present is false)")
+                              expected="both proximeters, prox_x and prox_y (the rotor "
+                              "orbit; the gear is optional)")
+    if stator and not ("acc_x" in channels or "acc_y" in channels):
+        raise RecordError("missing channels acc_x and acc_y", source=src,
+                          field="channels/acc_x", expected="at least one accelerometer "
+                          "where stator_present is true (the stator's motion)")
     infos: dict[str, ChannelInfo] = {}
     lengths: dict[str, int] = {}
     for name in CHANNELS:
@@ -230,14 +245,21 @@ def build_record(
             raise RecordError("missing units", source=src, field=f"{fld}.units",
                               expected=" or ".join(UNITS_TO_SI[channel_kind(name)]))
         units = _as_str(meta.units, f"{fld}.units", src).strip()
-        allowed = UNITS_TO_SI[channel_kind(name)]
-        if units not in allowed:
-            raise RecordError(f"invalid units {units!r}", source=src, field=f"{fld}.units",
-                              expected=" or ".join(allowed) + f" for a {channel_kind(name)}")
+        kind = channel_kind(name)
+        found = unit_factor(kind, units)
+        if found is None:
+            volts = kind != "voltage" and units in ("V", "mV")
+            raise RecordError(f"invalid units {units!r}" + (
+                " without a sensitivity" if volts else ""), source=src, field=f"{fld}.units",
+                expected=(f"rig.toml's [sensitivity] {name} = "
+                          f"\"{EXAMPLE_SENSITIVITY.get(kind)}\" (your transducer's)" if volts else
+                          " or ".join(accepted_units(kind)) + f" for a {kind}"))
         scale = 1.0 if meta.scale is None else _as_float(meta.scale, f"{fld}.scale", src)
         if scale == 0:
             raise RecordError("must not be 0", source=src, field=f"{fld}.scale")
         offset = 0.0 if meta.offset is None else _as_float(meta.offset, f"{fld}.offset", src)
+        # another spelling of a unit (um as "µm", mils): the record format's unit, scaled
+        units, scale, offset = found[0], scale * found[1], offset * found[1]
         infos[name] = ChannelInfo(name, units, scale, offset)
     if len(set(lengths.values())) > 1:
         first = next(iter(lengths))

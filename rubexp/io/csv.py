@@ -34,18 +34,27 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from rubexp._validate import RecordError
+from rubexp._validate import RecordError, combine_errors
 from rubexp.atomic import atomic_path
-from rubexp.io._common import ChannelMeta, build_record, record_root_attrs, to_python
-from rubexp.record import CHANNELS, REGIMES, Record, Truth
+from rubexp.io._common import (
+    FOLDER_SIDECAR,
+    ChannelMeta,
+    build_record,
+    record_root_attrs,
+    to_python,
+)
+from rubexp.record import CHANNELS, REGIMES, REQUIRED_CHANNELS, Record, Truth
 from rubexp.rig import dumps_toml
+from rubexp.sensors import SensorMap, resolve_channel
 
 __all__ = ["CSVBackend", "sniff", "read", "write", "sidecar_path", "truth_path",
-           "TIME_TOLERANCE_STEPS"]
+           "TIME_TOLERANCE_STEPS", "FOLDER_SIDECAR", "folder_sidecar_path"]
 
 #: Largest allowed departure of a sample time from the uniform grid, in sample steps.
 TIME_TOLERANCE_STEPS = 0.25
 _TABLES = ("units", "scale", "offset", "dtype", "truth")
+#: ``stator_present`` of a record whose sidecars do not say, by the run folder it lies in.
+_FOLDER_STATOR = {"records": True, "baseline": False}
 
 
 def sidecar_path(path: Path) -> Path:
@@ -77,11 +86,7 @@ def sniff(path: Path) -> bool:
     return "time_s" in cols and any(c in CHANNELS for c in cols)
 
 
-def _load_toml(path: Path) -> dict[str, Any]:
-    side = sidecar_path(path)
-    if not side.is_file():
-        raise RecordError("missing metadata file", source=side, field="file",
-                          expected=f"a .toml of the same stem beside {Path(path).name}")
+def _parse_toml(side: Path) -> dict[str, Any]:
     try:
         return tomllib.loads(side.read_text(encoding="utf-8-sig"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
@@ -89,6 +94,38 @@ def _load_toml(path: Path) -> dict[str, Any]:
     except OSError as exc:
         raise RecordError(f"cannot read: {exc.strerror or exc}", source=side,
                           field="file") from exc
+
+
+def folder_sidecar_path(path: Path) -> Path:
+    """The folder's sidecar, :data:`FOLDER_SIDECAR`, beside a ``.csv`` record."""
+    return Path(path).with_name(FOLDER_SIDECAR)
+
+
+def _load_toml(path: Path) -> dict[str, Any]:
+    """The record's metadata: the folder's ``sidecar.toml`` (when there is one), overridden
+    key by key (tables merged) by the record's own ``.toml`` (required without the former)."""
+    side, folder = sidecar_path(path), folder_sidecar_path(path)
+    has_own, has_folder = side.is_file(), folder.is_file() and folder != side
+    if not has_own and not has_folder:
+        raise RecordError("missing metadata file", source=side, field="file",
+                          expected=f"a .toml of the same stem beside {Path(path).name}, or "
+                          f"one {FOLDER_SIDECAR} for the whole folder")
+    meta: dict[str, Any] = _parse_toml(folder) if has_folder else {}
+    for key, value in (_parse_toml(side) if has_own else {}).items():
+        if isinstance(value, dict) and isinstance(meta.get(key), dict):
+            meta[key] = {**meta[key], **value}
+        else:
+            meta[key] = value
+    if "stator_present" not in meta and Path(path).parent.name in _FOLDER_STATOR:
+        # records/ holds records with the stator in place, baseline/ stator-free ones
+        meta["stator_present"] = _FOLDER_STATOR[Path(path).parent.name]
+    return meta
+
+
+def _metadata_source(path: Path) -> Path:
+    """The file to name for a metadata problem: the record's .toml, else the folder's."""
+    side = sidecar_path(path)
+    return side if side.is_file() else folder_sidecar_path(path)
 
 
 def _read_column(path: Path, name: str) -> np.ndarray:
@@ -173,10 +210,12 @@ class CSVBackend:
 
     path: str
     dtypes: tuple[tuple[str, str], ...] = ()
+    #: channel -> its column in the file, where rig.toml's ``[channels]`` renames it
+    columns: tuple[tuple[str, str], ...] = ()
 
     def read_channel(self, name: str) -> np.ndarray:
         path = Path(self.path)
-        col = _read_column(path, name)
+        col = _read_column(path, dict(self.columns).get(name, name))
         want = dict(self.dtypes).get(name)
         if want is not None and np.dtype(want) != col.dtype:
             dt = np.dtype(want)
@@ -227,58 +266,144 @@ def _dtypes(meta: dict[str, Any], side: Path) -> dict[str, np.dtype]:
     return out
 
 
-def _check_columns(path: Path, cols: list[str], meta: dict[str, Any]) -> None:
-    if "time_s" not in cols:
-        raise RecordError(f"no time_s column in the header {cols!r}", source=path,
-                          field="time_s", expected="a header row with time_s and the channels")
+def _check_columns(path: Path, cols: list[str], meta: dict[str, Any],
+                   sensors: SensorMap) -> list[RecordError]:
+    """The header's problems: no time column, a repeated name, a missing channel (named with
+    the header's unknown columns: a renamed column is usually the cause)."""
+    problems: list[RecordError] = []
+    time_col = sensors.column("time_s")
+    if time_col not in cols:
+        problems.append(RecordError(f"no {time_col} column in the header {cols!r}",
+                                    source=path, field="time_s",
+                                    expected="a header row with the time and the channels"
+                                    + ("" if time_col != "time_s" else " (or [channels] "
+                                       "time_s = \"<your column>\" in rig.toml)")))
     if len(set(cols)) != len(cols):
         dup = next(c for c in cols if cols.count(c) > 1)
-        raise RecordError("column appears twice in the header", source=path, field=dup)
+        problems.append(RecordError("column appears twice in the header", source=path,
+                                    field=dup))
     stator = meta.get("stator_present")
-    required = ["prox_x", "prox_y", "gear"] + (["acc_x", "acc_y"] if stator is not False
-                                               else [])
-    missing = [c for c in required if c not in cols]
+    mapped = {sensors.column(c): c for c in CHANNELS}
+    missing = [c for c in REQUIRED_CHANNELS if sensors.column(c) not in cols]
+    if stator is not False and not any(sensors.column(c) in cols for c in ("acc_x", "acc_y")):
+        missing += ["acc_x", "acc_y"]
     if missing:
-        unknown = [c for c in cols if c not in CHANNELS and c != "time_s"]
-        hint = (f"; the header's unknown columns: {', '.join(map(repr, unknown))}" if unknown
+        known = set(mapped) | {time_col}
+        unknown = [c for c in cols if c not in known]
+        named = ", ".join(c if sensors.column(c) == c else f"{c} (column "
+                          f"{sensors.column(c)!r})" for c in missing)
+        hint = (f"; the header's unknown columns: {', '.join(map(repr, unknown))} (rig.toml's "
+                "[channels] maps your column names, e.g. prox_x = \"DX1\")" if unknown
                 else "")
-        raise RecordError(f"missing column(s) {', '.join(missing)} in the header{hint}",
-                          source=path, field=f"channels/{missing[0]}",
-                          expected="a header row naming time_s and the channels "
-                          + ", ".join(required))
+        problems.append(RecordError(
+            f"missing column(s) {named} in the header{hint}", source=path,
+            field=f"channels/{missing[0]}", expected="a header row naming the time and the "
+            "channels prox_x, prox_y" + (", acc_x and/or acc_y" if stator is not False else "")
+            + " (gear optional)"))
+    return problems
 
 
-def read(path: Path) -> Record:
-    """Open a CSV record (its ``.toml``, header and time column); channels on demand."""
+def _channel_metas(path: Path, side: Path, meta: dict[str, Any], cols: list[str],
+                   n: int, dtypes: dict[str, np.dtype], sensors: SensorMap,
+                   rig_source: str, problems: list[RecordError]) -> dict[str, ChannelMeta]:
+    """Each channel the header holds, its units resolved to the record format's (the
+    sidecars' ``[units]`` or rig.toml's, volts through rig.toml's ``[sensitivity]``)."""
+    units = meta.get("units", {})
+    scales, offsets = meta.get("scale", {}), meta.get("offset", {})
+    metas: dict[str, ChannelMeta] = {}
+    for c in CHANNELS:
+        if sensors.column(c) not in cols:
+            continue
+        spec = sensors.spec(c)
+        own = units.get(c)
+        if own is not None and spec.units is not None and str(own).strip() != spec.units:
+            problems.append(RecordError(
+                f"units {own!r} here but {spec.units!r} in {rig_source}", source=side,
+                field=f"units.{c}", expected="one statement of the units (or the same in "
+                "both)"))
+            continue
+        given = own if own is not None else spec.units
+        if given is None:
+            metas[c] = ChannelMeta((n,), dtypes.get(c, np.dtype("float64")), None)
+            continue
+        scale, offset = scales.get(c), offsets.get(c)
+        if not isinstance(given, str) or not all(
+                v is None or (isinstance(v, (int, float)) and not isinstance(v, bool))
+                for v in (scale, offset)):
+            # left to build_record, which names the bad value
+            metas[c] = ChannelMeta((n,), dtypes.get(c, np.dtype("float64")), given, scale,
+                                   offset)
+            continue
+        try:
+            u, k, o = resolve_channel(c, given, 1.0 if scale is None else float(scale),
+                                      0.0 if offset is None else float(offset),
+                                      spec.sensitivity,
+                                      sensitivity_key=f"[sensitivity] {c} in {rig_source}")
+        except ValueError as exc:
+            problems.append(RecordError(str(exc), source=side if own is not None
+                                        else rig_source, field=f"channels/{c}.units"))
+            continue
+        metas[c] = ChannelMeta((n,), dtypes.get(c, np.dtype("float64")), u,
+                               None if (scale is None and k == 1.0) else k,
+                               None if (offset is None and o == 0.0) else o)
+    return metas
+
+
+def read(path: Path, *, sensors: SensorMap | None = None,
+         rig_source: str = "rig.toml") -> Record:
+    """Open a CSV record (its sidecars, header and time column); channels on demand.
+
+    Parameters
+    ----------
+    path : Path
+        The ``.csv``.
+    sensors : SensorMap, optional
+        rig.toml's column names, units and sensitivities (:attr:`rubexp.rig.Rig.sensors`).
+    rig_source : str
+        The rig file, named in messages about its tables.
+
+    Raises
+    ------
+    RecordError
+        Every problem of the sidecars and the header at once (one line each), then those of
+        the time column.
+    """
     path = Path(path)
+    sensors = sensors or SensorMap()
     meta = _load_toml(path)
-    side = sidecar_path(path)
+    side = _metadata_source(path)
+    problems: list[RecordError] = []
     for tab in ("units", "scale", "offset", "dtype"):
         if tab in meta and not isinstance(meta[tab], dict):
-            raise RecordError(f"is a {type(meta[tab]).__name__}", source=side, field=tab,
-                              expected=f"a [{tab}] table")
-    units = meta.get("units")
-    if units is None:
-        raise RecordError("missing table", source=side, field="units",
-                          expected="a [units] table, e.g. prox_x = \"mm\"")
-    dtypes = _dtypes(meta, side)
+            problems.append(RecordError(f"is a {type(meta[tab]).__name__}", source=side,
+                                        field=tab, expected=f"a [{tab}] table"))
+            meta.pop(tab)
+    if "units" not in meta and not any(sensors.spec(c).units for c in CHANNELS):
+        problems.append(RecordError("missing table", source=side, field="units",
+                                    expected="a [units] table, e.g. prox_x = \"mm\" (or "
+                                    "rig.toml's [units])"))
+    try:
+        dtypes = _dtypes(meta, side)
+    except RecordError as exc:
+        problems.append(exc)
+        dtypes = {}
     cols = _header(path)
-    _check_columns(path, cols, meta)
-    time_s = _read_column(path, "time_s").astype(np.float64)
+    problems += _check_columns(path, cols, meta, sensors)
+    if problems:
+        raise combine_errors(list(problems))
+    time_s = _read_column(path, sensors.column("time_s")).astype(np.float64)
     n = int(time_s.shape[0])
     _check_row_widths(path, len(cols), n)
     attrs = {k: (v.isoformat() if isinstance(v, (_dt.datetime, _dt.date, _dt.time)) else v)
              for k, v in meta.items() if k not in _TABLES}
-    metas = {}
-    for c in cols:
-        if c not in CHANNELS:  # time_s and any other column: not channel data
-            continue
-        metas[c] = ChannelMeta((n,), dtypes.get(c, np.dtype("float64")), units.get(c),
-                               meta.get("scale", {}).get(c), meta.get("offset", {}).get(c))
+    metas = _channel_metas(path, side, meta, cols, n, dtypes, sensors, rig_source, problems)
+    if problems:
+        raise combine_errors(list(problems))
+    columns = tuple((c, sensors.column(c)) for c in metas if sensors.column(c) != c)
     # metadata errors of the .toml name the .toml; column errors name the .csv
     try:
         rec = build_record(path, "csv", attrs, metas, CSVBackend(
-            str(path), tuple(sorted((c, str(d)) for c, d in dtypes.items()))))
+            str(path), tuple(sorted((c, str(d)) for c, d in dtypes.items())), columns))
     except RecordError as exc:
         if exc.field in ("sample_rate_hz", "stator_present", "nominal_speed_hz",
                          "start_time", "description", "rubexp_format", "format_version") or (

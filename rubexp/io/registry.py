@@ -18,6 +18,7 @@ Detection rule for :func:`read` without ``format``:
 from __future__ import annotations
 
 import importlib
+import inspect
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ from pathlib import Path
 from rubexp._validate import RecordError, RubexpError, SettingsError
 from rubexp.io._common import check_file
 from rubexp.record import Record
+from rubexp.sensors import SensorMap
 
 __all__ = ["Layout", "register_reader", "registered", "detect", "read", "write", "layout",
            "UNEXPECTED"]
@@ -77,11 +79,15 @@ class Layout:
         except Exception:  # a sniffer is a guess: an unreadable file is "not mine"
             return False
 
-    def read(self, path: Path) -> Record:
-        """Open ``path`` with this layout."""
+    def read(self, path: Path, sensors: SensorMap | None = None,
+             rig_source: str = "rig.toml") -> Record:
+        """Open ``path`` with this layout; ``sensors`` (rig.toml's column names, units and
+        sensitivities) go to a reader that takes them (the CSV layout's)."""
         fn = self._get("read")
         if fn is None:
             raise SettingsError(f"layout {self.name!r} cannot be read", field="format")
+        if sensors and "sensors" in inspect.signature(fn).parameters:
+            return fn(path, sensors=sensors, rig_source=rig_source)
         return fn(path)
 
     def write(self, record: Record, path: Path) -> None:
@@ -161,7 +167,8 @@ def detect(path: str | Path) -> Layout | None:
     return by_ext[0] if by_ext else None
 
 
-def read(path: str | Path, *, format: str | None = None) -> Record:
+def read(path: str | Path, *, format: str | None = None, sensors: SensorMap | None = None,
+         rig_source: str = "rig.toml") -> Record:
     """Open a record lazily: metadata now, samples when ``raw``/``data``/``si`` ask.
 
     Parameters
@@ -171,6 +178,11 @@ def read(path: str | Path, *, format: str | None = None) -> Record:
     format : str, optional
         Force a layout (``"hdf5"``, ``"csv"``, ``"mat"``, ``"tdms"`` or a registered one)
         instead of detecting it.
+    sensors : SensorMap, optional
+        How the lab's DAQ stores the channels (:attr:`rubexp.rig.Rig.sensors`: column names,
+        units, sensitivities), for the layouts that name channels freely (CSV).
+    rig_source : str
+        The rig file those come from, named in messages.
 
     Returns
     -------
@@ -191,6 +203,7 @@ def read(path: str | Path, *, format: str | None = None) -> Record:
     >>> import numpy as np
     >>> from rubexp import io
     >>> from rubexp.record import Record
+from rubexp.sensors import SensorMap
     >>> n = 1000
     >>> rec = Record.from_arrays({"prox_x": np.zeros(n), "prox_y": np.zeros(n),
     ...                           "gear": np.zeros(n)}, {"prox_x": "mm", "prox_y": "mm",
@@ -218,7 +231,7 @@ def read(path: str | Path, *, format: str | None = None) -> Record:
                               expected="one of " + ", ".join(exts))
         lay = found
     try:
-        return lay.read(path)
+        return lay.read(path, sensors, rig_source)
     except RubexpError:
         raise
     except Exception as exc:  # one bad file must never stop a run: name it, keep the cause

@@ -6,8 +6,9 @@ are still processed. What it looks at in ``records/`` and ``baseline/``:
 
 * files a reader claims by extension or content are records (``.h5``, ``.csv``, ``.mat``,
   ``.tdms``, or any extension whose content sniffs as a layout);
-* a ``.toml`` beside a ``.csv`` of the same stem is that record's metadata; a lone ``.toml``
-  is a failure (a CSV record missing its data);
+* a ``.toml`` beside a ``.csv`` of the same stem is that record's metadata, ``sidecar.toml``
+  that of every CSV of the folder; another lone ``.toml`` is a failure (a CSV record missing
+  its data);
 * ``<stem>.truth.csv`` (the simulator's truth beside a CSV record), hidden files, temporary
   files of an interrupted write and folders are skipped; anything else (a README, a plot) is
   ignored;
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rubexp._validate import RecordError
+from rubexp.io._common import FOLDER_SIDECAR
 from rubexp.io.registry import detect, read
 from rubexp.record import Record
 from rubexp.rig import Rig, load_rig
@@ -88,6 +90,8 @@ def record_files(folder: Path) -> list[Path]:
         if not broken and not p.is_file():
             continue
         if p.suffix.lower() == ".toml":
+            if name == FOLDER_SIDECAR:  # the metadata of every CSV of the folder
+                continue
             if not p.with_suffix(".csv").is_file() and not p.with_suffix(".CSV").is_file():
                 out.append(p)  # a sidecar without its data: reported as a failure
             continue
@@ -96,7 +100,8 @@ def record_files(folder: Path) -> list[Path]:
     return out
 
 
-def _open_folder(folder: Path) -> tuple[list[Record], list[tuple[Path, RecordError]]]:
+def _open_folder(folder: Path, rig: Rig | None = None
+                 ) -> tuple[list[Record], list[tuple[Path, RecordError]]]:
     records: list[Record] = []
     failures: list[tuple[Path, RecordError]] = []
     for p in record_files(folder):
@@ -104,21 +109,24 @@ def _open_folder(folder: Path) -> tuple[list[Record], list[tuple[Path, RecordErr
             if p.suffix.lower() == ".toml" and not _is_broken_link(p):
                 raise RecordError("metadata file without its .csv", source=p, field="file",
                                   expected=f"{p.with_suffix('.csv').name} beside it")
-            records.append(read(p))  # a broken link: check_file names it
+            # a broken link: check_file names it
+            records.append(read(p) if rig is None or not rig.sensors else
+                           read(p, sensors=rig.sensors, rig_source=rig.source or "rig.toml"))
         except RecordError as exc:
             failures.append((p, exc))
     records.sort(key=_sort_key)
     return records, failures
 
 
-def open_baseline(run_dir: str | Path
+def open_baseline(run_dir: str | Path, rig: Rig | None = None
                   ) -> tuple[tuple[Record, ...], tuple[tuple[Path, RecordError], ...]]:
     """The run's ``baseline/`` records (sorted as :func:`read_run` sorts them) and the files
-    of it that failed to open; both empty when the folder is absent."""
+    of it that failed to open; both empty when the folder is absent. ``rig``'s sensor tables
+    say how CSV records store their channels."""
     folder = Path(run_dir) / "baseline"
     if not folder.is_dir():
         return (), ()
-    records, failures = _open_folder(folder)
+    records, failures = _open_folder(folder, rig)
     return tuple(records), tuple(failures)
 
 
@@ -154,7 +162,7 @@ def read_run(run_dir: str | Path, *, baseline: tuple[tuple[Record, ...], tuple[
     if not rec_dir.is_dir():
         raise RecordError("missing folder", source=path, field="records/",
                           expected="a records/ folder with one record per file")
-    records, failures = _open_folder(rec_dir)
-    base, base_failures = open_baseline(path) if baseline is None else baseline
+    records, failures = _open_folder(rec_dir, rig)
+    base, base_failures = open_baseline(path, rig) if baseline is None else baseline
     return Run(path=path, rig=rig, records=tuple(records), baseline=tuple(base),
                failures=(*failures, *base_failures))

@@ -45,9 +45,10 @@ def _canonical(obj: Any) -> bytes:
 
 
 def rig_hash(rig: Rig) -> str:
-    """sha256 of every field of the rig (its ``source`` path left out)."""
+    """sha256 of every field of the rig (its ``source`` path left out, and its sensor tables
+    when it has none: a rig without them hashes as it did before they existed)."""
     fields = {f.name: getattr(rig, f.name) for f in dataclasses.fields(rig)
-              if f.name != "source"}
+              if f.name != "source" and (f.name != "sensors" or rig.sensors)}
     return _sha256_bytes(_canonical(fields))
 
 

@@ -271,7 +271,7 @@ def plan_run(
         baseline = None
         if early is not None and early.enabled and "eccentricity" in outputs:
             # the baseline first: its fit runs on a worker while the records are opened here
-            baseline = open_baseline(run_path)
+            baseline = open_baseline(run_path, rig)
             early.submit(rig, settings, baseline[0])
         run = read_run(run_path, baseline=baseline)
     except RubexpError as exc:

@@ -95,8 +95,9 @@ def bad_truncated_h5(d: Path, fraction: float = 0.6) -> tuple[Path, str]:
 
 
 def bad_missing_channel(d: Path) -> tuple[Path, str]:
-    return _h5_edit(d / "missing_channel.h5", lambda f: f.__delitem__("channels/acc_y")), \
-        "channels/acc_y"
+    # a proximeter: without both there is no orbit (one accelerometer or no gear degrade)
+    return _h5_edit(d / "missing_channel.h5", lambda f: f.__delitem__("channels/prox_y")), \
+        "channels/prox_y"
 
 
 def bad_wrong_units(d: Path) -> tuple[Path, str]:

@@ -196,9 +196,13 @@ def test_csv_missing_column_and_header(tmp_path: Path) -> None:
     path = _csv(tmp_path)
     lines = path.read_text().splitlines()
     path.write_text("\n".join(",".join(r.split(",")[:-1]) for r in lines) + "\n")  # no gear
+    assert "gear" not in io.read(path).channels  # the speed then comes from the orbit
+    cols = lines[0].split(",")
+    keep = [i for i, c in enumerate(cols) if c.strip() != "prox_y"]
+    path.write_text("\n".join(",".join(r.split(",")[i] for i in keep) for r in lines) + "\n")
     with pytest.raises(RecordError) as info:
         io.read(path)
-    assert_names(info.value, path, "channels/gear")
+    assert_names(info.value, path, "channels/prox_y")
     path.write_text("\n".join(lines[1:]) + "\n")  # no header row
     with pytest.raises(RecordError, match="no time_s column") as info:
         io.read(path)
@@ -245,7 +249,8 @@ def _mat_vars(n: int = 300) -> dict:
 
 
 @pytest.mark.parametrize(("change", "field"), [
-    (lambda v: v.pop("acc_x"), "channels/acc_x"),
+    (lambda v: v.pop("prox_x"), "channels/prox_x"),
+    (lambda v: (v.pop("acc_x"), v.pop("acc_y")), "channels/acc_x"),
     (lambda v: v["units"].pop("gear"), "channels/gear.units"),
     (lambda v: v["units"].__setitem__("acc_x", "furlong"), "channels/acc_x.units"),
     (lambda v: v.pop("sample_rate_hz"), "sample_rate_hz"),

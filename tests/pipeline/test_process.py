@@ -114,8 +114,8 @@ def _write_bad_records(records: Path, good: Path) -> dict[str, str]:
     p = records / "missing_channel.h5"
     shutil.copy(good, p)
     with h5py.File(p, "r+") as f:
-        del f["channels/acc_y"]
-    bad["missing_channel.h5"] = "channels/acc_y"
+        del f["channels/prox_y"]  # one accelerometer or no gear degrades; no orbit fails
+    bad["missing_channel.h5"] = "channels/prox_y"
     p = records / "nan_burst.h5"
     shutil.copy(good, p)
     with h5py.File(p, "r+") as f:
