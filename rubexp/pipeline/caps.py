@@ -8,7 +8,9 @@ Some flags say they may not be, and cap it whatever the kinematics say:
 - a clipped channel (``flag_clipped``): runouts understated, the spectrum distorted;
 - a dead accelerometer (``flag_dead_channel``): the stator's motion on that axis is
   unknown, so the relative orbit, and the contact judged on it, may be wrong (the rotor's
-  speed, whirl and runout are still measured);
+  speed, whirl and runout are still measured); a record with one accelerometer
+  (``flag_one_accelerometer``) has its other axis rebuilt from the rotor's orbit, exact
+  for a circular whirl only;
 - runouts beyond what the rig allows (``flag_implausible_runout``): not rub but units or
   calibration, so no regime is trusted at all;
 - a run whose 1X whirls backward (``flag_spin_reversed``, :mod:`rubexp.analysis.spin`): the
@@ -33,8 +35,12 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, MutableMapping
 from typing import Any
 
-__all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "cap_confidence",
+__all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "MISSING_AXIS", "cap_confidence",
            "flag_window", "mark_quality", "plausible", "plausibility_warnings"]
+
+#: ``channel_health``'s word for an accelerometer the record lacks (its axis rebuilt from the
+#: other through the rotor's orbit, :func:`rubexp.pipeline.products.stator.one_axis_stator`).
+MISSING_AXIS = "missing: the stator's motion on this axis rebuilt from the other axis"
 
 #: Below this a window is ``flag_low_confidence``.
 LOW_CONFIDENCE = 0.7
@@ -44,6 +50,8 @@ FLAG_CAPS: dict[str, tuple[float, str]] = {
     "flag_clipped": (0.5, "a clipped channel understates runouts and distorts the spectrum"),
     "flag_dead_channel": (0.5, "a dead accelerometer: the stator's motion on that axis is "
                                "unknown"),
+    "flag_one_accelerometer": (0.5, "one accelerometer: the stator's other axis is rebuilt "
+                                    "from the rotor's orbit, exact only for circular whirls"),
     "flag_implausible_runout": (0.0, "runouts beyond what the rig allows"),
     "flag_spin_reversed": (0.0, "the run's 1X whirls backward: the spin in rig.toml or the "
                                 "probes are the wrong way round, every direction mirrored"),
@@ -113,17 +121,20 @@ def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
     notes = [f"{f.field}: {f.message}" for f in flags]
     notes += [f"channels/{name}: {why}" for name, why in dead.items()
               if not any(f.field == f"channels/{name}" and f.kind == "flat" for f in flags)]
+    missing = {name for name, why in dead.items() if why == MISSING_AXIS}
     for row in rows:
         row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
         row["flag_flat"] = any(f.kind == "flat" for f in flags)
-        row["flag_dead_channel"] = bool(dead)
+        row["flag_dead_channel"] = bool(set(dead) - missing)
+        row["flag_one_accelerometer"] = bool(missing)
         row["quality"] = "; ".join(notes)
         cap_confidence(row)
 
 
 def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
                           ) -> list[tuple[str, str]]:
-    """The run's warnings for its implausible windows and dead channels (one line each)."""
+    """The run's warnings for its implausible windows, dead or missing accelerometers and
+    speeds that fell back from the gear (one line each)."""
     rows = list(rows)
     out: list[tuple[str, str]] = []
     bad = [r for r in rows if r.get("flag_implausible_runout")]
@@ -137,6 +148,22 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
         out.append((where, f"{len(dead)} record(s) (first {dead[0]}) with a dead "
                            f"accelerometer: confidence capped at "
                            f"{FLAG_CAPS['flag_dead_channel'][0]:g}"))
+    one = sorted({str(r["record"]) for r in rows if r.get("flag_one_accelerometer")})
+    if one:
+        out.append((where, f"{len(one)} record(s) (first {one[0]}) with one accelerometer: "
+                           "the stator's other axis rebuilt from the rotor's orbit, "
+                           f"confidence capped at "
+                           f"{FLAG_CAPS['flag_one_accelerometer'][0]:g}"))
+    fell: dict[str, list[str]] = {}
+    for r in rows:
+        src = r.get("speed_source")
+        if src and src != "gear":
+            why = str(r.get("gear_reason") or "").split(":")[0] or "the gear unusable"
+            fell.setdefault(f"from {src} ({why})", []).append(str(r["record"]))
+    for how, recs in sorted(fell.items()):
+        names = sorted(set(recs))
+        out.append((where, f"{len(names)} record(s) (first {names[0]}) with the speed {how}, "
+                           "not the gear (gear_reason in results.csv says why)"))
     return out
 
 

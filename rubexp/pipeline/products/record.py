@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from rubexp._validate import RecordError
+from rubexp.pipeline.caps import MISSING_AXIS
 from rubexp.pipeline.graph import Context, product
 from rubexp.record import Segment
 
@@ -54,7 +56,11 @@ def _channel_health(ctx: Context) -> dict[str, str]:
     if acc is not None:
         dead.update(P.dead_axes({"acc_x": rms("acc_x", acc.real),
                                  "acc_y": rms("acc_y", acc.imag)}, P.ACC_FLOOR_M_S2, "m/s^2"))
+        for name in ("acc_x", "acc_y"):
+            if not rec.has(name):
+                dead[name] = MISSING_AXIS
     return dead
+
 
 
 @product("rotor_orbit", "record", needs=("record", "prox_z", "channel_health"))
@@ -73,6 +79,10 @@ def _rotor_orbit(ctx: Context) -> np.ndarray:
     return z - z.mean()
 
 
+#: ``gear_reason`` of a record without a gear channel.
+NO_GEAR = "no gear channel in the record"
+
+
 @product("gear", "record", needs=("record",))
 def _gear(ctx: Context) -> Any:
     """Gear pulses to instantaneous speed and shaft angle (with repair counts)."""
@@ -80,6 +90,10 @@ def _gear(ctx: Context) -> Any:
 
     rec = ctx["record"]
     rig, st = ctx.rig, ctx.settings
+    if not rec.has("gear"):
+        # no pickup: an unusable gear, so that the speed falls back as for a flat one
+        flat = gear_speed(np.zeros(rec.n_samples), rec.sample_rate_hz, teeth=rig.gear_teeth)
+        return dataclasses.replace(flat, reason=NO_GEAR)
     return gear_speed(rec.si("gear"), rec.sample_rate_hz, teeth=rig.gear_teeth,
                       missing_teeth=rig.gear_missing_teeth,
                       expected_speed_hz=rec.nominal_speed_hz or None,

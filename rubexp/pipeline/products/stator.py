@@ -19,7 +19,8 @@ import numpy as np
 from rubexp.pipeline.graph import Context, product
 from rubexp.pipeline.settings import ProcessSettings
 
-__all__ = ["StatorParts", "highpasses", "settling_samples"]
+__all__ = ["StatorParts", "highpasses", "settling_samples", "one_axis_stator",
+           "ONE_AXIS_FLOOR"]
 
 
 @dataclass(frozen=True)
@@ -96,9 +97,49 @@ def _stator_acc(ctx: Context) -> np.ndarray | None:
     from rubexp.io.ingest import spin_frame
 
     rec = ctx["record"]
-    if not (rec.has("acc_x") and rec.has("acc_y")):
+    if not (rec.has("acc_x") or rec.has("acc_y")):
         return None
+    if not (rec.has("acc_x") and rec.has("acc_y")):
+        ax, ay = one_axis_stator(rec.si("acc_x") if rec.has("acc_x") else None,
+                                 rec.si("acc_y") if rec.has("acc_y") else None,
+                                 rec.si("prox_x"), rec.si("prox_y"))
+        return spin_frame(ax, ay, ctx.rig.spin)
     return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.rig.spin)
+
+
+#: Rotor lines weaker than this fraction of the orbit's strongest carry no stator axis over
+#: (their gain would be the ratio of two noises).
+ONE_AXIS_FLOOR = 1e-3
+
+
+def one_axis_stator(acc_x: np.ndarray | None, acc_y: np.ndarray | None,
+                    prox_x: np.ndarray, prox_y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Both stator axes from one accelerometer, through the rotor's orbit.
+
+    A stator driven by its rotor (through the contact) moves, at each frequency line, as the
+    rotor's orbit times one complex gain: ``Z_s(f) = G(f) Z_r(f)`` line by line. When each
+    line whirls in one sense (a circular whirl, forward or backward), the gain of the present
+    axis, ``G = A(f) / P(f)`` against the probe on the same axis, carries over exactly to the
+    other axis: ``A_other(f) = G(f) P_other(f)`` (both senses, the sign worked out in the
+    conjugates). It is not exact for a line that whirls both ways with different gains (an
+    elliptic stator orbit) and misses what the stator does on its own (ringing at its natural
+    frequency, impacts): the pipeline flags such records (``flag_one_accelerometer``) and caps
+    their confidence. Lines of the rotor below :data:`ONE_AXIS_FLOOR` of its strongest carry
+    nothing (a Tikhonov floor on the ratio).
+    """
+    if acc_x is None and acc_y is None:
+        raise ValueError("no accelerometer")
+    have, probe, other = ((acc_x, prox_x, prox_y) if acc_x is not None
+                          else (acc_y, prox_y, prox_x))
+    assert have is not None
+    n = have.shape[0]
+    a = np.fft.rfft(have - have.mean())
+    p = np.fft.rfft(probe - probe.mean())
+    q = np.fft.rfft(other - other.mean())
+    floor = (ONE_AXIS_FLOOR * float(np.abs(p).max(initial=0.0))) ** 2
+    gain = a * np.conj(p) / (np.abs(p) ** 2 + (floor if floor > 0 else 1.0))
+    rebuilt = np.fft.irfft(gain * q, n)
+    return (have, rebuilt) if acc_x is not None else (rebuilt, have)
 
 
 @product("stator_parts", "record", needs=("record", "stator_acc", "speed", "windows",
