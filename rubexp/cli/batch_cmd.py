@@ -49,14 +49,17 @@ class _Progress(Progress):
               help="Output to make (repeat or comma-separate; default: all).")
 @click.option("--settings", "settings_file", type=click.Path(exists=True, dir_okay=False),
               default=None, help="TOML file of processing settings.")
+@click.option("--set", "set_", multiple=True, metavar="KEY=VALUE",
+              help="A processing setting, e.g. --set window_s=4 (repeatable; over "
+                   "--settings; `rubexp settings` lists them).")
 @click.option("--report/--no-report", default=None,
               help="Also write each run's report (a pipeline file may ask for it).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress and no closing table.")
 @click.pass_context
 def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             scheduler: str | None, dask_local: bool, out_dir: Path | None, force: bool,
-            only: tuple[str, ...], settings_file: str | None, report: bool | None,
-            quiet: bool) -> None:
+            only: tuple[str, ...], settings_file: str | None, set_: tuple[str, ...],
+            report: bool | None, quiet: bool) -> None:
     """Reprocess every run directory under ROOT, or the runs of a pipeline file.
 
     ROOT is a campaign folder (every folder under it holding rig.toml and records/ is a run)
@@ -87,6 +90,12 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     if spec.kind == "dask":
         call_api(check_dask_available)
     settings = None if settings_file is None else call_api(_read_settings_file, settings_file)
+    if set_:
+        from rubexp.cli.process_cmd import parse_set
+        from rubexp.pipeline.settings import ProcessSettings
+
+        settings = {**(settings or {}), **parse_set(set_)}
+        call_api(ProcessSettings.from_dict, settings, source="--set")  # bad keys: exit 2
     only_t = tuple(only) if only else None
     with _Progress("batch", enabled=None if not quiet else False) as progress:
         if root.is_file():

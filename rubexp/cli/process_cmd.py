@@ -10,6 +10,7 @@ from typing import Any
 import click
 
 from rubexp.cli._common import Progress, call_api, exit_if_failed
+from rubexp.cli._settings_file import read_settings_file
 from rubexp.vocabulary import OUTPUTS
 
 __all__ = ["command", "parse_set", "print_summary"]
@@ -53,6 +54,9 @@ def _list_settings(ctx: click.Context, _param: Any, value: bool) -> None:
 @click.option("--set", "set_", multiple=True, metavar="KEY=VALUE",
               help="A processing setting, e.g. --set window_s=4 (repeatable; "
                    "`rubexp settings` or --list-settings lists them all).")
+@click.option("--settings", "settings_file", type=click.Path(exists=True, dir_okay=False),
+              default=None, help="TOML file of processing settings (keys as `rubexp "
+              "settings` lists them; --set overrides it).")
 @click.option("--list-settings", is_flag=True, expose_value=False, is_eager=True,
               callback=_list_settings, help="List every setting with its default and exit.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=None,
@@ -61,13 +65,26 @@ def _list_settings(ctx: click.Context, _param: Any, value: bool) -> None:
 @click.option("--verbose", "-v", is_flag=True, help="Also print the full results table.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: bool,
-            no_report: bool, set_: tuple[str, ...], jobs: int | None, verbose: bool,
-            quiet: bool) -> None:
+            no_report: bool, set_: tuple[str, ...], settings_file: str | None,
+            jobs: int | None, verbose: bool, quiet: bool) -> None:
     """Process RUN_DIR: speed, whirl, runout and rub regime of every record.
 
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
     """
     from rubexp._validate import SettingsError
+    from rubexp.io.preflight import check_run
+
+    if not run_dir.is_dir():
+        raise click.BadParameter(f"{run_dir}: not a directory", param_hint="RUN_DIR")
+    # every mistake of rig.toml and the sidecars at once, before anything starts
+    call_api(check_run, run_dir)
+    values: dict[str, Any] = {}
+    if settings_file is not None:
+        from rubexp.pipeline.settings import ProcessSettings
+
+        values = call_api(read_settings_file, settings_file)
+        call_api(ProcessSettings.from_dict, values, source=settings_file)  # named as its file
+    values.update(parse_set(set_))
     from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
 
     if (jobs or default_jobs()) > 1:
@@ -77,9 +94,7 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     from rubexp.pipeline.process import process_run, resolve_outputs
     from rubexp.pipeline.settings import ProcessSettings
 
-    if not run_dir.is_dir():
-        raise click.BadParameter(f"{run_dir}: not a directory", param_hint="RUN_DIR")
-    settings = call_api(ProcessSettings.from_dict, parse_set(set_), source="--set")
+    settings = call_api(ProcessSettings.from_dict, values, source="--set")
     try:
         outputs = resolve_outputs(only) if only else None
     except SettingsError as exc:

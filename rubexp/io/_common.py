@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from rubexp._validate import RecordError, check_number
+from rubexp.io._names import FOLDER_SIDECAR, FORMAT_VERSIONS, ROOT_KEYS
 from rubexp.record import (
     CHANNELS,
     REQUIRED_CHANNELS,
@@ -32,18 +33,6 @@ __all__ = [
     "ROOT_KEYS", "FOLDER_SIDECAR", "ChannelMeta", "build_record", "to_python", "check_file",
     "record_root_attrs",
 ]
-
-#: Root attributes with a meaning in the record format (everything else goes to ``extra``).
-ROOT_KEYS: tuple[str, ...] = (
-    "rubexp_format", "format_version", "sample_rate_hz", "stator_present", "nominal_speed_hz",
-    "start_time", "description",
-)
-#: One sidecar for every CSV record of its folder: the keys and tables of a record's own
-#: ``.toml``, which, when there, overrides it key by key.
-FOLDER_SIDECAR = "sidecar.toml"
-#: Format versions this package reads.
-FORMAT_VERSIONS: tuple[int, ...] = (1,)
-
 
 @dataclass(frozen=True)
 class ChannelMeta:

@@ -43,6 +43,7 @@ from rubexp.io._common import (
     record_root_attrs,
     to_python,
 )
+from rubexp.io.preflight import sidecar_problems
 from rubexp.record import CHANNELS, REGIMES, REQUIRED_CHANNELS, Record, Truth
 from rubexp.rig import dumps_toml
 from rubexp.sensors import SensorMap, resolve_channel
@@ -382,6 +383,8 @@ def read(path: Path, *, sensors: SensorMap | None = None,
         problems.append(RecordError("missing table", source=side, field="units",
                                     expected="a [units] table, e.g. prox_x = \"mm\" (or "
                                     "rig.toml's [units])"))
+    problems += [e for e in sidecar_problems(meta, side, sensors)
+                 if isinstance(e, RecordError)]
     try:
         dtypes = _dtypes(meta, side)
     except RecordError as exc:

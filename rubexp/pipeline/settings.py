@@ -10,7 +10,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rubexp._validate import SettingsError, check_number, check_option, validate_type
+from rubexp._validate import (
+    SettingsError,
+    check_number,
+    check_option,
+    did_you_mean,
+    validate_type,
+)
 from rubexp.vocabulary import OUTPUTS
 
 __all__ = ["ProcessSettings", "OUTPUTS", "describe_settings"]
@@ -134,7 +140,8 @@ class ProcessSettings:
         names = [f.name for f in dataclasses.fields(cls)]
         for key in data:
             if key not in names:
-                raise SettingsError("unknown key", source=source, field=str(key),
+                raise SettingsError("unknown key" + did_you_mean(str(key), names),
+                                    source=source, field=str(key),
                                     expected="one of " + ", ".join(names))
         try:
             return cls(**dict(data))

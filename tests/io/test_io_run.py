@@ -124,7 +124,10 @@ def test_run_names_resolve_to_one_module() -> None:
     assert rubexp.Run is io.Run is run_mod.Run
     assert rubexp.read_run is io.read_run is run_mod.read_run
     assert io.record_files is run_mod.record_files
-    assert not hasattr(io, "__getattr__")  # no lazy resolution left
+    # names load on first use (so that the preflight imports no signal stack), each from the
+    # one module that defines it
+    for name in io.__all__:
+        assert getattr(io, name).__module__.startswith("rubexp.io."), name
     assert not (Path(rubexp.__file__).parent / "run.py").exists()
 
 
