@@ -32,7 +32,7 @@ from rubexp._validate import (
 from rubexp.sensors import SENSOR_TABLES, SensorMap, sensor_map_from_tables
 
 __all__ = ["Rig", "BUNDLED_RIGS", "DEFAULT_LOWPASS_ORDER", "RIG_LIMITS", "Limit", "load_rig",
-           "bundled_rig", "rig_to_toml"]
+           "bundled_rig", "rig_to_toml", "RigKey", "rig_keys"]
 
 Spin = Literal["x_to_y", "y_to_x"]
 
@@ -153,6 +153,35 @@ _SCHEMA: dict[str, dict[str, _Key]] = {
                                                  "contact, when known")},
 }
 _OPTIONAL_TABLES = {"contact"}
+
+
+class RigKey(NamedTuple):
+    """One key of ``rig.toml`` as the format guide and ``rubexp init`` describe it: its table,
+    name, whether it is required, its kind ("num", "int", "str"), its meaning, and its
+    accepted range in the key's own units (None for text) with the reason for the range."""
+
+    table: str
+    key: str
+    required: bool
+    kind: str
+    doc: str
+    low: float | None
+    high: float | None
+    why: str
+
+
+def rig_keys() -> tuple[RigKey, ...]:
+    """Every key of ``rig.toml``'s rig tables, in file order (the sensor tables are
+    :data:`rubexp.sensors.SENSOR_TABLES`)."""
+    out = []
+    for table, keys in _SCHEMA.items():
+        for key, k in keys.items():
+            lim = RIG_LIMITS.get(k.field)
+            out.append(RigKey(table, key, k.required and table not in _OPTIONAL_TABLES,
+                              k.kind, k.doc, None if lim is None else lim.low * k.per_si,
+                              None if lim is None else lim.high * k.per_si,
+                              "" if lim is None else lim.why))
+    return tuple(out)
 #: Rig field -> the rig.toml key that sets it (for messages in the file's terms).
 _TOML_KEY_OF: dict[str, str] = {k.field: f"{table}.{key}" for table, keys in _SCHEMA.items()
                                 for key, k in keys.items()}

@@ -91,6 +91,26 @@ def dead_axes(rms: Mapping[str, float], floor: float, unit: str) -> dict[str, st
     return out
 
 
+#: The cause :func:`runout_implausible` names: on a record that passes its checks, a runout
+#: no rig allows is a scale error.
+CALIBRATION = "units or calibration"
+
+
+def clipping_cause(why: str, clipped: list[str]) -> str:
+    """:func:`runout_implausible`'s reason for a window whose ``clipped`` channels sat at their
+    full scale: those channels, not the calibration, are the likely cause (a clipped orbit
+    is cut at the sensor's range, and its difference with an unclipped one is no orbit).
+
+    >>> clipping_cause("relative runout 3.3 mm = 3.95 C, beyond ...: units or calibration",
+    ...                ["prox_x", "prox_y"])[-68:]
+    'prox_x, prox_y clipped (the motion exceeds the sensors\' range), not rub'
+    """
+    if not why or not clipped:
+        return why
+    base = why[: -len(CALIBRATION)] if why.endswith(CALIBRATION) else why + ": "
+    return base + ", ".join(clipped) + " clipped (the motion exceeds the sensors' range), not rub"
+
+
 def runout_implausible(relative_runout_m: float, rotor_runout_m: float,
                        clearance_m: float) -> str | None:
     """Why a window's runouts are beyond what the rig allows, or None when they are not.
@@ -109,8 +129,8 @@ def runout_implausible(relative_runout_m: float, rotor_runout_m: float,
             * clearance_m:
         return (f"relative runout {relative_runout_m * 1e3:.3g} mm = "
                 f"{relative_runout_m / clearance_m:.3g} C, beyond the {FAR_BEYOND_CLEARANCE:g} C "
-                f"any rub allows: units or calibration")
+                f"any rub allows: {CALIBRATION}")
     if math.isfinite(rotor_runout_m) and rotor_runout_m > MAX_ORBIT_M:
         return (f"rotor runout {rotor_runout_m * 1e3:.3g} mm, beyond any rotor's orbit "
-                f"({MAX_ORBIT_M * 1e3:g} mm): units or calibration")
+                f"({MAX_ORBIT_M * 1e3:g} mm): {CALIBRATION}")
     return None

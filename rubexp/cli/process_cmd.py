@@ -9,6 +9,7 @@ from typing import Any
 
 import click
 
+from rubexp.cli._collapse import collapse
 from rubexp.cli._common import Progress, call_api, exit_if_failed
 from rubexp.cli._settings_file import read_settings_file
 from rubexp.vocabulary import OUTPUTS
@@ -109,10 +110,10 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     exit_if_failed(result)
     if not quiet:
         print_summary(result, verbose=verbose)
-        for src, msg in result.warnings:
-            click.echo(f"warning: {src}: {msg}", err=True)
-    for src, msg in result.failures:
-        click.echo(f"failed: {msg}" if src in msg else f"failed: {src}: {msg}", err=True)
+        for line in collapse(result.warnings):
+            click.echo(f"warning: {line}", err=True)
+    for line in collapse(result.failures):
+        click.echo(f"failed: {line}", err=True)
     sys.exit(0 if result.ok else 1)
 
 

@@ -35,6 +35,8 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, MutableMapping
 from typing import Any
 
+from rubexp.analysis.plausibility import clipping_cause
+
 __all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "MISSING_AXIS", "cap_confidence",
            "flag_window", "mark_quality", "plausible", "plausibility_warnings"]
 
@@ -122,7 +124,10 @@ def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
     notes += [f"channels/{name}: {why}" for name, why in dead.items()
               if not any(f.field == f"channels/{name}" and f.kind == "flat" for f in flags)]
     missing = {name for name, why in dead.items() if why == MISSING_AXIS}
+    clipped = sorted({f.field.rsplit("/", 1)[-1] for f in flags if f.kind == "clipped"})
     for row in rows:
+        if row.get("implausible_runout"):
+            row["implausible_runout"] = clipping_cause(str(row["implausible_runout"]), clipped)
         row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
         row["flag_flat"] = any(f.kind == "flat" for f in flags)
         row["flag_dead_channel"] = bool(set(dead) - missing)

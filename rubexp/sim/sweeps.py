@@ -162,6 +162,29 @@ def _move_into_place(tmp: Path, out_dir: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
+#: Shortest default settling of a baseline step (s), as before it followed the rig.
+MIN_BASELINE_SETTLE_S = 3.0
+
+
+def free_settle_s(rig: Rig, settings: SensorSettings) -> float:
+    """Settling that leaves a free rotor's start-up transient below the proximeters' noise.
+
+    The transient rings at the natural frequency with time constant ``tau = 1 / (zeta w_n)
+    = 1 / (pi eta f_n)`` from at most the resonant response ``e / eta`` (e the rig's
+    eccentricity, else its clearance); it is below the probe noise ``sigma`` (or one ADC step
+    where there is no noise) after ``tau ln(e / (eta sigma))``. A shorter settling leaves a
+    ringing that leaks into the 1X vectors near resonance: with 3 s on case 2 (tau 0.96 s)
+    the eccentricity came out 0.994 x the truth at 22 of its standard uncertainties, with
+    15 s 0.99996 x within one.
+    """
+    eta = max(rig.rotor_loss_factor, 1e-3)
+    tau_s = 1.0 / (math.pi * eta * rig.rotor_natural_frequency_hz)
+    amp_mm = 1e3 * (rig.eccentricity_m or rig.clearance_m) / eta
+    lsb_mm = 2 * settings.adc_range_v / 2 ** settings.adc_bits / settings.prox_sensitivity_v_per_mm
+    sigma_mm = max(settings.prox_noise_mm * settings.noise, lsb_mm)
+    return max(MIN_BASELINE_SETTLE_S, tau_s * math.log(max(amp_mm / sigma_mm, 1.0)))
+
+
 def simulate_run(
     rig: Rig | str | Path,
     out_dir: str | Path,
@@ -177,7 +200,7 @@ def simulate_run(
     seed: int = 0,
     baseline: bool = True,
     baseline_speeds_hz: Sequence[float] | None = None,
-    baseline_settle_s: float = 3.0,
+    baseline_settle_s: float | None = None,
     format: str = "h5",
     backward_trigger_hz: float | None = None,
     coast_down_from: str = "continue",
@@ -224,9 +247,10 @@ def simulate_run(
         Also write stator-free records to ``baseline/``.
     baseline_speeds_hz : sequence of float, optional
         Their speeds (default :func:`default_baseline_speeds`).
-    baseline_settle_s : float
-        Settling before each baseline step (the free rotor's transients decay slowly:
-        time constant ``1 / (zeta w_n)``, 1.4 s for case 1).
+    baseline_settle_s : float, optional
+        Settling before each baseline step (default :func:`free_settle_s`: the free rotor's
+        transients decay slowly, time constant ``1 / (zeta w_n)``, 1.4 s for case 1, and a
+        transient left in a baseline record biases the eccentricity fit).
     format : {"h5", "csv", "mat"}
         Record layout.
     backward_trigger_hz : float, optional
@@ -276,13 +300,15 @@ def simulate_run(
     min_revs = check_number(min_revolutions, "min_revolutions", error=SettingsError,
                             nonnegative=True)
     settle = check_number(settle_s, "settle_s", error=SettingsError, nonnegative=True)
-    bl_settle = check_number(baseline_settle_s, "baseline_settle_s", error=SettingsError,
-                             nonnegative=True)
+    bl_settle = None if baseline_settle_s is None else check_number(
+        baseline_settle_s, "baseline_settle_s", error=SettingsError, nonnegative=True)
     fs = check_number(sample_rate_hz, "sample_rate_hz", error=SettingsError, positive=True)
     check_number(seed, "seed", error=SettingsError, integer=True, minimum=0)
     out_rate = _output_rate(rig, fs, output_rate_hz)
     settings = (SensorSettings() if sensor_settings is None else sensor_settings).replace(
         noise=check_number(noise, "noise", error=SettingsError, nonnegative=True))
+    if bl_settle is None:
+        bl_settle = free_settle_s(rig, settings)
     speeds = _checked_speeds(speeds_hz)
     bl_max_hz = fs / (_BASELINE_SAMPLES_PER_TOOTH * rig.gear_teeth)
     bl_speeds: Sequence[float] = ()
