@@ -24,7 +24,8 @@ def _register() -> None:
     # and the API inside the command, so `rubexp --help` stays fast.
     import importlib
 
-    for mod in ("theory", "simulate", "process", "batch", "report", "settings", "bench"):
+    for mod in ("theory", "simulate", "process", "batch", "report", "settings", "bench",
+                "init", "show"):
         try:
             m = importlib.import_module(f"rubexp.cli.{mod}_cmd")
         except ModuleNotFoundError as exc:
