@@ -33,6 +33,8 @@ _API: dict[str, str] = {
     "ProcessSettings": "rubexp.pipeline.settings",
     "RunResults": "rubexp.results",
     "read_results": "rubexp.results",
+    "RESULT_COLUMNS": "rubexp.results",
+    "check_run": "rubexp.io.preflight",
     "report_run": "rubexp.pipeline.report_run",
     "run_batch": "rubexp.pipeline.batch",
     "simulate_run": "rubexp.sim.sweeps",

@@ -15,15 +15,17 @@ def _available() -> list[str]:
                   if not m.name.startswith("_"))
 
 
-@click.command("bench")
+def _help() -> str:
+    return ("Run benchmarks NAMES (default: all) and print time-against-error tables: "
+            + ", ".join(_available()) + ".\n\nBenchmarks time things on purpose (tests "
+            "never do); run them on a quiet machine and compare ratios measured in one run.")
+
+
+@click.command("bench", help=_help())
 @click.argument("names", nargs=-1)
 @click.option("--list", "list_", is_flag=True, help="List the benchmarks and exit.")
 def command(names: tuple[str, ...], list_: bool) -> None:
-    """Run benchmarks NAMES (default: all) and print time-against-error tables.
-
-    Benchmarks time things on purpose (tests never do); run them on a quiet machine and
-    compare ratios measured in one run.
-    """
+    """Run the benchmarks (the help text, generated, names them)."""
     avail = _available()
     if list_:
         click.echo("\n".join(avail))

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import click
 
+from rubexp.cli._collapse import collapse
 from rubexp.cli._common import Progress, call_api, fail
 from rubexp.vocabulary import FIGURES
 
@@ -29,10 +30,13 @@ def _figure_names() -> str:
               help="Record(s) for the orbit figure (default: one per regime found).")
 @click.option("--dpi", type=click.FloatRange(min=10, max=1200), default=150.0,
               show_default=True, help="PNG resolution.")
+@click.option("--force", is_flag=True, help="Draw every asked figure again, even those "
+              "already drawn from the same results.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
-            records: tuple[str, ...], dpi: float, quiet: bool) -> None:
-    """Write the report of RUN_DIR: whirl, runout, cascade, orbits, theory and summary.html.
+            records: tuple[str, ...], dpi: float, force: bool, quiet: bool) -> None:
+    """Write the report of RUN_DIR: the figures (whirl, runout, forces, cascade, orbits,
+    bode, polar, theory), transitions.csv and summary.html.
 
     Drawn from the run's results; when they are missing or stale the run is processed
     first, with the settings recorded in its provenance (the defaults when there is none).
@@ -53,7 +57,7 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     with Progress("records", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
-                        dpi=dpi, progress=bar)
+                        dpi=dpi, progress=bar, force=force)
     res, rep = done.results, done.report
     if rep.status == "failed":
         fail(rep.message)
@@ -71,8 +75,8 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
                 index=False, float_format=lambda v: f"{v:.2f}"))
         for note in rep.notes:
             click.echo(f"  note: {note}")
-        for src, msg in res.warnings:
-            click.echo(f"warning: {src}: {msg}", err=True)
-    for src, msg in res.failures:
-        click.echo(f"failed: {msg}" if src in msg else f"failed: {src}: {msg}", err=True)
+        for line in collapse(res.warnings):
+            click.echo(f"warning: {line}", err=True)
+    for line in collapse(res.failures):
+        click.echo(f"failed: {line}", err=True)
     sys.exit(0 if res.ok else 1)

@@ -77,6 +77,8 @@ class RunPlan:
     open_failures: tuple[tuple[str, str], ...]
     n_records: int
     t0_wall: float
+    #: warnings known before any record is processed (results this set replaces, ...)
+    notes: tuple[tuple[str, str], ...] = ()
 
     @property
     def wants_eccentricity(self) -> bool:
@@ -194,7 +196,7 @@ class RunAssembler:
         self.progress = progress
         self.writer = ResultsWriter(plan.out_dir)
         self.failures: list[tuple[str, str]] = list(plan.open_failures)
-        self.warnings: list[tuple[str, str]] = []
+        self.warnings: list[tuple[str, str]] = list(plan.notes)
         self.computed: list[str] = []
         self.contacts: dict[str, dict[str, np.ndarray]] = {}
         self.n_cached = 0

@@ -287,7 +287,22 @@ def plan_run(
         baseline=run.baseline, open_failures=tuple((str(p), str(e)) for p, e in run.failures),
         n_records=len(run.records) + sum(1 for p, _ in run.failures
                                          if Path(p).parent.name == "records"),
-        t0_wall=t0_wall)
+        t0_wall=t0_wall, notes=replaced_outputs(out, outputs))
+
+
+def replaced_outputs(out: Path, outputs: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    """A warning when the results about to be written hold fewer outputs than those on disk
+    (``--only`` over a full set): what the new set no longer holds, so that a narrower set
+    never replaces a fuller one without a word."""
+    prov = read_json(out / "provenance.json")
+    before = prov.get("outputs") if isinstance(prov, dict) else None
+    if not isinstance(before, list):
+        return ()
+    lost = [str(o) for o in before if o not in outputs]
+    if not lost:
+        return ()
+    return ((str(out), f"replaces results that also held {', '.join(lost)} (now only "
+                       f"{', '.join(outputs)}): process without --only to have them again"),)
 
 
 def _failed(run_path: Path, out: Path, settings: ProcessSettings, message: str,

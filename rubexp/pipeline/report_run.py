@@ -37,9 +37,11 @@ class ReportRun:
 def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
                figures: Iterable[str] | str | None = None,
                records: Sequence[str] | None = None, dpi: float = 150.0,
-               progress: Progress | None = None, jobs: int | None = None) -> ReportRun:
+               progress: Progress | None = None, jobs: int | None = None,
+               force: bool = False) -> ReportRun:
     """Draw the report of a run (see the module notes for when it processes first); its
-    figures on ``jobs`` worker processes (default: the CPUs available; 1: here).
+    figures on ``jobs`` worker processes (default: the CPUs available; 1: here); ``force``
+    draws every asked figure again even when a fresh one is on disk.
 
     Raises
     ------
@@ -77,8 +79,8 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
         from rubexp.pipeline.executors import REPORT_PRELOAD
         from rubexp.pipeline.task_pool import pool_map
 
-        rep = make_report(res, figures, records=records, dpi=dpi,
+        rep = make_report(res, figures, records=records, dpi=dpi, redraw=force,
                           map_fn=pool_map(n_jobs, REPORT_PRELOAD))
     else:
-        rep = make_report(res, figures, records=records, dpi=dpi)
+        rep = make_report(res, figures, records=records, dpi=dpi, redraw=force)
     return ReportRun(res, rep, note)

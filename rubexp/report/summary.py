@@ -193,6 +193,21 @@ def report_staleness(results: RunResults, figures: Iterable[str] | str | None = 
     return None
 
 
+def _remove_unlisted(report_dir: Path, listed: Mapping[str, Any]) -> list[str]:
+    """Delete the figure files of the figures the summary no longer lists (stale: drawn from
+    results since replaced), so that the folder holds what the summary shows; their names."""
+    removed = []
+    for name in resolve_figures(None):
+        if name in listed:
+            continue
+        files = [report_dir / f"{name}.{ext}" for ext in ("png", "pdf")]
+        if any(f.exists() for f in files):
+            for f in files:
+                f.unlink(missing_ok=True)
+            removed.append(name)
+    return removed
+
+
 def make_report(
     results: RunResults,
     figures: Iterable[str] | str | None = None,
@@ -210,9 +225,10 @@ def make_report(
     results : RunResults
         From :func:`rubexp.process_run` or :func:`rubexp.read_results`.
     figures : str or iterable of str, optional
-        Figures to draw among ``whirl``, ``runout``, ``cascade``, ``orbits``, ``theory``
-        (default: all that the results' outputs allow). Figures already on disk and drawn
-        from the same inputs are kept, not drawn again; the summary shows every fresh one.
+        Figures to draw among :data:`rubexp.vocabulary.FIGURES` (default: all that the
+        results' outputs allow). Figures already on disk and drawn from the same inputs are
+        kept, not drawn again; the summary shows every fresh one, and the files of the
+        figures it no longer shows are removed (a note names them).
     records : sequence of str, optional
         Records for the orbit figure (default one per regime found).
     dpi : float
@@ -304,6 +320,10 @@ def make_report(
                              "pdf": file_digest(report_dir / f"{name}.pdf")}
     fig_entries = {n: fig_entries[n] for n in resolve_figures(None) if n in fig_entries}
     notes.extend(f"{n}: {m}" for n in resolve_figures(None) for m in fig_notes.get(n, ()))
+    removed = _remove_unlisted(report_dir, fig_entries)
+    if removed:
+        notes.append("removed the figure files no longer in the summary (drawn from other "
+                     f"results): {', '.join(removed)}")
     trans_table, trans_csv = _transition_table(theory_rig, results, report_dir)
     pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
             if n in fig_entries}
