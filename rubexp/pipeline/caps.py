@@ -163,13 +163,22 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
     for r in rows:
         src = r.get("speed_source")
         if src and src != "gear":
-            why = str(r.get("gear_reason") or "").split(":")[0] or "the gear unusable"
+            why = _fallback_cause(str(r.get("gear_reason") or ""))
             fell.setdefault(f"from {src} ({why})", []).append(str(r["record"]))
     for how, recs in sorted(fell.items()):
         names = sorted(set(recs))
         out.append((where, f"{len(names)} record(s) (first {names[0]}) with the speed {how}, "
                            "not the gear (gear_reason in results.csv says why)"))
     return out
+
+
+def _fallback_cause(gear_reason: str) -> str:
+    """The gist of a ``gear_reason``: ``"gear flat"`` for ``"gear unusable (flat: ...); the
+    orbit's ..."``, ``"no gear channel"`` as it is."""
+    first = gear_reason.split(";")[0].strip()
+    if first.startswith("gear unusable ("):
+        return "gear " + first[len("gear unusable ("):].split(":")[0].rstrip(")")
+    return first or "gear unusable"
 
 
 def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:

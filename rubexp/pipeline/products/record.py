@@ -79,8 +79,9 @@ def _rotor_orbit(ctx: Context) -> np.ndarray:
     return z - z.mean()
 
 
-#: ``gear_reason`` of a record without a gear channel.
-NO_GEAR = "no gear channel in the record"
+#: Why the gear gives no speed for a record without a gear channel (``gear_reason`` starts
+#: with it, as :func:`rubexp.signal.speed_estimate.estimate_speed` words it).
+NO_GEAR = "no gear channel"
 
 
 @product("gear", "record", needs=("record",))
@@ -127,7 +128,8 @@ def _speed(ctx: Context) -> Speed:
     st = ctx.settings
     orbit = None if g.usable else ctx["rotor_orbit"]
     try:
-        est = estimate_speed(g, orbit, rec.sample_rate_hz, rec.nominal_speed_hz or None,
+        est = estimate_speed(None if g.reason == NO_GEAR else g, orbit, rec.sample_rate_hz,
+                             rec.nominal_speed_hz or None,
                              n_samples=rec.n_samples, false_alarm=st.speed_false_alarm,
                              nominal_tolerance=st.speed_nominal_tolerance)
     except RecordError as exc:
