@@ -433,8 +433,12 @@ def write(record: Record, path: Path) -> None:
     if truth is not None:
         meta["truth"] = {k: to_python(v) for k, v in truth.attrs.items() if v is not None}
         meta["truth"]["regimes"] = list(REGIMES)
-    text = dumps_toml({k: (v.tolist() if isinstance(v, np.ndarray) else v)
-                       for k, v in meta.items()})
+    def plain(v: Any) -> Any:  # arrays (a truth's pulse times) as TOML lists, at any depth
+        if isinstance(v, dict):
+            return {k: plain(x) for k, x in v.items()}
+        return v.tolist() if isinstance(v, np.ndarray) else v
+
+    text = dumps_toml(plain(meta))
     with atomic_path(sidecar_path(path)) as tmp:
         tmp.write_text(text, encoding="utf-8")
     if truth is not None:
