@@ -74,7 +74,10 @@ def test_a_bad_input_is_exit_1_with_one_line(run_dir: Path) -> None:
     res = _invoke("process", str(run_dir))
     assert res.exit_code == 1
     lines = [ln for ln in res.output.splitlines() if ln.strip()]
-    assert len(lines) == 1 and "rig.toml" in lines[0] and "Traceback" not in res.output
+    # one line per problem of the file (issue 27: every mistake at once), each naming it
+    assert len(lines) > 1 and all(ln.startswith("error: ") and "rig.toml" in ln
+                                  for ln in lines) and "Traceback" not in res.output
+    assert "rotor.mass_kg: must be >= 0.0001" in lines[0] and "[stator]: missing" in res.output
     res = _invoke("simulate", str(run_dir / "rig.toml"), str(run_dir.parent / "sim"))
     assert res.exit_code == 1 and "rig.toml" in res.output
 

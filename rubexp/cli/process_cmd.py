@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._collapse import collapse
+from rubexp._messages import collapse
 from rubexp.cli._common import Progress, call_api, exit_if_failed
 from rubexp.cli._settings_file import read_settings_file
 from rubexp.vocabulary import OUTPUTS

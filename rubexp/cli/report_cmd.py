@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from rubexp.cli._collapse import collapse
+from rubexp._messages import collapse
 from rubexp.cli._common import Progress, call_api, fail
 from rubexp.vocabulary import FIGURES
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, cast
+
+from rubexp._messages import collapse
 
 __all__ = ["RunStatus", "RunOutcome", "BatchResult", "outcome_from_result"]
 
@@ -193,9 +196,9 @@ class BatchResult:
         lines = [fmt(headers), fmt(tuple("-" * len(h) for h in headers))]
         for o, row in zip(self.outcomes, rows, strict=True):
             lines.append(fmt(row))
-            lines.extend(f"    {_failure_line(o.run_dir, f, m)}" for f, m in o.failures)
-            lines.extend(f"    warning: {_failure_line(o.run_dir, f, m)}"
-                         for f, m in o.warnings)
+            lines.extend(f"    {line}" for line in collapse(_relative(o.run_dir, o.failures)))
+            lines.extend(f"    warning: {line}"
+                         for line in collapse(_relative(o.run_dir, o.warnings)))
         lines.append("")
         lines.append(self.summary_line())
         lines.extend(self.notes)
@@ -206,14 +209,20 @@ class BatchResult:
         return "\n".join(lines)
 
 
-def _failure_line(run_dir: str, file: str, message: str) -> str:
-    """``file: message`` with the file relative to its run and not repeated in the message."""
-    message = message.removeprefix(f"{file}: ")
-    try:
-        rel = Path(file).relative_to(run_dir).as_posix()
-    except ValueError:
-        rel = file
-    return f"{rel}: {_one_line(message)}"
+def _relative(run_dir: str, items: Iterable[tuple[str, str]]) -> list[tuple[str, str]]:
+    """``(file, message)`` with the file relative to its run (none for the run itself) and
+    not repeated in the message, for :func:`rubexp._messages.collapse`: whole messages,
+    never cut."""
+    out = []
+    for file, message in items:
+        lines = [ln.removeprefix(f"{file}: ") for ln in str(message).splitlines()]
+        try:
+            rel = Path(file).relative_to(run_dir).as_posix()
+        except ValueError:
+            rel = file
+        out.append(("" if rel in (".", "") else rel, "\n".join(
+            f"{rel}: {ln}" if rel not in (".", "") else ln for ln in lines)))
+    return out
 
 
 def _one_line(text: str, limit: int = 160) -> str:

@@ -1,4 +1,4 @@
-"""Messages that say the same thing of many files, said once with a count.
+"""Messages that say the same thing of many files, said once with a count (every command).
 
 A run of 33 CSV files with the same mistake gives 33 failures that differ only in the file
 name; :func:`collapse` prints them as one line naming the count and the first files.
@@ -13,6 +13,8 @@ __all__ = ["collapse"]
 
 #: Files named in a collapsed line before "and N more".
 SHOWN_FILES = 3
+#: Fewest files saying the same thing that are said in one line (two lines read as well).
+COLLAPSE_FROM = 3
 
 
 def _split(source: str, line: str) -> tuple[str, str]:
@@ -31,7 +33,8 @@ def collapse(items: Iterable[tuple[str, str]]) -> list[str]:
 
     A message of several lines (every problem of one file) counts each line on its own. A
     problem of one file reads ``file: problem``; of several, ``N files: problem (a, b, c and
-    N-3 more in folder)``; the same line repeated for the same file, ``problem (xN)``.
+    N-3 more in folder)`` from :data:`COLLAPSE_FROM` files on; the same line repeated for the
+    same file, ``problem (xN)``.
     """
     groups: dict[str, list[str]] = {}
     for source, message in items:
@@ -43,9 +46,11 @@ def collapse(items: Iterable[tuple[str, str]]) -> list[str]:
     out = []
     for rest, files in groups.items():
         distinct = list(dict.fromkeys(files))
-        if len(distinct) == 1:
-            times = f" (x{len(files)})" if len(files) > 1 else ""
-            out.append(f"{distinct[0]}: {rest}{times}" if distinct[0] else rest + times)
+        if len(distinct) < COLLAPSE_FROM:
+            for f in distinct:
+                n = files.count(f)
+                times = f" (x{n})" if n > 1 else ""
+                out.append(f"{f}: {rest}{times}" if f else rest + times)
             continue
         parents = {os.path.dirname(f) for f in distinct}
         names = [os.path.basename(f) if len(parents) == 1 else f for f in distinct]
