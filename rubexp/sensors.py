@@ -237,9 +237,10 @@ def resolve_channel(name: str, units: str, scale: float, offset: float,
 SENSOR_TABLES: dict[str, str] = {
     "channels": "the column of your CSV files that holds each channel (and time_s), when "
                 "your DAQ names them otherwise",
-    "units": "the units each channel is stored in, for files that do not state them "
-             "(a file that states other units is refused)",
-    "sensitivity": "the transducer sensitivity of a channel stored in volts",
+    "units": "the units each channel of your CSV files is stored in, where their sidecars "
+             "do not say (a sidecar that says otherwise is refused); HDF5 and MATLAB records "
+             "state their own",
+    "sensitivity": "the transducer sensitivity of a channel stored in volts (V or mV)",
 }
 
 

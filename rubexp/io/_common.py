@@ -7,9 +7,11 @@ rules and give the same errors (``<file>: <field>: <problem> (expected ...)``).
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextvars import ContextVar
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -27,11 +29,11 @@ from rubexp.record import (
     Record,
     channel_kind,
 )
-from rubexp.sensors import EXAMPLE_SENSITIVITY, accepted_units, unit_factor
+from rubexp.sensors import ChannelSpec, SensorMap, resolve_channel
 
 __all__ = [
     "ROOT_KEYS", "FOLDER_SIDECAR", "ChannelMeta", "build_record", "to_python", "check_file",
-    "record_root_attrs",
+    "record_root_attrs", "using_sensors",
 ]
 
 @dataclass(frozen=True)
@@ -136,6 +138,28 @@ def _as_str(value: Any, field: str, source: str) -> str:
     return value
 
 
+#: The sensor tables of the rig whose run is being read (set by :func:`using_sensors` around a
+#: reader that names channels as the record format does: HDF5, MATLAB, TDMS), so that
+#: rig.toml's ``[units]`` and ``[sensitivity]`` apply to every layout.
+_SENSORS: ContextVar[tuple[SensorMap, str] | None] = ContextVar("rubexp_sensors", default=None)
+
+
+@contextlib.contextmanager
+def using_sensors(sensors: SensorMap | None, rig_source: str) -> Iterator[None]:
+    """While inside, :func:`build_record` applies ``sensors`` (units where the file states
+    none, volts through their sensitivity; a file stating other units is refused)."""
+    token = _SENSORS.set((sensors, rig_source) if sensors else None)
+    try:
+        yield
+    finally:
+        _SENSORS.reset(token)
+
+
+def _sensor_spec(name: str) -> tuple[ChannelSpec, str]:
+    found = _SENSORS.get()
+    return (ChannelSpec(), "rig.toml") if found is None else (found[0].spec(name), found[1])
+
+
 def build_record(
     source: str | Path,
     fmt: str,
@@ -230,25 +254,28 @@ def build_record(
             raise RecordError("has no samples", source=src, field=fld,
                               expected="at least one sample")
         lengths[name] = int(meta.shape[0])
-        if meta.units is None:
+        spec, rig_src = _sensor_spec(name)
+        given = meta.units if meta.units is not None else spec.units
+        if given is None:
             raise RecordError("missing units", source=src, field=f"{fld}.units",
                               expected=" or ".join(UNITS_TO_SI[channel_kind(name)]))
-        units = _as_str(meta.units, f"{fld}.units", src).strip()
-        kind = channel_kind(name)
-        found = unit_factor(kind, units)
-        if found is None:
-            volts = kind != "voltage" and units in ("V", "mV")
-            raise RecordError(f"invalid units {units!r}" + (
-                " without a sensitivity" if volts else ""), source=src, field=f"{fld}.units",
-                expected=(f"rig.toml's [sensitivity] {name} = "
-                          f"\"{EXAMPLE_SENSITIVITY.get(kind)}\" (your transducer's)" if volts else
-                          " or ".join(accepted_units(kind)) + f" for a {kind}"))
+        units = _as_str(given, f"{fld}.units", src).strip()
+        if meta.units is not None and spec.units is not None and units != spec.units:
+            raise RecordError(f"units {units!r} here but {spec.units!r} in {rig_src}",
+                              source=src, field=f"{fld}.units",
+                              expected="one statement of the units (or the same in both)")
         scale = 1.0 if meta.scale is None else _as_float(meta.scale, f"{fld}.scale", src)
         if scale == 0:
             raise RecordError("must not be 0", source=src, field=f"{fld}.scale")
         offset = 0.0 if meta.offset is None else _as_float(meta.offset, f"{fld}.offset", src)
-        # another spelling of a unit (um as "µm", mils): the record format's unit, scaled
-        units, scale, offset = found[0], scale * found[1], offset * found[1]
+        try:
+            # another spelling of a unit (um as "µm", mils) or volts through rig.toml's
+            # sensitivity: the record format's unit, scaled
+            units, scale, offset = resolve_channel(
+                name, units, scale, offset, spec.sensitivity,
+                sensitivity_key=f"[sensitivity] {name} in {rig_src}")
+        except ValueError as exc:
+            raise RecordError(str(exc), source=src, field=f"{fld}.units") from None
         infos[name] = ChannelInfo(name, units, scale, offset)
     if len(set(lengths.values())) > 1:
         first = next(iter(lengths))

@@ -20,6 +20,7 @@ from rubexp.sensors import (
     UNIT_ALIASES,
     UNIT_NAMES,
     channel_kind,
+    si_factor,
 )
 
 __all__ = ["format_guide", "rig_template", "SIDECAR_TEMPLATE"]
@@ -132,7 +133,8 @@ def format_guide() -> str:
         "",
         *_units_table(),
         "",
-        "1 mil = 25.4 um (the international inch); 1 g = 9.80665 m/s^2 (standard gravity). "
+        f"1 mil = 25.4 um (the international inch); 1 g = {si_factor('g'):g} m/s^2 (standard "
+        "gravity). "
         "For every channel, physical = stored * scale + offset in its units.",
         "",
         "## Root attributes (every layout)",

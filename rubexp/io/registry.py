@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rubexp._validate import RecordError, RubexpError, SettingsError
-from rubexp.io._common import check_file
+from rubexp.io._common import check_file, using_sensors
 from rubexp.record import Record
 from rubexp.sensors import SensorMap
 
@@ -88,7 +88,8 @@ class Layout:
             raise SettingsError(f"layout {self.name!r} cannot be read", field="format")
         if sensors and "sensors" in inspect.signature(fn).parameters:
             return fn(path, sensors=sensors, rig_source=rig_source)
-        return fn(path)
+        with using_sensors(sensors, rig_source):  # rig.toml's units and sensitivities
+            return fn(path)
 
     def write(self, record: Record, path: Path) -> None:
         """Write ``record`` to ``path`` with this layout."""

@@ -195,3 +195,20 @@ def test_rig_template_lists_every_missing_key_and_fills_a_rig(tmp_path: Path) ->
     rig = bundled_rig("choi1994-case2")
     path.write_text(rig_template(rig))
     assert load_rig(path) == rig
+
+
+def test_rig_units_and_sensitivity_apply_to_hdf5(tmp_path: Path) -> None:
+    import h5py
+
+    run = _run(tmp_path, '\n[sensitivity]\nacc_x = "500 mV/g"\n[units]\nprox_y = "mm"\n')
+    path = io.write(_rec(), run / "records" / "r.h5")
+    with h5py.File(path, "r+") as f:
+        f["channels/acc_x"].attrs["units"] = "V"
+    got = io.read_run(run)
+    assert not got.failures, got.failures
+    np.testing.assert_allclose(got.records[0].si("acc_x"), _rec().data("acc_x") * 2 * 9.80665,
+                               rtol=1e-15)  # 1 V at 500 mV/g is 2 g
+    with h5py.File(path, "r+") as f:
+        f["channels/prox_y"].attrs["units"] = "um"  # says otherwise than rig.toml
+    (fail,) = io.read_run(run).failures
+    assert fail[1].field == "channels/prox_y.units" and "rig.toml" in str(fail[1])
