@@ -12,6 +12,12 @@ length and sample rate), and checks the time steps; channel columns are parsed w
 A CSV cannot be read in slices: a segment of a long record (:meth:`rubexp.record.Record.slice`)
 parses its whole column and keeps the slice, so a long CSV record's peak memory holds one
 channel whole (convert long records to HDF5, which is read segment by segment).
+A folder's ``sidecar.toml`` holds what every CSV of it shares (a record's own ``.toml``, then
+optional, overrides it key by key); ``stator_present`` defaults to the folder (``records/``
+true, ``baseline/`` false). rig.toml's ``[channels]`` names the columns (``prox_x = "DX1"``,
+``time_s = "Time"``), its ``[units]`` and ``[sensitivity]`` the units where the sidecars give
+none and volts' sensitivities (:mod:`rubexp.sensors`); every problem of the sidecars and the
+header is reported at once.
 Both files may start with a UTF-8 byte-order mark; header names may be quoted and have spaces
 around them (``time_s, prox_x, ...``). Columns other than ``time_s`` and the channels are
 ignored; a missing channel column is named together with the header's unknown columns (a

@@ -176,6 +176,8 @@ def process_run(
             return planned.replace(elapsed_s=time.perf_counter() - t0)
         res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
     if report and res.status != "failed":
+        if progress is not None:  # the figures take seconds: say what is going on
+            progress(planned.n_records, planned.n_records, "drawing the report")
         res = draw_report(res, planned.outputs, force=force, jobs=n_jobs)
     return res.replace(elapsed_s=time.perf_counter() - t0)
 

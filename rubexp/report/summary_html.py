@@ -52,10 +52,14 @@ def _fmt(v: Any) -> str:
     return html.escape(str(v))
 
 
-def _html_table(df: pd.DataFrame) -> str:
+def _html_table(df: pd.DataFrame, low: Sequence[bool] | None = None) -> str:
+    """``df`` as an HTML table; rows where ``low`` is true get class ``low`` (low
+    confidence, shaded and marked in the summary)."""
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
-    body = "".join("<tr>" + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
-                   for row in df.itertuples(index=False))
+    flags = list(low) if low is not None else [False] * len(df)
+    body = "".join(("<tr class=\"low\" title=\"low confidence\">" if lo else "<tr>")
+                   + "".join(f"<td>{_fmt(v)}</td>" for v in row) + "</tr>"
+                   for row, lo in zip(df.itertuples(index=False), flags, strict=True))
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
@@ -174,7 +178,7 @@ _CSS = ("body{font-family:sans-serif;max-width:1100px;margin:1em auto;font-size:
         "padding:2px 6px;text-align:right}th{background:#eee}img{max-width:100%}"
         "figure{margin:1em 0}.warn{background:#fff3cd;border:1px solid #d39e00;"
         "padding:.4em .8em}.fail{background:#f8d7da;border:1px solid #b02a37;"
-        "padding:.4em .8em}")
+        "padding:.4em .8em}tr.low td{background:#fde2e2;color:#6b0000}")
 
 
 def _pairs(items: Sequence[Sequence[Any]]) -> str:
@@ -242,6 +246,11 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
         parts.append("<p>No results.</p>")
     else:
         cols = [c for c in TABLE_COLUMNS if c in table.columns]
-        parts.append(_html_table(table[cols]))
+        low = (table["flag_low_confidence"].fillna(False).astype(bool).tolist()
+               if "flag_low_confidence" in table.columns else None)
+        if low and any(low):
+            parts.append(f"<p>{sum(low)} window(s) of low confidence (&lt; 0.7), shaded: their "
+                         "reasons are in results.csv.</p>")
+        parts.append(_html_table(table[cols], low))
     parts.append("</body></html>")
     return "\n".join(parts)

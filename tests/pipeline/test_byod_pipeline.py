@@ -59,6 +59,10 @@ def test_one_accelerometer_flagged_and_capped(case1_run_dir: Path, tmp_path: Pat
     assert (t["confidence"] <= FLAG_CAPS["flag_one_accelerometer"][0]).all()
     assert len(dropped) == t["record"].nunique()
     assert any("one accelerometer" in m for _, m in res.warnings)
+    from rubexp.report.summary import make_report
+
+    page = Path(make_report(res, ["whirl"]).summary_html or "").read_text(encoding="utf-8")
+    assert page.count('<tr class="low"') == len(t)  # every capped window marked
 
 
 @pytest.mark.parametrize("missing", ["acc_x", "acc_y"])
