@@ -101,3 +101,19 @@ def test_readme_names_resolve() -> None:
     assert "generalize" in _invoke("bench", "--help").output
     assert all(f in _invoke("report", "--help").output
                for f in ("forces", "bode", "polar", "--force"))
+
+
+def test_batch_table_keeps_whole_warnings_and_names_no_dot() -> None:
+    from rubexp.pipeline.batch_result import BatchResult, RunOutcome
+
+    long = "a warning " * 30  # 300 characters, cut at 160 before
+    run = "/c/day1"
+    out = RunOutcome("day1", run, run + "/results", "processed", n_records=4,
+                     warnings=((run, long.strip()),
+                               *((f"{run}/records/r{i}.csv", f"{run}/records/r{i}.csv: "
+                                  "speed from the orbit") for i in range(4))))
+    text = BatchResult("/c", (out,), None, "serial", 1.0).table()
+    assert long.strip() in text and "..." not in text
+    assert "warning: .:" not in text and "warning: a warning" in text
+    assert "warning: 4 files: speed from the orbit (r0.csv, r1.csv, r2.csv and 1 more in " \
+           "records)" in text
