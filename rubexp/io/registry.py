@@ -204,7 +204,6 @@ def read(path: str | Path, *, format: str | None = None, sensors: SensorMap | No
     >>> import numpy as np
     >>> from rubexp import io
     >>> from rubexp.record import Record
-from rubexp.sensors import SensorMap
     >>> n = 1000
     >>> rec = Record.from_arrays({"prox_x": np.zeros(n), "prox_y": np.zeros(n),
     ...                           "gear": np.zeros(n)}, {"prox_x": "mm", "prox_y": "mm",
