@@ -210,7 +210,7 @@ def resolve_channel(name: str, units: str, scale: float, offset: float,
     ('um', 25.4, 0.0)
     >>> s = parse_sensitivity("7.87 V/mm", "displacement")
     >>> u, k, o = resolve_channel("prox_x", "V", 1.0, 0.0, s, sensitivity_key="x")
-    >>> u, round(k * 7.87, 12)
+    >>> u, round(k * 7870.0, 12)                # 1 V is 1/7.87 mm
     ('m', 1.0)
     """
     kind = channel_kind(name)

@@ -102,8 +102,8 @@ def clipping_cause(why: str, clipped: list[str]) -> str:
     is cut at the sensor's range, and its difference with an unclipped one is no orbit).
 
     >>> clipping_cause("relative runout 3.3 mm = 3.95 C, beyond ...: units or calibration",
-    ...                ["prox_x", "prox_y"])[-68:]
-    'prox_x, prox_y clipped (the motion exceeds the sensors\' range), not rub'
+    ...                ["prox_x", "prox_y"])[-71:]
+    "prox_x, prox_y clipped (the motion exceeds the sensors' range), not rub"
     """
     if not why or not clipped:
         return why
@@ -123,7 +123,7 @@ def runout_implausible(relative_runout_m: float, rotor_runout_m: float,
     >>> runout_implausible(0.4e-3, 0.3e-3, 0.2e-3) is None
     True
     >>> runout_implausible(2.7e26, 2.7e26, 0.2e-3)[:40]
-    'relative runout 2.7e+29 mm = 1.35e+30 C, '
+    'relative runout 2.7e+29 mm = 1.35e+30 C,'
     """
     if math.isfinite(relative_runout_m) and relative_runout_m > FAR_BEYOND_CLEARANCE \
             * clearance_m:
