@@ -20,6 +20,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal, NamedTuple
 
+from rubexp._toml import dumps_toml
 from rubexp._validate import (
     RigError,
     RubexpError,
@@ -497,31 +498,6 @@ def load_rig(rig: str | Path | Rig) -> Rig:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise RigError(f"not valid TOML: {exc}", source=path) from exc
     return _rig_from_tables(data, str(path))
-
-
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-
-def dumps_toml(data: dict[str, Any]) -> str:
-    """Write a dict of scalars and one level of tables as TOML (enough for rubexp's files)."""
-    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for k, v in data.items():
-        if isinstance(v, dict):
-            lines.append("")
-            lines.append(f"[{k}]")
-            lines.extend(f"{kk} = {_toml_value(vv)}" for kk, vv in v.items())
-    return "\n".join(lines) + "\n"
 
 
 def rig_to_toml(rig: Rig) -> str:

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from rubexp._toml import dumps_toml
 from rubexp._validate import RecordError, combine_errors
 from rubexp.atomic import atomic_path
 from rubexp.io._common import (
@@ -51,7 +52,6 @@ from rubexp.io._common import (
 )
 from rubexp.io.preflight import sidecar_problems
 from rubexp.record import CHANNELS, REGIMES, REQUIRED_CHANNELS, Record, Truth
-from rubexp.rig import dumps_toml
 from rubexp.sensors import SensorMap, resolve_channel
 
 __all__ = ["CSVBackend", "sniff", "read", "write", "sidecar_path", "truth_path",

@@ -209,7 +209,7 @@ def format_guide() -> str:
 
 
 def _toml_value(v: Any) -> str:
-    from rubexp.rig import dumps_toml
+    from rubexp._toml import dumps_toml
 
     return dumps_toml({"x": v}).split("=", 1)[1].strip()
 
