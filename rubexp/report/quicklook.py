@@ -25,7 +25,7 @@ class ChannelLook:
     """One channel's levels, in display units (mm, m/s^2, V)."""
 
     name: str
-    stored_units: str
+    stored_units: str  # the record format's unit the samples were read in (mils: um)
     unit: str
     mean: float
     rms_ac: float
@@ -53,7 +53,7 @@ class QuickLook:
         head = (f"{self.source}: {self.n_samples} samples at {self.sample_rate_hz:g} Hz "
                 f"({self.duration_s:.3g} s), stator {stator}"
                 + (f", nominal {self.nominal_speed_hz:g} Hz" if self.nominal_speed_hz else ""))
-        lines = [head, f"  {'channel':8} {'stored':>7} {'mean':>11} {'ac rms':>11} "
+        lines = [head, f"  {'channel':8} {'read as':>7} {'mean':>11} {'ac rms':>11} "
                        f"{'min':>11} {'max':>11} {'peak Hz':>9}"]
         for c in self.channels:
             lines.append(f"  {c.name:8} {c.stored_units:>7} {c.mean:11.4g} {c.rms_ac:11.4g} "
