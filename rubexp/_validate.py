@@ -57,12 +57,13 @@ class RubexpError(ValueError):
         super().__init__(msg)
 
 
-def combine_errors(errors: list[RubexpError]) -> RubexpError:
+def combine_errors(errors: list[RubexpError], *, one_line: bool = False) -> RubexpError:
     """One error standing for every problem of ``errors`` (at least one), found together.
 
     A single error is returned as it is. Several give an error of the first's class, with the
     first's source and field (so that callers that look at them still can), whose message
-    holds one line per problem and whose ``errors`` holds them all.
+    holds one line per problem (``one_line``: all on one line, joined by ``; ``, the file
+    named once, as a record's failure is reported) and whose ``errors`` holds them all.
     """
     if len(errors) == 1:
         return errors[0]
@@ -70,7 +71,12 @@ def combine_errors(errors: list[RubexpError]) -> RubexpError:
     exc = type(first)(first.problem, source=first.source, field=first.field,
                       expected=first.expected)
     exc.errors = tuple(errors)
-    exc.args = ("\n".join(str(e) for e in errors),)
+    if one_line:
+        rest = [str(e).removeprefix(f"{first.source}: ") if e.source == first.source
+                else str(e) for e in errors[1:]]
+        exc.args = ("; ".join([str(first), *rest]),)
+    else:
+        exc.args = ("\n".join(str(e) for e in errors),)
     return exc
 
 

@@ -18,8 +18,8 @@ ROOT = Path(__file__).resolve().parents[1] / "rubexp"
 #: The layering of the README (lowest first); a unit may import only units before it.
 LAYERS: tuple[tuple[str, ...], ...] = (
     ("data", "_validate", "_source", "_messages", "_toml", "vocabulary"), ("atomic",),
-    ("sensors",), ("rig",), ("record",), ("theory",), ("signal",), ("io",), ("analysis",), ("results",),
-    ("sim",), ("report",), ("pipeline",), ("bench",), ("cli",),
+    ("sensors",), ("rig",), ("record",), ("theory",), ("signal",), ("io",), ("analysis",),
+    ("results",), ("sim",), ("report",), ("pipeline",), ("bench",), ("cli",),
 )
 
 

@@ -399,7 +399,7 @@ def read(path: Path, *, sensors: SensorMap | None = None,
     cols = _header(path)
     problems += _check_columns(path, cols, meta, sensors)
     if problems:
-        raise combine_errors(list(problems))
+        raise combine_errors(list(problems), one_line=True)
     time_s = _read_column(path, sensors.column("time_s")).astype(np.float64)
     n = int(time_s.shape[0])
     _check_row_widths(path, len(cols), n)
@@ -407,7 +407,7 @@ def read(path: Path, *, sensors: SensorMap | None = None,
              for k, v in meta.items() if k not in _TABLES}
     metas = _channel_metas(path, side, meta, cols, n, dtypes, sensors, rig_source, problems)
     if problems:
-        raise combine_errors(list(problems))
+        raise combine_errors(list(problems), one_line=True)
     columns = tuple((c, sensors.column(c)) for c in metas if sensors.column(c) != c)
     # metadata errors of the .toml name the .toml; column errors name the .csv
     try:

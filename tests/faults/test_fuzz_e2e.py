@@ -92,7 +92,12 @@ def test_rubexp_process_on_the_corpus_names_every_failure_in_one_line(corpus: Co
     assert all(line.startswith("failed: ") for line in lines), lines[:5]
     back = process_run(corpus.run_dir)  # fresh now: read back
     assert back.status == "skipped"
-    assert len(lines) == back.n_failed >= 150
+    # one line per failure, but the same failure of 3 or more files in one line that
+    # counts them (issue 27: "N files: <problem> (a, b, c and N-3 more in <folder>)")
+    import re
+
+    counted = [re.match(r"failed: (\d+) files: ", line) for line in lines]
+    assert sum(int(m.group(1)) if m else 1 for m in counted) == back.n_failed >= 150
     for line in lines:
         assert str(corpus.run_dir) in line, line
 
