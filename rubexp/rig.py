@@ -152,8 +152,15 @@ _SCHEMA: dict[str, dict[str, _Key]] = {
     "contact": {"friction_coefficient": _Key(False, "num", "friction_coefficient",
                                              doc="Coulomb friction coefficient at the "
                                                  "contact, when known")},
+    "report": {"amplitude": _Key(False, "str", "report_amplitude",
+                                 doc='how the report gives amplitudes: "0-peak" (a radius, '
+                                     'the default) or "pp" (peak-to-peak, as Bently '
+                                     'instruments read)')},
 }
-_OPTIONAL_TABLES = {"contact"}
+_OPTIONAL_TABLES = {"contact", "report"}
+#: How the report gives vibration amplitudes (``[report] amplitude``): 0-peak (a radius) or
+#: peak-to-peak (twice it, as Bently instruments read).
+REPORT_AMPLITUDES: tuple[str, ...] = ("0-peak", "pp")
 
 
 class RigKey(NamedTuple):
@@ -238,6 +245,9 @@ class Rig:
         the order assumed (:data:`DEFAULT_LOWPASS_ORDER` when None).
     spin : {"x_to_y", "y_to_x"}
         Spin direction: rotor spin turns from the x probe towards the y probe, or the reverse.
+    report_amplitude : {"0-peak", "pp"}
+        How the report's Bode, polar and orbit figures give amplitudes (``[report]
+        amplitude``; 0-peak by default, ``"pp"`` peak-to-peak).
     gear_missing_teeth : int
         Consecutive tooth positions without a tooth (``[gear] missing_teeth``; 0 by default).
         ``gear_teeth = 60, gear_missing_teeth = 2`` is the common "60-2" wheel; the gap is a
@@ -271,6 +281,7 @@ class Rig:
     lowpass_order: int | None = None
     spin: Spin = "x_to_y"
     gear_missing_teeth: int = 0
+    report_amplitude: str = "0-peak"
     sensors: SensorMap = dataclasses.field(default_factory=SensorMap)
     source: str | None = dataclasses.field(default=None, compare=False)
 
@@ -283,6 +294,8 @@ class Rig:
             if getattr(self, f) is not None:
                 _check_field(f, getattr(self, f), source=src)
         check_option(self.spin, ("x_to_y", "y_to_x"), "spin", source=src, error=RigError)
+        check_option(self.report_amplitude, REPORT_AMPLITUDES, "report_amplitude", source=src,
+                     error=RigError)
         _check_missing_teeth(self.gear_missing_teeth, self.gear_teeth, "gear_missing_teeth",
                              src)
         validate_type(self.sensors, SensorMap, "sensors", source=src, error=RigError)
@@ -355,6 +368,8 @@ class Rig:
         d["acquisition"] = acq
         if self.friction_coefficient is not None:
             d["contact"] = {"friction_coefficient": self.friction_coefficient}
+        if self.report_amplitude != "0-peak":
+            d["report"] = {"amplitude": self.report_amplitude}
         d.update(self.sensors.to_tables())
         return d
 
@@ -414,6 +429,9 @@ def _rig_from_tables(data: dict[str, Any], source: str) -> Rig:
                 fields[spec.field] = _table_value(tab[key], spec, name, source)
             except RigError as exc:
                 errors.append(exc)
+    if fields.get("report_amplitude", "0-peak") not in REPORT_AMPLITUDES:
+        err("report.amplitude", f"invalid value {fields.pop('report_amplitude')!r}",
+            " or ".join(repr(a) for a in REPORT_AMPLITUDES))
     if fields.get("spin", "x_to_y") not in ("x_to_y", "y_to_x"):
         err("acquisition.spin", f"invalid value {fields.pop('spin')!r}",
             "'x_to_y' or 'y_to_x'")

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from rubexp._messages import collapse
-from rubexp.cli._common import Progress, call_api, fail
+from rubexp.cli._common import Progress, call_api, fail, tell
 from rubexp.vocabulary import FIGURES
 
 __all__ = ["command"]
@@ -32,9 +32,13 @@ def _figure_names() -> str:
               show_default=True, help="PNG resolution.")
 @click.option("--force", is_flag=True, help="Draw every asked figure again, even those "
               "already drawn from the same results.")
+@click.option("--no-wait", is_flag=True,
+              help="Fail at once when another rubexp is writing the same results folder "
+                   "(default: wait for it, saying so).")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
-            records: tuple[str, ...], dpi: float, force: bool, quiet: bool) -> None:
+            records: tuple[str, ...], dpi: float, force: bool, no_wait: bool,
+            quiet: bool) -> None:
     """Write the report of RUN_DIR: the figures (whirl, runout, forces, cascade, orbits,
     bode, polar, theory), transitions.csv and summary.html.
 
@@ -57,7 +61,8 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     with Progress("records", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
-                        dpi=dpi, progress=bar, force=force)
+                        dpi=dpi, progress=bar, wait=not no_wait, on_wait=tell,
+                        force=force)
     res, rep = done.results, done.report
     if rep.status == "failed":
         fail(rep.message)
