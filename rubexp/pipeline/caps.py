@@ -11,6 +11,8 @@ Some flags say they may not be, and cap it whatever the kinematics say:
 - a dead accelerometer (``flag_dead_channel``): the stator's motion on that axis is
   unknown, so the relative orbit, and the contact judged on it, may be wrong (the rotor's
   speed, whirl and runout are still measured);
+- one accelerometer (``flag_one_accelerometer``): the missing axis is rebuilt from the other
+  through the rotor's orbit, exact only for a circular whirl;
 - runouts beyond what the rig allows (``flag_implausible_runout``): not rub but units or
   calibration, so no regime is trusted at all;
 - a run whose 1X whirls backward (``flag_spin_reversed``, :mod:`rubexp.analysis.spin`): the
@@ -35,10 +37,15 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, MutableMapping
 from typing import Any
 
+from rubexp.analysis.plausibility import clipping_cause
 from rubexp.pipeline.verdict import FLAG_CAPS, KEPT_OUT_OF_FITS, LOW_CONFIDENCE, Ledger
 
-__all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "mark_quality", "plausible",
-           "plausibility_warnings"]
+__all__ = ["FLAG_CAPS", "KEPT_OUT_OF_FITS", "LOW_CONFIDENCE", "MISSING_AXIS", "mark_quality",
+           "plausible", "plausibility_warnings"]
+
+#: ``channel_health``'s word for an accelerometer the record lacks (its axis rebuilt from the
+#: other through the rotor's orbit, :func:`rubexp.pipeline.products.stator.one_axis_stator`).
+MISSING_AXIS = "missing: the stator's motion on this axis rebuilt from the other axis"
 
 
 def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
@@ -54,17 +61,23 @@ def mark_quality(rows: Iterable[MutableMapping[str, Any]], flags: Iterable[Any],
     notes = [f"{f.field}: {f.message}" for f in flags]
     notes += [f"channels/{name}: {why}" for name, why in dead.items()
               if not any(f.field == f"channels/{name}" and f.kind == "flat" for f in flags)]
+    missing = {name for name, why in dead.items() if why == MISSING_AXIS}
+    clipped = sorted({f.field.rsplit("/", 1)[-1] for f in flags if f.kind == "clipped"})
     for row in rows:
+        if row.get("implausible_runout"):
+            row["implausible_runout"] = clipping_cause(str(row["implausible_runout"]), clipped)
         row["flag_clipped"] = any(f.kind == "clipped" for f in flags)
         row["flag_flat"] = any(f.kind == "flat" for f in flags)
-        row["flag_dead_channel"] = bool(dead)
+        row["flag_dead_channel"] = bool(set(dead) - missing)
+        row["flag_one_accelerometer"] = bool(missing)
         row["quality"] = "; ".join(notes)
         Ledger().render(row)
 
 
 def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
                           ) -> list[tuple[str, str]]:
-    """The run's warnings for its implausible windows and dead channels (one line each)."""
+    """The run's warnings for its implausible windows, dead or missing accelerometers and
+    speeds that fell back from the gear (one line each)."""
     rows = list(rows)
     out: list[tuple[str, str]] = []
     bad = [r for r in rows if r.get("flag_implausible_runout")]
@@ -78,7 +91,32 @@ def plausibility_warnings(rows: Iterable[Mapping[str, Any]], where: str
         out.append((where, f"{len(dead)} record(s) (first {dead[0]}) with a dead "
                            f"accelerometer: confidence capped at "
                            f"{FLAG_CAPS['flag_dead_channel'][0]:g}"))
+    one = sorted({str(r["record"]) for r in rows if r.get("flag_one_accelerometer")})
+    if one:
+        out.append((where, f"{len(one)} record(s) (first {one[0]}) with one accelerometer: "
+                           "the stator's other axis rebuilt from the rotor's orbit, "
+                           f"confidence capped at "
+                           f"{FLAG_CAPS['flag_one_accelerometer'][0]:g}"))
+    fell: dict[str, list[str]] = {}
+    for r in rows:
+        src = r.get("speed_source")
+        if src and src != "gear":
+            why = _fallback_cause(str(r.get("gear_reason") or ""))
+            fell.setdefault(f"from {src} ({why})", []).append(str(r["record"]))
+    for how, recs in sorted(fell.items()):
+        names = sorted(set(recs))
+        out.append((where, f"{len(names)} record(s) (first {names[0]}) with the speed {how}, "
+                           "not the gear (gear_reason in results.csv says why)"))
     return out
+
+
+def _fallback_cause(gear_reason: str) -> str:
+    """The gist of a ``gear_reason``: ``"gear flat"`` for ``"gear unusable (flat: ...); the
+    orbit's ..."``, ``"no gear channel"`` as it is."""
+    first = gear_reason.split(";")[0].strip()
+    if first.startswith("gear unusable ("):
+        return "gear " + first[len("gear unusable ("):].split(":")[0].rstrip(")")
+    return first or "gear unusable"
 
 
 def plausible(rows: Iterable[Mapping[str, Any]]) -> list[Mapping[str, Any]]:

@@ -229,6 +229,8 @@ def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: A
             return planned.replace(elapsed_s=time.perf_counter() - t0)
         res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
     if report and res.status != "failed":
+        if progress is not None:  # the figures take seconds: say what is going on
+            progress(planned.n_records, planned.n_records, "drawing the report")
         res = draw_report(res, planned.outputs, force=force, jobs=n_jobs)
     return res.replace(elapsed_s=time.perf_counter() - t0)
 
@@ -325,7 +327,7 @@ def plan_run(
         baseline = None
         if early is not None and early.enabled and "eccentricity" in outputs:
             # the baseline first: its fit runs on a worker while the records are opened here
-            baseline = open_baseline(run_path)
+            baseline = open_baseline(run_path, rig)
             early.submit(rig, settings, baseline[0])
         run = read_run(run_path, baseline=baseline)
     except RubexpError as exc:
@@ -341,7 +343,22 @@ def plan_run(
         baseline=run.baseline, open_failures=tuple((str(p), str(e)) for p, e in run.failures),
         n_records=len(run.records) + sum(1 for p, _ in run.failures
                                          if Path(p).parent.name == "records"),
-        t0_wall=t0_wall)
+        t0_wall=t0_wall, notes=replaced_outputs(out, outputs))
+
+
+def replaced_outputs(out: Path, outputs: tuple[str, ...]) -> tuple[tuple[str, str], ...]:
+    """A warning when the results about to be written hold fewer outputs than those on disk
+    (``--only`` over a full set): what the new set no longer holds, so that a narrower set
+    never replaces a fuller one without a word."""
+    prov = read_json(out / "provenance.json")
+    before = prov.get("outputs") if isinstance(prov, dict) else None
+    if not isinstance(before, list):
+        return ()
+    lost = [str(o) for o in before if o not in outputs]
+    if not lost:
+        return ()
+    return ((str(out), f"replaces results that also held {', '.join(lost)} (now only "
+                       f"{', '.join(outputs)}): process without --only to have them again"),)
 
 
 def _failed(run_path: Path, out: Path, settings: ProcessSettings, message: str,

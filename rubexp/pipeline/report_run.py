@@ -39,11 +39,13 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
                figures: Iterable[str] | str | None = None,
                records: Sequence[str] | None = None, dpi: float = 150.0,
                progress: Progress | None = None, jobs: int | None = None,
-               wait: bool = True, on_wait: Callable[[str], None] | None = None) -> ReportRun:
+               wait: bool = True, on_wait: Callable[[str], None] | None = None,
+               force: bool = False) -> ReportRun:
     """Draw the report of a run (see the module notes for when it processes first); its
     figures on ``jobs`` worker processes (default: the CPUs available; 1: here). The results
     folder is locked meanwhile (``wait``, ``on_wait``: as for
-    :func:`~rubexp.pipeline.process.process_run`).
+    :func:`~rubexp.pipeline.process.process_run`); ``force`` draws every asked figure again
+    even when a fresh one is on disk.
 
     Raises
     ------
@@ -68,13 +70,13 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
                                               message=str(exc.strerror)), "")
     with lock:
         return _report_locked(run_dir, out_dir, out, names, figures, records, dpi, progress,
-                              jobs)
+                              jobs, force)
 
 
 def _report_locked(run_dir: str | Path, out_dir: str | Path | None, out: Path,
                    names: Any, figures: Iterable[str] | str | None,
                    records: Sequence[str] | None, dpi: float, progress: Progress | None,
-                   jobs: int | None) -> ReportRun:
+                   jobs: int | None, force: bool = False) -> ReportRun:
     """:func:`report_run` once the results folder is locked."""
     from rubexp.report.figures import outputs_for
     from rubexp.report.summary import make_report
@@ -105,8 +107,8 @@ def _report_locked(run_dir: str | Path, out_dir: str | Path | None, out: Path,
         from rubexp.pipeline.executors import REPORT_PRELOAD
         from rubexp.pipeline.task_pool import pool_map
 
-        rep = make_report(res, figures, records=records, dpi=dpi,
+        rep = make_report(res, figures, records=records, dpi=dpi, redraw=force,
                           map_fn=pool_map(n_jobs, REPORT_PRELOAD))
     else:
-        rep = make_report(res, figures, records=records, dpi=dpi)
+        rep = make_report(res, figures, records=records, dpi=dpi, redraw=force)
     return ReportRun(res, rep, note)

@@ -108,6 +108,10 @@ CHECKS: tuple[Check, ...] = (
     Check("dead_channel", "window", ("quality",), "an accelerometer's ac rms",
           "1e-9 m (or 1e-3 of its partner)", "flag_dead_channel", 0.5,
           "a dead accelerometer: the stator's motion on that axis is unknown"),
+    Check("one_accelerometer", "window", ("quality",), "the accelerometers the record has",
+          "both axes", "flag_one_accelerometer", 0.5,
+          "one accelerometer: the stator's other axis is rebuilt from the rotor's orbit, "
+          "exact only for circular whirls"),
     Check("implausible_runout", "window", ("rotor_runout_mm", "stator_runout_mm"),
           "the runouts", "3 C or 0.1 m", "flag_implausible_runout", 0.0,
           "runouts beyond what the rig allows", keep_out=True),
@@ -306,7 +310,7 @@ def record_entries(row: Mapping[str, Any], decision: RegimeDecision | None = Non
         cap = float(row.get("speed_confidence_cap", 1.0))
         out.append(Entry("speed_source", "cap", cap, 1.0, cap,
                          cap_reason=f"speed from {row.get('speed_source')}"))
-    for name in ("clipped", "dead_channel", "implausible_runout"):
+    for name in ("clipped", "dead_channel", "one_accelerometer", "implausible_runout"):
         if CHECK[name].flag in row:
             out.append(_flag_entry(row, name))
     return out
