@@ -101,13 +101,14 @@ def test_clipped_implausible_runout_names_the_clipping() -> None:
     from rubexp.io.quality import QualityFlag
 
     why = "relative runout 3.3 mm = 3.95 C, beyond the 3 C any rub allows: units or calibration"
-    rows = [{"implausible_runout": why, "flag_implausible_runout": True, "confidence": 0.9}]
+    rows = [{"record": "r.h5", "window": 0, "implausible_runout": why,
+             "flag_implausible_runout": True, "confidence": 0.9}]
     flag = QualityFlag("r.h5", "channels/prox_x", "clipped", "warning", "at full scale")
     mark_quality(rows, [flag], {})
     assert rows[0]["implausible_runout"].endswith("prox_x clipped (the motion exceeds the "
                                                   "sensors' range), not rub")
     assert "calibration" not in rows[0]["implausible_runout"]
-    unclipped = [{"implausible_runout": why, "confidence": 0.9}]
+    unclipped = [{"record": "r.h5", "window": 0, "implausible_runout": why, "confidence": 0.9}]
     mark_quality(unclipped, [], {})
     assert unclipped[0]["implausible_runout"] == why
 

@@ -26,10 +26,11 @@ def test_the_caps_and_the_fits_come_from_the_one_list() -> None:
         "flag_clipped", "flag_dead_channel", "flag_implausible_runout", "flag_spin_reversed",
         "flag_stator_mirrored", "flag_unexplained_whirl", "flag_stator_driven",
         "flag_rolling_off_clearance", "flag_free_orbit_beyond_clearance",
-        "flag_contact_radius_off"}
+        "flag_contact_radius_off", "flag_one_accelerometer"}
     assert FLAG_CAPS["flag_implausible_runout"][0] == 0.0
-    assert FLAG_CAPS["flag_dead_channel"][0] == 0.5
-    assert set(KEPT_OUT_OF_FITS) == set(FLAG_CAPS) - {"flag_clipped", "flag_dead_channel"}
+    assert FLAG_CAPS["flag_dead_channel"][0] == FLAG_CAPS["flag_one_accelerometer"][0] == 0.5
+    assert set(KEPT_OUT_OF_FITS) == set(FLAG_CAPS) - {"flag_clipped", "flag_dead_channel",
+                                                      "flag_one_accelerometer"}
     assert [c.name for c in CHECKS][0] == "kinematics"  # the decision comes first
     assert len({c.name for c in CHECKS}) == len(CHECKS)
     assert {c.name for c in CHECKS if c.fails_run} == {"spin", "stator_sense"}
