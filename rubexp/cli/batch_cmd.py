@@ -51,12 +51,14 @@ class _Progress(Progress):
               default=None, help="TOML file of processing settings.")
 @click.option("--report/--no-report", default=None,
               help="Also write each run's report (a pipeline file may ask for it).")
+@click.option("--pdf", is_flag=True, help="The reports' figures as PDF too (default: PNG and "
+                                          "summary.html only); implies --report.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress and no closing table.")
 @click.pass_context
 def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             scheduler: str | None, dask_local: bool, out_dir: Path | None, force: bool,
             only: tuple[str, ...], settings_file: str | None, report: bool | None,
-            quiet: bool) -> None:
+            pdf: bool, quiet: bool) -> None:
     """Reprocess every run directory under ROOT, or the runs of a pipeline file.
 
     ROOT is a campaign folder (every folder under it holding rig.toml and records/ is a run)
@@ -71,8 +73,8 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     if not serial and scheduler is None:
         # the workers' server (a LocalCluster's too) imports the stack while this process
         # does, as for `rubexp process`
-        prestart_pool((("distributed",) if dask_local else ()) + (REPORT_PRELOAD if report
-                                                                   else ()))
+        prestart_pool((("distributed",) if dask_local else ())
+                      + (REPORT_PRELOAD if report or pdf else ()))
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch
     from rubexp.pipeline.executors import as_spec, check_dask_available
@@ -88,15 +90,20 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
         call_api(check_dask_available)
     settings = None if settings_file is None else call_api(_read_settings_file, settings_file)
     only_t = tuple(only) if only else None
+    if pdf and report is False:
+        raise click.UsageError("--pdf: the PDFs are the report's; it cannot go with "
+                               "--no-report")
+    report_arg: bool | tuple[str, ...] | None = ("png", "pdf") if pdf else report
     with _Progress("batch", enabled=None if not quiet else False) as progress:
         if root.is_file():
             pipeline = call_api(load_pipeline, root)
             result = call_api(run_pipeline, pipeline, executor=spec, force=force,
-                              out_dir=out_dir, settings=settings, only=only_t, report=report,
+                              out_dir=out_dir, settings=settings, only=only_t,
+                              report=report_arg,
                               progress=progress)
         else:
             result = call_api(run_batch, root, out_dir=out_dir, settings=settings, only=only_t,
-                              force=force, report=bool(report), executor=spec,
+                              force=force, report=report_arg or False, executor=spec,
                               progress=progress)
     if not result.outcomes and not result.interrupted:
         raise click.BadParameter(f"{root}: no run directories (rig.toml + records/) under it",

@@ -50,6 +50,8 @@ def _list_settings(ctx: click.Context, _param: Any, value: bool) -> None:
                    + " (comma-separated or repeated). Nothing else is computed.")
 @click.option("--force", is_flag=True, help="Redo even when inputs and settings are unchanged.")
 @click.option("--no-report", is_flag=True, help="Do not write the report figures.")
+@click.option("--pdf", is_flag=True, help="Also write the report's figures as PDF (default: "
+                                          "PNG and summary.html only).")
 @click.option("--set", "set_", multiple=True, metavar="KEY=VALUE",
               help="A processing setting, e.g. --set window_s=4 (repeatable; "
                    "`rubexp settings` or --list-settings lists them all).")
@@ -61,8 +63,8 @@ def _list_settings(ctx: click.Context, _param: Any, value: bool) -> None:
 @click.option("--verbose", "-v", is_flag=True, help="Also print the full results table.")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: bool,
-            no_report: bool, set_: tuple[str, ...], jobs: int | None, verbose: bool,
-            quiet: bool) -> None:
+            no_report: bool, pdf: bool, set_: tuple[str, ...], jobs: int | None,
+            verbose: bool, quiet: bool) -> None:
     """Process RUN_DIR: speed, whirl, runout and rub regime of every record.
 
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
@@ -89,7 +91,9 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     # the report needs every output: with --only it is left out (use `rubexp report`)
     with Progress("records", enabled=None if not quiet else False) as bar:
         result = call_api(process_run, run_dir, out_dir=out_dir, settings=settings,
-                          only=outputs, force=force, report=not no_report and not only,
+                          only=outputs, force=force,
+                          report=(not no_report and not only) and (("png", "pdf") if pdf
+                                                                   else True),
                           progress=bar, jobs=jobs)
     exit_if_failed(result)
     if not quiet:

@@ -29,9 +29,11 @@ def _figure_names() -> str:
               help="Record(s) for the orbit figure (default: one per regime found).")
 @click.option("--dpi", type=click.FloatRange(min=10, max=1200), default=150.0,
               show_default=True, help="PNG resolution.")
+@click.option("--pdf", is_flag=True, help="Also write each figure as PDF (default: PNG and "
+                                          "summary.html only).")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
-            records: tuple[str, ...], dpi: float, quiet: bool) -> None:
+            records: tuple[str, ...], dpi: float, pdf: bool, quiet: bool) -> None:
     """Write the report of RUN_DIR: whirl, runout, cascade, orbits, theory and summary.html.
 
     Drawn from the run's results; when they are missing or stale the run is processed
@@ -53,7 +55,7 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     with Progress("records", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
-                        dpi=dpi, progress=bar)
+                        dpi=dpi, progress=bar, formats=("png", "pdf") if pdf else None)
     res, rep = done.results, done.report
     if rep.status == "failed":
         fail(rep.message)
@@ -61,8 +63,8 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
         click.echo(f"note: {done.processed_note}", err=True)
     if not quiet:
         click.echo(f"{res.run_dir}: report in {rep.report_dir} ({rep.message})")
-        for name, (png, _pdf) in rep.figures.items():
-            click.echo(f"  {name}: {Path(png).name} + pdf")
+        for name, files in rep.figures.items():
+            click.echo(f"  {name}: " + " + ".join(Path(f).name for f in files))
         if rep.transitions_csv:
             import pandas as pd
 

@@ -393,19 +393,22 @@ def catch_write_failure(out: Path) -> Iterator[list[str]]:
         caught.append(writer_failure(exc, out))
 
 
-def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs: int = 1
-                ) -> RunResults:
-    """Draw the report of ``res`` unless a whole, fresh one is there already (``jobs`` > 1:
-    its figures on a local pool); a report that cannot be written (no space, read-only) is a
-    failure of this call, the results stay."""
+def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs: int = 1,
+                formats: Any = None) -> RunResults:
+    """Draw the report of ``res`` in ``formats`` (``process_run``'s ``report``: True or None
+    for the default formats, else the formats) unless a whole, fresh one is there already
+    (``jobs`` > 1: its figures on a local pool); a report that cannot be written (no space,
+    read-only) is a failure of this call, the results stay."""
+    from rubexp.report.style import report_formats
     from rubexp.report.summary import make_report, report_staleness
 
+    exts = report_formats(formats)
     try:
-        if force or report_staleness(res) is not None:
+        if force or report_staleness(res, formats=exts) is not None:
             from rubexp.pipeline.executors import REPORT_PRELOAD
             from rubexp.pipeline.task_pool import pool_map
 
-            make_report(res, redraw=force,
+            make_report(res, redraw=force, formats=exts,
                         map_fn=pool_map(jobs, REPORT_PRELOAD) if jobs > 1 else None)
     except OSError as exc:
         where = Path(res.out_dir) / "report"

@@ -297,8 +297,9 @@ def run_batch(
         Products to make (None: all).
     force : bool
         Reprocess runs whose results are up to date.
-    report : bool or mapping, optional
-        Passed to ``process_run``'s ``report`` argument.
+    report : bool or iterable of str, optional
+        Passed to ``process_run``'s ``report`` argument (True: the report with PNG figures;
+        formats such as ``("png", "pdf")``: with those).
     executor : ExecutorSpec, optional
         Where to run (default: a local process pool with one worker per CPU).
     process_fn : callable, optional
@@ -334,6 +335,10 @@ def run_batch(
         from rubexp.pipeline.process import resolve_outputs
 
         only_t = resolve_outputs(only_t)
+    if process_fn is None and report is not None and not isinstance(report, bool):
+        from rubexp.report.style import report_formats
+
+        report = report_formats(report)  # a bad format refused before starting
     found, base = _collect_runs(runs)
     out = None if out_dir is None or not found else claim_out_dir(out_dir)
     if found:

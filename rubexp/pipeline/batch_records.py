@@ -130,7 +130,7 @@ def plan_task(job: RunJob) -> RunOutcome | tuple[RunPlan, tuple[int, ...]]:
         settings = (None if job.settings is None
                     else ProcessSettings.from_dict(job.settings, source="batch settings"))
         planned = plan_run(job.run_dir, out_dir=job.out_dir, settings=settings, only=job.only,
-                           force=job.force, report=bool(job.report))
+                           force=job.force, report=job.report)
         if not isinstance(planned, RunPlan):
             return outcome_from_result(job.run, job.run_dir, planned,
                                        time.perf_counter() - t0)
@@ -156,7 +156,7 @@ def assemble_task(job: RunJob, plan: RunPlan, outcomes: Sequence[RecordOutcome],
         if caught:
             return _failed(job, caught[0], t0)
         if job.report and res.status != "failed":
-            res = draw_report(res, plan.outputs, force=job.force)
+            res = draw_report(res, plan.outputs, force=job.force, formats=job.report)
         return outcome_from_result(job.run, job.run_dir, res, time.perf_counter() - t0)
 
     return _guard(job, t0, assemble)  # type: ignore[no-any-return]

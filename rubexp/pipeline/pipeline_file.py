@@ -6,7 +6,9 @@ and the processing settings; it is validated like ``rig.toml`` (an unknown key i
     name = "choi1994"
     description = "Both sample cases of Choi (1994), with their reports"
     runs = ["../data_samples/choi1994-case1", "../data_samples/choi1994-case2"]
-    report = true                 # also write each run's report
+    report = true                 # also write each run's report (PNG figures, summary.html)
+    # [report]                    # ... or, instead of `report = true`, the report with
+    # formats = ["png", "pdf"]    # the figures' PDFs too (PNG always)
     # only = ["speed", "whirl"]   # outputs to make (default: all)
     # out = "../campaigns/choi1994"  # results and campaign.csv here (default: beside the runs;
     #                                 # a new or empty folder, or one a batch made)
@@ -38,7 +40,8 @@ PIPELINE_KEYS: dict[str, tuple[bool, str]] = {
     "out": (False, "folder for per-run results and campaign.csv, relative to the file (a new "
                    "or empty folder, or one a batch made)"),
     "only": (False, "outputs to make"),
-    "report": (False, "also write each run's report"),
+    "report": (False, "also write each run's report: true, or a table [report] with "
+                      "formats = [\"png\", \"pdf\"]"),
     "settings": (False, "a table of processing settings"),
 }
 
@@ -62,6 +65,8 @@ class Pipeline:
         Outputs to make (None: all).
     report : bool
         Also write each run's report.
+    report_formats : tuple of str
+        The report figures' formats (``[report] formats``; default PNG only).
     settings : dict
         Plain processing settings, already validated.
     """
@@ -74,6 +79,7 @@ class Pipeline:
     only: tuple[str, ...] | None = None
     report: bool = False
     settings: dict[str, Any] = field(default_factory=dict)
+    report_formats: tuple[str, ...] = ("png",)
 
 
 def _validate_settings(table: dict[str, Any], source: str) -> dict[str, Any]:
@@ -152,16 +158,42 @@ def load_pipeline(path: str | Path) -> Pipeline:
         except SettingsError as exc:
             raise SettingsError(exc.problem, source=src, field="only",
                                 expected=exc.expected) from None
-    report = validate_type(data.get("report", False), bool, "report", source=src,
-                           error=SettingsError)
+    report, report_formats = _report_key(data.get("report", False), src)
     settings = validate_type(data.get("settings", {}), dict, "settings", source=src,
                              error=SettingsError)
     return Pipeline(
         path=path.resolve(), name=name, runs=tuple(runs), description=description,
         out_dir=None if out is None else (here / out).resolve(),
         only=None if only is None else tuple(only), report=report,
-        settings=_validate_settings(settings, src),
+        settings=_validate_settings(settings, src), report_formats=report_formats,
     )
+
+
+#: Keys of a pipeline file's ``[report]`` table.
+REPORT_KEYS: dict[str, str] = {"formats": "the figures' file formats, e.g. [\"png\", \"pdf\"]"}
+
+
+def _report_key(value: Any, src: str) -> tuple[bool, tuple[str, ...]]:
+    """``report = true|false`` or a ``[report]`` table (the report is then written) as
+    (write the report, its formats)."""
+    from rubexp.report.style import DEFAULT_REPORT_FORMATS, report_formats
+
+    validate_type(value, (bool, dict), "report", source=src, error=SettingsError)
+    if isinstance(value, bool):
+        return value, DEFAULT_REPORT_FORMATS
+    for key in value:
+        if key not in REPORT_KEYS:
+            raise SettingsError("unknown key", source=src, field=f"report.{key}",
+                                expected="one of " + ", ".join(REPORT_KEYS))
+    formats = validate_type(value.get("formats", []), list, "report.formats", source=src,
+                            error=SettingsError)
+    for i, f in enumerate(formats):
+        validate_type(f, str, f"report.formats[{i}]", source=src, error=SettingsError)
+    try:
+        return True, report_formats(formats)
+    except SettingsError as exc:
+        raise SettingsError(exc.problem, source=src, field="report.formats",
+                            expected=exc.expected) from None
 
 
 def run_pipeline(
@@ -172,7 +204,7 @@ def run_pipeline(
     out_dir: str | Path | None = None,
     settings: dict[str, Any] | None = None,
     only: tuple[str, ...] | None = None,
-    report: bool | None = None,
+    report: bool | tuple[str, ...] | None = None,
     process_fn: ProcessFn | None = None,
     progress: Callable[[int, int, RunOutcome | None], None] | None = None,
 ) -> BatchResult:
@@ -185,7 +217,8 @@ def run_pipeline(
     executor, force, process_fn, progress
         As for :func:`~rubexp.pipeline.batch.run_batch`.
     out_dir, only, report : optional
-        Override the file's ``out``, ``only`` and ``report``.
+        Override the file's ``out``, ``only`` and ``report`` (True: the report in the
+        file's formats; a tuple of formats: in those).
     settings : dict, optional
         Settings laid over the file's ``[settings]`` (validated again).
 
@@ -202,6 +235,16 @@ def run_pipeline(
     return run_batch(
         list(p.runs), out_dir=out_dir if out_dir is not None else p.out_dir, settings=merged,
         only=only if only is not None else p.only, force=force,
-        report=report if report is not None else p.report, executor=executor,
+        report=_report_arg(p, report), executor=executor,
         process_fn=process_fn, progress=progress,
     )
+
+
+def _report_arg(p: Pipeline, report: bool | tuple[str, ...] | None
+                ) -> bool | tuple[str, ...]:
+    """``run_batch``'s ``report``: False, or the formats of the report to write."""
+    if report is None:
+        report = p.report
+    if report is True:
+        return p.report_formats
+    return report

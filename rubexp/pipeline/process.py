@@ -114,7 +114,7 @@ def process_run(
     settings: ProcessSettings | Mapping[str, Any] | None = None,
     only: Iterable[str] | str | None = None,
     force: bool = False,
-    report: bool | None = None,
+    report: bool | Iterable[str] | None = None,
     progress: Progress | None = None,
     jobs: int | None = None,
 ) -> RunResults:
@@ -133,9 +133,11 @@ def process_run(
         computes nothing else. Default: all.
     force : bool
         Redo everything, even what is fresh (no cache, no skip).
-    report : bool, optional
-        Also write the report (``results/report/``); default False. A report whose files
-        are missing, damaged or older than the results is drawn again.
+    report : bool or iterable of str, optional
+        Also write the report (``results/report/``); default False. True: its figures in
+        PNG (:data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`); formats such as
+        ``("png", "pdf")``: in those (PNG always). A report whose files are missing,
+        damaged, older than the results or lacking a format asked for is drawn again.
     progress : callable, optional
         ``progress(n_done, n_total, record_name)`` after each record.
     jobs : int, optional
@@ -168,6 +170,7 @@ def process_run(
     """
     t0 = time.perf_counter()
     n_jobs = resolve_jobs(jobs)
+    report = _report_arg(report)
     with EarlyEccentricity(enabled=n_jobs > 1 and _server_ready()) as early:
         planned = plan_run(run_dir, out_dir=out_dir, settings=settings, only=only,
                            force=force, report=report, prestart=n_jobs > 1, jobs=n_jobs,
@@ -176,8 +179,17 @@ def process_run(
             return planned.replace(elapsed_s=time.perf_counter() - t0)
         res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
     if report and res.status != "failed":
-        res = draw_report(res, planned.outputs, force=force, jobs=n_jobs)
+        res = draw_report(res, planned.outputs, force=force, jobs=n_jobs, formats=report)
     return res.replace(elapsed_s=time.perf_counter() - t0)
+
+
+def _report_arg(report: bool | Iterable[str] | None) -> bool | tuple[str, ...]:
+    """``process_run``'s ``report`` validated: a bool, or the report's formats."""
+    if report is None or isinstance(report, bool):
+        return bool(report)
+    from rubexp.report.style import report_formats
+
+    return report_formats(report)
 
 
 #: A pool server this old has its preload imported (this machine: about 1 s, 2 s loaded).
@@ -211,7 +223,7 @@ def plan_run(
     settings: ProcessSettings | Mapping[str, Any] | None = None,
     only: Iterable[str] | str | None = None,
     force: bool = False,
-    report: bool | None = None,
+    report: bool | Iterable[str] | None = None,
     prestart: bool = False,
     jobs: int = 1,
     early: EarlyEccentricity | None = None,
@@ -259,7 +271,7 @@ def plan_run(
             stale = str(exc)
         else:
             if report:
-                res = draw_report(res, outputs, force=False, jobs=jobs)
+                res = draw_report(res, outputs, force=False, jobs=jobs, formats=report)
             return res.replace(elapsed_s=time.perf_counter() - t0)
     if prestart and sum(1 for k in fp.files if k.startswith("records/")) > 1:
         from rubexp.pipeline.executors import REPORT_PRELOAD, prestart_pool

@@ -37,9 +37,11 @@ class ReportRun:
 def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
                figures: Iterable[str] | str | None = None,
                records: Sequence[str] | None = None, dpi: float = 150.0,
-               progress: Progress | None = None, jobs: int | None = None) -> ReportRun:
+               progress: Progress | None = None, jobs: int | None = None,
+               formats: Iterable[str] | None = None) -> ReportRun:
     """Draw the report of a run (see the module notes for when it processes first); its
-    figures on ``jobs`` worker processes (default: the CPUs available; 1: here).
+    figures on ``jobs`` worker processes (default: the CPUs available; 1: here), in
+    ``formats`` (default PNG; ``("png", "pdf")`` for the PDFs too).
 
     Raises
     ------
@@ -47,8 +49,10 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
         For an unknown figure or record name, or bad recorded settings.
     """
     from rubexp.report.figures import outputs_for, resolve_figures
+    from rubexp.report.style import report_formats
     from rubexp.report.summary import make_report
 
+    exts = report_formats(formats)
     out = results_dir(run_dir, out_dir)
     names = resolve_figures(figures)
     prov = read_json(out / "provenance.json")
@@ -77,8 +81,8 @@ def report_run(run_dir: str | Path, *, out_dir: str | Path | None = None,
         from rubexp.pipeline.executors import REPORT_PRELOAD
         from rubexp.pipeline.task_pool import pool_map
 
-        rep = make_report(res, figures, records=records, dpi=dpi,
+        rep = make_report(res, figures, records=records, dpi=dpi, formats=exts,
                           map_fn=pool_map(n_jobs, REPORT_PRELOAD))
     else:
-        rep = make_report(res, figures, records=records, dpi=dpi)
+        rep = make_report(res, figures, records=records, dpi=dpi, formats=exts)
     return ReportRun(res, rep, note)

@@ -152,13 +152,13 @@ def new_figure(nrows: int = 1, ncols: int = 1, *, width_in: float = 7.0,
     return fig, axes
 
 
-def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
-                ) -> tuple[Path, Path]:
-    """Save ``name.png`` and ``name.pdf`` in ``out_dir`` atomically; return their paths."""
+def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0,
+                formats: Sequence[str] = ("png", "pdf")) -> tuple[Path, ...]:
+    """Save ``name.<ext>`` in ``out_dir`` atomically for each of ``formats`` (in that order);
+    return their paths."""
     from matplotlib.layout_engine import PlaceHolderLayoutEngine
 
     from rubexp.atomic import atomic_path
-    from rubexp.report.style import FIGURE_FORMATS
 
     out = Path(out_dir)
     paths = []
@@ -174,7 +174,7 @@ def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
             engine.execute(fig)
             fig.set_dpi(dpi0)
         fig.set_layout_engine(None)
-        for ext in FIGURE_FORMATS:
+        for ext in formats:
             path = out / f"{name}.{ext}"
             with atomic_path(path) as tmp:
                 # vector formats embed their rasterized (dense) artists at print resolution;
@@ -185,7 +185,7 @@ def save_figure(fig: Any, out_dir: str | Path, name: str, *, dpi: float = 150.0
                     fig.savefig(tmp, format=ext, dpi=max(dpi, PDF_DPI),
                                 metadata={"CreationDate": None})
             paths.append(path)
-    return paths[0], paths[1]
+    return tuple(paths)
 
 
 #: Measured data of more points than this in one panel are rasterized in vector formats

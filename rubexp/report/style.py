@@ -8,7 +8,7 @@ matplotlib is imported only when a figure is made.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -18,10 +18,38 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["SeriesStyle", "SERIES", "HATCHES", "RC", "apply_style", "use", "series",
-           "new_figure", "title", "save_figure", "FIGURE_FORMATS", "shade", "iter_styles"]
+           "new_figure", "title", "save_figure", "FIGURE_FORMATS", "shade", "iter_styles",
+           "REPORT_FORMATS", "DEFAULT_REPORT_FORMATS", "report_formats"]
 
 #: File formats written by :func:`save_figure`.
 FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf")
+
+#: File formats a run's report may write its figures in, PNG first: ``summary.html`` embeds
+#: the PNGs, so every report has them; the PDFs (a paper's figures) are written on request.
+REPORT_FORMATS: tuple[str, ...] = ("png", "pdf")
+#: The formats of a report when none are asked for: what is looked at on screen.
+DEFAULT_REPORT_FORMATS: tuple[str, ...] = ("png",)
+
+
+def report_formats(formats: Iterable[str] | str | bool | None) -> tuple[str, ...]:
+    """The figure formats of a report, validated, in :data:`REPORT_FORMATS` order with PNG
+    always among them (None, True or an empty selection: :data:`DEFAULT_REPORT_FORMATS`).
+
+    Raises
+    ------
+    SettingsError
+        For a format other than those of :data:`REPORT_FORMATS`.
+    """
+    from rubexp._validate import SettingsError, check_option
+
+    if formats is None or isinstance(formats, bool):
+        return DEFAULT_REPORT_FORMATS
+    names = [formats] if isinstance(formats, str) else list(formats)
+    flat = {str(n).strip().lower().lstrip(".") for item in names for n in str(item).split(",")
+            if str(n).strip()}
+    for n in sorted(flat):
+        check_option(n, REPORT_FORMATS, "formats", error=SettingsError)
+    return tuple(f for f in REPORT_FORMATS if f in flat or f == "png")
 
 
 @dataclass(frozen=True)

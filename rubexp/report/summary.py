@@ -1,11 +1,12 @@
 """The theory-vs-experiment report of one run, drawn from its :class:`~rubexp.results.RunResults`.
 
 :func:`make_report` reads nothing but the results object (it never processes): it draws each
-figure in PNG and PDF, compares the measured regime transitions with the theory's and writes a
-self-contained ``summary.html`` (figures embedded as PNG, warnings and failures listed), all
-under ``<results>/report/``, and last ``manifest.json`` with the size and hash of every file
-and the inputs each figure was drawn from. :func:`report_staleness` says whether a report on
-disk is whole and drawn from these results; a report cut short by a kill is redrawn.
+figure in PNG (and in PDF when asked: ``formats``), compares the measured regime transitions
+with the theory's and writes a self-contained ``summary.html`` (figures embedded as PNG,
+warnings and failures listed), all under ``<results>/report/``, and last ``manifest.json``
+with the size and hash of every file and the inputs each figure was drawn from.
+:func:`report_staleness` says whether a report on disk is whole and drawn from these results;
+a report cut short by a kill is redrawn.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ from rubexp.report.figures import (
     figure_table,
     resolve_figures,
 )
+from rubexp.report.style import REPORT_FORMATS, report_formats
 from rubexp.report.summary_html import TABLE_COLUMNS, render_summary_html
 from rubexp.results import RunResults, file_digest, read_json, write_json
 from rubexp.rig import Rig
@@ -55,7 +57,8 @@ class ReportResult:
     status : {"written", "failed"}
         ``failed`` when there were no results to draw (``message`` says why).
     figures : dict
-        ``{name: (png path, pdf path)}`` of the figures drawn now.
+        ``{name: (png path, ...)}`` of the figures drawn now: a path per format written,
+        PNG first (then the PDF when it was asked for).
     summary_html, transitions_csv : str or None
         The summary page and the measured-vs-predicted transition table.
     message : str
@@ -67,7 +70,7 @@ class ReportResult:
 
     report_dir: str
     status: Literal["written", "failed"]
-    figures: dict[str, tuple[str, str]] = field(default_factory=dict)
+    figures: dict[str, tuple[str, ...]] = field(default_factory=dict)
     summary_html: str | None = None
     transitions_csv: str | None = None
     message: str = ""
@@ -167,8 +170,9 @@ def _drawable(results: RunResults) -> tuple[str, ...]:
 
 
 def report_staleness(results: RunResults, figures: Iterable[str] | str | None = None,
-                     *, dpi: float = 150.0) -> str | None:
-    """Why the report on disk is not whole and drawn from ``results``, or None when it is."""
+                     *, dpi: float = 150.0, formats: Iterable[str] | None = None) -> str | None:
+    """Why the report on disk is not whole and drawn from ``results`` in each of ``formats``
+    (default: :data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`), or None when it is."""
     report_dir = Path(results.out_dir) / REPORT_DIR
     man = read_json(report_dir / MANIFEST)
     if man is None:
@@ -178,12 +182,16 @@ def report_staleness(results: RunResults, figures: Iterable[str] | str | None = 
     except rubexp.RubexpError as exc:
         return str(exc)
     names = _drawable(results) if figures is None else resolve_figures(figures)
+    exts = report_formats(formats)
     have = man.get("figures", {})
     for name in names:
         entry = have.get(name)
         if not isinstance(entry, Mapping) or entry.get("key") != _figure_key(
                 name, results, rig, dpi):
             return f"figure {name} not drawn from these results"
+        missing = [ext for ext in exts if not entry.get(ext)]
+        if missing:
+            return f"figure {name} not written as {', '.join(missing)}"
     if man.get("results_id") != _results_id(results):
         return "summary not drawn from these results"
     for rel, want in man.get("files", {}).items():
@@ -202,6 +210,7 @@ def make_report(
     keep_figures: bool = False,
     redraw: bool = False,
     map_fn: Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]] | None = None,
+    formats: Iterable[str] | None = None,
 ) -> ReportResult:
     """Write the report of ``results`` under ``<results>/report/``.
 
@@ -227,6 +236,10 @@ def make_report(
         figures to draw are then drawn by it, each by :func:`draw_saved` from the results
         set on disk, which must be the one ``results`` was read from or written as. Default:
         drawn here, one after the other.
+    formats : iterable of str, optional
+        The figures' file formats among ``"png"`` and ``"pdf"`` (PNG always: the summary
+        embeds it; default PNG only, :data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`).
+        A figure redrawn without its PDF loses the PDF of its earlier inputs.
 
     Returns
     -------
@@ -241,6 +254,7 @@ def make_report(
     if results.status == "failed":
         return ReportResult(str(report_dir), "failed", message=results.message)
     rig = run_rig(results)
+    exts = report_formats(formats)
     theory_rig, ecc_m, ecc_source = _theory_rig(results, rig)
     asked = _drawable(results) if figures is None else resolve_figures(figures)
     notes: list[str] = []
@@ -255,7 +269,7 @@ def make_report(
     old_figs: dict[str, Any] = dict(man.get("figures", {})) if isinstance(
         man.get("figures"), Mapping) else {}
     fig_entries: dict[str, Any] = {}
-    paths: dict[str, tuple[str, str]] = {}
+    paths: dict[str, tuple[str, ...]] = {}
     kept: dict[str, FigureData] = {}
     fig_notes: dict[str, list[str]] = {}
     keys: dict[str, str] = {}
@@ -264,56 +278,64 @@ def make_report(
         key = keys[name] = _figure_key(name, results, rig, dpi)
         drawable = set(FIGURE_NEEDS[name]) <= have
         old = old_figs.get(name)
-        fresh = (isinstance(old, Mapping) and old.get("key") == key and all(
-            (report_dir / f"{name}.{ext}").is_file()
-            and file_digest(report_dir / f"{name}.{ext}") == old.get(ext)
-            for ext in ("png", "pdf")))
+        # the formats of the figure on disk that are still the ones its entry hashed
+        whole = {ext: old[ext] for ext in REPORT_FORMATS if isinstance(old, Mapping)
+                 and old.get(ext) and (report_dir / f"{name}.{ext}").is_file()
+                 and file_digest(report_dir / f"{name}.{ext}") == old[ext]}
+        fresh = (isinstance(old, Mapping) and old.get("key") == key
+                 and all(ext in whole for ext in exts))
         redo = keep_figures or redraw or not fresh or (name == "orbits" and bool(records))
         if name in asked and drawable and redo:
             if name != "theory" and table.empty:
                 fig_notes[name] = ["no results to draw"]
                 continue
             shared = None if keep_figures or name not in RIG_ONLY else theory_cache.fetch(
-                key, report_dir, name)
+                key, report_dir, name, exts)
             if shared is not None:  # drawn for this rig before: the same figure, copied
-                paths[name] = (str(report_dir / f"{name}.png"), str(report_dir / f"{name}.pdf"))
+                _drop_other_formats(report_dir, name, exts)
+                paths[name] = tuple(str(report_dir / f"{name}.{ext}") for ext in exts)
                 fig_notes[name] = list(shared)
                 continue
             todo.append(name)
         elif fresh and drawable:
-            fig_entries[name] = old
+            assert isinstance(old, Mapping)
+            fig_entries[name] = {"key": old["key"], **whole}
     if keep_figures or map_fn is None or len(todo) < 2:
-        drawn: list[tuple[str, str, str, tuple[str, ...]]] = []
+        drawn: list[tuple[str, tuple[str, ...], tuple[str, ...]]] = []
         for name in todo:
-            data, done = _draw_one(name, inputs, report_dir, dpi, keep=keep_figures)
+            data, done = _draw_one(name, inputs, report_dir, dpi, exts, keep=keep_figures)
             drawn.append(done)
             if keep_figures:
                 kept[name] = data
     else:  # each figure drawn by a worker from the results on disk (the same set)
         # the costliest first, so that the workers end together
         todo.sort(key=lambda n: DRAW_ORDER.index(n) if n in DRAW_ORDER else len(DRAW_ORDER))
-        jobs = [(name, results.out_dir, float(dpi), tuple(records or ())) for name in todo]
+        jobs = [(name, results.out_dir, float(dpi), tuple(records or ()), exts)
+                for name in todo]
         drawn = list(map_fn(draw_saved, jobs))
-    for name, png, pdf, fnotes in drawn:
-        paths[name] = (png, pdf)
+    for name, written, fnotes in drawn:
+        paths[name] = written
         fig_notes[name] = list(fnotes)
         if name in RIG_ONLY:
-            theory_cache.store(keys[name], report_dir, name, tuple(fnotes))
+            theory_cache.store(keys[name], report_dir, name, tuple(fnotes), exts)
     for name in paths:
-        fig_entries[name] = {"key": keys[name], "png": file_digest(report_dir / f"{name}.png"),
-                             "pdf": file_digest(report_dir / f"{name}.pdf")}
+        fig_entries[name] = {"key": keys[name], **{
+            ext: file_digest(report_dir / f"{name}.{ext}") for ext in exts}}
     fig_entries = {n: fig_entries[n] for n in resolve_figures(None) if n in fig_entries}
     notes.extend(f"{n}: {m}" for n in resolve_figures(None) for m in fig_notes.get(n, ()))
     trans_table, trans_csv = _transition_table(theory_rig, results, report_dir)
     pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
             if n in fig_entries}
-    page = render_summary_html(rig, results, trans_table, pngs, ecc_m, ecc_source, notes)
+    pdfs = {n for n, e in fig_entries.items() if e.get("pdf")}
+    page = render_summary_html(rig, results, trans_table, pngs, ecc_m, ecc_source, notes,
+                               pdfs=pdfs)
     from rubexp.atomic import atomic_path
 
     summary = report_dir / "summary.html"
     with atomic_path(summary) as tmp:
         tmp.write_text(page, encoding="utf-8")
-    files = {f"{n}.{ext}": fig_entries[n][ext] for n in fig_entries for ext in ("png", "pdf")}
+    files = {f"{n}.{ext}": fig_entries[n][ext] for n in fig_entries for ext in REPORT_FORMATS
+             if ext in fig_entries[n]}
     files["summary.html"] = file_digest(summary)
     for extra in ("transitions.csv", "transitions.json"):
         if (report_dir / extra).is_file() and trans_csv is not None:
@@ -350,16 +372,16 @@ def _read_once(out_dir: str) -> RunResults:
     return results
 
 
-def draw_saved(job: tuple[str, str, float, tuple[str, ...]]
-               ) -> tuple[str, str, str, tuple[str, ...]]:
+def draw_saved(job: tuple[str, str, float, tuple[str, ...], tuple[str, ...]]
+               ) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
     """Draw and save one figure of the results set in ``out_dir`` (what a worker of
-    :func:`make_report`'s ``map_fn`` runs): ``job`` is ``(name, out_dir, dpi, records)``;
-    returns ``(name, png path, pdf path, notes)``."""
-    name, out_dir, dpi, records = job
+    :func:`make_report`'s ``map_fn`` runs): ``job`` is ``(name, out_dir, dpi, records,
+    formats)``; returns ``(name, a path per format, notes)``."""
+    name, out_dir, dpi, records, formats = job
     results = _read_once(out_dir)
     theory_rig, ecc_m, _ = _theory_rig(results, run_rig(results))
     return _draw_one(name, _inputs(results, theory_rig, ecc_m, records),
-                     Path(out_dir) / REPORT_DIR, dpi)[1]
+                     Path(out_dir) / REPORT_DIR, dpi, formats)[1]
 
 
 def _inputs(results: RunResults, theory_rig: Rig, ecc_m: float | None,
@@ -368,15 +390,26 @@ def _inputs(results: RunResults, theory_rig: Rig, ecc_m: float | None,
                         results.run_level)
 
 
-def _draw_one(name: str, inputs: ReportInputs, report_dir: Path, dpi: float, *,
-              keep: bool = False) -> tuple[FigureData, tuple[str, str, str, tuple[str, ...]]]:
-    """Draw figure ``name`` and save it in both formats; its figure is cleared unless kept."""
+def _draw_one(name: str, inputs: ReportInputs, report_dir: Path, dpi: float,
+              formats: tuple[str, ...], *, keep: bool = False
+              ) -> tuple[FigureData, tuple[str, tuple[str, ...], tuple[str, ...]]]:
+    """Draw figure ``name`` and save it in each of ``formats`` (a file of another format
+    left from earlier inputs is removed); its figure is cleared unless kept."""
     with paused_gc():
         data = draw_figure(name, inputs)
-        png, pdf = save_figure(data.figure, report_dir, name, dpi=dpi)
+        files = save_figure(data.figure, report_dir, name, dpi=dpi, formats=formats)
+    _drop_other_formats(report_dir, name, formats)
     if not keep:
         data.figure.clear()
-    return data, (name, str(png), str(pdf), tuple(data.notes))
+    return data, (name, tuple(str(p) for p in files), tuple(data.notes))
+
+
+def _drop_other_formats(report_dir: Path, name: str, formats: Sequence[str]) -> None:
+    """Remove ``name``'s files in the formats other than ``formats``: they were drawn from
+    earlier inputs (the manifest lists only what was written with the figure)."""
+    for ext in REPORT_FORMATS:
+        if ext not in formats:
+            (report_dir / f"{name}.{ext}").unlink(missing_ok=True)
 
 
 def _transition_table(rig: Rig, results: RunResults, report_dir: Path

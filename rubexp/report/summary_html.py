@@ -11,7 +11,7 @@ from __future__ import annotations
 import base64
 import html
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
 import pandas as pd
@@ -185,8 +185,10 @@ def _pairs(items: Sequence[Sequence[Any]]) -> str:
 
 def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame | None,
                         pngs: Mapping[str, bytes], eccentricity_m: float | None,
-                        eccentricity_source: str, notes: Sequence[str] = ()) -> str:
-    """The self-contained summary page (figures embedded as base64 PNG)."""
+                        eccentricity_source: str, notes: Sequence[str] = (), *,
+                        pdfs: Collection[str] = ()) -> str:
+    """The self-contained summary page (figures embedded as base64 PNG; each figure of
+    ``pdfs`` links to its PDF beside the page)."""
     prov = results.provenance
     name = html.escape(rig.name)
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>rubexp report - "
@@ -230,9 +232,9 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
         parts.append(f"<p>{noise}</p>")
     for fig_name, data in pngs.items():
         b64 = base64.b64encode(data).decode("ascii")
+        link = f" (<a href='{fig_name}.pdf'>PDF</a>)" if fig_name in pdfs else ""
         parts.append(f"<figure><img alt='{fig_name}' src='data:image/png;base64,{b64}'>"
-                     f"<figcaption>{fig_name} (<a href='{fig_name}.pdf'>PDF</a>)"
-                     f"</figcaption></figure>")
+                     f"<figcaption>{fig_name}{link}</figcaption></figure>")
     if notes:
         parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
     parts.append("<h2>Rig</h2>" + _html_table(_rig_rows(rig)))

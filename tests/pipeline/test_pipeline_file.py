@@ -55,6 +55,8 @@ def test_load_resolves_paths_and_validates_settings(tmp_path: Path) -> None:
     (('"../camp/choi1994-case1"', '"../camp/nope"'), "runs[0]", "no such folder"),
     (('only = ["speed", "whirl"]', 'only = ["sped"]'), "only", "invalid value"),
     (("report = false", 'report = "yes"'), "report", "got str"),
+    (("report = false", '[report]\nformats = ["svg"]'), "report.formats", "invalid value"),
+    (("report = false", '[report]\nfromats = ["pdf"]'), "report.fromats", "unknown key"),
     (('runs = ["../camp/choi1994-case1", "../camp/choi1994-case2/run_001"]', 'runs = []'),
      "runs", "empty list"),
 ])
@@ -90,6 +92,24 @@ def test_run_pipeline_processes_its_runs_only(tmp_path: Path) -> None:
                        out_dir=tmp_path / "elsewhere")
     assert len(out.processed) == 3
     assert len(pd.read_csv(tmp_path / "elsewhere" / "campaign.csv")) == 9
+
+
+def test_report_table_asks_for_the_pdfs(tmp_path: Path) -> None:
+    from rubexp.pipeline import pipeline_file
+
+    plain = load_pipeline(_write(tmp_path, GOOD.replace("report = false", "report = true")))
+    assert plain.report is True and plain.report_formats == ("png",)
+    path = tmp_path / "pipes" / "p.toml"
+    path.write_text(GOOD.replace("report = false", '[report]\nformats = ["pdf"]'),
+                    encoding="utf-8")
+    p = load_pipeline(path)
+    assert p.report is True and p.report_formats == ("png", "pdf")
+    assert p.settings == ProcessSettings(settle_s=0.25).to_dict()  # [settings] still read
+    # what the batch is handed: the file's formats, True on the command line keeps them
+    assert pipeline_file._report_arg(p, None) == ("png", "pdf")
+    assert pipeline_file._report_arg(p, True) == ("png", "pdf")
+    assert pipeline_file._report_arg(p, False) is False
+    assert pipeline_file._report_arg(plain, None) == ("png",)
 
 
 def test_cli_settings_override_is_validated(tmp_path: Path) -> None:

@@ -48,14 +48,57 @@ def full_report(full_results):
     return make_report(full_results, dpi=40, keep_figures=True)
 
 
-def test_every_figure_is_written_in_png_and_pdf(full_report) -> None:
+def test_every_figure_is_written_in_png_and_no_pdf_unasked(full_report) -> None:
     assert full_report.status == "written"
     assert set(full_report.figures) == {"whirl", "runout", "forces", "cascade", "orbits",
                                         "bode", "polar", "theory"}
-    for png, pdf in full_report.figures.values():
-        assert Path(png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-        assert Path(pdf).read_bytes()[:5] == b"%PDF-"
-    assert Path(full_report.report_dir).name == "report"
+    for files in full_report.figures.values():
+        assert len(files) == 1
+        assert Path(files[0]).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    report = Path(full_report.report_dir)
+    assert report.name == "report"
+    assert not list(report.glob("*.pdf"))
+    assert ".pdf" not in (report / "summary.html").read_text()
+
+
+def test_pdfs_on_request_and_dropped_when_no_longer_asked(full_results, tmp_path: Path
+                                                         ) -> None:
+    from rubexp.report.summary import make_report, report_staleness
+
+    out = tmp_path / "results"
+    shutil.copytree(full_results.out_dir, out, ignore=shutil.ignore_patterns("report"))
+    res = full_results.replace(out_dir=str(out))
+    figs = ["whirl", "bode"]
+    png_only = make_report(res, figs, dpi=40)
+    report = out / "report"
+    pngs = {n: Path(f[0]).read_bytes() for n, f in png_only.figures.items()}
+    assert report_staleness(res, figs, dpi=40) is None
+    assert report_staleness(res, figs, dpi=40, formats=("png", "pdf")) is not None
+    both = make_report(res, figs, dpi=40, formats=("png", "pdf"))
+    for name, files in both.figures.items():
+        png, pdf = map(Path, files)
+        assert png.read_bytes() == pngs[name]  # the PDF asked for changes no PNG
+        assert pdf.read_bytes()[:5] == b"%PDF-"
+        assert f"href='{name}.pdf'" in (report / "summary.html").read_text()
+    man = json.loads((report / "manifest.json").read_text())
+    assert {"whirl.pdf", "bode.pdf"} <= set(man["files"])
+    assert report_staleness(res, figs, dpi=40, formats=("png", "pdf")) is None
+    kept = make_report(res, figs, dpi=40)  # fresh PNGs: nothing drawn, the PDFs stay listed
+    assert kept.figures == {} and (report / "whirl.pdf").is_file()
+    redrawn = make_report(res, figs, dpi=40, redraw=True)  # a PNG-only drawing: no old PDF
+    assert set(redrawn.figures) == set(figs) and not list(report.glob("*.pdf"))
+    assert "whirl.pdf" not in json.loads((report / "manifest.json").read_text())["files"]
+    assert report_staleness(res, figs, dpi=40) is None
+
+
+def test_report_formats_are_validated() -> None:
+    from rubexp._validate import SettingsError
+    from rubexp.report.style import report_formats
+
+    assert report_formats(None) == report_formats(True) == ("png",)
+    assert report_formats(["pdf"]) == report_formats("png,pdf") == ("png", "pdf")
+    with pytest.raises(SettingsError, match="svg"):
+        report_formats(["svg"])
 
 
 def test_plotted_data_equals_the_results(full_report) -> None:
@@ -135,7 +178,7 @@ def test_whirl_figure_computes_only_the_whirl_products(small_run: Path, tmp_path
         assert not any("spectrum" in p and p not in ("rotor_spectrum", "stator_spectrum")
                        for p in products)
     assert sorted(p.name for p in (run / "results" / "report").glob("*.p*")) == [
-        "whirl.pdf", "whirl.png"]
+        "whirl.png"]
 
 
 def test_cli(small_run: Path, tmp_path: Path) -> None:
@@ -146,7 +189,12 @@ def test_cli(small_run: Path, tmp_path: Path) -> None:
     res = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure",
                                "theory", "-q"])
     assert res.exit_code == 0, res.output
-    assert (out / "report" / "theory.pdf").is_file()
+    assert (out / "report" / "theory.png").is_file()
+    assert not (out / "report" / "theory.pdf").exists()
+    res = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure",
+                               "theory", "--pdf", "-q"])
+    assert res.exit_code == 0, res.output
+    assert (out / "report" / "theory.pdf").read_bytes()[:5] == b"%PDF-"
     bad = runner.invoke(main, ["report", str(small_run), "--out", str(out), "--figure",
                                "nyquist"])
     assert bad.exit_code == 2 and "nyquist" in bad.output
