@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from collections import Counter
 from pathlib import Path
 from typing import Any
 
@@ -70,13 +69,7 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
     """
     from rubexp._validate import SettingsError
-    from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
-
-    if (jobs or default_jobs()) > 1:
-        # the workers' server imports the stack while this process does (and matplotlib
-        # when the report is to be drawn)
-        prestart_pool(REPORT_PRELOAD if not no_report and not only else ())
-    from rubexp.pipeline.process import process_run, resolve_outputs
+    from rubexp.pipeline.freshness import resolve_outputs, up_to_date
     from rubexp.pipeline.settings import ProcessSettings
 
     if not run_dir.is_dir():
@@ -89,45 +82,67 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
                                  + (f" (expected {exc.expected})" if exc.expected else ""),
                                  param_hint="--only") from None
     # the report needs every output: with --only it is left out (use `rubexp report`)
+    report = not no_report and not only
+    formats = ("png", "pdf") if pdf else ("png",)
+    # nothing to do is found out without the processing stack (no scipy, pandas, matplotlib)
+    fresh = None if force or verbose else up_to_date(
+        run_dir, out_dir=out_dir, settings=settings, only=outputs,
+        report_formats=formats if report else None)
+    if fresh is not None:
+        _finish(fresh, quiet=quiet)
+    from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
+
+    if (jobs or default_jobs()) > 1:
+        # the workers' server imports the stack while this process does (and matplotlib
+        # when the report is to be drawn)
+        prestart_pool(REPORT_PRELOAD if report else ())
+    from rubexp.pipeline.freshness import summarize
+    from rubexp.pipeline.process import process_run
+
     with Progress("records", enabled=None if not quiet else False) as bar:
         result = call_api(process_run, run_dir, out_dir=out_dir, settings=settings,
-                          only=outputs, force=force,
-                          report=(not no_report and not only) and (("png", "pdf") if pdf
-                                                                   else True),
+                          only=outputs, force=force, report=formats if report else False,
                           progress=bar, jobs=jobs)
     exit_if_failed(result)
+    _finish(summarize(result), quiet=quiet, table=result.table if verbose else None)
+
+
+def _finish(summary: Any, *, quiet: bool, table: Any = None) -> None:
+    """Print the summary and ``table`` (unless ``quiet``), the warnings and failures, and
+    exit."""
     if not quiet:
-        print_summary(result, verbose=verbose)
-        for src, msg in result.warnings:
+        print_summary(summary)
+        if table is not None:
+            print_table(table)
+        for src, msg in summary.warnings:
             click.echo(f"warning: {src}: {msg}", err=True)
-    for src, msg in result.failures:
+    for src, msg in summary.failures:
         click.echo(f"failed: {msg}" if src in msg else f"failed: {src}: {msg}", err=True)
-    sys.exit(0 if result.ok else 1)
+    sys.exit(0 if summary.ok else 1)
 
 
-def print_summary(result: Any, *, verbose: bool = False) -> None:
-    """The end of ``rubexp process``: what was done, regimes counted, warnings; the whole
-    table with ``verbose``."""
-    df = result.table
-    n_rec = df["record"].nunique() if len(df) else 0
-    head = (f"{result.run_dir}: {result.status} ({result.message}) -> {result.out_dir}"
-            f" in {result.elapsed_s:.1f} s")
-    click.echo(head)
-    click.echo(f"  {n_rec} record(s), {len(df)} window(s), {result.n_failed} failed, "
-               f"{len(result.warnings)} warning(s)")
-    if len(df) and "regime" in df.columns and (df["regime"] != "").any():
-        counts = Counter(str(r) for r in df["regime"] if r)
-        click.echo("  regimes: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
-        if "flag_low_confidence" in df.columns:
-            low = int(df["flag_low_confidence"].astype(bool).sum())
-            if low:
-                click.echo(f"  {low} window(s) of low confidence (< 0.7)")
-    ecc = result.eccentricity
+def print_summary(summary: Any) -> None:
+    """The end of ``rubexp process``: what was done, regimes counted, eccentricity (a
+    :class:`~rubexp.pipeline.freshness.RunSummary`)."""
+    click.echo(f"{summary.run_dir}: {summary.status} ({summary.message}) -> {summary.out_dir}"
+               f" in {summary.elapsed_s:.1f} s")
+    click.echo(f"  {summary.n_records} record(s), {summary.n_windows} window(s), "
+               f"{summary.n_failed} failed, {len(summary.warnings)} warning(s)")
+    if summary.regimes:
+        click.echo("  regimes: " + ", ".join(f"{k} {v}"
+                                             for k, v in sorted(summary.regimes.items())))
+        if summary.n_low_confidence:
+            click.echo(f"  {summary.n_low_confidence} window(s) of low confidence (< 0.7)")
+    ecc = summary.eccentricity
     if ecc and ecc.get("eccentricity_mm") is not None:
         std = ecc.get("eccentricity_std_mm")
         click.echo(f"  eccentricity {ecc['eccentricity_mm']:.4g} mm"
                    + (f" +- {std:.2g}" if std is not None else "") + f" ({ecc.get('source')})")
-    if verbose and len(df):
+
+
+def print_table(df: Any) -> None:
+    """The whole results table, the main columns (``--verbose``)."""
+    if len(df):
         cols = [c for c in ("record", "window", "speed_hz", "whirl_hz", "regime", "confidence",
                             "rotor_runout_mm", "stator_runout_mm", "relative_runout_mm")
                 if c in df.columns and df[c].notna().any()]

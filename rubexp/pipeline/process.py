@@ -22,7 +22,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from rubexp._validate import RubexpError, SettingsError, check_number, check_option
+from rubexp._validate import RubexpError, SettingsError, check_number
 from rubexp.atomic import os_error_message
 from rubexp.pipeline.assemble import (
     EccentricityOutcome,
@@ -35,15 +35,14 @@ from rubexp.pipeline.assemble import (
     eccentricity_failed,
     load_cached,
 )
-from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
+from rubexp.pipeline.fingerprint import fingerprint_run
+from rubexp.pipeline.freshness import freshness, is_up_to_date, resolve_outputs
 from rubexp.pipeline.record_work import RecordOutcome, compute_record, record_outputs
-from rubexp.pipeline.settings import OUTPUTS, ProcessSettings
+from rubexp.pipeline.settings import ProcessSettings
 from rubexp.results import (
     ResultsError,
     RunResults,
-    check_results,
     clean_leftovers,
-    read_json,
     read_results,
     results_dir,
 )
@@ -53,58 +52,6 @@ __all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Prog
 
 #: Record outcome of a worker that died on it.
 CRASHED = "the worker process died while processing this record (crash, os._exit or kill)"
-
-
-def resolve_outputs(only: Iterable[str] | str | None) -> tuple[str, ...]:
-    """The outputs to produce (all when ``only`` is None), validated, in pipeline order.
-
-    Raises
-    ------
-    SettingsError
-        For an unknown output, or an empty selection (nothing to compute).
-    """
-    if only is None:
-        return OUTPUTS
-    names = [only] if isinstance(only, str) else list(only)
-    flat = [n.strip() for item in names for n in str(item).split(",") if n.strip()]
-    if not flat:
-        raise SettingsError("no output named", field="only",
-                            expected="one or more of " + ", ".join(OUTPUTS))
-    for n in flat:
-        check_option(n, OUTPUTS, "only", error=SettingsError)
-    return tuple(o for o in OUTPUTS if o in flat)
-
-
-def freshness(out: Path, fp: RunFingerprint, outputs: tuple[str, ...]) -> str | None:
-    """Why the results in ``out`` are not fresh for this fingerprint and these outputs, or
-    None when they can be used as they are."""
-    prov = read_json(out / "provenance.json")
-    if prov is None:
-        return "no results yet"
-    damaged = check_results(out)
-    if damaged is not None:
-        return f"results damaged or incomplete ({damaged})"
-    if prov.get("fingerprint") != fp.run:
-        return f"inputs changed ({what_changed(prov.get('fingerprint_parts', {}), fp.parts())})"
-    missing = [o for o in outputs if o not in prov.get("outputs", [])]
-    if missing:
-        return f"outputs not computed before: {', '.join(missing)}"
-    return None
-
-
-def is_up_to_date(run_dir: str | Path, out_dir: str | Path | None = None,
-                  settings: ProcessSettings | None = None,
-                  only: Iterable[str] | str | None = None) -> bool:
-    """Whether the run's results are whole and fresh for these settings and outputs."""
-    from rubexp.rig import load_rig
-
-    settings = settings or ProcessSettings()
-    try:
-        rig = load_rig(run_dir)
-    except RubexpError:
-        return False
-    fp = fingerprint_run(run_dir, rig, settings.settings_hash())
-    return freshness(results_dir(run_dir, out_dir), fp, resolve_outputs(only)) is None
 
 
 def process_run(

@@ -22,15 +22,17 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from rubexp._validate import RubexpError, check_option
 from rubexp.report.fig_common import FigureData, new_figure, report_style
 from rubexp.rig import Rig
 from rubexp.vocabulary import FIGURES, OUTPUTS
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 __all__ = ["FIGURES", "FIGURE_NEEDS", "FIGURE_COLUMNS", "ReportInputs", "outputs_for",
            "resolve_figures", "figure_table", "draw_figure", "plot_theory"]

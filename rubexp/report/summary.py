@@ -12,7 +12,6 @@ a report cut short by a kill is redrawn.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import hashlib
 import json
 import math
@@ -25,6 +24,7 @@ import pandas as pd
 
 import rubexp
 from rubexp.report import theory_cache
+from rubexp.report.current import MANIFEST, REPORT_DIR, code_id, drawable, results_id
 from rubexp.report.fig_common import FigureData, paused_gc, save_figure
 from rubexp.report.figures import (
     FIGURE_COLUMNS,
@@ -42,8 +42,6 @@ from rubexp.rig import Rig
 __all__ = ["ReportResult", "make_report", "report_staleness", "render_summary_html",
            "TABLE_COLUMNS", "REPORT_DIR", "MANIFEST", "draw_saved"]
 
-REPORT_DIR = "report"
-MANIFEST = "manifest.json"
 
 
 @dataclass(frozen=True)
@@ -108,10 +106,7 @@ def _theory_rig(results: RunResults, rig: Rig) -> tuple[Rig, float | None, str]:
 
 def _results_id(results: RunResults) -> str:
     """What a figure drawn from these results depends on: their fingerprint and files."""
-    prov = results.provenance
-    blob = json.dumps({"fingerprint": prov.get("fingerprint"), "files": prov.get("files")},
-                      sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()
+    return results_id(results.provenance)
 
 
 #: Figures that depend on the rig alone (and the eccentricity the theory uses): drawn once
@@ -121,22 +116,6 @@ RIG_ONLY: frozenset[str] = frozenset({"theory"})
 #: rig's name (:func:`~rubexp.report.figures.draw_figure` hands them nothing else): kept
 #: when the rub records change and the baseline does not.
 FIT_ONLY: frozenset[str] = frozenset({"bode", "polar"})
-
-
-@functools.lru_cache(maxsize=1)
-def code_id() -> str:
-    """A digest of rubexp's source (every module) and matplotlib's version: a figure or a
-    cached theory page drawn by other code is never taken for a fresh one (a development
-    checkout changes its code without changing its version)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        mpl = version("matplotlib")
-    except PackageNotFoundError:  # pragma: no cover - matplotlib is a core dependency
-        mpl = "?"
-    from rubexp._source import source_digest
-
-    return hashlib.sha256(f"{source_digest()} matplotlib {mpl}".encode()).hexdigest()
 
 
 def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
@@ -165,8 +144,7 @@ def _figure_key(name: str, results: RunResults, rig: Rig, dpi: float) -> str:
 
 
 def _drawable(results: RunResults) -> tuple[str, ...]:
-    have = set(results.outputs)
-    return tuple(n for n in resolve_figures(None) if set(FIGURE_NEEDS[n]) <= have)
+    return drawable(results.outputs)
 
 
 def report_staleness(results: RunResults, figures: Iterable[str] | str | None = None,
@@ -340,8 +318,11 @@ def make_report(
     for extra in ("transitions.csv", "transitions.json"):
         if (report_dir / extra).is_file() and trans_csv is not None:
             files[extra] = file_digest(report_dir / extra)
+    # the resolution and the code with the results' id: what tells a current report from
+    # the files alone (rubexp.report.current)
     write_json(report_dir / MANIFEST, {"rubexp_version": rubexp.__version__,
                                        "results_id": _results_id(results),
+                                       "dpi": float(dpi), "code": code_id(),
                                        "figures": fig_entries, "files": files})
     return ReportResult(str(report_dir), "written", paths, str(summary), trans_csv,
                         f"{len(paths)} figure(s) drawn, {len(fig_entries)} in the summary",

@@ -8,12 +8,14 @@ import math
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-import pandas as pd
 
 from rubexp._validate import RubexpError
+
+if TYPE_CHECKING:  # pandas is imported where a table is made: checking a set needs none
+    import pandas as pd
 from rubexp.atomic import (
     file_digest,
     read_json,
@@ -77,6 +79,8 @@ def results_frame(rows: Sequence[Mapping[str, Any]]) -> pd.DataFrame:
     for row in rows:
         names.extend(k for k in row if k not in names)
     data = {n: _column_values(n, [row.get(n) for row in rows]) for n in names}
+    import pandas as pd
+
     df = pd.DataFrame(data, columns=names)
     for n in names:
         if df[n].dtype == object:
@@ -94,6 +98,8 @@ def _read_table(h5: Any) -> pd.DataFrame:
             a = np.asarray([x.decode("utf-8") if isinstance(x, bytes) else str(x) for x in a],
                            dtype=object)
         data[col] = a
+    import pandas as pd
+
     return pd.DataFrame(data, columns=order)
 
 
@@ -151,6 +157,12 @@ class WindowStore(Mapping[str, Mapping[str, np.ndarray]]):
         return len(self._keys)
 
 
+def _empty_table() -> pd.DataFrame:
+    import pandas as pd
+
+    return pd.DataFrame()
+
+
 # --- the object -----------------------------------------------------------------------------
 @dataclass(frozen=True, eq=False)
 class RunResults:
@@ -189,7 +201,7 @@ class RunResults:
     run_dir: str
     out_dir: str
     status: Status
-    table: pd.DataFrame = field(default_factory=pd.DataFrame)
+    table: pd.DataFrame = field(default_factory=_empty_table)
     arrays: WindowStore = field(default_factory=lambda: WindowStore(None))
     run_level: dict[str, Any] = field(default_factory=dict)
     provenance: dict[str, Any] = field(default_factory=dict)
