@@ -240,6 +240,14 @@ def _end_teardown(code: int) -> None:
     _end_now(code, say)
 
 
+def _stop_pool_server() -> None:
+    """The program ends after its pool's server (and its workers) have: none outlives it.
+    Nothing to do when no pool was ever opened (the module was not even imported)."""
+    executors = sys.modules.get("rubexp.pipeline.executors")
+    if executors is not None:
+        executors.stop_pool_server()
+
+
 class RubexpGroup(click.Group):
     """A click group whose commands never show a traceback (see the module notes)."""
 
@@ -252,7 +260,10 @@ class RubexpGroup(click.Group):
                 if hasattr(signal, name):
                     signal.signal(getattr(signal, name), _exit_quietly)
             _AS_PROGRAM.append(True)
-        return super().__call__(*args, **kwargs)
+        try:
+            return super().__call__(*args, **kwargs)
+        finally:
+            _stop_pool_server()
 
     def invoke(self, ctx: click.Context) -> Any:
         from rubexp._validate import RubexpError

@@ -33,7 +33,7 @@ __all__ = [
     "ExecutorKind", "ExecutorSpec", "ExecutorHandle", "SerialExecutor", "open_executor",
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
     "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
-    "REPORT_PRELOAD", "pool_server_age_s",
+    "REPORT_PRELOAD", "pool_server_age_s", "stop_pool_server",
     "PRELOAD",
 ]
 
@@ -326,6 +326,23 @@ def prestart_pool(extra: Sequence[str] = ()) -> None:
         pass
     finally:
         _restore_env(saved)
+
+
+def stop_pool_server() -> None:
+    """Stop the local pool's forkserver and multiprocessing's resource tracker, and wait
+    until both have exited: the end of a command, after its pools are shut down (their
+    workers joined), so that no process of it outlives it. Left alone, each would exit only
+    when it saw this process's end, up to seconds later. A no-op for what is not running; a
+    pool opened after it starts them again."""
+    import gc
+    from multiprocessing import forkserver, resource_tracker
+
+    gc.collect()  # the pools' semaphores unregistered (their finalizers) before the tracker
+    with contextlib.suppress(Exception):  # private but stable since Python 3.8
+        forkserver._forkserver._stop()  # type: ignore[attr-defined]
+    with contextlib.suppress(Exception):
+        resource_tracker._resource_tracker._stop()  # type: ignore[attr-defined]
+    _SERVER_SINCE.clear()
 
 
 @contextmanager
