@@ -11,9 +11,12 @@ floor; (b) ``jobs=1``; (c) ``jobs=N`` (the CPUs available); (d) (c) with the rep
 5x the floor, (b) / (c) at least 1.7 on two cores, shown beside the machine's own parallel
 ceiling measured after the rows (:mod:`rubexp.bench._ceiling`).
 
-Table 1b: the same main job as a command (``rubexp process RUN --force --no-report``) in a
-fresh process, with ``--jobs 1`` and ``--jobs N``: what a user waits for, imports and the
-start of the pool included.
+Table 1b: the main job as whole commands (:mod:`rubexp.bench._commands`), each in alternating
+pairs with the floor as a command, median of 4 pairs: ``rubexp process RUN --force`` with
+its default report (target 8x), ``--no-report`` (5x), a rerun with nothing to do (1.5x), and
+``--jobs 1`` over ``--jobs N`` (at least 1.7): what a user waits for, imports, the start of
+the pool and the end of every process it started included. ``python -m rubexp.bench.process
+commands`` runs this table alone.
 
 Table 1c: where the time of (b) goes (:mod:`rubexp.bench._profile`): each product's self time
 and each step around them.
@@ -34,7 +37,6 @@ from __future__ import annotations
 
 import math
 import shutil
-import subprocess
 import sys
 import tempfile
 import time
@@ -49,7 +51,7 @@ from rubexp.bench._accuracy_tables import table2 as _table2
 from rubexp.bench._accuracy_tables import tail_run
 
 __all__ = ["ThroughputRow", "make_sweep_run", "throughput_rows", "format_throughput",
-           "tail_run", "run", "TARGET_RATIO", "TARGET_SPEEDUP", "cli_rows"]
+           "tail_run", "run", "TARGET_RATIO", "TARGET_SPEEDUP", "commands"]
 
 _SAMPLES = Path(__file__).resolve().parents[2] / "data_samples"
 #: The issue's targets: the main job within this factor of the read + FFT floor, and the
@@ -226,27 +228,6 @@ def format_throughput(rows: Sequence[ThroughputRow], n_records: int, source: str
     return "\n".join(lines)
 
 
-def cli_rows(run_dir: Path, work: Path, jobs: Sequence[int], repeats: int = 2
-             ) -> list[tuple[int, float]]:
-    """Table 1b: ``rubexp process RUN --force --no-report -q --jobs J`` in fresh processes,
-    best of ``repeats`` wall times per ``J``."""
-    best = {j: math.inf for j in jobs}
-    for k in range(repeats):
-        for j in jobs:
-            out = work / f"cli_{j}_{k}"
-            t0 = time.perf_counter()
-            proc = subprocess.run([sys.executable, "-c", "from rubexp.cli import main; main()",
-                                   "process", str(run_dir), "--out", str(out), "--force",
-                                   "--no-report", "-q", "--jobs", str(j)],
-                                  capture_output=True, text=True, check=False)
-            wall = time.perf_counter() - t0
-            if proc.returncode != 0:
-                raise RubexpError(f"rubexp process failed: {proc.stderr.strip()[-500:]}",
-                                  field="table 1b")
-            best[j] = min(best[j], wall)
-    return [(j, best[j]) for j in jobs]
-
-
 def _sweep_source(work: Path) -> tuple[Path, str]:
     sample = _SAMPLES / "choi1994-case1"
     if (sample / "records").is_dir():
@@ -273,17 +254,34 @@ def _table1(work: Path) -> str:
     _process(warm, work / "warm_out", jobs=default_jobs(), report=True)
     rows = throughput_rows(sweep, work / "t1")
     ceiling = parallel_ceiling(default_jobs())
-    jobs = sorted({1, default_jobs()})
-    cli = cli_rows(sweep, work, jobs)
-    base = rows[0].wall_s
-    t1b = ["Table 1b: the main job as a command in a fresh process (rubexp process RUN "
-           "--force --no-report), best of 2",
-           f"{'--jobs':>6} {'wall s':>8} {'x floor':>8} {'speed-up':>9}"]
-    t1b += [f"{j:>6} {w:>8.3f} {w / base:>8.2f} {cli[0][1] / w:>9.2f}" for j, w in cli]
+    t1b = _commands_table(sweep, work / "t1b", label)
     wall, prof = profile_run(sweep, work / "profiled")
-    return "\n\n".join([format_throughput(rows, n, label, ceiling=ceiling), "\n".join(t1b),
+    return "\n\n".join([format_throughput(rows, n, label, ceiling=ceiling), t1b,
                         format_profile(wall, prof, "Table 1c: where the time of (b) goes "
                                        "(self times; products of the graph by name)")])
+
+
+def _commands_table(sweep: Path, work: Path, label: str) -> str:
+    from rubexp.bench._commands import command_rows, format_command_rows
+    from rubexp.pipeline.executors import default_jobs
+
+    rows = command_rows(sweep, work, jobs=default_jobs())
+    return format_command_rows(rows, label, default_jobs())
+
+
+def commands() -> str:
+    """Table 1b alone (``python -m rubexp.bench.process commands``), on the case-1 sample
+    with its baseline, the machine's parallel ceiling measured after it."""
+    from rubexp.bench._ceiling import parallel_ceiling
+    from rubexp.pipeline.executors import default_jobs
+
+    with tempfile.TemporaryDirectory(prefix="rubexp-bench-commands-") as tmp:
+        work = Path(tmp)
+        source, label = _sweep_source(work)
+        sweep = make_sweep_run(source, work / "sweep", baseline=True)
+        table = _commands_table(sweep, work / "t1b", label)
+    ceiling = parallel_ceiling(default_jobs())
+    return f"{table}\nMachine ceiling after it: {ceiling:.2f}x on {default_jobs()} workers."
 
 
 # --- Table 2: time against error --------------------------------------------------------
@@ -301,4 +299,4 @@ def run() -> str:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    print(run())
+    print(commands() if sys.argv[1:] == ["commands"] else run())
