@@ -32,7 +32,6 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal as sps
 
 from rubexp._validate import RecordError, RigError, RubexpError, check_option
 from rubexp.record import (
@@ -122,6 +121,8 @@ class PreparedBackend:
             raise RecordError(f"too short to low-pass ({x.shape[0]} samples, need more "
                               f"than {padlen})", source=self.record.source,
                               field=f"channels/{name}")
+        from scipy import signal as sps  # here: opening a record needs no scipy
+
         return sps.sosfiltfilt(self.sos, x)
 
     def read_truth(self) -> Truth | None:

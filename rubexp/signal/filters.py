@@ -21,13 +21,20 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal as _sps
 
 from rubexp._validate import RubexpError, check_number, check_option
+
+
+def _sps() -> Any:
+    """scipy.signal, imported on first use: opening a record (this module's constants and
+    checks) needs no scipy."""
+    from scipy import signal
+
+    return signal
 
 __all__ = ["as_signal", "butterworth_sos", "min_cutoff_ratio", "FilterDesignError",
            "lowpass_zero_phase", "highpass_zero_phase", "bandpass_zero_phase", "MAX_ORDER",
@@ -139,7 +146,7 @@ def _design_problem(sos: NDArray, fs: float, edges: tuple[float, ...], btype: st
         ref = {fs * math.atan(t0) / math.pi: 1.0, edges[0]: math.sqrt(0.5),
                edges[1]: math.sqrt(0.5)}
     with np.errstate(all="ignore"):
-        _, h = _sps.sosfreqz(sos, worN=np.array(list(ref)), fs=fs)
+        _, h = _sps().sosfreqz(sos, worN=np.array(list(ref)), fs=fs)
     err = np.abs(np.abs(h) - np.array(list(ref.values()))) / np.array(list(ref.values()))
     if not np.all(np.isfinite(err)) or err.max() > DESIGN_RTOL:
         worst = int(np.argmax(np.where(np.isfinite(err), err, np.inf)))
@@ -150,7 +157,7 @@ def _design_problem(sos: NDArray, fs: float, edges: tuple[float, ...], btype: st
                 f"{err[worst]:.2g} (relative; tolerance {DESIGN_RTOL:.2g})")
     try:
         with np.errstate(all="ignore"):
-            zi = _sps.sosfilt_zi(sos)
+            zi = _sps().sosfilt_zi(sos)
     except np.linalg.LinAlgError:
         return "its zero-phase start-up state is a singular system"
     if not np.all(np.isfinite(zi)):
@@ -162,7 +169,7 @@ def _design_problem(sos: NDArray, fs: float, edges: tuple[float, ...], btype: st
 def _checked_design(n: int, edges: tuple[float, ...], fs: float, btype: str
                     ) -> tuple[NDArray, str | None]:
     with np.errstate(all="ignore"):
-        sos = _sps.butter(n, list(edges) if len(edges) > 1 else edges[0], btype=btype,
+        sos = _sps().butter(n, list(edges) if len(edges) > 1 else edges[0], btype=btype,
                           fs=fs, output="sos")
     sos.setflags(write=False)
     return sos, _design_problem(sos, fs, edges, btype)
@@ -255,9 +262,9 @@ def _run(sos: NDArray, x: NDArray) -> NDArray:
     # signals rather than failing (odd-extension padding, the scipy default).
     padlen = min(3 * (2 * sos.shape[0] + 1), x.shape[-1] - 1)
     if np.iscomplexobj(x):
-        return (_sps.sosfiltfilt(sos, x.real, padlen=padlen)
-                + 1j * _sps.sosfiltfilt(sos, x.imag, padlen=padlen))
-    return _sps.sosfiltfilt(sos, x, padlen=padlen)
+        return (_sps().sosfiltfilt(sos, x.real, padlen=padlen)
+                + 1j * _sps().sosfiltfilt(sos, x.imag, padlen=padlen))
+    return _sps().sosfiltfilt(sos, x, padlen=padlen)
 
 
 def lowpass_zero_phase(x: ArrayLike, sample_rate_hz: float, cutoff_hz: float,
@@ -338,9 +345,9 @@ def analog_lowpass_response(frequency_hz: ArrayLike, cutoff_hz: float,
     """
     fc = check_number(cutoff_hz, "cutoff_hz", positive=True)
     n = int(check_number(order, "order", integer=True, minimum=1))
-    b, a = _sps.butter(n, 2 * np.pi * fc, btype="low", analog=True)
+    b, a = _sps().butter(n, 2 * np.pi * fc, btype="low", analog=True)
     f = np.atleast_1d(np.asarray(frequency_hz, dtype=float))
-    _, h = _sps.freqs(b, a, worN=2 * np.pi * np.abs(f))
+    _, h = _sps().freqs(b, a, worN=2 * np.pi * np.abs(f))
     return np.where(f < 0, np.conj(h), h)
 
 
@@ -350,6 +357,6 @@ def zero_phase_lowpass_gain(frequency_hz: ArrayLike, sample_rate_hz: float, cuto
     of the same digital Butterworth design, at ``|frequency_hz|``."""
     sos = butterworth_sos(sample_rate_hz, cutoff_hz, order, "lowpass")
     f = np.abs(np.atleast_1d(np.asarray(frequency_hz, dtype=float)))
-    _, h = _sps.sosfreqz(sos, worN=np.minimum(f, 0.5 * float(sample_rate_hz)),
+    _, h = _sps().sosfreqz(sos, worN=np.minimum(f, 0.5 * float(sample_rate_hz)),
                          fs=float(sample_rate_hz))
     return np.asarray(np.abs(h) ** 2, dtype=float)
