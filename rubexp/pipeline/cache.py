@@ -6,6 +6,12 @@ passes every check below and its fingerprint and outputs match; anything else (a
 file, a file from another run or another rubexp, a crafted file) is ignored and recomputed.
 Loading never executes anything: ``numpy.load(..., allow_pickle=False)`` and JSON.
 
+An array the worker packed (:class:`~rubexp.results.packed.PackedArray`: single precision,
+shuffled, deflated, as ``results.h5`` stores it) is kept packed, its chunk's bytes as a
+``uint8`` array and its dtype and shape in the entry's metadata: writing the entry costs the
+process that assembles the results no unpacking, and reading it gives the same chunk back
+(checked to unpack to its shape on load).
+
 An entry is written to a temporary file (named with its writer, so that a dead writer's is
 removed: :func:`rubexp.atomic.remove_leftovers`) and renamed onto its name, but not synced to
 the disk: an entry that a power cut tore is refused on load like any other damaged one, and
@@ -20,6 +26,7 @@ import math
 import os
 import re
 import zipfile
+import zlib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -28,7 +35,7 @@ import numpy as np
 
 from rubexp.atomic import TMP_SUFFIX, writer_tag
 from rubexp.pipeline.fingerprint import CACHE_VERSION
-from rubexp.results.packed import PackedArray, unpack
+from rubexp.results.packed import PackedArray
 
 __all__ = ["CacheEntry", "cache_path", "load_cache", "save_cache"]
 
@@ -81,7 +88,7 @@ def load_cache(path: Path, fingerprint: str, outputs: Sequence[str], record_name
                 arrays.setdefault(m["group"], {})[m["name"]] = a
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, TypeError):
         return None
-    if not isinstance(meta, dict):
+    if not isinstance(meta, dict) or not _repack(arrays, meta.get("packed", {})):
         return None
     if (meta.get("cache_version") != CACHE_VERSION or meta.get("fingerprint") != fingerprint
             or sorted(meta.get("outputs", [])) != sorted(outputs)):
@@ -102,13 +109,20 @@ def save_cache(path: Path, fingerprint: str, outputs: Sequence[str],
                rows: Sequence[Mapping[str, Any]],
                arrays: Mapping[str, Mapping[str, np.ndarray | PackedArray]]) -> None:
     """Write one record's rows and arrays (atomically)."""
-    meta = {"cache_version": CACHE_VERSION, "fingerprint": fingerprint,
-            "outputs": sorted(outputs), "rows": [dict(r) for r in rows],
-            "groups": sorted(arrays)}
-    payload: dict[str, np.ndarray] = {_META: np.asarray(json.dumps(meta, default=_plain))}
+    packed: dict[str, list[Any]] = {}
+    payload: dict[str, np.ndarray] = {}
     for group, named in arrays.items():
         for name, arr in named.items():
-            payload[f"a/{group}/{name}"] = unpack(arr)
+            key = f"a/{group}/{name}"
+            if isinstance(arr, PackedArray):  # its chunk as it is (see the module notes)
+                packed[key] = [arr.dtype, list(arr.shape)]
+                payload[key] = np.frombuffer(arr.data, dtype=np.uint8)
+            else:
+                payload[key] = np.asarray(arr)
+    meta = {"cache_version": CACHE_VERSION, "fingerprint": fingerprint,
+            "outputs": sorted(outputs), "rows": [dict(r) for r in rows],
+            "groups": sorted(arrays), "packed": packed}
+    payload[_META] = np.asarray(json.dumps(meta, default=_plain))
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{writer_tag()}{TMP_SUFFIX}")
     try:
@@ -119,6 +133,35 @@ def save_cache(path: Path, fingerprint: str, outputs: Sequence[str],
         with contextlib.suppress(OSError):
             tmp.unlink()
         raise
+
+
+#: The dtypes a packed array may have (:func:`~rubexp.results.packed.stored_dtype`).
+_PACKED_DTYPES = ("<f4", "<c8")
+
+
+def _repack(arrays: dict[str, dict[str, np.ndarray | PackedArray]], packed: Any) -> bool:
+    """Turn the entries ``packed`` names (``{key: [dtype, shape]}``) back into
+    :class:`PackedArray` in ``arrays``; False when one is not a sound chunk of its shape."""
+    if not isinstance(packed, dict):
+        return False
+    for key, spec in packed.items():
+        m = _KEY.match(str(key))
+        if m is None or not isinstance(spec, list) or len(spec) != 2:
+            return False
+        dtype, shape = spec
+        raw = arrays.get(m["group"], {}).get(m["name"])
+        if (dtype not in _PACKED_DTYPES or not isinstance(shape, list)
+                or not all(isinstance(n, int) and n >= 0 for n in shape)
+                or not isinstance(raw, np.ndarray) or raw.dtype != np.uint8):
+            return False
+        arr = PackedArray(dtype, tuple(shape), raw.tobytes())
+        try:
+            if arr.unpack().shape != arr.shape:
+                return False
+        except (ValueError, zlib.error):
+            return False
+        arrays[m["group"]][m["name"]] = arr
+    return True
 
 
 def _plain(v: Any) -> Any:

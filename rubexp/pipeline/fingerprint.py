@@ -32,7 +32,7 @@ __all__ = ["CACHE_VERSION", "RunFingerprint", "rig_hash", "hash_inputs", "finger
 
 #: The per-record cache's layout. A change of code is in the fingerprint already
 #: (:func:`rubexp._source.source_digest`): bump this only when the cache files change form.
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 _FOLDERS = ("records", "baseline")
 
 
