@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import least_squares
 
 from rubexp._validate import RubexpError
 from rubexp.signal.filters import as_signal
@@ -197,6 +196,8 @@ def fit_jeffcott(speed_hz: ArrayLike, vectors_m: ArrayLike, *,
         return np.concatenate([r.real, r.imag])
 
     x0[0] = max(x0[0], 1e-9)
+    from scipy.optimize import least_squares  # here: a fit read back needs none
+
     sol = least_squares(resid, x0, bounds=([0, 1e-9, 1e-6, -np.inf, -np.inf, -np.inf],
                                            [np.inf, np.inf, 10.0, np.inf, np.inf, np.inf]),
                         x_scale="jac", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000)

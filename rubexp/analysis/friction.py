@@ -87,8 +87,6 @@ def friction_coefficient(kinetic_ratios: Sequence[float], stds: Sequence[float],
     and cut off at zero. The windows' uncertainties are upper bounds, so the interval is
     conservative when they set it.
     """
-    from scipy.stats import t as student_t
-
     pairs = [(float(v), float(u)) for v, u in zip(kinetic_ratios, stds, strict=True)
              if v is not None and u is not None and math.isfinite(v) and math.isfinite(u)
              and u > 0]
@@ -107,7 +105,11 @@ def friction_coefficient(kinetic_ratios: Sequence[float], stds: Sequence[float],
         birge = math.sqrt(float(np.sum(w * (x - est) ** 2)) / (n - 1))
         if birge > 1:
             se *= birge
-            k = float(student_t.ppf(0.975, n - 1))
+            # Student's t quantile (what scipy.stats.t.ppf computes), without importing
+            # scipy.stats (a second of the command's start)
+            from scipy.special import stdtrit
+
+            k = float(stdtrit(n - 1, 0.975))
     se = math.hypot(se, sys_std)
     # a friction coefficient is not negative: the interval's part below zero holds no
     # possible value (cut off, the interval still covers the true one as often)

@@ -330,14 +330,19 @@ def prestart_pool(extra: Sequence[str] = ()) -> None:
 
 def stop_pool_server() -> None:
     """Stop the local pool's forkserver and multiprocessing's resource tracker, and wait
-    until both have exited: the end of a command, after its pools are shut down (their
+    until both have exited: the end of a program, after its pools are shut down (their
     workers joined), so that no process of it outlives it. Left alone, each would exit only
     when it saw this process's end, up to seconds later. A no-op for what is not running; a
     pool opened after it starts them again."""
     import gc
-    from multiprocessing import forkserver, resource_tracker
+    from multiprocessing import forkserver, resource_tracker, util
 
     gc.collect()  # the pools' semaphores unregistered (their finalizers) before the tracker
+    with contextlib.suppress(Exception):
+        # what the interpreter's exit runs first: the finalizers of priority 0 (the
+        # semaphores of pool objects an exception's traceback still holds), so that the
+        # tracker is not left holding names their finalizers would unlink again later
+        util._run_finalizers(0)  # type: ignore[attr-defined]
     with contextlib.suppress(Exception):  # private but stable since Python 3.8
         forkserver._forkserver._stop()  # type: ignore[attr-defined]
     with contextlib.suppress(Exception):

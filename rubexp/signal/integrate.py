@@ -31,7 +31,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import fft as _fft
-from scipy.integrate import cumulative_trapezoid
 
 from rubexp._validate import RubexpError, check_number
 from rubexp.signal.filters import as_signal, highpass_zero_phase, lowpass_zero_phase
@@ -177,6 +176,8 @@ def double_integrate_td(acc: ArrayLike, sample_rate_hz: float, *, highpass_hz: f
     ndarray
         Displacement, same length and kind as ``acc``.
     """
+    from scipy.integrate import cumulative_trapezoid  # here: the gains need none
+
     arr, fs, hp, lp = _check(acc, sample_rate_hz, highpass_hz, lowpass_hz)
     x = arr - arr.mean()
     if lp is not None and lp < fs / 2:
