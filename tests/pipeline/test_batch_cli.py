@@ -21,6 +21,7 @@ def _invoke(*args: str):
     ["--serial", "--scheduler", "tcp://h:1"],
     ["--only", "sped"],
     ["--jobs", "0"],
+    ["--serial", "--pdf", "--no-report"],
 ])
 def test_usage_errors_exit_2(tmp_path: Path, args: list[str]) -> None:
     make_campaign(tmp_path, n_runs=1)

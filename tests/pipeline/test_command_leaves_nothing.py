@@ -39,7 +39,7 @@ def _session(sid: int) -> list[str]:
     return left
 
 
-@pytest.mark.parametrize("args", [["--no-report"], []], ids=["no-report", "report"])
+@pytest.mark.parametrize("args", [["--no-report"], ["--pdf"]], ids=["no-report", "report-pdf"])
 def test_no_process_of_the_command_outlives_it(case1_run_dir: Path, tmp_path: Path,
                                                args: list[str]) -> None:
     run = tmp_path / "run"
@@ -54,4 +54,10 @@ def test_no_process_of_the_command_outlives_it(case1_run_dir: Path, tmp_path: Pa
     assert proc.returncode == 0, err
     assert left == [], left
     assert (run / "results" / "results.csv").is_file()
+    report = run / "results" / "report"
+    if "--pdf" in args:  # the report with each figure as PDF too
+        assert (report / "whirl.png").is_file()
+        assert (report / "whirl.pdf").read_bytes()[:5] == b"%PDF-"
+    else:
+        assert not report.exists()
     assert "leaked" not in err  # the resource tracker stopped with nothing registered
