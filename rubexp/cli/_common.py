@@ -244,8 +244,15 @@ def _stop_pool_server() -> None:
     """The program ends after its pool's server (and its workers) have: none outlives it.
     Nothing to do when no pool was ever opened (the module was not even imported)."""
     executors = sys.modules.get("rubexp.pipeline.executors")
-    if executors is not None:
-        executors.stop_pool_server()
+    if executors is None:
+        return
+    if threading.current_thread() is threading.main_thread():
+        # the command's work is done and its exit code decided: a signal now (the stop
+        # takes milliseconds) must not turn a finished command into an interrupted one
+        for name in _SIGNALS:
+            if hasattr(signal, name):
+                signal.signal(getattr(signal, name), signal.SIG_IGN)
+    executors.stop_pool_server()
 
 
 class RubexpGroup(click.Group):

@@ -18,6 +18,7 @@ import logging
 import multiprocessing
 import os
 import re
+import signal
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -354,8 +355,15 @@ def stop_pool_server() -> None:
         # semaphores of pool objects an exception's traceback still holds), so that the
         # tracker is not left holding names their finalizers would unlink again later
         util._run_finalizers(0)  # type: ignore[attr-defined]
+    server: Any = forkserver._forkserver  # type: ignore[attr-defined]
+    pid = getattr(server, "_forkserver_pid", None)
+    if isinstance(pid, int):
+        with contextlib.suppress(OSError):
+            # it holds nothing (its workers are gone): ended at once, not after the seconds
+            # its interpreter takes to tear the preloaded stack down
+            os.kill(pid, signal.SIGTERM)
     with contextlib.suppress(Exception):  # private but stable since Python 3.8
-        forkserver._forkserver._stop()  # type: ignore[attr-defined]
+        server._stop()  # closes its "alive" pipe and waits for it
     with contextlib.suppress(Exception):
         resource_tracker._resource_tracker._stop()  # type: ignore[attr-defined]
     _SERVER_SINCE.clear()
