@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+from scipy.constants import g as _G
 
 from rubexp._validate import RecordError, RubexpError, check_number, check_option
 from rubexp.vocabulary import REGIMES
@@ -34,14 +35,11 @@ CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y", "gear")
 #: The four channels behind the acquisition's analog low-pass.
 VIBRATION_CHANNELS: tuple[str, ...] = ("prox_x", "prox_y", "acc_x", "acc_y")
 
-#: The standard acceleration of gravity (exact by definition; ``scipy.constants.g``, written
-#: out so that reading a record's units imports no scipy).
-STANDARD_GRAVITY_M_S2 = 9.80665
-#: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is
-#: :data:`STANDARD_GRAVITY_M_S2`.
+#: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is the standard
+#: acceleration of gravity (scipy.constants.g, exact by definition).
 UNITS_TO_SI: dict[str, dict[str, float]] = {
     "displacement": {"m": 1.0, "mm": 1e-3, "um": 1e-6},
-    "acceleration": {"m/s^2": 1.0, "g": STANDARD_GRAVITY_M_S2},
+    "acceleration": {"m/s^2": 1.0, "g": _G},
     "voltage": {"V": 1.0},
 }
 

@@ -54,7 +54,7 @@ def code_id() -> str:
 
 def drawable(outputs: Iterable[str]) -> tuple[str, ...]:
     """The figures that results of these outputs allow, in report order."""
-    from rubexp.report.figures import FIGURE_NEEDS
+    from rubexp.vocabulary import FIGURE_NEEDS
 
     have = set(outputs)
     return tuple(n for n, needs in FIGURE_NEEDS.items() if set(needs) <= have)

@@ -29,7 +29,7 @@ import numpy as np
 from rubexp._validate import RubexpError, check_option
 from rubexp.report.fig_common import FigureData, new_figure, report_style
 from rubexp.rig import Rig
-from rubexp.vocabulary import FIGURES, OUTPUTS
+from rubexp.vocabulary import FIGURE_NEEDS, FIGURES, OUTPUTS
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -37,17 +37,6 @@ if TYPE_CHECKING:
 __all__ = ["FIGURES", "FIGURE_NEEDS", "FIGURE_COLUMNS", "ReportInputs", "outputs_for",
            "resolve_figures", "figure_table", "draw_figure", "plot_theory"]
 
-#: Processing outputs each figure needs (see the module table).
-FIGURE_NEEDS: dict[str, tuple[str, ...]] = {
-    "whirl": ("speed", "whirl", "regime"),
-    "runout": ("speed", "runout", "regime", "eccentricity"),
-    "forces": ("speed", "regime", "forces"),
-    "cascade": ("speed", "spectra"),
-    "orbits": ("spectra",),
-    "bode": ("eccentricity",),
-    "polar": ("eccentricity",),
-    "theory": (),
-}
 assert tuple(FIGURE_NEEDS) == FIGURES, "FIGURE_NEEDS must name every figure, in order"
 
 _SWEEP = ("record", "t_start_s", "sweep_direction")  # the sweep direction of each row
