@@ -17,6 +17,7 @@ No Python traceback reaches a user: anything unexpected is one ``internal error`
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import os
 import signal
@@ -34,7 +35,8 @@ from rubexp.pipeline.workers import hard_exit_later
 T = TypeVar("T")
 
 __all__ = ["RubexpGroup", "call_api", "fail", "option_name", "Progress", "exit_if_failed",
-           "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt"]
+           "rig_argument", "Terminated", "terminate_as_interrupt", "check_interrupt",
+           "tell", "capped_jobs"]
 
 _UNIT_SUFFIXES = ("_hz", "_s", "_m", "_mm", "_kg")
 
@@ -59,6 +61,25 @@ def fail(message: str, code: int = 1) -> NoReturn:
     """Print ``error: message`` (one line) on stderr and exit with ``code``."""
     click.echo(f"error: {' '.join(str(message).split())}", err=True)
     sys.exit(code)
+
+
+def tell(line: str) -> None:
+    """One line for the user on stderr, while the command goes on (that it waits for
+    another writer of its results folder; that ``--jobs`` was capped)."""
+    click.echo(line, err=True)
+
+
+def capped_jobs(jobs: int, warn: Callable[[str], None] = tell) -> int:
+    """``--jobs``, or the CPUs available when it asks for more (more workers than CPUs only
+    share them, each with its memory), saying so with ``warn(line)``."""
+    from rubexp.pipeline.executors import default_jobs
+
+    cpus = default_jobs()
+    if jobs <= cpus:
+        return jobs
+    warn(f"warning: --jobs {jobs}: only {cpus} CPU(s) available to this process; using "
+         f"{cpus} worker(s)")
+    return cpus
 
 
 def call_api(fn: Callable[..., T], *args: Any, **kwargs: Any) -> T:
@@ -197,6 +218,17 @@ def _end_now(code: int, say: Callable[[], None] | None = None) -> NoReturn:
     os._exit(code)
 
 
+def _ignore_late_signals() -> None:
+    """The program's last exit function: a signal from now on is ignored. Its work is done
+    and its output flushed; what is left is the interpreter freeing memory, where Python's
+    default handlers (put back after the exit functions) ended it with -2 for a Ctrl-C
+    instead of the command's exit code."""
+    for name in _SIGNALS:
+        if hasattr(signal, name):
+            with contextlib.suppress(ValueError, OSError):
+                signal.signal(getattr(signal, name), signal.SIG_IGN)
+
+
 def _exit_quietly(signum: int, _frame: Any) -> None:
     # outside a command's work (parsing, after it, the interpreter's teardown) there is
     # nothing to unwind: end now, with the output so far, as the signal would
@@ -253,6 +285,18 @@ def _stop_pool_server() -> None:
             if hasattr(signal, name):
                 signal.signal(getattr(signal, name), signal.SIG_IGN)
     executors.stop_pool_server()
+#: The warning multiprocessing's resource tracker prints when the process that started it
+#: ended without releasing its pools' semaphores (a SIGKILL): the tracker releases them then,
+#: and its line reached the user's terminal after the kill ("5 leaked semaphore objects").
+_TRACKER_WARNING = "ignore:resource_tracker:UserWarning"
+
+
+def quiet_resource_tracker() -> None:
+    """Have the resource tracker this program starts (with its first pool) clean up after a
+    kill without a warning on the terminal: it takes this process's ``-W`` options, and gets
+    this one. The program only: a library does not set warning filters."""
+    if _TRACKER_WARNING not in sys.warnoptions:
+        sys.warnoptions.append(_TRACKER_WARNING)
 
 
 class RubexpGroup(click.Group):
@@ -267,6 +311,10 @@ class RubexpGroup(click.Group):
                 if hasattr(signal, name):
                     signal.signal(getattr(signal, name), _exit_quietly)
             _AS_PROGRAM.append(True)
+            # the first exit function registered runs last, just before Python puts the
+            # default handlers back (after which a signal would end the process with -N)
+            atexit.register(_ignore_late_signals)
+        quiet_resource_tracker()
         try:
             return super().__call__(*args, **kwargs)
         finally:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import click
 
-from rubexp.cli._common import Progress, call_api, fail
+from rubexp.cli._common import Progress, call_api, fail, tell
 from rubexp.vocabulary import FIGURES
 
 __all__ = ["command"]
@@ -31,9 +31,13 @@ def _figure_names() -> str:
               show_default=True, help="PNG resolution.")
 @click.option("--pdf", is_flag=True, help="Also write each figure as PDF (default: PNG and "
                                           "summary.html only).")
+@click.option("--no-wait", is_flag=True,
+              help="Fail at once when another rubexp is writing the same results folder "
+                   "(default: wait for it, saying so).")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
-            records: tuple[str, ...], dpi: float, pdf: bool, quiet: bool) -> None:
+            records: tuple[str, ...], dpi: float, pdf: bool, no_wait: bool,
+            quiet: bool) -> None:
     """Write the report of RUN_DIR: whirl, runout, cascade, orbits, theory and summary.html.
 
     Drawn from the run's results; when they are missing or stale the run is processed
@@ -55,7 +59,8 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     with Progress("records", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
-                        dpi=dpi, progress=bar, formats=("png", "pdf") if pdf else None)
+                        dpi=dpi, progress=bar, formats=("png", "pdf") if pdf else None,
+                        wait=not no_wait, on_wait=tell)
     res, rep = done.results, done.report
     if rep.status == "failed":
         fail(rep.message)

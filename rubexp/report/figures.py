@@ -46,7 +46,7 @@ _SWEEP = ("record", "t_start_s", "sweep_direction")  # the sweep direction of ea
 FIGURE_COLUMNS: dict[str, tuple[str, ...]] = {
     "whirl": ("speed_hz", "whirl_hz", "regime", *_SWEEP),
     "runout": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "rotor_runout_mm",
-               "stator_runout_mm", "stator_noise_floor_mm", "whirl_amplitude_mm",
+               "stator_runout_mm", "stator_noise_floor_mm", "rotor_whirl_line_mm",
                "x1_forward_mm"),
     "forces": ("speed_hz", "whirl_hz", "regime", *_SWEEP, "normal_force_n", "friction_ratio",
                "normal_force_p5_n", "normal_force_p95_n", "kinetic_friction_ratio"),
@@ -71,7 +71,9 @@ class ReportInputs:
         Records chosen for the orbit figure (empty: one per regime).
     run_level : mapping
         The run-level results (``run.json``): the eccentricity fit and its baseline vectors
-        (Bode, polar), the run's friction coefficient (whirl, forces).
+        (Bode, polar), the run's friction coefficient (whirl, runout, forces).
+    model : mapping or None
+        The model's own transitions (whirl figure), None when not computed.
     """
 
     rig: Rig
@@ -80,6 +82,7 @@ class ReportInputs:
     eccentricity_m: float | None = None
     records: tuple[str, ...] = field(default_factory=tuple)
     run_level: Mapping[str, Any] = field(default_factory=dict)
+    model: Mapping[str, Any] | None = None
 
     @property
     def friction(self) -> Mapping[str, Any] | None:
@@ -127,7 +130,7 @@ def plot_theory(rig: Rig) -> FigureData:
     from rubexp.report import theory_figures as tf
 
     with report_style():
-        fig, axes = new_figure(2, 2, width_in=10.0, height_in=7.5)
+        fig, axes = new_figure(2, 2, width_in=10.0, height_in=9.0)
         panels: Sequence[tuple[str, Callable[..., object], dict[str, object]]] = (
             ("stiffness", tf.plot_stiffness, {"kind": "stiffness"}),
             ("receptance", tf.plot_stiffness, {"kind": "receptance"}),
@@ -137,6 +140,7 @@ def plot_theory(rig: Rig) -> FigureData:
         lines: dict[str, np.ndarray] = {}
         for ax, (panel, fn, kw) in zip(axes.ravel(), panels, strict=True):
             plot = fn(rig, ax=ax, **kw)
+            tf.as_page_panel(ax, rig)
             for key, (x, y) in plot.data.items():  # type: ignore[attr-defined]
                 lines[f"{panel}:{key}"] = np.column_stack([x, y])
         fig.suptitle(f"Theory (Choi 1994, Eq. 4-7) - {rig.name}")
@@ -159,12 +163,13 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
 
         est = (inputs.friction or {}).get("estimate")
         return plot_whirl(figure_table(name, inputs.results), inputs.rig,
-                          friction_coefficient=est)
+                          friction_coefficient=est, model=inputs.model)
     if name == "runout":
         from rubexp.report.fig_runout import plot_runout
 
         return plot_runout(figure_table(name, inputs.results), inputs.rig,
-                           eccentricity_m=inputs.eccentricity_m)
+                           eccentricity_m=inputs.eccentricity_m,
+                           friction_coefficient=(inputs.friction or {}).get("estimate"))
     if name == "forces":
         from rubexp.report.fig_forces import plot_forces
 
@@ -175,7 +180,8 @@ def draw_figure(name: str, inputs: ReportInputs) -> FigureData:
         from rubexp.report.fig_bently import plot_bode, plot_polar
 
         ecc = inputs.run_level.get("eccentricity")
-        return (plot_bode if name == "bode" else plot_polar)(ecc, inputs.rig.name)
+        return (plot_bode if name == "bode" else plot_polar)(
+            ecc, inputs.rig.name, inputs.rig.report_amplitude)
     from rubexp.report.fig_spectra import (
         choose_orbit_windows,
         plot_cascade,
