@@ -275,6 +275,19 @@ def _end_teardown(code: int) -> None:
     _end_now(code, say)
 
 
+def _stop_pool_server() -> None:
+    """The program ends after its pool's server (and its workers) have: none outlives it.
+    Nothing to do when no pool was ever opened (the module was not even imported)."""
+    executors = sys.modules.get("rubexp.pipeline.executors")
+    if executors is None:
+        return
+    if threading.current_thread() is threading.main_thread():
+        # the command's work is done and its exit code decided: a signal now (the stop
+        # takes milliseconds) must not turn a finished command into an interrupted one
+        for name in _SIGNALS:
+            if hasattr(signal, name):
+                signal.signal(getattr(signal, name), signal.SIG_IGN)
+    executors.stop_pool_server()
 #: The warning multiprocessing's resource tracker prints when the process that started it
 #: ended without releasing its pools' semaphores (a SIGKILL): the tracker releases them then,
 #: and its line reached the user's terminal after the kill ("5 leaked semaphore objects").
@@ -305,7 +318,10 @@ class RubexpGroup(click.Group):
             # default handlers back (after which a signal would end the process with -N)
             atexit.register(_ignore_late_signals)
         quiet_resource_tracker()
-        return super().__call__(*args, **kwargs)
+        try:
+            return super().__call__(*args, **kwargs)
+        finally:
+            _stop_pool_server()
 
     def invoke(self, ctx: click.Context) -> Any:
         from rubexp._validate import RubexpError

@@ -54,6 +54,8 @@ class _Progress(Progress):
                    "--settings; `rubexp settings` lists them).")
 @click.option("--report/--no-report", default=None,
               help="Also write each run's report (a pipeline file may ask for it).")
+@click.option("--pdf", is_flag=True, help="The reports' figures as PDF too (default: PNG and "
+                                          "summary.html only); implies --report.")
 @click.option("--no-wait", is_flag=True,
               help="A run whose results folder another rubexp is writing fails at once "
                    "(default: wait for it, saying so).")
@@ -62,7 +64,7 @@ class _Progress(Progress):
 def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
             scheduler: str | None, dask_local: bool, out_dir: Path | None, force: bool,
             only: tuple[str, ...], settings_file: str | None, set_: tuple[str, ...],
-            report: bool | None, no_wait: bool, quiet: bool) -> None:
+            report: bool | None, pdf: bool, no_wait: bool, quiet: bool) -> None:
     """Reprocess every run directory under ROOT, or the runs of a pipeline file.
 
     ROOT is a campaign folder (every folder under it holding rig.toml and records/ is a run)
@@ -77,8 +79,8 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     if not serial and scheduler is None:
         # the workers' server (a LocalCluster's too) imports the stack while this process
         # does, as for `rubexp process`
-        prestart_pool((("distributed",) if dask_local else ()) + (REPORT_PRELOAD if report
-                                                                   else ()))
+        prestart_pool((("distributed",) if dask_local else ())
+                      + (REPORT_PRELOAD if report or pdf else ()))
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch
     from rubexp.pipeline.executors import as_spec, check_dask_available
@@ -102,15 +104,20 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
         settings = {**(settings or {}), **parse_set(set_)}
         call_api(ProcessSettings.from_dict, settings, source="--set")  # bad keys: exit 2
     only_t = tuple(only) if only else None
+    if pdf and report is False:
+        raise click.UsageError("--pdf: the PDFs are the report's; it cannot go with "
+                               "--no-report")
+    report_arg: bool | tuple[str, ...] | None = ("png", "pdf") if pdf else report
     with _Progress("batch", enabled=None if not quiet else False) as progress:
         if root.is_file():
             pipeline = call_api(load_pipeline, root)
             result = call_api(run_pipeline, pipeline, executor=spec, force=force,
-                              out_dir=out_dir, settings=settings, only=only_t, report=report,
-                              progress=progress, wait=not no_wait, on_wait=tell)
+                              out_dir=out_dir, settings=settings, only=only_t,
+                              report=report_arg, progress=progress, wait=not no_wait,
+                              on_wait=tell)
         else:
             result = call_api(run_batch, root, out_dir=out_dir, settings=settings, only=only_t,
-                              force=force, report=bool(report), executor=spec,
+                              force=force, report=report_arg or False, executor=spec,
                               progress=progress, wait=not no_wait, on_wait=tell)
     if not result.outcomes and not result.interrupted:
         raise click.BadParameter(f"{root}: no run directories (rig.toml + records/) under it",

@@ -32,12 +32,14 @@ def _figure_names() -> str:
               show_default=True, help="PNG resolution.")
 @click.option("--force", is_flag=True, help="Draw every asked figure again, even those "
               "already drawn from the same results.")
+@click.option("--pdf", is_flag=True, help="Also write each figure as PDF (default: PNG and "
+                                          "summary.html only).")
 @click.option("--no-wait", is_flag=True,
               help="Fail at once when another rubexp is writing the same results folder "
                    "(default: wait for it, saying so).")
 @click.option("--quiet", "-q", is_flag=True, help="Print nothing but errors.")
 def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
-            records: tuple[str, ...], dpi: float, force: bool, no_wait: bool,
+            records: tuple[str, ...], dpi: float, force: bool, pdf: bool, no_wait: bool,
             quiet: bool) -> None:
     """Write the report of RUN_DIR: the figures (whirl, runout, forces, cascade, orbits,
     bode, polar, theory), transitions.csv and summary.html.
@@ -61,8 +63,8 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     with Progress("records", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
-                        dpi=dpi, progress=bar, wait=not no_wait, on_wait=tell,
-                        force=force)
+                        dpi=dpi, progress=bar, formats=("png", "pdf") if pdf else None,
+                        wait=not no_wait, on_wait=tell, force=force)
     res, rep = done.results, done.report
     if rep.status == "failed":
         fail(rep.message)
@@ -70,8 +72,8 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
         click.echo(f"note: {done.processed_note}", err=True)
     if not quiet:
         click.echo(f"{res.run_dir}: report in {rep.report_dir} ({rep.message})")
-        for name, (png, _pdf) in rep.figures.items():
-            click.echo(f"  {name}: {Path(png).name} + pdf")
+        for name, files in rep.figures.items():
+            click.echo(f"  {name}: " + " + ".join(Path(f).name for f in files))
         if rep.transitions_csv:
             import pandas as pd
 

@@ -18,6 +18,7 @@ import logging
 import multiprocessing
 import os
 import re
+import signal
 import sys
 import threading
 import time
@@ -34,7 +35,7 @@ __all__ = [
     "ExecutorKind", "ExecutorSpec", "ExecutorHandle", "SerialExecutor", "open_executor",
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
     "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
-    "REPORT_PRELOAD", "pool_server_age_s",
+    "REPORT_PRELOAD", "pool_server_age_s", "stop_pool_server",
     "PRELOAD",
 ]
 
@@ -355,6 +356,35 @@ def prestart_pool(extra: Sequence[str] = ()) -> None:
         pass
     finally:
         _restore_env(saved)
+
+
+def stop_pool_server() -> None:
+    """Stop the local pool's forkserver and multiprocessing's resource tracker, and wait
+    until both have exited: the end of a program, after its pools are shut down (their
+    workers joined), so that no process of it outlives it. Left alone, each would exit only
+    when it saw this process's end, up to seconds later. A no-op for what is not running; a
+    pool opened after it starts them again."""
+    import gc
+    from multiprocessing import forkserver, resource_tracker, util
+
+    gc.collect()  # the pools' semaphores unregistered (their finalizers) before the tracker
+    with contextlib.suppress(Exception):
+        # what the interpreter's exit runs first: the finalizers of priority 0 (the
+        # semaphores of pool objects an exception's traceback still holds), so that the
+        # tracker is not left holding names their finalizers would unlink again later
+        util._run_finalizers(0)  # type: ignore[attr-defined]
+    server: Any = forkserver._forkserver  # type: ignore[attr-defined]
+    pid = getattr(server, "_forkserver_pid", None)
+    if isinstance(pid, int):
+        with contextlib.suppress(OSError):
+            # it holds nothing (its workers are gone): ended at once, not after the seconds
+            # its interpreter takes to tear the preloaded stack down
+            os.kill(pid, signal.SIGTERM)
+    with contextlib.suppress(Exception):  # private but stable since Python 3.8
+        server._stop()  # closes its "alive" pipe and waits for it
+    with contextlib.suppress(Exception):
+        resource_tracker._resource_tracker._stop()  # type: ignore[attr-defined]
+    _SERVER_SINCE.clear()
 
 
 @contextmanager

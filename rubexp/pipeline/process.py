@@ -23,7 +23,7 @@ from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-from rubexp._validate import RubexpError, SettingsError, check_number, check_option
+from rubexp._validate import RubexpError, SettingsError, check_number
 from rubexp.atomic import os_error_message
 from rubexp.atomic.lock import LockedError
 from rubexp.pipeline.assemble import (
@@ -37,13 +37,13 @@ from rubexp.pipeline.assemble import (
     eccentricity_failed,
     load_cached,
 )
-from rubexp.pipeline.fingerprint import RunFingerprint, fingerprint_run, what_changed
+from rubexp.pipeline.fingerprint import fingerprint_run
+from rubexp.pipeline.freshness import freshness, is_up_to_date, resolve_outputs
 from rubexp.pipeline.record_work import RecordOutcome, compute_record, record_outputs
-from rubexp.pipeline.settings import OUTPUTS, ProcessSettings
+from rubexp.pipeline.settings import ProcessSettings
 from rubexp.results import (
     ResultsError,
     RunResults,
-    check_results,
     clean_leftovers,
     read_json,
     read_results,
@@ -57,58 +57,6 @@ __all__ = ["process_run", "resolve_outputs", "freshness", "is_up_to_date", "Prog
 CRASHED = "the worker process died while processing this record (crash, os._exit or kill)"
 
 
-def resolve_outputs(only: Iterable[str] | str | None) -> tuple[str, ...]:
-    """The outputs to produce (all when ``only`` is None), validated, in pipeline order.
-
-    Raises
-    ------
-    SettingsError
-        For an unknown output, or an empty selection (nothing to compute).
-    """
-    if only is None:
-        return OUTPUTS
-    names = [only] if isinstance(only, str) else list(only)
-    flat = [n.strip() for item in names for n in str(item).split(",") if n.strip()]
-    if not flat:
-        raise SettingsError("no output named", field="only",
-                            expected="one or more of " + ", ".join(OUTPUTS))
-    for n in flat:
-        check_option(n, OUTPUTS, "only", error=SettingsError)
-    return tuple(o for o in OUTPUTS if o in flat)
-
-
-def freshness(out: Path, fp: RunFingerprint, outputs: tuple[str, ...]) -> str | None:
-    """Why the results in ``out`` are not fresh for this fingerprint and these outputs, or
-    None when they can be used as they are."""
-    prov = read_json(out / "provenance.json")
-    if prov is None:
-        return "no results yet"
-    damaged = check_results(out)
-    if damaged is not None:
-        return f"results damaged or incomplete ({damaged})"
-    if prov.get("fingerprint") != fp.run:
-        return f"inputs changed ({what_changed(prov.get('fingerprint_parts', {}), fp.parts())})"
-    missing = [o for o in outputs if o not in prov.get("outputs", [])]
-    if missing:
-        return f"outputs not computed before: {', '.join(missing)}"
-    return None
-
-
-def is_up_to_date(run_dir: str | Path, out_dir: str | Path | None = None,
-                  settings: ProcessSettings | None = None,
-                  only: Iterable[str] | str | None = None) -> bool:
-    """Whether the run's results are whole and fresh for these settings and outputs."""
-    from rubexp.rig import load_rig
-
-    settings = settings or ProcessSettings()
-    try:
-        rig = load_rig(run_dir)
-    except RubexpError:
-        return False
-    fp = fingerprint_run(run_dir, rig, settings.settings_hash())
-    return freshness(results_dir(run_dir, out_dir), fp, resolve_outputs(only)) is None
-
-
 def process_run(
     run_dir: str | Path,
     *,
@@ -116,7 +64,7 @@ def process_run(
     settings: ProcessSettings | Mapping[str, Any] | None = None,
     only: Iterable[str] | str | None = None,
     force: bool = False,
-    report: bool | None = None,
+    report: bool | Iterable[str] | None = None,
     progress: Progress | None = None,
     jobs: int | None = None,
     wait: bool = True,
@@ -137,9 +85,11 @@ def process_run(
         computes nothing else. Default: all.
     force : bool
         Redo everything, even what is fresh (no cache, no skip).
-    report : bool, optional
-        Also write the report (``results/report/``); default False. A report whose files
-        are missing, damaged or older than the results is drawn again.
+    report : bool or iterable of str, optional
+        Also write the report (``results/report/``); default False. True: its figures in
+        PNG (:data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`); formats such as
+        ``("png", "pdf")``: in those (PNG always). A report whose files are missing,
+        damaged, older than the results or lacking a format asked for is drawn again.
     progress : callable, optional
         ``progress(n_done, n_total, record_name)`` after each record.
     jobs : int, optional
@@ -179,6 +129,7 @@ def process_run(
     """
     t0 = time.perf_counter()
     n_jobs = resolve_jobs(jobs)
+    report = _report_arg(report)
     out = results_dir(run_dir, out_dir)
     try:
         # (no run directory: nothing to lock, and plan_run says so)
@@ -218,7 +169,8 @@ def results_lock(out: Path, *, wait: bool = True, on_wait: Callable[[str], None]
 
 
 def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: Any,
-                    only: Iterable[str] | str | None, force: bool, report: bool | None,
+                    only: Iterable[str] | str | None, force: bool,
+                    report: bool | tuple[str, ...],
                     progress: Progress | None, n_jobs: int, t0: float) -> RunResults:
     """:func:`process_run` once its results folder is locked."""
     with EarlyEccentricity(enabled=n_jobs > 1 and _server_ready()) as early:
@@ -231,8 +183,17 @@ def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: A
     if report and res.status != "failed":
         if progress is not None:  # the figures take seconds: say what is going on
             progress(planned.n_records, planned.n_records, "drawing the report")
-        res = draw_report(res, planned.outputs, force=force, jobs=n_jobs)
+        res = draw_report(res, planned.outputs, force=force, jobs=n_jobs, formats=report)
     return res.replace(elapsed_s=time.perf_counter() - t0)
+
+
+def _report_arg(report: bool | Iterable[str] | None) -> bool | tuple[str, ...]:
+    """``process_run``'s ``report`` validated: a bool, or the report's formats."""
+    if report is None or isinstance(report, bool):
+        return bool(report)
+    from rubexp.report.style import report_formats
+
+    return report_formats(report)
 
 
 #: A pool server this old has its preload imported (this machine: about 1 s, 2 s loaded).
@@ -267,7 +228,7 @@ def plan_run(
     settings: ProcessSettings | Mapping[str, Any] | None = None,
     only: Iterable[str] | str | None = None,
     force: bool = False,
-    report: bool | None = None,
+    report: bool | Iterable[str] | None = None,
     prestart: bool = False,
     jobs: int = 1,
     early: EarlyEccentricity | None = None,
@@ -315,7 +276,7 @@ def plan_run(
             stale = str(exc)
         else:
             if report:
-                res = draw_report(res, outputs, force=False, jobs=jobs)
+                res = draw_report(res, outputs, force=False, jobs=jobs, formats=report)
             return res.replace(elapsed_s=time.perf_counter() - t0)
     if prestart and sum(1 for k in fp.files if k.startswith("records/")) > 1:
         from rubexp.pipeline.executors import REPORT_PRELOAD, prestart_pool
