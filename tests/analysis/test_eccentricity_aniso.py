@@ -164,7 +164,7 @@ def test_free_whirl_at_either_axis_natural_frequency_is_explained() -> None:
 
     def judged(ecc: dict, r: dict) -> str | None:
         (check,) = [c for c in window_checks(rig, ProcessSettings(), {"eccentricity": ecc})
-                    if c.flag == "flag_unexplained_whirl"]
+                    if c.check == "free_whirl"]
         return check.judge(r)
 
     assert judged(iso, row) is not None
