@@ -114,6 +114,8 @@ DECISION_LOG_COLUMNS: tuple[str, ...] = (
 
 def decision_log_frame(log: Mapping[str, Any]) -> pd.DataFrame:
     """``run.json["decision_log"]`` as a table (:data:`DECISION_LOG_COLUMNS`)."""
+    import pandas as pd
+
     cols: dict[str, list[Any]] = {c: [] for c in DECISION_LOG_COLUMNS}
     for key, entries in (log.get("windows") or {}).items():
         record, _, window = str(key).rpartition("/window_")
@@ -225,6 +227,8 @@ def _empty_table() -> pd.DataFrame:
     import pandas as pd
 
     return pd.DataFrame()
+
+
 def _has_handle(f: Any) -> bool:
     try:
         return isinstance(f.id.get_vfd_handle(), int)
