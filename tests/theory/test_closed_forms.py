@@ -14,6 +14,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import fsolve
+from theory_strategies import rigs
 
 from rubexp.rig import Rig
 from rubexp.theory import (
@@ -24,24 +25,6 @@ from rubexp.theory import (
 )
 from rubexp.theory.stability import sliding_rhs
 from rubexp.theory.stiffness import TWO_PI
-
-
-@st.composite
-def rigs(draw: st.DrawFn) -> Rig:
-    return Rig(
-        name="random",
-        rotor_mass_kg=draw(st.floats(0.1, 5.0)),
-        rotor_natural_frequency_hz=draw(st.floats(5.0, 40.0)),
-        rotor_loss_factor=draw(st.floats(0.005, 0.2)),
-        contact_radius_m=draw(st.floats(1e-3, 2e-2)),
-        stator_mass_kg=draw(st.floats(0.1, 5.0)),
-        stator_natural_frequency_hz=draw(st.floats(5.0, 40.0)),
-        stator_loss_factor=draw(st.floats(0.005, 0.2)),
-        clearance_m=draw(st.floats(1e-4, 3e-3)),
-        eccentricity_m=draw(st.floats(1e-5, 1e-3)),
-        friction_coefficient=draw(st.floats(0.05, 0.8)),
-    )
-
 
 whirls = st.floats(-100.0, 100.0).filter(lambda w: abs(w) > 0.1)
 SETTINGS = settings(max_examples=60, deadline=None,

@@ -15,6 +15,7 @@ import pytest
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from theory_strategies import rigs
 
 from rubexp import theory
 from rubexp._validate import RubexpError
@@ -23,23 +24,6 @@ from rubexp.rig import Rig, load_rig
 
 CASE1 = load_rig("choi1994-case1")
 CASE2 = load_rig("choi1994-case2")
-
-
-@st.composite
-def rigs(draw: st.DrawFn) -> Rig:
-    return Rig(
-        name="random",
-        rotor_mass_kg=draw(st.floats(0.1, 5.0)),
-        rotor_natural_frequency_hz=draw(st.floats(5.0, 40.0)),
-        rotor_loss_factor=draw(st.floats(0.005, 0.2)),
-        contact_radius_m=draw(st.floats(1e-3, 2e-2)),
-        stator_mass_kg=draw(st.floats(0.1, 5.0)),
-        stator_natural_frequency_hz=draw(st.floats(5.0, 40.0)),
-        stator_loss_factor=draw(st.floats(0.005, 0.2)),
-        clearance_m=draw(st.floats(1e-4, 3e-3)),
-        eccentricity_m=draw(st.floats(1e-5, 1e-3)),
-        friction_coefficient=draw(st.floats(0.05, 0.8)),
-    )
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -194,6 +194,26 @@ def _slipped(motion) -> bool:  # noqa: ANN001
     return bool(motion.in_contact.all() and (motion.regime == 4).all())  # backward_slipping
 
 
+def _slipping_rigs(margin: float, n: int = 4) -> list[tuple[Rig, tuple, object]]:
+    """The first ``n`` rigs of the seeded draw that the theory says can slip ``margin`` above
+    their onset and that do slip there (judged by contact and regime labels only), each with
+    its plan and simulated motion; at most 10 admissible rigs are tried."""
+    rng = np.random.default_rng(2024)
+    out: list[tuple[Rig, tuple, object]] = []
+    tried = 0
+    while len(out) < n:
+        rig = _random_rig(rng)
+        plan = _plan(rig, margin)
+        if plan is None:
+            continue
+        tried += 1
+        assert tried <= 10, f"fewer than {n} of 10 admissible rigs slip"
+        motion = _run_up(rig, plan[1], plan[2])
+        if _slipped(motion):
+            out.append((rig, plan, motion))
+    return out
+
+
 @pytest.fixture(scope="module")
 def fresh_slipping() -> list[tuple[Rig, float, float]]:
     """The first 4 rigs of a seeded draw that the theory says can slip and that do slip.
@@ -203,20 +223,8 @@ def fresh_slipping() -> list[tuple[Rig, float, float]]:
     the test needs a slipping whirl to compare with, so it keeps the rigs that slip (judged by
     contact and regime labels only, never by the whirl) and asserts that enough do.
     """
-    rng = np.random.default_rng(2024)
-    out: list[tuple[Rig, float, float]] = []
-    tried = 0
-    while len(out) < 4:
-        rig = _random_rig(rng)
-        plan = _plan(rig, MARGIN)
-        if plan is None:
-            continue
-        tried += 1
-        assert tried <= 10, "fewer than 4 of 10 admissible rigs slip"
-        motion = _run_up(rig, plan[1], plan[2])
-        if _slipped(motion):
-            out.append((rig, plan[0], _mean_whirl_hz(motion)))
-    return out
+    return [(rig, plan[0], _mean_whirl_hz(motion))
+            for rig, plan, motion in _slipping_rigs(MARGIN)]
 
 
 def test_simulated_slipping_whirl_is_the_friction_root(fresh_slipping) -> None:  # noqa: ANN001
@@ -267,18 +275,7 @@ def steady_slipping() -> list[tuple[Rig, object]]:
     ``STEADY_MARGIN`` above their onset, each with its simulated motion."""
     rolling = CASE1.clearance_m * 13.0 / CASE1.contact_radius_m
     out: list[tuple[Rig, object]] = [(CASE1, _run_up(CASE1, rolling, 6.0))]
-    rng = np.random.default_rng(2024)
-    tried = 0
-    while len(out) < 5:
-        rig = _random_rig(rng)
-        plan = _plan(rig, STEADY_MARGIN)
-        if plan is None:
-            continue
-        tried += 1
-        assert tried <= 10, "fewer than 4 of 10 admissible rigs slip"
-        motion = _run_up(rig, plan[1], plan[2])
-        if _slipped(motion):
-            out.append((rig, motion))
+    out.extend((rig, motion) for rig, _, motion in _slipping_rigs(STEADY_MARGIN))
     return out
 
 
