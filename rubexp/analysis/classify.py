@@ -113,8 +113,10 @@ def classify_regime(f: RubFeatures) -> RegimeDecision:
         if z < -K_SIGMA:
             reasons.append("whirl faster than rolling at the measured radius: check the "
                            "contact radius, the clearance and the low-pass in rig.toml")
+        # slipping is the slower whirl: a whirl faster than rolling says the contact radius
+        # or the clearance is off (said in the reasons), and it is no slip all the more
         return _decision("backward_rolling", tuple(reasons), touch, sense,
-                         KinematicTest("slip_z", z, K_SIGMA, phi(K_SIGMA - abs(z))))
+                         KinematicTest("slip_z", z, K_SIGMA, phi(K_SIGMA - z)))
     return _decision("backward_slipping", (full, direction, slip, "slipping"), touch, sense,
                      KinematicTest("slip_z", z, K_SIGMA, phi(z - K_SIGMA)))
 

@@ -350,7 +350,9 @@ def plan_sweep(spec: RigSpec, n_speeds: int = 10) -> SweepPlan:
     # gear: >= 3 samples per tooth at the top speed and the top baseline speed
     fn = rig.rotor_natural_frequency_hz
     baseline = tuple(round(fn * r, 2) for r in BASELINE_FRACTIONS)
-    need = SAMPLES_PER_TOOTH * rig.gear_teeth * max(top, max(baseline))
+    # (the drive's fluctuation lifts the top speed by up to its share)
+    need = SAMPLES_PER_TOOTH * rig.gear_teeth * max(top, max(baseline)) * (
+        1.0 + float(spec.draw.get("speed_fluctuation", 0.0)))
     rate = spec.sample_rate_hz
     why: dict[str, Any] = {"transitions_hz": {
         "free_contact_band": list(free) if free else None,

@@ -32,6 +32,7 @@ from rubexp.pipeline.settings import ProcessSettings
 from rubexp.record import Record
 from rubexp.results.packed import PackedArray, pack_arrays
 from rubexp.rig import Rig
+from rubexp.signal.mains import hum_columns
 from rubexp.vocabulary import text_name
 
 __all__ = ["RecordTask", "RecordOutcome", "compute_record", "compute_records", "record_rows",
@@ -203,6 +204,8 @@ def _window_rows(rctx: Context, name: str, outputs: tuple[str, ...], *, first: i
                 arrays.setdefault(f"{name}/window_{k}", {}).update(value)
             else:
                 row.update(value)
+        if rctx.has_value("mains_hum") and rctx.get("mains_hum") is not None:
+            row.update(hum_columns(rctx.get("mains_hum")))
         if "regime" in wanted and wctx.get("contact") is not None:
             # what the run's pass needs to judge the contact again (rubexp.pipeline.regime_pass)
             arrays.setdefault(f"{name}/window_{k}", {}).update(wctx.get("contact").arrays())

@@ -263,7 +263,9 @@ def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: Proces
                                                 slip_sigma=sigma,
                                                 rolling_ratio=scale))
         agree = d.regime == row["regime"]
-        bound = d.confidence if agree else 1.0 - d.confidence
+        # the slip test's own confidence (the contact's is in the window's log already)
+        slip_conf = next((t.confidence for t in d.tests if t.name == "slip_z"), d.confidence)
+        bound = slip_conf if agree else 1.0 - slip_conf
         why = (f"against the run's {ref.n_windows} rolling windows (theirs "
                f"{100 * ref.slip:+.2f} % +- {100 * ref.sigma:.2f} %) the slip is "
                f"{100 * slip:+.2f} % +- {100 * sigma:.2f} %: "

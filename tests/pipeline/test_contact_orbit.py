@@ -57,3 +57,38 @@ def test_the_contact_orbit_rings_no_more_at_its_ends_than_in_its_middle(
     # and the window's contact judgement trusts what it sees
     assert wctx.get("contact").state.state == "full"
     assert wctx.get("contact").state.confidence > 0.5
+
+
+@pytest.fixture(scope="module")
+def humming_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Steady backward rolling read through a shock accelerometer of 1 mV/g whose cable picks
+    up 3 mV of 50 Hz hum: 3 g, which integrates to 0.3 mm (0.29 C) of "stator motion"."""
+    from rubexp.sim.sensors import SensorSettings
+
+    return rubexp.simulate_run("choi1994-case1", tmp_path_factory.mktemp("hum") / "run",
+                               speeds_hz=[5.0], sweep="up", baseline=False,
+                               backward_trigger_hz=4.0, sample_rate_hz=4800.0, seed=3,
+                               sensor_settings=SensorSettings(acc_sensitivity_v_per_g=1e-3,
+                                                              hum_hz=50.0, hum_v=3e-3))
+
+
+def test_the_accelerometers_hum_is_no_stator_motion(humming_run: Path) -> None:
+    """The hum made the relative radius beat at the whirl +- 50 Hz over 0.66-1.35 C and the
+    rolling window came out ``partial_rub`` at confidence 0; without it the radius is the
+    bore's again, and the window rolls."""
+    run = rubexp.read_run(humming_run)
+    rctx = Context("record", Context("run", rig=run.rig, settings=ProcessSettings(),
+                                     baseline=[]), raw_record=run.records[0])
+    removed = rctx.get("mains_hum").removed
+    assert [round(line.frequency_hz) for line in removed] == [50]
+    assert removed[0].stator_m == pytest.approx(0.3e-3, rel=0.2)
+    (i0, i1), = rctx.get("windows").bounds
+    wctx = Context("window", rctx, bounds=(i0, i1))
+    rho = np.abs(wctx.get("contact_orbit")) / run.rig.clearance_m
+    assert _spread(rho) < 0.1  # the noise's 1-99 % span; the hum's alone is 0.6 C
+    res = rubexp.process_run(humming_run, only=["whirl", "regime"])
+    row = res.table.iloc[0]
+    assert row["regime"] == "backward_rolling"
+    assert row["confidence"] > 0.9
+    assert row["mains_hum_removed_hz"] == pytest.approx(50.0, abs=0.05)
+    assert row["mains_hum_removed_mm"] == pytest.approx(0.3, rel=0.2)

@@ -33,7 +33,7 @@ def _prox_z(ctx: Context) -> np.ndarray:
     return spin_frame(rec.si("prox_x"), rec.si("prox_y"), ctx.rig.spin)
 
 
-@product("channel_health", "record", needs=("record", "prox_z", "stator_acc"))
+@product("channel_health", "record", needs=("record", "prox_z", "stator_acc_raw"))
 def _channel_health(ctx: Context) -> dict[str, str]:
     """The record's dead channels and why (:func:`rubexp.analysis.plausibility.dead_axes`):
     ``{channel: problem}``, empty when every x/y pair is live. Computed from the signals the
@@ -52,7 +52,7 @@ def _channel_health(ctx: Context) -> dict[str, str]:
     z = ctx["prox_z"]
     dead = P.dead_axes({"prox_x": rms("prox_x", z.real), "prox_y": rms("prox_y", z.imag)},
                        P.PROBE_FLOOR_M, "m")
-    acc = ctx["stator_acc"]
+    acc = ctx["stator_acc_raw"]
     if acc is not None:
         dead.update(P.dead_axes({"acc_x": rms("acc_x", acc.real),
                                  "acc_y": rms("acc_y", acc.imag)}, P.ACC_FLOOR_M_S2, "m/s^2"))

@@ -13,11 +13,15 @@ real non-steady motion below it (a beating coupled mode, say), so it stays at th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rubexp.pipeline.graph import Context, product
 from rubexp.pipeline.settings import ProcessSettings
+
+if TYPE_CHECKING:
+    from rubexp.signal.mains import MainsHum
 
 __all__ = ["StatorParts", "highpasses", "settling_samples", "one_axis_stator",
            "ONE_AXIS_FLOOR"]
@@ -91,9 +95,9 @@ def _integrate(acc: np.ndarray, speed_hz: np.ndarray, fs: float, st: ProcessSett
     return p.lines, p.residual, p.acc_residual, hp, hp_res
 
 
-@product("stator_acc", "record", needs=("record",))
-def _stator_acc(ctx: Context) -> np.ndarray | None:
-    """Stator acceleration, spin frame, m/s^2 (None for stator-free records)."""
+@product("stator_acc_raw", "record", needs=("record",))
+def _stator_acc_raw(ctx: Context) -> np.ndarray | None:
+    """Stator acceleration as measured, spin frame, m/s^2 (None for stator-free records)."""
     from rubexp.io.ingest import spin_frame
 
     rec = ctx["record"]
@@ -105,6 +109,27 @@ def _stator_acc(ctx: Context) -> np.ndarray | None:
                                  rec.si("prox_x"), rec.si("prox_y"))
         return spin_frame(ax, ay, ctx.rig.spin)
     return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.rig.spin)
+
+
+@product("mains_hum", "record", needs=("record", "stator_acc_raw", "rotor_orbit"))
+def _mains_hum(ctx: Context) -> MainsHum | None:
+    """The mains hum on the accelerometers, told from motion by the rotor
+    (:func:`rubexp.signal.mains.remove_mains_hum`; None for stator-free records)."""
+    from rubexp.signal.mains import remove_mains_hum
+
+    acc = ctx["stator_acc_raw"]
+    if acc is None:
+        return None
+    rec = ctx["record"]
+    return remove_mains_hum(acc, ctx["rotor_orbit"], rec.sample_rate_hz, ctx.rig)
+
+
+@product("stator_acc", "record", needs=("mains_hum",))
+def _stator_acc(ctx: Context) -> np.ndarray | None:
+    """Stator acceleration, spin frame, m/s^2, without the cables' mains hum (None for
+    stator-free records)."""
+    hum = ctx["mains_hum"]
+    return None if hum is None else hum.acc
 
 
 #: Rotor lines weaker than this fraction of the orbit's strongest carry no stator axis over

@@ -1,0 +1,207 @@
+"""Mains hum on the stator's accelerometers: found, told from motion, and removed.
+
+A lab's cables pick up the mains (50 or 60 Hz, within the grid's +-1 %, and its low
+harmonics) as a steady line of constant volts on every channel. On an accelerometer of low
+sensitivity (a shock accelerometer of 1 mV/g picking up 3 mV of hum reads 3 g), integrated
+twice, that line is a stator "motion" of a sizeable share of the clearance that the stator
+never makes; the relative orbit then beats at the whirl plus and minus the mains, and no
+contact judgement survives it.
+
+A stator line at the mains is told from motion by the physics of the rig: the stator is
+moved only through the contact, whose force acts on both bodies alike, so at any frequency
+but the shaft's (where the unbalance drives the rotor) the rotor's and the stator's lines
+carry the same force: ``|Z_r(f) X_r(f)| = |Z_s(f) X_s(f)|``, with ``Z = m (w_n^2 (1 + i eta)
+- w^2)`` each body's impedance from rig.toml. Where the force the stator's line needs exceeds
+the rotor's by more than ``1 / SHARED_FRACTION``, with each impedance taken at the end of its
+natural frequency's :data:`IMPEDANCE_TOLERANCE` that favours motion (so that a line near
+either resonance is kept), the line is hum: its sinusoid (steady over the whole record, as a
+hum is) is removed from the acceleration. A line that the rotor carries is motion, or cannot
+be told from it (a whirl or a shaft multiple at the mains, a contact force's harmonic on a
+stator near its resonance), and stays.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rubexp.analysis.whirl import MAINS_HZ, MAINS_TOLERANCE
+
+if TYPE_CHECKING:
+    from rubexp.rig import Rig
+
+__all__ = ["HumLine", "MainsHum", "remove_mains_hum", "HARMONICS", "SHARED_FRACTION",
+           "LINE_FACTOR", "IMPEDANCE_TOLERANCE", "impedance_n_m",
+           "hum_columns"]
+
+#: The harmonics of the mains looked at (the fundamental and its 2nd and 3rd).
+HARMONICS = (1, 2, 3)
+#: A stator line is motion when the rotor's line carries at least this share of its force:
+#: a line the contact drives carries all of it (ratio 1 at the impedances' ends that favour
+#: motion, or more), and the factor 2 leaves room for the masses' and the supports' errors
+#: (anisotropic supports split the rotor's natural frequency by a few %).
+SHARED_FRACTION = 0.5
+#: The relative tolerance of the natural frequencies in the impedances.
+IMPEDANCE_TOLERANCE = 0.1
+#: A line stands this many times above the local median of the windowed spectrum's amplitude:
+#: for noise alone (Rayleigh amplitudes) that happens with probability ``2^-(25)`` per bin.
+LINE_FACTOR = 5.0
+
+
+@dataclass(frozen=True)
+class HumLine:
+    """One line at a mains frequency on the accelerometers.
+
+    Attributes
+    ----------
+    frequency_hz : float
+        Where it was found (refined within the grid's tolerance).
+    stator_m : float
+        The displacement it would be as stator motion (both senses, m).
+    rotor_m : float
+        The rotor orbit's line at the same frequency (both senses, m).
+    force_ratio : float
+        The force the rotor's line carries over the force the stator's line needs.
+    removed : bool
+        Whether it was taken as hum and removed.
+    why : str
+    """
+
+    frequency_hz: float
+    stator_m: float
+    rotor_m: float
+    force_ratio: float
+    removed: bool
+    why: str
+
+
+@dataclass(frozen=True)
+class MainsHum:
+    """The lines found (:class:`HumLine`) and the acceleration without the hum."""
+
+    acc: NDArray[np.complex128]
+    lines: tuple[HumLine, ...]
+
+    @property
+    def removed(self) -> tuple[HumLine, ...]:
+        return tuple(line for line in self.lines if line.removed)
+
+
+#: Zero-padding of the search's spectrum (a quarter bin per step before interpolation).
+PAD = 4
+
+
+def impedance_n_m(mass_kg: float, natural_frequency_hz: float, loss_factor: float,
+                  f_hz: float, *, towards: str = "", tolerance: float = IMPEDANCE_TOLERANCE
+                  ) -> float:
+    """``|Z(f)| = m |w_n^2 (1 + i eta) - w^2|`` (N/m) of a body; ``towards="low"`` / ``"high"``:
+    the smallest / largest over its natural frequency's ``tolerance``."""
+    grid = [natural_frequency_hz] if not towards else list(
+        natural_frequency_hz * np.linspace(1 - tolerance, 1 + tolerance, 41))
+    vals = [mass_kg * abs((2 * math.pi * fn) ** 2 * (1 + 1j * loss_factor)
+                          - (2 * math.pi * f_hz) ** 2) for fn in grid]
+    return min(vals) if towards == "low" else max(vals)
+
+
+def _project(z: NDArray[np.complex128], t: NDArray[np.float64], w: NDArray[np.float64],
+             f_hz: float) -> tuple[complex, complex]:
+    """The Hann-windowed amplitudes of ``z`` at ``+f_hz`` and ``-f_hz`` (exact for a steady
+    line at that frequency; the window's sidelobes keep other lines out)."""
+    e = np.exp(-2j * np.pi * f_hz * t) * w
+    s = w.sum()
+    return complex(z @ e) / s, complex(z @ np.conj(e)) / s
+
+
+def _peak(power: NDArray[np.float64], freq: NDArray[np.float64], lo: float, hi: float
+          ) -> float | None:
+    """The frequency of the highest bin of ``power`` in ``[lo, hi]``, refined by a parabola
+    through its log and its neighbours' (None when the band is empty)."""
+    idx = np.flatnonzero((freq >= lo) & (freq <= hi))
+    if idx.size == 0:
+        return None
+    i = int(idx[np.argmax(power[idx])])
+    if 0 < i < power.size - 1:
+        a, b, c = np.log(np.maximum(power[i - 1:i + 2], 1e-300))
+        den = a - 2 * b + c
+        d = 0.5 * (a - c) / den if den < 0 else 0.0
+        return float(freq[i] + d * (freq[1] - freq[0]))
+    return float(freq[i])
+
+
+def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
+                     sample_rate_hz: float, rig: Rig) -> MainsHum:
+    """The stator acceleration (``x + iy``, m/s^2) without the mains hum (module notes).
+
+    Parameters
+    ----------
+    acc : ndarray of complex
+        The stator acceleration, both axes (m/s^2).
+    rotor : ndarray of complex
+        The rotor orbit over the same samples (m).
+    sample_rate_hz : float
+        The record's rate.
+    rig : Rig
+        The bodies' masses, natural frequencies and loss factors, and the acquisition's
+        low-pass (harmonics above it are not looked for).
+    """
+    n = acc.shape[0]
+    fs = float(sample_rate_hz)
+    bin_hz = fs / n
+    t = np.arange(n) / fs
+    w = np.hanning(n)
+    spec = np.fft.fft((acc - acc.mean()) * w, PAD * n)
+    freq = np.fft.fftfreq(PAD * n, 1.0 / fs).astype(float)
+    # both senses of each frequency: a cable's hum is a real line on each axis
+    power = np.abs(spec) ** 2
+    both = power + power[(-np.arange(PAD * n)) % (PAD * n)]
+    found: list[HumLine] = []
+    hum = np.zeros(n, dtype=complex)
+    for base in MAINS_HZ:
+        for k in HARMONICS:
+            f0 = k * base
+            if f0 > min(rig.lowpass_hz, 0.45 * fs):
+                break
+            span = max(MAINS_TOLERANCE * f0, bin_hz)
+            f = _peak(both, freq, f0 - span, f0 + span)
+            if f is None:
+                continue
+            near = np.abs(np.abs(freq) - f)
+            ring = (near >= 5 * bin_hz) & (near <= 30 * bin_hz)
+            floor = float(np.median(np.sqrt(power[ring]))) / w.sum() if ring.any() else 0.0
+            p, m = _project(acc, t, w, f)
+            if max(abs(p), abs(m)) < LINE_FACTOR * floor:
+                continue  # no line here
+            w2 = (2 * math.pi * f) ** 2
+            rp, rm = _project(rotor, t, w, f)
+            stator_m = (abs(p) + abs(m)) / w2
+            rotor_m = abs(rp) + abs(rm)
+            z_r = impedance_n_m(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz,
+                                rig.rotor_loss_factor, f, towards="high")
+            z_s = impedance_n_m(rig.stator_mass_kg, rig.stator_natural_frequency_hz,
+                                rig.stator_loss_factor, f, towards="low")
+            ratio = rotor_m * z_r / (stator_m * z_s) if stator_m * z_s > 0 else math.inf
+            if ratio >= SHARED_FRACTION:
+                found.append(HumLine(f, stator_m, rotor_m, ratio, False,
+                                     "the rotor carries its force"))
+                continue
+            e = np.exp(2j * np.pi * f * t)
+            hum += p * e + m * np.conj(e)
+            found.append(HumLine(f, stator_m, rotor_m, ratio, True,
+                                 "the rotor does not carry its force: no contact moves the "
+                                 "stator so"))
+    return MainsHum(acc - hum if found and any(x.removed for x in found) else acc,
+                    tuple(found))
+
+
+def hum_columns(hum: MainsHum) -> dict[str, float]:
+    """The result columns of a record's removed hum: ``mains_hum_removed_hz`` (the strongest
+    line removed, NaN for none) and ``mains_hum_removed_mm`` (what it would have been as
+    stator motion, 0-peak mm, 0 for none)."""
+    if not hum.removed:
+        return {"mains_hum_removed_hz": math.nan, "mains_hum_removed_mm": 0.0}
+    top = max(hum.removed, key=lambda line: line.stator_m)
+    return {"mains_hum_removed_hz": top.frequency_hz, "mains_hum_removed_mm": top.stator_m * 1e3}
