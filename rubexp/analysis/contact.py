@@ -140,9 +140,9 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     * a noise cannot be wider than the radius it is part of: a model sigma beyond the
       1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
       own scatter) is no measurement error but motion (a partial rub's impacts raising the
-      accelerometers' floor); where only such a sigma would make the window a full contact,
-      the span's bound is used. So no full contact rests on a threshold further below
-      ``C (1 - tolerance)`` than the data allow.
+      accelerometers' floor): the noise is at most the span's bound. So no contact decision
+      rests on a threshold further below ``C (1 - tolerance)`` than the data allow (a model
+      noise of 1.25 C had put one at -2.8 C).
     """
     model = max(float(sigma_rho_m), 1e-12 * clearance_m)
     level = max(clearance_m, stats.median_m)
@@ -151,11 +151,7 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     sig = max(model, excess / K_SIGMA)
     span = stats.high_m - stats.low_m
     if math.isfinite(span):  # the widest noise the data hold
-        widest = max(SPAN_ALLOWANCE * span / (2 * _Z99), 1e-12 * clearance_m)
-        if widest < sig and _judge(stats.low_m, stats.high_m, clearance_m, sig,
-                                   clearance_tolerance)[0] == "full" and _judge(
-                stats.low_m, stats.high_m, clearance_m, widest, clearance_tolerance)[0] != "full":
-            sig = widest  # a full contact only a noise the data cannot hold would allow
+        sig = min(sig, max(SPAN_ALLOWANCE * span / (2 * _Z99), 1e-12 * clearance_m))
     state, conf, thr = _judge(stats.low_m, stats.high_m, clearance_m, sig, clearance_tolerance)
     k = stats.block_low_m.size
     if k > 1:

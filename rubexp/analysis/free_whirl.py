@@ -4,8 +4,9 @@ stator can: the checks on ``no_rub`` windows (pure).
 A rotor that touches nothing is a linear system driven by its unbalance: its steady motion is
 the 1X, with what its probes read off the shaft's track at 2X, 3X ... (runout), and anything
 else is free vibration at its natural frequency, ``+-f_n``, decaying at ``zeta omega_n``. A
-window judged out of contact whose rotor orbit *whirls* (one sense beyond its noise, not a
-line orbit such as mains pickup on both probes) at a line that is neither a multiple of the
+window judged out of contact whose rotor orbit *whirls* (one sense beyond its noise and
+beyond :data:`LINE_ORBIT_DIRECTIVITY`, not a line orbit such as mains pickup on both probes or
+an anisotropic rotor's free mode) at a line that is neither a multiple of the
 speed nor within the free whirl's band about ``f_n`` is driven by a force the rotor alone
 cannot give. The contact was misjudged (the clearance in ``rig.toml``, or the scale of a
 proximeter or an accelerometer, puts the relative orbit inside a clearance it rolls on), or
@@ -63,8 +64,15 @@ if TYPE_CHECKING:
     from rubexp.analysis.eccentricity import JeffcottFit
     from rubexp.analysis.eccentricity_aniso import BaselineFit
 
-__all__ = ["free_band_hz", "unexplained_whirl", "driven_stator", "rolling_off_clearance",
-           "free_orbit_beyond_clearance"]
+#: A free mode of a rotor on anisotropic supports is a line orbit along a principal axis (its
+#: directivity 0), at that axis' own natural frequency (``f_n (K_y / K_x)^(+-1/4)`` about the
+#: geometric mean a rig file states), off the band about ``f_n`` that an isotropic rotor keeps
+#: to. The probes' gain mismatch and misalignment (a few % and degrees) make a line look
+#: elliptic by up to this directivity; a line within it is no whirl (a rub whirls at +-1).
+LINE_ORBIT_DIRECTIVITY = 0.1
+
+__all__ = ["LINE_ORBIT_DIRECTIVITY", "free_band_hz", "unexplained_whirl", "driven_stator",
+           "rolling_off_clearance", "free_orbit_beyond_clearance"]
 
 
 def free_band_hz(natural_frequency_hz: float, natural_frequency_std_hz: float,
@@ -103,7 +111,7 @@ def unexplained_whirl(row: Mapping[str, Any], natural_frequency_hz: float,
     if not all(math.isfinite(v) for v in (f, sf, own, mirror, sigma, order, duration)) \
             or sigma <= 0 or duration <= 0 or order != 0:
         return None  # no line, or one the shaft carries (a multiple of the speed)
-    if own - mirror < K_SIGMA * sigma:
+    if own - mirror < max(K_SIGMA * sigma, LINE_ORBIT_DIRECTIVITY * (own + mirror)):
         return None  # not a whirl beyond its noise (a line orbit, or noise)
     if own < hum_below_mm and at_mains(f, 1.0 / duration):
         return None  # the cables' mains hum, no motion

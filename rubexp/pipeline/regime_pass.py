@@ -131,6 +131,10 @@ class RollingReference:
         slip at several speeds: see the module notes).
     speeds_hz : tuple of float
         The lowest and highest speed of those windows.
+    scatter : float
+        How far one rolling window's slip strays from theirs (the robust standard deviation
+        of their slips): what a window's own comparison with the reference must allow for,
+        beside ``sigma`` (the reference's own, the median's).
     """
 
     slip: float
@@ -139,6 +143,7 @@ class RollingReference:
     used: bool
     source: str = "rolling"
     speeds_hz: tuple[float, float] = (math.nan, math.nan)
+    scatter: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
@@ -210,7 +215,7 @@ def rolling_reference(rows: Sequence[Mapping[str, Any]], tolerance: float
                                      scatter) / math.sqrt(a.size)
     speeds = [w[2] for w in windows]
     return RollingReference(ref, sigma, int(a.size), abs(ref) <= K_SIGMA * tolerance, source,
-                            (min(speeds), max(speeds)))
+                            (min(speeds), max(speeds)), scatter)
 
 
 def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: ProcessSettings,
@@ -258,7 +263,9 @@ def calibrate_rolling(rows: Sequence[MutableMapping[str, Any]], settings: Proces
             continue
         scale = (1.0 - x) / (1.0 - ref.slip)
         slip = 1.0 - scale
-        sigma = math.hypot(_measured_sigma(x, sig, tol), ref.sigma) * scale
+        # one window against the reference: its own uncertainty, the reference's, and how
+        # far the run's rolling windows stray from it one by one (a prediction, not the mean)
+        sigma = math.hypot(_measured_sigma(x, sig, tol), ref.sigma, ref.scatter) * scale
         d = classify_regime(dataclasses.replace(RubFeatures.from_row(row), slip=slip,
                                                 slip_sigma=sigma,
                                                 rolling_ratio=scale))

@@ -44,6 +44,21 @@ def test_impacts_read_as_noise_do_not_make_a_full_contact() -> None:
     assert quiet.threshold_m == pytest.approx(C * (1 - TOL) - K_SIGMA * 0.002 * C)
 
 
+def test_no_threshold_rests_on_a_noise_wider_than_the_radius_that_holds_it() -> None:
+    """A grazing partial rub (the radius 0.75-1.07 C) whose model noise is 1.25 C: the
+    span's bound was used only where it turned a full contact into another state, so the
+    window stayed full with its threshold at -2.8 C, at confidence 0.99 (lab box seed 1225,
+    rig-04, truth partial_rub). Every judgement now takes the noise the data can hold."""
+    rng = np.random.default_rng(4)
+    rho = C * np.clip(1.0 + 0.07 * rng.standard_normal(20000), 0.75, 1.07)
+    stats = radius_stats(rho, 1000)
+    c = judge_contact(stats, C, 1.25 * C, clearance_tolerance=TOL)
+    widest = (stats.high_m - stats.low_m) * 1.35 / (2 * 2.326)
+    assert c.sigma_rho_m <= widest
+    assert c.threshold_m >= C * (1 - TOL) - K_SIGMA * widest > 0
+    assert c.confidence < 0.9
+
+
 def _one_record(tmp: Path, rig, speed_hz: float, **kw) -> tuple:
     import rubexp
     from rubexp.analysis.truth import compare_with_truth

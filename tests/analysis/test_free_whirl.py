@@ -324,3 +324,19 @@ def test_a_proximeter_scale_off_shows_in_the_eccentricity_against_the_rig(
     (why,) = [w for _, w in res.warnings if "fitted eccentricity" in w]
     ratio = float(why.split(" is ")[1].split(" x ")[0])
     assert ratio == pytest.approx(k, rel=0.01) and "rig.toml's 0.5 mm" in why
+
+
+@pytest.mark.parametrize("exponent", [-0.25, 0.25])
+def test_an_anisotropic_rotors_free_mode_is_no_unexplained_whirl(exponent: float) -> None:
+    """Supports with K_y / K_x = 0.75 split the rotor's natural frequency into
+    ``f_n 0.75^(-+1/4)`` about the geometric mean the rig file states, each mode a line along
+    its axis: on the lab box such a free mode (10.61 Hz = 1.03 f_n, directivity 0.02, its
+    sigma 0.1 % of it) capped 6 of 200 right no_rub windows at 0.5. A circular whirl at the
+    same frequency is still flagged."""
+    f = _FN * 0.75 ** exponent
+    sigma = 0.001 * 0.13
+    line = {**_row(f, own=0.13, mirror=0.125), "rotor_free_line_sigma_mm": sigma}
+    assert abs(f - _FN) > free_band_hz(_FN, 0.0, _ETA, 0.002, 2.0)  # off the isotropic band
+    assert unexplained_whirl(line, _FN, 0.0, _ETA, fitted=False) is None
+    whirl = {**line, "rotor_free_line_mirror_mm": 0.01}
+    assert unexplained_whirl(whirl, _FN, 0.0, _ETA, fitted=False) is not None

@@ -144,3 +144,20 @@ def test_the_case1_sample_with_its_contact_radius_a_tenth_too_large(tmp_path: Pa
     df = compare_with_truth(run, res.table)
     wrong = df[~df["regime_ok"]]
     assert len(wrong) >= 30 and not (wrong["confidence"] >= 0.7).any()
+
+
+def test_a_window_is_held_against_how_far_rolling_windows_stray_one_by_one() -> None:
+    """Rolling windows whose slips scatter by 0.2 % from one speed to the next (far beyond
+    their measured 0.03 %: the contact's compliance and the radius's errors vary with the
+    speed) show what one more rolling window may stray: on the lab box four rolling windows
+    0.2-0.8 % from their run's reference were put at confidence 0.000-0.012 against the
+    reference's own uncertainty (the median's, the scatter over sqrt(n))."""
+    rng = np.random.default_rng(11)
+    rows = [_row(2e-3 * rng.standard_normal(), 3e-4, "backward_rolling", k) for k in range(8)]
+    rows.append(_row(0.0035, 3e-4, "backward_rolling", 8))
+    ref, _ = calibrate_rolling(rows, ProcessSettings(), "run")
+    assert ref is not None and ref.used
+    assert ref.scatter == pytest.approx(2e-3, rel=0.6)
+    assert ref.sigma < ref.scatter  # the median's uncertainty is the smaller
+    assert rows[8]["slip_vs_run_sigma"] > ref.scatter
+    assert rows[8]["confidence"] > 0.5
