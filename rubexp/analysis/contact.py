@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from rubexp.analysis.kinematics import FULL_CONTACT_FRACTION, K_SIGMA, phi
 
-__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact"]
+__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact", "MAX_COMPLIANCE",
+           "SPAN_ALLOWANCE"]
 
 _Z99 = 2.326  # the standard normal's 99th percentile
 
@@ -122,6 +123,13 @@ def _judge(low: float, high: float, clearance_m: float, sig: float,
 SPAN_ALLOWANCE = 1.0 + K_SIGMA * math.sqrt(2.0) * 3.73 / (2 * _Z99 * math.sqrt(100.0))
 
 
+#: The largest steady compliance of a rotor/stator contact, over C: the 1-7 % met on real rigs
+#: and other simulators (issue 10). The relative radius rises above its contact level by at
+#: most this and its noise; what lies beyond is a measurement no noise model holds (a wrong
+#: scale, a bad channel), and the decision is not trusted.
+MAX_COMPLIANCE = 0.07
+
+
 def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
                   clearance_tolerance: float) -> ContactState:
     """The contact of a window from its radius statistics, judged block by block.
@@ -135,8 +143,15 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     * nothing physical lifts the relative radius far above its contact level (the compliance
       is a few % of C), so the 99th percentile's excess over ``max(C, median)`` is
       measurement error, and errors are symmetric: when the data spread wider than the model
-      says, the data's spread is used - and the whole decision trusted less, by how far the
-      excess lies beyond the model's own reach;
+      says, the data's spread is used, and every margin of the decision is held against that
+      wider noise. A full contact's radius is pinned at the bore: its spread is measurement
+      error about the contact level, and an excess up to the contact's compliance
+      (:data:`MAX_COMPLIANCE`) is allowed it; beyond that (at a third of the accelerometers'
+      scale a rolling rotor's radius spans 1.5 C, 120 model sigmas above it) the decision is
+      trusted less, by how far the excess lies beyond. A partial or no contact claims that
+      the radius leaves the bore, on the very spread the misfit puts in doubt: it is trusted
+      less from the excess's first model sigmas (one axis's scale halved makes a slipping
+      rotor's relative orbit an ellipse that seems to leave the bore);
     * a noise cannot be wider than the radius it is part of: a model sigma beyond the
       1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
       own scatter) is no measurement error but motion (a partial rub's impacts raising the
@@ -147,7 +162,6 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
     model = max(float(sigma_rho_m), 1e-12 * clearance_m)
     level = max(clearance_m, stats.median_m)
     excess = stats.high_m - level
-    consistent = phi(2 * K_SIGMA - excess / model)
     sig = max(model, excess / K_SIGMA)
     span = stats.high_m - stats.low_m
     if math.isfinite(span):  # the widest noise the data hold
@@ -163,5 +177,11 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
         order = {"full": 0, "partial": 1, "none": 2}
         state = max(counts, key=lambda s: (counts[s], -order[s]))
         conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
+    # at the bore, a spread wider than the noise model is measurement error about the
+    # contact level, up to the compliance; a separation from the bore is claimed on the
+    # spread itself, which the misfit puts in doubt from its first model sigma
+    allowed = MAX_COMPLIANCE * clearance_m if state == "full" else 0.0
+    beyond = excess - allowed
+    consistent = phi(2 * K_SIGMA - beyond / model) if beyond > 0 else 1.0
     return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
                         conf * consistent, np.zeros(0, dtype=bool))

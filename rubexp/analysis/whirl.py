@@ -13,6 +13,7 @@ import numpy as np
 
 from rubexp._validate import RubexpError
 from rubexp.analysis.kinematics import K_SIGMA, line_frequency_sigma_hz
+from rubexp.signal.mains import MAINS_HZ, MAINS_TOLERANCE
 
 __all__ = ["HARMONIC_ORDERS", "WhirlChoice", "choose_whirl", "harmonic_amplitudes_mm",
            "line_noise_mm", "stator_sense_mm", "FREE_LINE_COLUMNS", "free_line", "MAINS_HZ",
@@ -35,9 +36,6 @@ class WhirlChoice:
     reason: str
 
 
-#: The mains frequencies, and how far the grid's frequency strays from them (EN 50160: +-1 %).
-MAINS_HZ = (50.0, 60.0)
-MAINS_TOLERANCE = 0.01
 
 
 def at_mains(f_hz: float, bin_hz: float = 0.0) -> bool:

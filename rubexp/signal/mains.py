@@ -29,15 +29,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from rubexp.analysis.whirl import MAINS_HZ, MAINS_TOLERANCE
-
 if TYPE_CHECKING:
     from rubexp.rig import Rig
 
-__all__ = ["HumLine", "MainsHum", "remove_mains_hum", "HARMONICS", "SHARED_FRACTION",
-           "LINE_FACTOR", "IMPEDANCE_TOLERANCE", "impedance_n_m",
-           "hum_columns"]
+__all__ = ["MAINS_HZ", "MAINS_TOLERANCE", "HumLine", "MainsHum", "remove_mains_hum",
+           "HARMONICS", "SHARED_FRACTION", "LINE_FACTOR", "IMPEDANCE_TOLERANCE",
+           "impedance_n_m", "hum_columns"]
 
+#: The mains frequencies, and how far the grid's frequency strays from them (EN 50160: +-1 %).
+MAINS_HZ = (50.0, 60.0)
+MAINS_TOLERANCE = 0.01
 #: The harmonics of the mains looked at (the fundamental and its 2nd and 3rd).
 HARMONICS = (1, 2, 3)
 #: A stator line is motion when the rotor's line carries at least this share of its force:

@@ -1,7 +1,8 @@
 """Issue 24's first list: the contact's evidence weighed with its uncertainty and with the
 physical bounds no noise estimate overrides. Each test failed on the code before (commit
-6ce0dcd; the figures it gave are in each docstring). (The compliant contact of the list is
-not here: see the issue's closing note.)"""
+6ce0dcd; the figures it gave are in each docstring). The compliant contact of the list is
+tested where its confidence was lost: against the run's rolling reference
+(tests/pipeline/test_rolling_reference.py)."""
 
 from __future__ import annotations
 
@@ -91,3 +92,20 @@ def test_a_near_miss_is_not_called_contact_with_confidence(tmp_path: Path) -> No
     assert "no force on the stator" in row["reasons"]
     log = res.decision_log
     assert {"stator_force", "bore_reached"} <= set(log["test"])
+
+
+def test_steady_rolling_on_a_compliant_contact_is_rolling_with_confidence(
+        tmp_path: Path) -> None:
+    """Steady backward rolling pressed 1.4 % of C into a soft contact (3e5 N/m): its measured
+    radius lies above C and spans 0.997-1.032 C, and the decision stays rolling with
+    confidence. (The issue's compliant runs came from another simulator, where a run's
+    rolling windows stray from their reference by their compliance, speed by speed: that is
+    tests/pipeline/test_rolling_reference.py's test of a window held against the scatter.)"""
+    from rubexp.rig import load_rig
+
+    row, _ = _one_record(tmp_path, load_rig("choi1994-case1"), 5.5, kc=3e5,
+                         backward_trigger_hz=4.0)
+    assert row["true_regime"] == "backward_rolling"
+    assert row["feature_relative_radius_ratio"] > 1.005  # pressed into the stator
+    assert row["regime"] == "backward_rolling"
+    assert row["confidence"] > 0.9, row["reasons"]

@@ -149,9 +149,11 @@ def test_the_case1_sample_with_its_contact_radius_a_tenth_too_large(tmp_path: Pa
 def test_a_window_is_held_against_how_far_rolling_windows_stray_one_by_one() -> None:
     """Rolling windows whose slips scatter by 0.2 % from one speed to the next (far beyond
     their measured 0.03 %: the contact's compliance and the radius's errors vary with the
-    speed) show what one more rolling window may stray: on the lab box four rolling windows
-    0.2-0.8 % from their run's reference were put at confidence 0.000-0.012 against the
-    reference's own uncertainty (the median's, the scatter over sqrt(n))."""
+    speed) show what one more rolling window may stray. Held against the reference's own
+    uncertainty alone (the median's: the scatter over sqrt(n)), such a window was called
+    slipping by the run and its rolling put at confidence ~0: the issue's steady rolling on a
+    compliant contact (0.0005-0.65 in every run of another simulator) and, on the lab box,
+    four rolling windows 0.2-0.8 % from their reference at 0.000-0.012."""
     rng = np.random.default_rng(11)
     rows = [_row(2e-3 * rng.standard_normal(), 3e-4, "backward_rolling", k) for k in range(8)]
     rows.append(_row(0.0035, 3e-4, "backward_rolling", 8))
