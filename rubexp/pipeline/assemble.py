@@ -20,6 +20,7 @@ bytes as processing them one after the other in one process.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
@@ -323,6 +324,7 @@ class RunAssembler:
             else None
         self.warnings.extend(window_verdicts(verdict, writer.rows, plan.rig, settings,
                                              plan.run_dir, run_level, fit))
+        self.warnings[:0] = self._sensor_scale(run_level, ecc_result)
         if "regime" in outputs or any("regime" in r for r in writer.rows):
             run_level["decision_log"] = verdict.ledger.to_dict(writer.rows)
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
@@ -370,6 +372,22 @@ class RunAssembler:
                     + (f", {n_cached} from cache" if n_cached else ""),
             computed=tuple(self.computed), n_cached=n_cached,
             elapsed_s=time.time() - plan.t0_wall)
+
+    def _sensor_scale(self, run_level: dict[str, Any], ecc: Any) -> list[tuple[str, str]]:
+        """The sensor pairs whose scale no calibration explains
+        (:mod:`rubexp.analysis.sensor_scale`), first among the run's warnings."""
+        from rubexp.analysis.sensor_scale import scale_warnings
+
+        plan = self.plan
+        fitted = ecc.eccentricity_m if ecc is not None and ecc.source == "baseline_fit" \
+            else None
+        tol = math.hypot(plan.settings.contact_radius_tolerance,
+                         plan.settings.clearance_tolerance)
+        texts, entries = scale_warnings(self.writer.rows, plan.rig, tol,
+                                        plan.records + plan.baseline, fitted)
+        if entries:
+            run_level["sensor_scale"] = entries
+        return [(plan.run_dir, "SENSOR SCALE: " + t) for t in texts]
 
     def _baseline_unchanged(self, ecc: EccentricityOutcome) -> EccentricityOutcome:
         """The eccentricity, or its failure when a baseline file changed while it was read
