@@ -24,7 +24,7 @@ __all__ = ["SeriesStyle", "SERIES", "HATCHES", "RC", "apply_style", "use", "seri
 #: File formats written by :func:`save_figure`.
 FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf")
 
-#: File formats a run's report may write its figures in, PNG first: ``summary.html`` embeds
+#: File formats a run's report may write its figures in, PNG first: ``summary.html`` shows
 #: the PNGs, so every report has them; the PDFs (a paper's figures) are written on request.
 REPORT_FORMATS: tuple[str, ...] = ("png", "pdf")
 #: The formats of a report when none are asked for: what is looked at on screen.

@@ -2,8 +2,8 @@
 
 :func:`make_report` reads nothing but the results object (it never processes): it draws each
 figure in PNG (and in PDF when asked: ``formats``), compares the measured regime transitions
-with the theory's and writes a self-contained ``summary.html`` (figures embedded as PNG,
-warnings and failures listed), all under ``<results>/report/``, and last ``manifest.json``
+with the theory's and writes ``summary.html`` (the PNGs beside it shown and linked, warnings
+and failures listed), all under ``<results>/report/``, and last ``manifest.json``
 with the size and hash of every file and the inputs each figure was drawn from.
 :func:`report_staleness` says whether a report on disk is whole and drawn from these results;
 a report cut short by a kill is redrawn.
@@ -279,7 +279,7 @@ def make_report(
         drawn here, one after the other.
     formats : iterable of str, optional
         The figures' file formats among ``"png"`` and ``"pdf"`` (PNG always: the summary
-        embeds it; default PNG only, :data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`).
+        shows it; default PNG only, :data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`).
         A figure redrawn without its PDF loses the PDF of its earlier inputs.
 
     Returns
@@ -371,10 +371,10 @@ def make_report(
         notes.append("removed the figure files no longer in the summary (drawn from other "
                      f"results): {', '.join(removed)}")
     trans_table, trans_csv = _transition_table(theory_rig, results, report_dir, model)
-    pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
-            if n in fig_entries}
+    png_hashes = {n: str(fig_entries[n]["png"]["sha256"]) for n in resolve_figures(None)
+                  if n in fig_entries}
     pdfs = {n for n, e in fig_entries.items() if e.get("pdf")}
-    page = render_summary_html(rig, results, trans_table, pngs, ecc_m, ecc_source, notes,
+    page = render_summary_html(rig, results, trans_table, png_hashes, ecc_m, ecc_source, notes,
                                pdfs=pdfs)
     from rubexp.atomic import atomic_path
 

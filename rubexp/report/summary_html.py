@@ -1,14 +1,18 @@
-"""The summary page of a report (``summary.html``): self-contained HTML, figures embedded.
+"""The summary page of a report (``summary.html``): HTML that shows the figures beside it.
 
 Drawn by :func:`rubexp.report.summary.make_report` from a :class:`~rubexp.results.RunResults`
 and the figures it drew: provenance, failures and warnings, the regime transitions measured
 against predicted (each row saying whether they agree, and by how much), the run's friction
 coefficient against the rig's, the accelerometers' noise, the figures, the rig and the table.
+
+The page shows the PNGs of its folder by name (each a link to the full-size file, with its
+content hash as a query so that a browser never shows a figure it cached from other results):
+the page and its figures are one folder, and the page stays small (tens of kB, where the eight
+figures embedded as base64 made it 2.7 MB, slow to open and to diff).
 """
 
 from __future__ import annotations
 
-import base64
 import html
 import math
 from collections.abc import Collection, Mapping, Sequence
@@ -20,8 +24,9 @@ from rubexp._validate import as_float
 from rubexp.results import RunResults
 from rubexp.rig import Rig
 
-__all__ = ["render_summary_html", "TABLE_COLUMNS", "transition_agreement", "friction_text",
-           "WITHIN_BRACKET_NOTE", "model_agreement", "model_verdict", "MODEL_NOTE"]
+__all__ = ["render_summary_html", "TABLE_COLUMNS", "MAX_TABLE_ROWS", "table_rows",
+           "transition_agreement", "friction_text", "WITHIN_BRACKET_NOTE", "model_agreement",
+           "model_verdict", "MODEL_NOTE"]
 
 #: Columns of the results table shown in the summary (those present).
 TABLE_COLUMNS: tuple[str, ...] = (
@@ -40,6 +45,27 @@ WITHIN_BRACKET_NOTE = (
     "a trigger, such as a tap into backward whirl, the measurement shows where the trigger "
     "was, not where the regime first became possible). A blank means the quantity has no "
     "bracket (it is not a change between tested speeds) or was not observed.")
+
+
+#: The most windows the summary's results table lists (results.csv holds them all).
+MAX_TABLE_ROWS = 1000
+
+
+def table_rows(low: Sequence[bool], limit: int = MAX_TABLE_ROWS) -> list[int]:
+    """The positions of the windows the summary lists, in order: all when at most ``limit``,
+    else every low-confidence one and then the first others, ``limit`` in all.
+
+    >>> table_rows([False, True, False, False], 2)
+    [0, 1]
+    >>> table_rows([False, False, True, True], 3)
+    [0, 2, 3]
+    """
+    n = len(low)
+    if n <= limit:
+        return list(range(n))
+    lows = [i for i in range(n) if low[i]][:limit]
+    others = [i for i in range(n) if not low[i]][:limit - len(lows)]
+    return sorted(lows + others)
 
 
 def _fmt(v: Any) -> str:
@@ -283,11 +309,12 @@ def verdict_table(results: RunResults) -> pd.DataFrame | None:
 
 
 def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame | None,
-                        pngs: Mapping[str, bytes], eccentricity_m: float | None,
+                        figures: Mapping[str, str], eccentricity_m: float | None,
                         eccentricity_source: str, notes: Sequence[str] = (), *,
                         pdfs: Collection[str] = ()) -> str:
-    """The self-contained summary page (figures embedded as base64 PNG; each figure of
-    ``pdfs`` links to its PDF beside the page)."""
+    """The summary page; ``figures`` maps each figure shown to its PNG's content hash (the
+    PNG ``<name>.png`` beside the page, see the module notes); each figure of ``pdfs`` links
+    to its PDF beside the page too."""
     prov = results.provenance
     name = html.escape(rig.name)
     parts = [f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>rubexp report - "
@@ -333,11 +360,12 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
     noise = _noise_text(results.run_level.get("stator_noise"))
     if noise:
         parts.append(f"<p>{noise}</p>")
-    for fig_name, data in pngs.items():
-        b64 = base64.b64encode(data).decode("ascii")
+    for fig_name, digest in figures.items():
+        src = html.escape(f"{fig_name}.png?v={digest[:16]}", quote=True)
         link = f" (<a href='{fig_name}.pdf'>PDF</a>)" if fig_name in pdfs else ""
-        parts.append(f"<figure><img alt='{fig_name}' src='data:image/png;base64,{b64}'>"
-                     f"<figcaption>{fig_name}{link}</figcaption></figure>")
+        parts.append(f"<figure><a href='{src}'><img alt='{fig_name}' src='{src}' "
+                     f"loading='lazy'></a><figcaption><a href='{src}'>{fig_name}.png</a>"
+                     f"{link}</figcaption></figure>")
     if notes:
         parts.append("<ul>" + "".join(f"<li>{html.escape(n)}</li>" for n in notes) + "</ul>")
     verdicts = verdict_table(results)
@@ -353,11 +381,17 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
         parts.append("<p>No results.</p>")
     else:
         cols = [c for c in TABLE_COLUMNS if c in table.columns]
-        low = (table["flag_low_confidence"].fillna(False).astype(bool).tolist()
-               if "flag_low_confidence" in table.columns else None)
-        if low and any(low):
-            parts.append(f"<p>{sum(low)} window(s) of low confidence (&lt; 0.7), shaded: their "
-                         "reasons are in results.csv.</p>")
-        parts.append(_html_table(table[cols], low))
+        low = (table["flag_low_confidence"].fillna(False).astype(bool)
+               if "flag_low_confidence" in table.columns
+               else pd.Series(False, index=table.index))
+        if low.any():
+            parts.append(f"<p>{int(low.sum())} window(s) of low confidence (&lt; 0.7), shaded: "
+                         "their reasons are in results.csv.</p>")
+        shown = table_rows(low.to_numpy())
+        if len(shown) < len(table):
+            parts.append(f"<p>{len(shown)} of {len(table)} windows shown (every one of low "
+                         "confidence, then the first of the others, in the table's order): "
+                         "all are in results.csv.</p>")
+        parts.append(_html_table(table[cols].iloc[shown], low.iloc[shown].tolist()))
     parts.append("</body></html>")
     return "\n".join(parts)

@@ -19,8 +19,13 @@ import pandas as pd
 import pytest
 
 from rubexp import io
-from rubexp.analysis.sensor_scale import (SCALE_LIMIT, ScaleFinding, rolling_scales,
-                                          scale_advice, scale_findings)
+from rubexp.analysis.sensor_scale import (
+    SCALE_LIMIT,
+    ScaleFinding,
+    rolling_scales,
+    scale_advice,
+    scale_findings,
+)
 from rubexp.rig import load_rig
 from rubexp.sensors import SensorMap, sensor_map_from_tables
 

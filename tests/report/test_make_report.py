@@ -6,6 +6,7 @@ at 3 kHz, two baselines: a few seconds to simulate and to process), so these tes
 
 from __future__ import annotations
 
+import hashlib
 import json
 import shutil
 from pathlib import Path
@@ -147,7 +148,14 @@ def test_theory_lines_use_the_runs_eccentricity(full_report, full_results) -> No
 def test_summary_page(full_report, full_results) -> None:
     page = Path(full_report.summary_html).read_text()
     assert "choi1994-case1" in page
-    assert page.count("data:image/png;base64,") == 8
+    # each figure shown from its PNG beside the page, the PNG's hash as the query (a
+    # browser never shows one cached from other results); nothing embedded, the page small
+    assert "data:image" not in page
+    report = Path(full_report.report_dir)
+    for name in full_report.figures:
+        digest = hashlib.sha256((report / f"{name}.png").read_bytes()).hexdigest()
+        assert f"src='{name}.png?v={digest[:16]}'" in page, name
+    assert len(page.encode()) < 100_000  # 2.7 MB with the figures embedded
     assert "measured against predicted" in page
     out = Path(full_report.report_dir).parent
     prov = json.loads((out / "provenance.json").read_text())
