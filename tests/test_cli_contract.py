@@ -130,3 +130,21 @@ def test_progress_bar_only_when_asked(capsys: pytest.CaptureFixture[str]) -> Non
     with Progress("records", enabled=False) as bar:
         bar(1, 3, "r1.h5")
     assert capsys.readouterr().err == ""
+
+
+def test_progress_in_a_pipe_is_plain_throttled_lines_on_stderr(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    """Not a terminal (pytest's capture): a plain line at most every interval_s seconds and
+    none before the first has passed, on stderr only; stdout stays what a script reads."""
+    from rubexp.cli._common import Progress
+
+    now = [0.0]
+    with Progress("records", clock=lambda: now[0]) as bar:
+        assert bar.mode == "lines"
+        for k, t in enumerate([1.0, 4.9, 5.0, 6.0, 9.9, 10.1, 30.0], start=1):
+            now[0] = t
+            bar(k, 7, f"r{k}.h5")
+    out = capsys.readouterr()
+    assert out.out == "" and "\r" not in out.err
+    assert out.err.splitlines() == ["records [3/7] r3.h5 (5 s)", "records [6/7] r6.h5 (10 s)",
+                                    "records [7/7] r7.h5 (30 s)"]

@@ -353,12 +353,30 @@ class RubexpGroup(click.Group):
 
 
 class Progress:
-    """``label [done/total] item`` on one line of stderr, redrawn in place, when stderr is a
-    terminal (or ``enabled=True``); nothing at all in pipes and logs."""
+    """Progress on stderr, never on stdout (which holds what a script reads: tables, JSON).
 
-    def __init__(self, label: str, enabled: bool | None = None) -> None:
+    On a terminal, ``label [done/total] item`` on one line, redrawn in place. In a pipe or a
+    log (where a carriage return leaves a wall of half-lines), a plain line of the same text
+    with the time so far, at most one every :attr:`interval_s` seconds and none before the
+    first interval has passed: a command that ends within seconds prints none, a long one
+    shows it is alive and how far it got. ``enabled``: None chooses from stderr (a terminal
+    or not), True forces the bar, False prints nothing (``--quiet``). ``clock``: the time
+    source of the lines' throttle (seconds).
+    """
+
+    #: Seconds between two plain lines (pipes and logs).
+    interval_s = 5.0
+
+    def __init__(self, label: str, enabled: bool | None = None,
+                 clock: Callable[[], float] | None = None) -> None:
+        import time
+
         self.label = label
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.mode = ("bar" if enabled or (enabled is None and sys.stderr.isatty())
+                     else "lines" if enabled is None else "off")
+        self.enabled = self.mode != "off"
+        self._clock = clock or time.monotonic
+        self._t0 = self._last = self._clock()
         self._width = 0
 
     def __call__(self, n_done: int, n_total: int, item: Any = None) -> None:
@@ -367,6 +385,13 @@ class Progress:
             return
         text = f"{self.label} [{n_done}/{n_total}]" + (f" {item}" if item else "")
         text = text[:119]
+        if self.mode == "lines":
+            now = self._clock()
+            if now - self._last >= self.interval_s:
+                self._last = now
+                sys.stderr.write(f"{text} ({now - self._t0:.0f} s)\n")
+                sys.stderr.flush()
+            return
         pad = max(0, self._width - len(text))
         sys.stderr.write("\r" + text + " " * pad)
         sys.stderr.flush()

@@ -60,7 +60,7 @@ def command(run_dir: Path, out_dir: Path | None, figures: tuple[str, ...],
     except RubexpError as exc:
         raise click.BadParameter(f"{exc.problem} (expected one of {_figure_names()})",
                                  param_hint="--figure") from None
-    with Progress("records", enabled=None if not quiet else False) as bar:
+    with Progress("report", enabled=None if not quiet else False) as bar:
         done = call_api(report_run, run_dir, out_dir=out_dir,
                         figures=names if figures else None, records=records or None,
                         dpi=dpi, progress=bar, formats=("png", "pdf") if pdf else None,

@@ -127,7 +127,12 @@ def format_guide() -> str:
         "",
         "A sensitivity reads `<number> V/<unit>` or `<number> mV/<unit>` with a unit of the "
         'channel\'s kind (`"200 mV/mil"`, `"7.87 V/mm"`, `"100 mV/g"`). A channel stored in '
-        "volts without one is an error naming the key to add.",
+        "volts without one is an error naming the key to add. Volts stored under a physical "
+        "unit (a sidecar's `prox_x = \"mm\"` on a DAQ's volts, no `[scale]`) pass every format "
+        "check; the processing then measures each sensor pair's factor from the physics "
+        "(windows rolling on the bore, found by their whirl at -(a/C) Omega, have the "
+        "clearance circle as relative orbit) and, beyond a factor 2, the run's first warning "
+        "names the pair, the factor and the key to add (`run.json` `sensor_scale`).",
         "",
         "## Channels and units",
         "",

@@ -426,12 +426,33 @@ def catch_write_failure(out: Path) -> Iterator[list[str]]:
         caught.append(writer_failure(exc, out))
 
 
+def figure_progress(progress: Progress | None, n_records: int
+                    ) -> Callable[[int, int, Any], None] | None:
+    """``progress`` told of the report's figures as they are drawn: the records' count (all
+    done; the figures' when there are none) and ``report: <figure> (k of n figures)``. Takes
+    a figure's name or a pool's job (whose first item is the name)."""
+    if progress is None:
+        return None
+    tell = progress
+
+    def done(k: int, n: int, item: Any) -> None:
+        name = item[0] if isinstance(item, tuple) else item
+        text = f"report: {name} ({k} of {n} figures)"
+        if n_records > 0:
+            tell(n_records, n_records, text)
+        else:
+            tell(k, n, text)
+
+    return done
+
+
 def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs: int = 1,
-                formats: Any = None) -> RunResults:
+                formats: Any = None, progress: Progress | None = None) -> RunResults:
     """Draw the report of ``res`` in ``formats`` (``process_run``'s ``report``: True or None
     for the default formats, else the formats) unless a whole, fresh one is there already
-    (``jobs`` > 1: its figures on a local pool); a report that cannot be written (no space,
-    read-only) is a failure of this call, the results stay."""
+    (``jobs`` > 1: its figures on a local pool; ``progress`` told of each figure drawn, see
+    :func:`figure_progress`); a report that cannot be written (no space, read-only) is a
+    failure of this call, the results stay."""
     from rubexp.report.style import report_formats
     from rubexp.report.summary import make_report, report_staleness
 
@@ -441,8 +462,10 @@ def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs:
             from rubexp.pipeline.executors import REPORT_PRELOAD
             from rubexp.pipeline.task_pool import pool_map
 
-            make_report(res, redraw=force, formats=exts,
-                        map_fn=pool_map(jobs, REPORT_PRELOAD) if jobs > 1 else None)
+            told = figure_progress(progress, res.n_records)
+            make_report(res, redraw=force, formats=exts, progress=told,
+                        map_fn=pool_map(jobs, REPORT_PRELOAD, on_done=told) if jobs > 1
+                        else None)
     except OSError as exc:
         where = Path(res.out_dir) / "report"
         return res.replace(failures=(*res.failures, (str(where), "report not written: "

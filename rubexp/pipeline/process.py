@@ -183,7 +183,8 @@ def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: A
     if report and res.status != "failed":
         if progress is not None:  # the figures take seconds: say what is going on
             progress(planned.n_records, planned.n_records, "drawing the report")
-        res = draw_report(res, planned.outputs, force=force, jobs=n_jobs, formats=report)
+        res = draw_report(res, planned.outputs, force=force, jobs=n_jobs, formats=report,
+                          progress=progress)
     return res.replace(elapsed_s=time.perf_counter() - t0)
 
 

@@ -103,15 +103,20 @@ def _report_locked(run_dir: str | Path, out_dir: str | Path | None, out: Path,
 
         return ReportRun(res, ReportResult(str(out / "report"), "failed",
                                            message=res.message), note)
+    from rubexp.pipeline.assemble import figure_progress
     from rubexp.pipeline.process import resolve_jobs
 
     n_jobs = resolve_jobs(jobs)
+    # the records' count when they were processed now, else the figures'
+    told = figure_progress(progress, res.n_records if res.status == "processed" else 0)
     if n_jobs > 1:
         from rubexp.pipeline.executors import REPORT_PRELOAD
         from rubexp.pipeline.task_pool import pool_map
 
         rep = make_report(res, figures, records=records, dpi=dpi, formats=exts,
-                          redraw=force, map_fn=pool_map(n_jobs, REPORT_PRELOAD))
+                          redraw=force, progress=told,
+                          map_fn=pool_map(n_jobs, REPORT_PRELOAD, on_done=told))
     else:
-        rep = make_report(res, figures, records=records, dpi=dpi, formats=exts, redraw=force)
+        rep = make_report(res, figures, records=records, dpi=dpi, formats=exts, redraw=force,
+                          progress=told)
     return ReportRun(res, rep, note)

@@ -160,7 +160,8 @@ def run_tasks(queue: TaskQueue, spec: ExecutorSpec, done: Done, crashed: Callabl
     return description
 
 
-def pool_map(jobs: int, preload: Sequence[str] = ()
+def pool_map(jobs: int, preload: Sequence[str] = (),
+             on_done: Callable[[int, int, Any], None] | None = None
              ) -> Callable[[Callable[[Any], Any], Iterable[Any]], list[Any]]:
     """A ``map(function, items)`` that runs the items on a local pool of ``jobs`` guarded
     workers, opened for the call and closed after it (in this process when there are fewer
@@ -168,14 +169,24 @@ def pool_map(jobs: int, preload: Sequence[str] = ()
     it had not finished are then done here (those it had are kept). An exception raised by
     ``function`` is raised as by ``map``. ``function`` must be importable by the workers;
     ``preload``: modules the pool's server imports besides
-    :data:`~rubexp.pipeline.executors.PRELOAD` when it is not running yet."""
+    :data:`~rubexp.pipeline.executors.PRELOAD` when it is not running yet; ``on_done``:
+    ``on_done(n_done, n_total, item)`` in this process as each item ends (in the order they
+    end), for progress."""
+
+    def tell(k: int, n: int, item: Any) -> None:
+        if on_done is not None:
+            on_done(k, n, item)
 
     def run(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
         todo = list(items)
         n = min(int(jobs), len(todo))
         if n < 2:
-            return [fn(x) for x in todo]
-        from concurrent.futures import BrokenExecutor
+            out = []
+            for k, x in enumerate(todo, 1):
+                out.append(fn(x))
+                tell(k, len(todo), x)
+            return out
+        from concurrent.futures import BrokenExecutor, as_completed
 
         if preload:
             prestart_pool(preload)
@@ -183,6 +194,10 @@ def pool_map(jobs: int, preload: Sequence[str] = ()
         try:
             with open_executor(ExecutorSpec(kind="process", jobs=n, import_main=False)) as h:
                 futures = [h.executor.submit(fn, x) for x in todo]
+                if on_done is not None:
+                    index = {f: i for i, f in enumerate(futures)}
+                    for k, f in enumerate(as_completed(futures), 1):
+                        tell(k, len(todo), todo[index[f]])
                 return [f.result() for f in futures]
         except BrokenExecutor:
             done = [_finished(f) for f in futures]

@@ -251,6 +251,7 @@ def make_report(
     redraw: bool = False,
     map_fn: Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]] | None = None,
     formats: Iterable[str] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
 ) -> ReportResult:
     """Write the report of ``results`` under ``<results>/report/``.
 
@@ -281,6 +282,9 @@ def make_report(
         The figures' file formats among ``"png"`` and ``"pdf"`` (PNG always: the summary
         shows it; default PNG only, :data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`).
         A figure redrawn without its PDF loses the PDF of its earlier inputs.
+    progress : callable, optional
+        ``progress(n_done, n_total, figure)`` after each figure drawn here (a ``map_fn``
+        tells its own, :func:`rubexp.pipeline.task_pool.pool_map`'s ``on_done``).
 
     Returns
     -------
@@ -345,9 +349,11 @@ def make_report(
             fig_entries[name] = {"key": old["key"], **whole}
     if keep_figures or map_fn is None or len(todo) < 2:
         drawn: list[tuple[str, tuple[str, ...], tuple[str, ...]]] = []
-        for name in todo:
+        for k, name in enumerate(todo, 1):
             data, done = _draw_one(name, inputs, report_dir, dpi, exts, keep=keep_figures)
             drawn.append(done)
+            if progress is not None:
+                progress(k, len(todo), name)
             if keep_figures:
                 kept[name] = data
     else:  # each figure drawn by a worker from the results on disk (the same set)

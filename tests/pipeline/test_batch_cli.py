@@ -70,7 +70,10 @@ def test_failed_records_exit_1_with_table_and_no_progress_in_a_pipe(tmp_path: Pa
     assert lines[0].split() == ["run", "status", "records", "failed", "time_s", "reason"]
     assert "records/rec_000.h5:" in res.output and "HDF5" in res.output
     assert "2 runs: 2 processed, 0 skipped, 0 failed (4 records failed)" in res.output
-    assert "batch" not in lines[0] and "[" not in res.output.split("\n")[0]  # no bar in a pipe
+    # the table is what a script reads: stdout holds it alone, from its first line (progress
+    # goes to stderr, as plain lines in a pipe, never a carriage-return bar)
+    assert res.stdout.splitlines()[0].split() == lines[0].split()
+    assert "batch [" not in res.stdout and "\r" not in res.output
     again = _invoke(str(tmp_path), "--serial")
     assert "2 runs: 0 processed, 2 skipped" in again.output
     quiet = _invoke(str(tmp_path), "--serial", "--quiet", "--force")

@@ -38,10 +38,24 @@ def test_a_report_drawn_on_a_pool_is_the_serial_one_to_the_byte(small_results: P
     a = _files(small_results)
     again = make_report(res, redraw=True)
     assert _files(small_results) == a  # the same inputs, the same bytes (no PDF dates)
-    pooled = make_report(res, redraw=True, map_fn=pool_map(2))
+    told: list[tuple[int, int, str]] = []  # the pool's progress, as each figure ends
+    pooled = make_report(res, redraw=True, map_fn=pool_map(
+        2, on_done=lambda k, n, job: told.append((k, n, job[0]))))
     assert set(pooled.figures) == set(serial.figures) and len(pooled.figures) >= 4
+    n = len(told)
+    assert [k for k, _, _ in told] == list(range(1, n + 1)) and {t for _, t, _ in told} == {n}
+    assert n >= 4 and {name for _, _, name in told} <= set(pooled.figures)
     assert _files(small_results) == a
     assert pooled.notes == serial.notes == again.notes
+
+
+def test_a_report_drawn_here_tells_each_figure(small_results: Path) -> None:
+    res = rubexp.read_results(small_results)
+    told: list[tuple[int, int, str]] = []
+    rep = make_report(res, redraw=True, progress=lambda k, n, name: told.append((k, n, name)))
+    n = len(told)
+    assert n >= 4 and told == [(k, n, told[k - 1][2]) for k in range(1, n + 1)]
+    assert {name for _, _, name in told} <= set(rep.figures)
 
 
 def test_pool_map_runs_short_lists_here() -> None:
@@ -50,6 +64,12 @@ def test_pool_map_runs_short_lists_here() -> None:
     assert run(calls.append, [1]) == [None] and calls == [1]  # a local function: here
     assert pool_map(1)(abs, [-1, -2, 3]) == [1, 2, 3]
     assert pool_map(2)(abs, [-1, -2, 3]) == [1, 2, 3]  # on two workers
+    for jobs in (1, 2):
+        told: list[tuple[int, int, int]] = []
+        got = pool_map(jobs, on_done=lambda k, n, x, log=told: log.append((k, n, x)))(
+            abs, [-1, -2, 3])
+        assert got == [1, 2, 3] and [k for k, _, _ in told] == [1, 2, 3]
+        assert {x for _, _, x in told} == {-1, -2, 3} and {n for _, n, _ in told} == {3}
 
 
 def _log_or_die(item: tuple[int, int, str]) -> int:
@@ -184,3 +204,17 @@ def test_make_report_draws_its_figures_with_the_collector_paused(
     make_report(rubexp.read_results(small_results), figures=["whirl", "bode"], redraw=True)
     assert seen == [False, False]
     assert gc.isenabled()
+
+
+def test_process_tells_the_report_figures_after_the_records(small_results: Path) -> None:
+    """``rubexp process``'s progress goes on while the report draws (it took seconds with no
+    word): the records' count, all done, with the figure and how many of them."""
+    told: list[tuple[int, int, str]] = []
+    res = rubexp.process_run(small_results.parent, force=True, jobs=1, report=True,
+                             progress=lambda k, n, item: told.append((k, n, item)))
+    assert res.ok
+    figures = [item for _, _, item in told if item.startswith("report: ")]
+    assert len(figures) >= 4 and figures[-1].endswith(f"({len(figures)} of {len(figures)} "
+                                                      "figures)")
+    assert all((k, n) == (res.n_records, res.n_records) for k, n, item in told
+               if item.startswith("report: "))
