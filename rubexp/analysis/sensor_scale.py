@@ -53,7 +53,8 @@ from rubexp.rig import Rig
 from rubexp.sensors import SensorMap, channel_kind, si_factor
 
 __all__ = ["FREQUENCY_TOLERANCE", "MODEL_ERROR", "SCALE_LIMIT", "ScaleFinding",
-           "rolling_scales", "scale_findings", "scale_advice"]
+           "rolling_scales", "scale_findings", "scale_advice", "undeclared_hint",
+           "scale_warnings", "stored_units"]
 
 #: The relative error assumed for ``rig.toml``'s natural frequencies (a tap test's few %).
 FREQUENCY_TOLERANCE = 0.05
@@ -262,12 +263,48 @@ def stored_units(records: Sequence[Any]) -> dict[str, tuple[str, float]]:
     return out
 
 
+def undeclared_hint(sensors: SensorMap, stored: Mapping[str, tuple[str, float]]) -> str | None:
+    """What to check of the scales when no factor could be measured but windows moved as only
+    a misjudged contact moves them: the channels for which neither ``rig.toml`` (``[units]``,
+    ``[sensitivity]``) nor the records (``[scale]``) say anything beyond a unit, with the keys
+    a DAQ's volts need; None when every channel's scale is declared somewhere.
+
+    >>> undeclared_hint(SensorMap(), {"prox_x": ("um", 1.0), "acc_x": ("g", 1.0)})[:48]
+    'rig.toml gives no [units] or [sensitivity] for p'
+    """
+    from rubexp.sensors import EXAMPLE_SENSITIVITY
+
+    bare = [c for pair in _PAIRS.values() for c in pair if c in stored
+            and stored[c][1] == 1.0 and sensors.spec(c).units is None
+            and sensors.spec(c).sensitivity is None]
+    if not bare:
+        return None
+    read = ", ".join(f"{c} as {stored[c][0]}" for c in bare)
+    keys = " and ".join(
+        f'[units] {c} = "V" with [sensitivity] {c} = "{EXAMPLE_SENSITIVITY[channel_kind(c)]}"'
+        for c in dict.fromkeys(pair[0] for pair in _PAIRS.values()) if c in bare)
+    return (f"rig.toml gives no [units] or [sensitivity] for {', '.join(bare)} and the records "
+            f"no [scale] (read {read}), and no window rolls on the bore to measure their "
+            f"scales: if the files hold volts, add {keys} (your transducers' values, the same "
+            "for the y channels)")
+
+
 def scale_warnings(rows: Sequence[Mapping[str, Any]], rig: Rig, ratio_tolerance: float,
-                   records: Sequence[Any], fitted_eccentricity_m: float | None = None
-                   ) -> tuple[list[str], list[dict[str, Any]]]:
+                   records: Sequence[Any], fitted_eccentricity_m: float | None = None,
+                   n_misjudged: int = 0) -> tuple[list[str], list[dict[str, Any]]]:
     """The run's warnings of :func:`scale_findings` (with :func:`scale_advice`) and
-    ``run.json["sensor_scale"]``'s entries."""
+    ``run.json["sensor_scale"]``'s entries; when nothing measured the proximeters' scale
+    (fewer than :data:`MIN_WINDOWS` rolling windows, no eccentricity in ``rig.toml`` to
+    weigh the fit's against) and ``n_misjudged`` windows were judged to move as only a
+    misjudged contact (or scale) moves them, the :func:`undeclared_hint` of what to check."""
     found = scale_findings(rows, rig, ratio_tolerance, fitted_eccentricity_m)
     stored = stored_units(records)
-    return ([scale_advice(f, rig.sensors, stored) for f in found],
-            [f.to_dict() for f in found])
+    texts = [scale_advice(f, rig.sensors, stored) for f in found]
+    measured = len(rolling_scales(rows, rig, ratio_tolerance)[0]) >= MIN_WINDOWS or (
+        fitted_eccentricity_m is not None and rig.eccentricity_m is not None)
+    if not measured and n_misjudged:
+        hint = undeclared_hint(rig.sensors, stored)
+        if hint:
+            texts.append(f"{n_misjudged} window(s) move as only a misjudged contact moves "
+                         f"them (below), which the sensors' scales may cause: {hint}")
+    return texts, [f.to_dict() for f in found]

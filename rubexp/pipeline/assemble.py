@@ -383,8 +383,14 @@ class RunAssembler:
             else None
         tol = math.hypot(plan.settings.contact_radius_tolerance,
                          plan.settings.clearance_tolerance)
+        from rubexp.pipeline.verdict import CHECK
+
+        # the windows flagged by a window check whose reason names the sensors' scales
+        flags = [str(CHECK[c].flag) for c in ("free_whirl", "driven_stator",
+                                              "rolling_off_clearance", "free_orbit")]
+        misjudged = sum(any(r.get(f) is True for f in flags) for r in self.writer.rows)
         texts, entries = scale_warnings(self.writer.rows, plan.rig, tol,
-                                        plan.records + plan.baseline, fitted)
+                                        plan.records + plan.baseline, fitted, misjudged)
         if entries:
             run_level["sensor_scale"] = entries
         return [(plan.run_dir, "SENSOR SCALE: " + t) for t in texts]

@@ -327,6 +327,14 @@ def render_summary_html(rig: Rig, results: RunResults, transitions: pd.DataFrame
                  f"<code>{_fmt(prov.get('fingerprint'))}</code>, processed "
                  f"{_fmt(prov.get('created_utc'))}. Eccentricity used for theory: "
                  f"{ecc}.</p>")
+    scales = results.run_level.get("sensor_scale") or []
+    if scales:  # every length or acceleration of the page is off by these factors
+        parts.append("<div class='fail' id='sensor-scale'><b>Sensor scale wrong</b>: "
+                     + "; ".join(f"{html.escape(', '.join(map(str, e.get('channels', []))))} "
+                                 f"read {as_float(e.get('factor')):.3g} x the motion the rig "
+                                 "allows" for e in scales)
+                     + ". The regimes and runouts below are not to be trusted: the first "
+                     "warning names the key to add to rig.toml.</div>")
     if results.failures:
         parts.append(f"<div class='fail'><b>{len(results.failures)} input(s) failed</b> "
                      "and are not in the results:" + _pairs(results.failures) + "</div>")

@@ -25,6 +25,7 @@ from rubexp.analysis.sensor_scale import (
     rolling_scales,
     scale_advice,
     scale_findings,
+    scale_warnings,
 )
 from rubexp.rig import load_rig
 from rubexp.sensors import SensorMap, sensor_map_from_tables
@@ -77,6 +78,11 @@ def test_volts_without_a_scale_name_the_keys_to_add(volts_results) -> None:  # n
     assert any('[sensitivity] prox_x = "7.87 V/mm"' in t for t in texts), texts[:2]
     assert any('[sensitivity] acc_x = "100 mV/g"' in t for t in texts), texts[:2]
     assert all("no [units] or [sensitivity]" in t for t in texts if "SENSOR SCALE" in t)
+    from rubexp.report.summary import make_report
+
+    page = Path(make_report(res, ["whirl"]).summary_html or "").read_text(encoding="utf-8")
+    assert ("<div class='fail' id='sensor-scale'><b>Sensor scale wrong</b>: prox_x, prox_y "
+            f"read {found['proximeters']:.3g} x") in page  # at the top of the summary, in red
 
 
 def test_calibrated_run_names_no_scale(case1_run_dir: Path, tmp_path: Path) -> None:
@@ -134,3 +140,36 @@ def test_advice_names_what_rig_toml_declares() -> None:
     text = scale_advice(ScaleFinding("proximeters", 1e-3, "e"), SensorMap(),
                         {"prox_x": ("um", 1.0)})
     assert '[units] prox_x = "V"' in text and 'or the files hold mm, not um' in text
+
+
+class _Rec:
+    def __init__(self, **units: str) -> None:
+        from rubexp.record import ChannelInfo
+
+        self.channels = {c: ChannelInfo(c, u) for c, u in units.items()}
+
+
+def test_misjudged_windows_without_a_measured_scale_name_the_keys() -> None:
+    """No rolling window and no eccentricity in rig.toml: nothing measures a scale, so
+    windows flagged as moving as only a misjudged contact does get the keys to check."""
+    import dataclasses
+
+    rig = dataclasses.replace(load_rig("choi1994-case1"), eccentricity_m=None)
+    rows = [{**_ROW, "rotor_free_line_hz": -12.0, "stator_sense_hz": -12.0}]
+    recs = [_Rec(prox_x="um", prox_y="um", acc_x="g", acc_y="g", gear="V")]
+    texts, entries = scale_warnings(rows, rig, 0.0206, recs, None, n_misjudged=5)
+    assert entries == [] and len(texts) == 1
+    assert texts[0].startswith("5 window(s) move as only a misjudged contact")
+    assert '[units] prox_x = "V" with [sensitivity] prox_x = "200 mV/mil"' in texts[0]
+    assert "prox_x as um" in texts[0] and "acc_x as g" in texts[0]
+    assert scale_warnings(rows, rig, 0.0206, recs, None, n_misjudged=0) == ([], [])
+    # the scales measured (two rolling windows at 1.0): no hint, whatever was flagged
+    assert scale_warnings([_ROW, _ROW], rig, 0.0206, recs, None, n_misjudged=5) == ([], [])
+    # declared in rig.toml: nothing to point at
+    errors: list = []
+    declared = sensor_map_from_tables(
+        {"units": {c: u for c, u in (("prox_x", "mm"), ("prox_y", "mm"), ("acc_x", "g"),
+                                     ("acc_y", "g"))}}, "rig.toml", errors)
+    assert not errors
+    rig2 = dataclasses.replace(rig, sensors=declared)
+    assert scale_warnings(rows, rig2, 0.0206, recs, None, n_misjudged=5) == ([], [])
