@@ -7,7 +7,7 @@ from typing import Any
 
 import click
 
-from rubexp.cli._common import call_api, rig_argument
+from rubexp.cli._common import Progress, call_api, rig_argument
 
 _SPEEDS_HELP = "Rotor speeds in Hz as START:STOP:STEP (STOP included), e.g. 2:20:0.5."
 
@@ -84,14 +84,11 @@ def command(rig: str, out_dir: str, speeds: str, sweep: str, ramp: bool, duratio
     if down_from is not None:
         trig["coast_down_from"] = down_from
 
-    def progress(done: int, total: int, name: str) -> None:
-        if not quiet:
-            click.echo(f"[{done}/{total}] {name}", err=True)
-
-    path = call_api(
-        sweeps.simulate_run, the_rig, out_dir, speeds_hz=speeds_hz, sweep=sweep, ramp=ramp,
-        duration_s=duration_s, min_revolutions=min_revolutions, settle_s=settle_s,
-        sample_rate_hz=sample_rate_hz, noise=noise, seed=seed, baseline=not no_baseline,
-        format=fmt, eccentricity_phase_rad=ecc_phase, overwrite=overwrite, progress=progress,
-        **trig)
+    with Progress("simulate", enabled=None if not quiet else False) as progress:
+        path = call_api(
+            sweeps.simulate_run, the_rig, out_dir, speeds_hz=speeds_hz, sweep=sweep,
+            ramp=ramp, duration_s=duration_s, min_revolutions=min_revolutions,
+            settle_s=settle_s, sample_rate_hz=sample_rate_hz, noise=noise, seed=seed,
+            baseline=not no_baseline, format=fmt, eccentricity_phase_rad=ecc_phase,
+            overwrite=overwrite, progress=progress, **trig)
     click.echo(str(path))
