@@ -434,20 +434,20 @@ def catch_write_failure(out: Path) -> Iterator[list[str]]:
 
 def figure_progress(progress: Progress | None, n_records: int
                     ) -> Callable[[int, int, Any], None] | None:
-    """``progress`` told of the report's figures as they are drawn: the records' count (all
-    done; the figures' when there are none) and ``report: <figure> (k of n figures)``. Takes
-    a figure's name or a pool's job (whose first item is the name)."""
+    """``progress`` told of the report's figures as they are drawn: after ``n_records``
+    records, their count (all done) and ``report: <figure> (k of n figures)``; with none,
+    the figures' count and ``figure <figure>``. Takes a figure's name or a pool's job (whose
+    first item is the name)."""
     if progress is None:
         return None
     tell = progress
 
     def done(k: int, n: int, item: Any) -> None:
         name = item[0] if isinstance(item, tuple) else item
-        text = f"report: {name} ({k} of {n} figures)"
         if n_records > 0:
-            tell(n_records, n_records, text)
+            tell(n_records, n_records, f"report: {name} ({k} of {n} figures)")
         else:
-            tell(k, n, text)
+            tell(k, n, f"figure {name}")
 
     return done
 
