@@ -238,3 +238,14 @@ def test_forces_figure_and_friction_from_the_results(full_report, full_results) 
         assert f"{w_f:.2f} Hz" in page
     # two baselines are too few for a Jeffcott fit: the Bently figures say so
     assert any("no baseline" in n for n in full_report.notes)
+
+
+def test_summary_table_keeps_every_low_confidence_window_under_its_cap() -> None:
+    from rubexp.report.summary_html import MAX_TABLE_ROWS, table_rows
+
+    assert table_rows([False, True] * 10) == list(range(20))  # under the cap: all
+    low = [i % 7 == 0 for i in range(5000)]
+    rows = table_rows(low)
+    assert len(rows) == MAX_TABLE_ROWS and rows == sorted(rows)
+    assert {i for i in range(5000) if low[i]} <= set(rows)  # every low one listed
+    assert table_rows([True] * 3000) == list(range(MAX_TABLE_ROWS))
