@@ -192,7 +192,8 @@ def scale_findings(rows: Sequence[Mapping[str, Any]], rig: Rig, ratio_tolerance:
             out.append(ScaleFinding(
                 "proximeters", k, f"the baseline fit's eccentricity "
                 f"{fitted_eccentricity_m * 1e3:.4g} mm against rig.toml's "
-                f"{rig.eccentricity_m * 1e3:.4g} mm (the fit scales with the proximeters)"))
+                f"{rig.eccentricity_m * 1e3:.4g} mm (the fit scales with the proximeters; "
+                "unless [rotor] eccentricity_mm is off by as much)"))
     return out
 
 
