@@ -20,6 +20,7 @@ bytes as processing them one after the other in one process.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
@@ -323,6 +324,7 @@ class RunAssembler:
             else None
         self.warnings.extend(window_verdicts(verdict, writer.rows, plan.rig, settings,
                                              plan.run_dir, run_level, fit))
+        self.warnings[:0] = self._sensor_scale(run_level, ecc_result)
         if "regime" in outputs or any("regime" in r for r in writer.rows):
             run_level["decision_log"] = verdict.ledger.to_dict(writer.rows)
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))
@@ -371,6 +373,28 @@ class RunAssembler:
             computed=tuple(self.computed), n_cached=n_cached,
             elapsed_s=time.time() - plan.t0_wall)
 
+    def _sensor_scale(self, run_level: dict[str, Any], ecc: Any) -> list[tuple[str, str]]:
+        """The sensor pairs whose scale no calibration explains
+        (:mod:`rubexp.analysis.sensor_scale`), first among the run's warnings."""
+        from rubexp.analysis.sensor_scale import scale_warnings
+
+        plan = self.plan
+        fitted = ecc.eccentricity_m if ecc is not None and ecc.source == "baseline_fit" \
+            else None
+        tol = math.hypot(plan.settings.contact_radius_tolerance,
+                         plan.settings.clearance_tolerance)
+        from rubexp.pipeline.verdict import CHECK
+
+        # the windows flagged by a window check whose reason names the sensors' scales
+        flags = [str(CHECK[c].flag) for c in ("free_whirl", "driven_stator",
+                                              "rolling_off_clearance", "free_orbit")]
+        misjudged = sum(any(r.get(f) is True for f in flags) for r in self.writer.rows)
+        texts, entries = scale_warnings(self.writer.rows, plan.rig, tol,
+                                        plan.records + plan.baseline, fitted, misjudged)
+        if entries:
+            run_level["sensor_scale"] = entries
+        return [(plan.run_dir, "SENSOR SCALE: " + t) for t in texts]
+
     def _baseline_unchanged(self, ecc: EccentricityOutcome) -> EccentricityOutcome:
         """The eccentricity, or its failure when a baseline file changed while it was read
         (as :meth:`_unless_changed` for a record)."""
@@ -408,12 +432,33 @@ def catch_write_failure(out: Path) -> Iterator[list[str]]:
         caught.append(writer_failure(exc, out))
 
 
+def figure_progress(progress: Progress | None, n_records: int
+                    ) -> Callable[[int, int, Any], None] | None:
+    """``progress`` told of the report's figures as they are drawn: after ``n_records``
+    records, their count (all done) and ``report: <figure> (k of n figures)``; with none,
+    the figures' count and ``figure <figure>``. Takes a figure's name or a pool's job (whose
+    first item is the name)."""
+    if progress is None:
+        return None
+    tell = progress
+
+    def done(k: int, n: int, item: Any) -> None:
+        name = item[0] if isinstance(item, tuple) else item
+        if n_records > 0:
+            tell(n_records, n_records, f"report: {name} ({k} of {n} figures)")
+        else:
+            tell(k, n, f"figure {name}")
+
+    return done
+
+
 def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs: int = 1,
-                formats: Any = None) -> RunResults:
+                formats: Any = None, progress: Progress | None = None) -> RunResults:
     """Draw the report of ``res`` in ``formats`` (``process_run``'s ``report``: True or None
     for the default formats, else the formats) unless a whole, fresh one is there already
-    (``jobs`` > 1: its figures on a local pool); a report that cannot be written (no space,
-    read-only) is a failure of this call, the results stay."""
+    (``jobs`` > 1: its figures on a local pool; ``progress`` told of each figure drawn, see
+    :func:`figure_progress`); a report that cannot be written (no space, read-only) is a
+    failure of this call, the results stay."""
     from rubexp.report.style import report_formats
     from rubexp.report.summary import make_report, report_staleness
 
@@ -423,8 +468,10 @@ def draw_report(res: RunResults, outputs: tuple[str, ...], *, force: bool, jobs:
             from rubexp.pipeline.executors import REPORT_PRELOAD
             from rubexp.pipeline.task_pool import pool_map
 
-            make_report(res, redraw=force, formats=exts,
-                        map_fn=pool_map(jobs, REPORT_PRELOAD) if jobs > 1 else None)
+            told = figure_progress(progress, res.n_records)
+            make_report(res, redraw=force, formats=exts, progress=told,
+                        map_fn=pool_map(jobs, REPORT_PRELOAD, on_done=told) if jobs > 1
+                        else None)
     except OSError as exc:
         where = Path(res.out_dir) / "report"
         return res.replace(failures=(*res.failures, (str(where), "report not written: "

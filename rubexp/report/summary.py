@@ -2,8 +2,8 @@
 
 :func:`make_report` reads nothing but the results object (it never processes): it draws each
 figure in PNG (and in PDF when asked: ``formats``), compares the measured regime transitions
-with the theory's and writes a self-contained ``summary.html`` (figures embedded as PNG,
-warnings and failures listed), all under ``<results>/report/``, and last ``manifest.json``
+with the theory's and writes ``summary.html`` (the PNGs beside it shown and linked, warnings
+and failures listed), all under ``<results>/report/``, and last ``manifest.json``
 with the size and hash of every file and the inputs each figure was drawn from.
 :func:`report_staleness` says whether a report on disk is whole and drawn from these results;
 a report cut short by a kill is redrawn.
@@ -251,6 +251,7 @@ def make_report(
     redraw: bool = False,
     map_fn: Callable[[Callable[[Any], Any], Iterable[Any]], Iterable[Any]] | None = None,
     formats: Iterable[str] | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
 ) -> ReportResult:
     """Write the report of ``results`` under ``<results>/report/``.
 
@@ -279,8 +280,11 @@ def make_report(
         drawn here, one after the other.
     formats : iterable of str, optional
         The figures' file formats among ``"png"`` and ``"pdf"`` (PNG always: the summary
-        embeds it; default PNG only, :data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`).
+        shows it; default PNG only, :data:`~rubexp.report.style.DEFAULT_REPORT_FORMATS`).
         A figure redrawn without its PDF loses the PDF of its earlier inputs.
+    progress : callable, optional
+        ``progress(n_done, n_total, figure)`` after each figure drawn here (a ``map_fn``
+        tells its own, :func:`rubexp.pipeline.task_pool.pool_map`'s ``on_done``).
 
     Returns
     -------
@@ -345,9 +349,11 @@ def make_report(
             fig_entries[name] = {"key": old["key"], **whole}
     if keep_figures or map_fn is None or len(todo) < 2:
         drawn: list[tuple[str, tuple[str, ...], tuple[str, ...]]] = []
-        for name in todo:
+        for k, name in enumerate(todo, 1):
             data, done = _draw_one(name, inputs, report_dir, dpi, exts, keep=keep_figures)
             drawn.append(done)
+            if progress is not None:
+                progress(k, len(todo), name)
             if keep_figures:
                 kept[name] = data
     else:  # each figure drawn by a worker from the results on disk (the same set)
@@ -371,10 +377,10 @@ def make_report(
         notes.append("removed the figure files no longer in the summary (drawn from other "
                      f"results): {', '.join(removed)}")
     trans_table, trans_csv = _transition_table(theory_rig, results, report_dir, model)
-    pngs = {n: (report_dir / f"{n}.png").read_bytes() for n in resolve_figures(None)
-            if n in fig_entries}
+    png_hashes = {n: str(fig_entries[n]["png"]["sha256"]) for n in resolve_figures(None)
+                  if n in fig_entries}
     pdfs = {n for n, e in fig_entries.items() if e.get("pdf")}
-    page = render_summary_html(rig, results, trans_table, pngs, ecc_m, ecc_source, notes,
+    page = render_summary_html(rig, results, trans_table, png_hashes, ecc_m, ecc_source, notes,
                                pdfs=pdfs)
     from rubexp.atomic import atomic_path
 
