@@ -298,7 +298,12 @@ class RunAssembler:
             eccentricity = self._baseline_unchanged(eccentricity)
         fp = plan.fingerprint.without(self.changed) if self.changed else plan.fingerprint
         run_level: dict[str, Any] = {"rig": plan.rig.name}
-        from rubexp.pipeline.verdict_run import decide_run, sense_checks, window_verdicts
+        from rubexp.pipeline.verdict_run import (
+            decide_run,
+            sense_checks,
+            sensor_scale_check,
+            window_verdicts,
+        )
 
         if any("stator_acc_noise_density" in r for r in writer.rows):
             # the stator's noise floor from the run's noise, before the verdict reads it
@@ -325,6 +330,7 @@ class RunAssembler:
         self.warnings.extend(window_verdicts(verdict, writer.rows, plan.rig, settings,
                                              plan.run_dir, run_level, fit))
         self.warnings[:0] = self._sensor_scale(run_level, ecc_result)
+        sensor_scale_check(verdict, writer.rows, run_level.get("sensor_scale") or [])
         if "regime" in outputs or any("regime" in r for r in writer.rows):
             run_level["decision_log"] = verdict.ledger.to_dict(writer.rows)
         self.warnings.extend(plausibility_warnings(writer.rows, plan.run_dir))

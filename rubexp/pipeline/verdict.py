@@ -146,6 +146,12 @@ CHECKS: tuple[Check, ...] = (
           "K_SIGMA of the tolerances on a and C", "flag_rolling_off_clearance", 0.5,
           "in partial contact, a whirl at the rolling ratio: the relative orbit's scales may "
           "differ by axis", keep_out=True),
+    Check("sensor_scale", "run", ("whirl_hz", "feature_relative_radius_ratio",
+                                  "stator_same_sense_mm"),
+          "a sensor pair's scale as the rolling windows (or the baseline fit) measure it",
+          "a factor of 2 (rubexp.analysis.sensor_scale)", "flag_sensor_scale_off", 0.0,
+          "a sensor pair reads a multiple of its motion (a unit or a sensitivity missing in "
+          "rig.toml): every contact is misjudged", keep_out=True),
     Check("free_orbit", "window", ("speed_hz", "regime"),
           "the baseline fit's free 1X at a no_rub window's speed, less K_SIGMA sigma",
           "C (1 + clearance_tolerance)", "flag_free_orbit_beyond_clearance", 0.5,

@@ -10,7 +10,9 @@ confidences: every window's log starts from what its record showed, then
 3. the sense checks (``spin``, ``stator_sense``: :mod:`rubexp.analysis.spin`), which fail the
    run when they find it mirrored;
 4. the window checks (``free_whirl``, ``driven_stator``, ``rolling_off_clearance``,
-   ``free_orbit``: :mod:`rubexp.pipeline.window_checks`).
+   ``free_orbit``: :mod:`rubexp.pipeline.window_checks`);
+5. the sensors' scales (``sensor_scale``: :mod:`rubexp.analysis.sensor_scale`), which put
+   every window of a run whose sensor pair reads a multiple of its motion at confidence 0.
 
 The ledger of the run's logs (:class:`RunVerdict`) goes from step to step, each returning
 what it tells the user (warnings, failures); the rows are updated in place (their regime,
@@ -34,7 +36,8 @@ from rubexp.rig import Rig
 if TYPE_CHECKING:
     from rubexp.analysis.eccentricity import JeffcottFit
 
-__all__ = ["RunVerdict", "decide_run", "sense_checks", "window_verdicts"]
+__all__ = ["RunVerdict", "decide_run", "sense_checks", "window_verdicts",
+           "sensor_scale_check"]
 
 
 @dataclass
@@ -100,3 +103,18 @@ def window_verdicts(verdict: RunVerdict, rows: Sequence[MutableMapping[str, Any]
 
     return [(run_dir, w) for w in apply_window_checks(
         rows, window_checks(rig, settings, run_level, fit), run_level, verdict.ledger)]
+
+
+def sensor_scale_check(verdict: RunVerdict, rows: Sequence[MutableMapping[str, Any]],
+                       findings: Sequence[Mapping[str, Any]]) -> None:
+    """Every window with a regime: ``sensor_scale`` found (``findings``, the entries of
+    ``run.json["sensor_scale"]``: a pair read ``factor`` times its motion) or passed."""
+    from rubexp.analysis.sensor_scale import SCALE_LIMIT
+
+    worst = max(findings, key=lambda f: abs(np.log(float(f["factor"]))), default=None)
+    why = "" if worst is None else (
+        f"the {worst['pair']} read {float(worst['factor']):.3g} x their motion")
+    stat = None if worst is None else float(worst["factor"])
+    for r in rows:
+        if "regime" in r:
+            verdict.ledger.flag(r, "sensor_scale", worst is not None, why, stat, SCALE_LIMIT)

@@ -78,6 +78,12 @@ def test_volts_without_a_scale_name_the_keys_to_add(volts_results) -> None:  # n
     assert any('[sensitivity] prox_x = "7.87 V/mm"' in t for t in texts), texts[:2]
     assert any('[sensitivity] acc_x = "100 mV/g"' in t for t in texts), texts[:2]
     assert all("no [units] or [sensitivity]" in t for t in texts if "SENSOR SCALE" in t)
+    # the verdict's check: no window of a run read at a multiple of its motion is trusted
+    table = res.table
+    assert table["flag_sensor_scale_off"].all()
+    assert (table["confidence"] == 0.0).all()
+    log = res.decision_log
+    assert set(log.loc[log["check"] == "sensor_scale", "outcome"]) == {"flag"}
     from rubexp.report.summary import make_report
 
     page = Path(make_report(res, ["whirl"]).summary_html or "").read_text(encoding="utf-8")
@@ -92,6 +98,7 @@ def test_calibrated_run_names_no_scale(case1_run_dir: Path, tmp_path: Path) -> N
                              report=False)
     assert res.ok
     assert "sensor_scale" not in res.run_level
+    assert not res.table["flag_sensor_scale_off"].any()
     assert not any("SENSOR SCALE" in w for _, w in res.warnings)
     rig = load_rig(case1_run_dir)
     prox, acc, _ = rolling_scales(res.table.to_dict("records"), rig, 0.0206)

@@ -26,8 +26,8 @@ def test_the_caps_and_the_fits_come_from_the_one_list() -> None:
         "flag_clipped", "flag_dead_channel", "flag_implausible_runout", "flag_spin_reversed",
         "flag_stator_mirrored", "flag_unexplained_whirl", "flag_stator_driven",
         "flag_rolling_off_clearance", "flag_free_orbit_beyond_clearance",
-        "flag_contact_radius_off", "flag_one_accelerometer"}
-    assert FLAG_CAPS["flag_implausible_runout"][0] == 0.0
+        "flag_contact_radius_off", "flag_one_accelerometer", "flag_sensor_scale_off"}
+    assert FLAG_CAPS["flag_implausible_runout"][0] == FLAG_CAPS["flag_sensor_scale_off"][0] == 0.0
     assert FLAG_CAPS["flag_dead_channel"][0] == FLAG_CAPS["flag_one_accelerometer"][0] == 0.5
     assert set(KEPT_OUT_OF_FITS) == set(FLAG_CAPS) - {"flag_clipped", "flag_dead_channel",
                                                       "flag_one_accelerometer"}
