@@ -124,9 +124,7 @@ SPAN_ALLOWANCE = 1.0 + K_SIGMA * math.sqrt(2.0) * 3.73 / (2 * _Z99 * math.sqrt(1
 
 
 #: The largest steady compliance of a rotor/stator contact, over C: the 1-7 % met on real rigs
-#: and other simulators (issue 10). The relative radius rises above its contact level by at
-#: most this and its noise; what lies beyond is a measurement no noise model holds (a wrong
-#: scale, a bad channel), and the decision is not trusted.
+#: and other simulators (issue 10); what the rig box's sweeps keep to.
 MAX_COMPLIANCE = 0.07
 
 
@@ -144,14 +142,14 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
       is a few % of C), so the 99th percentile's excess over ``max(C, median)`` is
       measurement error, and errors are symmetric: when the data spread wider than the model
       says, the data's spread is used, and every margin of the decision is held against that
-      wider noise. A full contact's radius is pinned at the bore: its spread is measurement
-      error about the contact level, and an excess up to the contact's compliance
-      (:data:`MAX_COMPLIANCE`) is allowed it; beyond that (at a third of the accelerometers'
-      scale a rolling rotor's radius spans 1.5 C, 120 model sigmas above it) the decision is
-      trusted less, by how far the excess lies beyond. A partial or no contact claims that
-      the radius leaves the bore, on the very spread the misfit puts in doubt: it is trusted
-      less from the excess's first model sigmas (one axis's scale halved makes a slipping
-      rotor's relative orbit an ellipse that seems to leave the bore);
+      wider noise; and the whole decision is trusted less, by how far the excess lies beyond
+      the model's own reach (``Phi(2 K - excess / sigma_model)``). That misfit is all that
+      tells a partial rub lifting off less deep than the clearance's tolerance (97 % at the
+      bore, its radius 0.96-1.04 C) from a full contact, and a scale set wrong on one axis
+      (the relative orbit an ellipse) from a rolling rotor; it also costs confidence where
+      the measurement's own errors (a residual line, the stator's slow motion) widen a true
+      contact's radius. Allowing a full contact the contact's compliance (``MAX_COMPLIANCE``)
+      before it raised that partial rub (the issue-10 box, seed 42, rig-08) from 0 to 0.89;
     * a noise cannot be wider than the radius it is part of: a model sigma beyond the
       1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
       own scatter) is no measurement error but motion (a partial rub's impacts raising the
@@ -177,11 +175,6 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
         order = {"full": 0, "partial": 1, "none": 2}
         state = max(counts, key=lambda s: (counts[s], -order[s]))
         conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
-    # at the bore, a spread wider than the noise model is measurement error about the
-    # contact level, up to the compliance; a separation from the bore is claimed on the
-    # spread itself, which the misfit puts in doubt from its first model sigma
-    allowed = MAX_COMPLIANCE * clearance_m if state == "full" else 0.0
-    beyond = excess - allowed
-    consistent = phi(2 * K_SIGMA - beyond / model) if beyond > 0 else 1.0
+    consistent = phi(2 * K_SIGMA - excess / model)
     return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
                         conf * consistent, np.zeros(0, dtype=bool))
