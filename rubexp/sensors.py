@@ -7,7 +7,7 @@ thousandth of an inch, 25.4 um, the proximeter unit of American practice), or th
 volts, read through its sensitivity. :func:`resolve_channel` turns any of those into the record
 format's terms (a canonical unit with a scale and an offset), so that everything downstream sees
 one vocabulary. The conversions are exact definitions: 1 mil = 25.4e-6 m (the international
-inch), 1 g is the standard gravity (scipy.constants.g).
+inch), 1 g is the standard gravity, 9.80665 m/s^2 (:data:`STANDARD_GRAVITY_M_S2`).
 
 A leaf module (it imports nothing of rubexp but the errors), below :mod:`rubexp.rig` and
 :mod:`rubexp.record`, which both use it.
@@ -43,13 +43,16 @@ UNIT_NAMES: dict[str, tuple[str, ...]] = {
 _SI = {"m": 1.0, "mm": 1e-3, "um": 1e-6, "m/s^2": 1.0, "V": 1.0}
 
 
+#: The standard acceleration of gravity, m/s^2 per g: exact by definition (3rd CGPM, 1901;
+#: the value of ``scipy.constants.g``), so opening a record needs no scipy.
+STANDARD_GRAVITY_M_S2 = 9.80665
+
+
 def si_factor(unit: str) -> float:
     """The factor from a unit of :data:`UNIT_NAMES` to SI; ``g`` is the standard acceleration
-    of gravity (scipy.constants.g, exact by definition; scipy is imported only for it)."""
+    of gravity (:data:`STANDARD_GRAVITY_M_S2`)."""
     if unit == "g":
-        from scipy.constants import g
-
-        return g
+        return STANDARD_GRAVITY_M_S2
     return _SI[unit]
 
 

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from rubexp.pipeline.graph import Context, product
+from rubexp.sensors import STANDARD_GRAVITY_M_S2
 
 __all__ = ["ContactWindow", "friction_run_level", "noise_run_level"]
 
@@ -177,11 +178,9 @@ def noise_run_level(rows: list[dict[str, Any]], lowpass_hz: float) -> dict[str, 
                                                              math.nan)
         if hp is not None and k is not None and math.isfinite(hp) and math.isfinite(k):
             r["stator_noise_floor_mm"] = k * noise_floor_m(density, hp, lowpass_hz) * 1e3
-    from scipy.constants import g
-
     return {"acc_noise_density_m2_s4_hz": density,
             # rms per axis over the band: the complex density covers x and y, two-sided
-            "acc_noise_rms_g": math.sqrt(density * lowpass_hz) / g,
+            "acc_noise_rms_g": math.sqrt(density * lowpass_hz) / STANDARD_GRAVITY_M_S2,
             "method": "lower decile of the windows' periodogram medians; floor: the runout "
                       "noise alone stays below in 95 % of windows",
             "confidence": 0.95}
