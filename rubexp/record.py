@@ -33,7 +33,8 @@ __all__ = [
 
 #: Allowed units per channel kind and their factor to SI (m, m/s^2, V); ``g`` is the standard
 #: acceleration of gravity (:data:`rubexp.sensors.STANDARD_GRAVITY_M_S2`, exact by
-#: definition). Readers also accept the other spellings of :data:`rubexp.sensors.UNIT_ALIASES` and convert them to these.
+#: definition). Readers also accept the other spellings of
+#: :data:`rubexp.sensors.UNIT_ALIASES` and convert them to these.
 UNITS_TO_SI: dict[str, dict[str, float]] = {
     kind: {u: si_factor(u) for u in names} for kind, names in UNIT_NAMES.items()}
 #: The four channels behind the acquisition's analog low-pass.

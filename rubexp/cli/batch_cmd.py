@@ -74,12 +74,12 @@ def command(ctx: click.Context, root: Path, jobs: int | None, serial: bool,
     SIGTERM stops the workers and prints what finished; a rerun resumes. Exit code 0: all
     done; 1: some runs or records failed; 2: usage error; 130/143: interrupted.
     """
-    from rubexp.pipeline.executors import REPORT_PRELOAD, prestart_pool
+    from rubexp.pipeline.executors import BATCH_PRELOAD, REPORT_PRELOAD, prestart_pool
 
     if not serial and scheduler is None:
         # the workers' server (a LocalCluster's too) imports the stack while this process
         # does, as for `rubexp process`
-        prestart_pool((("distributed",) if dask_local else ())
+        prestart_pool(BATCH_PRELOAD + (("distributed",) if dask_local else ())
                       + (REPORT_PRELOAD if report or pdf else ()))
     from rubexp._validate import RubexpError
     from rubexp.pipeline.batch import run_batch

@@ -382,6 +382,10 @@ def run_batch(
     if process_fn is None and spec.kind == "process":
         # rubexp's own tasks only (a stand-in may live in the caller's __main__)
         spec = dataclasses.replace(spec, import_main=False)
+        if tasks and spec.mp_context == "forkserver":
+            from rubexp.pipeline.executors import BATCH_PRELOAD, prestart_pool
+
+            prestart_pool(BATCH_PRELOAD)  # its workers run whole runs (a no-op once it runs)
 
     outcomes: dict[str, RunOutcome] = {}
 

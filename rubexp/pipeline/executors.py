@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from rubexp._validate import SettingsError, check_number, check_option
+from rubexp.pipeline.import_ahead import ASSEMBLY_MODULES
 from rubexp.pipeline.workers import STOP_GRACE_S, WorkerStop, _guarded_call, worker_init
 
 __all__ = [
@@ -36,7 +37,7 @@ __all__ = [
     "default_jobs", "as_spec", "check_dask_available", "check_scheduler_address",
     "GuardedProcessPool", "WorkerStop", "worker_init", "STOP_GRACE_S", "prestart_pool",
     "REPORT_PRELOAD", "pool_server_age_s", "stop_pool_server",
-    "PRELOAD",
+    "PRELOAD", "BATCH_PRELOAD",
 ]
 
 ExecutorKind = Literal["serial", "process", "dask"]
@@ -312,10 +313,15 @@ def _end_result_wait(manager: threading.Thread) -> None:
             writer.close()
 
 
-#: What the forkserver imports once for every worker: the batch and the record processing
-#: with the modules its products import when first used (a worker forks with them loaded).
-PRELOAD: tuple[str, ...] = ("rubexp.pipeline.batch", "rubexp.pipeline.process",
-                            "rubexp.pipeline.worker_imports")
+#: What the forkserver imports once for every worker: the record processing with the modules
+#: its products import when first used (a worker forks with them loaded). Nothing more: the
+#: workers wait for all of it (about 1.3 s here), and a process's workers use nothing else
+#: (pandas and the run-level steps run in the process that assembles the run).
+PRELOAD: tuple[str, ...] = ("rubexp.pipeline.process", "rubexp.pipeline.worker_imports")
+
+#: What the forkserver imports besides :data:`PRELOAD` for a batch, whose workers process
+#: whole runs: the batch's own modules and what a run's assembly imports.
+BATCH_PRELOAD: tuple[str, ...] = ("rubexp.pipeline.batch", *ASSEMBLY_MODULES)
 
 
 #: What the forkserver imports besides :data:`PRELOAD` when a report is to be drawn.

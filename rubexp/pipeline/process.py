@@ -179,7 +179,18 @@ def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: A
                            early=early)
         if isinstance(planned, RunResults):
             return planned.replace(elapsed_s=time.perf_counter() - t0)
-        res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
+        ahead = None
+        if n_jobs > 1:
+            from rubexp.pipeline.import_ahead import ASSEMBLY_MODULES, REPORT_MODULES, import_ahead
+
+            # what the serial steps after the records import, while this process waits for
+            # the pool's server and the workers
+            ahead = import_ahead(ASSEMBLY_MODULES + (REPORT_MODULES if report else ()))
+        try:
+            res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
+        finally:
+            if ahead is not None:
+                ahead.join()
     if report and res.status != "failed":
         if progress is not None:  # the figures take seconds: say what is going on
             progress(planned.n_records, planned.n_records, "drawing the report")

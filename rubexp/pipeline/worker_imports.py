@@ -2,7 +2,8 @@
 
 Imported once by the local pool's forkserver (:data:`rubexp.pipeline.executors.PRELOAD`) so
 that each worker forks with them loaded instead of importing them on its first record.
-Nothing else happens on import.
+The run-level steps (the verdict, the transitions, pandas) are not here: they run in the
+process that assembles the run. Nothing else happens on import.
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ import rubexp.analysis.kinematics  # noqa: F401
 import rubexp.analysis.noise_floor  # noqa: F401
 import rubexp.analysis.noise_table  # noqa: F401
 import rubexp.analysis.phase  # noqa: F401
-import rubexp.analysis.transitions  # noqa: F401
 import rubexp.analysis.whirl  # noqa: F401
 import rubexp.io  # noqa: F401
 import rubexp.io.hdf5  # noqa: F401
@@ -30,7 +30,6 @@ import rubexp.io.quality  # noqa: F401
 import rubexp.pipeline.assemble  # noqa: F401
 import rubexp.pipeline.blas  # noqa: F401
 import rubexp.pipeline.record_work  # noqa: F401
-import rubexp.pipeline.regime_pass  # noqa: F401
 import rubexp.signal.filters  # noqa: F401
 import rubexp.signal.integrate_lines  # noqa: F401
 import rubexp.signal.spectrum  # noqa: F401
