@@ -2,7 +2,9 @@
 
 Opening reads the attributes and dataset headers and closes the file again; the backend keeps
 only the path (h5py objects do not pickle) and re-opens the file for each channel it reads
-(or each slice of one: a long record is read segment by segment, chunk by chunk).
+(or each slice of one: a long record is read segment by segment, chunk by chunk), unless the
+file is held open meanwhile (:meth:`HDF5Backend.held`: one opening for all the channels of a
+record being processed).
 A truncated file is caught at opening: either HDF5 refuses it, or a channel's stored chunks
 end beyond the end of the file or are missing.
 
@@ -19,7 +21,9 @@ array, the scalars as attributes, and the attribute ``regimes`` naming the regim
 
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -206,19 +210,52 @@ def write_truth_group(group: h5py.Group, truth: Truth) -> None:
     group.attrs["regimes"] = list(REGIMES)
 
 
+#: The files held open by :meth:`HDF5Backend.held` in this process, by path.
+_HELD: dict[str, h5py.File] = {}
+
+
 @dataclass(frozen=True)
 class HDF5Backend:
     """Samples of an HDF5 record, read by re-opening the file (picklable: holds the path)."""
 
     path: str
 
-    def read_channel(self, name: str) -> np.ndarray:
+    @contextlib.contextmanager
+    def held(self) -> Iterator[None]:
+        """Read the channels from one opening of the file while the block runs (opening the
+        file took a fifth of reading a channel of the case-1 sample). A file that cannot be
+        opened is not held: each read then fails as it would have."""
+        if self.path in _HELD:
+            yield
+            return
+        try:
+            f = _open(Path(self.path))
+        except RecordError:
+            yield
+            return
+        _HELD[self.path] = f
+        try:
+            yield
+        finally:
+            del _HELD[self.path]
+            f.close()
+
+    @contextlib.contextmanager
+    def _file(self) -> Iterator[h5py.File]:
+        held = _HELD.get(self.path)
+        if held is not None:
+            yield held
+            return
         with _open(Path(self.path)) as f:
+            yield f
+
+    def read_channel(self, name: str) -> np.ndarray:
+        with self._file() as f:
             return np.asarray(f["channels"][name][()])
 
     def read_slice(self, name: str, start: int, stop: int) -> np.ndarray:
         """Samples ``start:stop`` of one channel (only the chunks that hold them are read)."""
-        with _open(Path(self.path)) as f:
+        with self._file() as f:
             return np.asarray(f["channels"][name][start:stop])
 
     def read_truth(self) -> Truth | None:

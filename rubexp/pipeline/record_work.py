@@ -14,6 +14,7 @@ of its own, dropped before the next is read, so memory follows the segment.
 
 from __future__ import annotations
 
+import contextlib
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,12 +96,14 @@ class RecordOutcome:
 def compute_record(task: RecordTask) -> RecordOutcome:
     """Process one record (never raises for a bad record: its failure is in the outcome).
 
-    BLAS runs on one thread meanwhile, wherever this runs (:mod:`rubexp.pipeline.blas`).
+    BLAS runs on one thread meanwhile, wherever this runs (:mod:`rubexp.pipeline.blas`), and
+    a backend that can hold its file open (``backend.held()``, HDF5) holds it.
     """
     run_ctx = Context("run", rig=task.rig, settings=task.settings, baseline=[])
     rec = task.record
+    held = getattr(rec.backend, "held", None)  # a file opened once for all its channels
     try:
-        with single_threaded_blas():
+        with single_threaded_blas(), (held() if held is not None else contextlib.nullcontext()):
             rows, arrays = record_rows(run_ctx, rec, task.name, task.outputs)
             arrays = pack_arrays(arrays)  # compressed here, not in the one writer
     except RubexpError as exc:
