@@ -76,12 +76,16 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
 
     Exit code 0 when every record was processed, 1 when an input failed, 2 on a usage error.
     """
+    if not run_dir.is_dir():
+        raise click.BadParameter(f"{run_dir}: not a directory", param_hint="RUN_DIR")
+    # the report needs every output: with --only it is left out (use `rubexp report`)
+    report = not no_report and not only
+    if force:  # work to do (unless the run is refused below): the workers' server starts now
+        _prestart_pool(jobs, report)
     from rubexp._validate import SettingsError
     from rubexp.io.preflight import check_run
     from rubexp.pipeline.freshness import resolve_outputs, up_to_date
 
-    if not run_dir.is_dir():
-        raise click.BadParameter(f"{run_dir}: not a directory", param_hint="RUN_DIR")
     # every mistake of rig.toml and the sidecars at once, before anything starts
     call_api(check_run, run_dir)
     values: dict[str, Any] = {}
@@ -103,8 +107,6 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
         raise click.BadParameter(f"{exc.problem}"
                                  + (f" (expected {exc.expected})" if exc.expected else ""),
                                  param_hint="--only") from None
-    # the report needs every output: with --only it is left out (use `rubexp report`)
-    report = not no_report and not only
     formats = ("png", "pdf") if pdf else ("png",)
     # nothing to do is found out without the processing stack (no scipy, pandas, matplotlib)
     fresh = None if force or verbose else up_to_date(
@@ -112,12 +114,7 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
         report_formats=formats if report else None)
     if fresh is not None:
         _finish(fresh, quiet=quiet)
-    from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
-
-    if (jobs or default_jobs()) > 1:
-        # the workers' server imports the stack while this process does (and matplotlib
-        # when the report is to be drawn)
-        prestart_pool(REPORT_PRELOAD if report else ())
+    _prestart_pool(jobs, report)
     from rubexp.pipeline.freshness import summarize
     from rubexp.pipeline.process import process_run
 
@@ -127,6 +124,16 @@ def command(run_dir: Path, out_dir: Path | None, only: tuple[str, ...], force: b
                           progress=bar, jobs=jobs, wait=not no_wait, on_wait=tell)
     exit_if_failed(result)
     _finish(summarize(result), quiet=quiet, table=result.table if verbose else None)
+
+
+def _prestart_pool(jobs: int | None, report: bool) -> None:
+    """Start the workers' server when the records are to be processed on a pool: it imports
+    the processing stack (about a second, which the workers wait for) while this process
+    opens the run (and matplotlib when the report is to be drawn). A no-op once it runs."""
+    from rubexp.pipeline.executors import REPORT_PRELOAD, default_jobs, prestart_pool
+
+    if min(jobs or default_jobs(), default_jobs()) > 1:
+        prestart_pool(REPORT_PRELOAD if report else ())
 
 
 def _finish(summary: Any, *, quiet: bool, table: Any = None) -> None:
