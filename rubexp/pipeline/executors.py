@@ -315,7 +315,7 @@ def _end_result_wait(manager: threading.Thread) -> None:
 
 #: What the forkserver imports once for every worker: the record processing with the modules
 #: its products import when first used (a worker forks with them loaded). Nothing more: the
-#: workers wait for all of it (about 1.3 s here), and a process's workers use nothing else
+#: workers wait for all of it (about a second here), and a process's workers use nothing else
 #: (pandas and the run-level steps run in the process that assembles the run).
 PRELOAD: tuple[str, ...] = ("rubexp.pipeline.process", "rubexp.pipeline.worker_imports")
 

@@ -190,7 +190,7 @@ def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: A
             res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
         finally:
             if ahead is not None:
-                ahead.join()
+                ahead.join(60.0)  # (imports; a thread left running is a daemon)
     if report and res.status != "failed":
         if progress is not None:  # the figures take seconds: say what is going on
             progress(planned.n_records, planned.n_records, "drawing the report")
