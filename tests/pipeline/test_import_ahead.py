@@ -40,7 +40,8 @@ import json, sys
 from rubexp.pipeline.import_ahead import import_ahead
 t = import_ahead(["no_such_module_xyz", "rubexp.analysis.transitions"])
 t.join(60)
-print(json.dumps([t.is_alive(), "rubexp.analysis.transitions" in sys.modules, "pandas" in sys.modules]))
+print(json.dumps([t.is_alive(), "rubexp.analysis.transitions" in sys.modules,
+                  "pandas" in sys.modules]))
 """)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout) == [False, True, True]
