@@ -186,11 +186,11 @@ def _process_locked(run_dir: str | Path, out_dir: str | Path | None, settings: A
             # what the serial steps after the records import, while this process waits for
             # the pool's server and the workers
             ahead = import_ahead(ASSEMBLY_MODULES + (REPORT_MODULES if report else ()))
-        try:
-            res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
-        finally:
-            if ahead is not None:
-                ahead.join(60.0)  # (imports; a thread left running is a daemon)
+        res = assemble_run(planned, jobs=n_jobs, progress=progress, early=early)
+        if ahead is not None:
+            # (its imports done before this process goes on; not when the run was
+            # interrupted: the unwinding must not wait on it, the daemon ends with the process)
+            ahead.join(60.0)
     if report and res.status != "failed":
         if progress is not None:  # the figures take seconds: say what is going on
             progress(planned.n_records, planned.n_records, "drawing the report")
