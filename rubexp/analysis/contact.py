@@ -20,8 +20,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from rubexp.analysis.kinematics import FULL_CONTACT_FRACTION, K_SIGMA, phi
 
-__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact", "MAX_COMPLIANCE",
-           "SPAN_ALLOWANCE"]
+__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact", "SPAN_ALLOWANCE"]
 
 _Z99 = 2.326  # the standard normal's 99th percentile
 
@@ -123,11 +122,6 @@ def _judge(low: float, high: float, clearance_m: float, sig: float,
 SPAN_ALLOWANCE = 1.0 + K_SIGMA * math.sqrt(2.0) * 3.73 / (2 * _Z99 * math.sqrt(100.0))
 
 
-#: The largest steady compliance of a rotor/stator contact, over C: the 1-7 % met on real rigs
-#: and other simulators (issue 10); what the rig box's sweeps keep to.
-MAX_COMPLIANCE = 0.07
-
-
 def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
                   clearance_tolerance: float) -> ContactState:
     """The contact of a window from its radius statistics, judged block by block.
@@ -143,19 +137,16 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
       measurement error, and errors are symmetric: when the data spread wider than the model
       says, the data's spread is used, and every margin of the decision is held against that
       wider noise; and the whole decision is trusted less, by how far the excess lies beyond
-      the model's own reach (``Phi(2 K - excess / sigma_model)``). That misfit is all that
-      tells a partial rub lifting off less deep than the clearance's tolerance (97 % at the
-      bore, its radius 0.96-1.04 C) from a full contact, and a scale set wrong on one axis
-      (the relative orbit an ellipse) from a rolling rotor; it also costs confidence where
-      the measurement's own errors (a residual line, the stator's slow motion) widen a true
-      contact's radius. Allowing a full contact the contact's compliance (``MAX_COMPLIANCE``)
-      before it raised that partial rub (the issue-10 box, seed 42, rig-08) from 0 to 0.89;
+      the model's own reach (``Phi(2 K - excess / sigma_model)``): the misfit is what tells
+      a partial rub lifting off less deep than the clearance's tolerance from a full
+      contact, and a scale wrong on one axis (the relative orbit an ellipse) from a rolling
+      rotor, and it also costs confidence where the measurement's own errors widen a true
+      contact's radius;
     * a noise cannot be wider than the radius it is part of: a model sigma beyond the
       1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
       own scatter) is no measurement error but motion (a partial rub's impacts raising the
       accelerometers' floor): the noise is at most the span's bound. So no contact decision
-      rests on a threshold further below ``C (1 - tolerance)`` than the data allow (a model
-      noise of 1.25 C had put one at -2.8 C).
+      rests on a threshold further below ``C (1 - tolerance)`` than the data allow.
     """
     model = max(float(sigma_rho_m), 1e-12 * clearance_m)
     level = max(clearance_m, stats.median_m)

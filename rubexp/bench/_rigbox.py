@@ -63,7 +63,6 @@ import numpy as np
 import scipy.constants
 
 from rubexp._validate import SettingsError, check_number
-from rubexp.analysis.contact import MAX_COMPLIANCE as _MAX_COMPLIANCE
 from rubexp.rig import Rig, rig_to_toml
 
 __all__ = ["BOX", "LAB_BOX", "RigSpec", "SweepPlan", "random_rig", "rig_from_draw", "plan_sweep",
@@ -110,9 +109,9 @@ GEAR_TOP_HZ = 20000.0 / (SAMPLES_PER_TOOTH * GEAR_TEETH)
 #: The top of the sweep: at most this many times the highest natural frequency.
 TOP_SPEED_FACTOR = 2.5
 #: The largest steady compliance of the contact a sweep goes to, N / (k_c C) in rolling: the
-#: one processing allows (:data:`rubexp.analysis.contact.MAX_COMPLIANCE`). Softer is still a
-#: contact (the simulator refuses only a whole clearance) but no longer a rig it meets.
-MAX_COMPLIANCE = _MAX_COMPLIANCE
+#: 1-7 % met on real rigs and other simulators (issue 10). Softer is still a contact (the
+#: simulator refuses only a whole clearance) but no longer a rig such processing meets.
+MAX_COMPLIANCE = 0.07
 #: Revolutions at the lowest speed (processing needs 2 after settling).
 MIN_REVOLUTIONS = 2.5
 #: Seconds of settling per step (the samples' value) and before each baseline record.
