@@ -10,14 +10,25 @@ contact judgement survives it.
 A stator line at the mains is told from motion by the physics of the rig: the stator is
 moved only through the contact, whose force acts on both bodies alike, so at any frequency
 but the shaft's (where the unbalance drives the rotor) the rotor's and the stator's lines
-carry the same force: ``|Z_r(f) X_r(f)| = |Z_s(f) X_s(f)|``, with ``Z = m (w_n^2 (1 + i eta)
-- w^2)`` each body's impedance from rig.toml. Where the force the stator's line needs exceeds
-the rotor's by more than ``1 / SHARED_FRACTION``, with each impedance taken at the end of its
-natural frequency's :data:`IMPEDANCE_TOLERANCE` that favours motion (so that a line near
-either resonance is kept), the line is hum: its sinusoid (steady over the whole record, as a
-hum is) is removed from the acceleration. A line that the rotor carries is motion, or cannot
-be told from it (a whirl or a shaft multiple at the mains, a contact force's harmonic on a
-stator near its resonance), and stays.
+carry the same force, in opposite directions: ``Z_r(f) X_r(f) = -Z_s(f) X_s(f)`` in each
+sense, with ``Z = m (w_n^2 (1 + i eta) - w^2)`` each body's impedance from rig.toml. Two
+tests, each with the impedances taken where, within the natural frequencies'
+:data:`IMPEDANCE_TOLERANCE`, they favour motion (so that a line near either resonance is
+kept):
+
+* the magnitudes: the force the stator's line needs must not exceed the rotor's by more than
+  ``1 / SHARED_FRACTION``;
+* the balance: the two forces must cancel to within ``SHARED_FRACTION`` of the stator's,
+  ``min |Z_r X_r + Z_s X_s| <= SHARED_FRACTION |Z_s X_s|`` (both senses summed), where the
+  rotor's line stands :data:`LINE_FACTOR` above its own noise (below, its phase is noise).
+  The cables put hum on the proximeters too, at phases of their own: the rotor then shows a
+  line at the mains whose size may pass the first test, but whose phase has nothing to do
+  with the stator's.
+
+A line that fails either is hum: its sinusoid (steady over the whole record, as a hum is) is
+removed from the acceleration. A line that passes both is motion, or cannot be told from it
+(a whirl or a shaft multiple at the mains, a contact force's harmonic on a stator near its
+resonance), and stays.
 """
 
 from __future__ import annotations
@@ -34,7 +45,7 @@ if TYPE_CHECKING:
 
 __all__ = ["MAINS_HZ", "MAINS_TOLERANCE", "HumLine", "MainsHum", "remove_mains_hum",
            "HARMONICS", "SHARED_FRACTION", "LINE_FACTOR", "IMPEDANCE_TOLERANCE",
-           "impedance_n_m", "hum_columns"]
+           "impedance_n_m", "imbalance", "hum_columns"]
 
 #: The mains frequencies, and how far the grid's frequency strays from them (EN 50160: +-1 %).
 MAINS_HZ = (50.0, 60.0)
@@ -67,6 +78,10 @@ class HumLine:
         The rotor orbit's line at the same frequency (both senses, m).
     force_ratio : float
         The force the rotor's line carries over the force the stator's line needs.
+    imbalance : float
+        What is left of the two forces' sum, over the stator's (0 for a line the contact
+        drives; the smallest over the impedances' tolerance; 0 where the rotor's line is
+        within its noise).
     removed : bool
         Whether it was taken as hum and removed.
     why : str
@@ -76,6 +91,7 @@ class HumLine:
     stator_m: float
     rotor_m: float
     force_ratio: float
+    imbalance: float
     removed: bool
     why: str
 
@@ -106,6 +122,33 @@ def impedance_n_m(mass_kg: float, natural_frequency_hz: float, loss_factor: floa
     vals = [mass_kg * abs((2 * math.pi * fn) ** 2 * (1 + 1j * loss_factor)
                           - (2 * math.pi * f_hz) ** 2) for fn in grid]
     return min(vals) if towards == "low" else max(vals)
+
+
+def imbalance(stator_acc: tuple[complex, complex], rotor_m: tuple[complex, complex],
+              f_hz: float, rig: Rig, *, tolerance: float = IMPEDANCE_TOLERANCE) -> float:
+    """``min sum_s |Z_r X_r,s + Z_s X_s,s| / sum_s |Z_s X_s,s|`` over both senses ``s`` of a
+    line at ``f_hz``: the stator's acceleration amplitudes ``stator_acc`` (m/s^2, at ``+f``
+    and ``-f``) and the rotor's displacement ones ``rotor_m``, with the complex impedances of
+    :func:`impedance_n_m` minimised over both natural frequencies' ``tolerance`` (a line the
+    contact drives gives 0)."""
+    w = 2 * math.pi * f_hz
+    xs = -np.asarray(stator_acc, dtype=complex) / w ** 2
+    xr = np.asarray(rotor_m, dtype=complex)
+    grid = np.linspace(1 - tolerance, 1 + tolerance, 41)
+
+    def z(mass: float, fn: float, eta: float) -> NDArray[np.complex128]:
+        return np.asarray(mass * ((2 * math.pi * fn * grid) ** 2 * (1 + 1j * eta) - w ** 2),
+                          dtype=complex)
+
+    z_r = z(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz, rig.rotor_loss_factor)
+    z_s = z(rig.stator_mass_kg, rig.stator_natural_frequency_hz, rig.stator_loss_factor)
+    fs_ = z_s[None, :, None] * xs[None, None, :]  # (rotor grid, stator grid, sense)
+    fr_ = z_r[:, None, None] * xr[None, None, :]
+    den = np.abs(fs_).sum(axis=2)
+    num = np.abs(fr_ + fs_).sum(axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(den > 0, num / den, np.inf)
+    return float(np.min(ratio))
 
 
 def _project(z: NDArray[np.complex128], t: NDArray[np.float64], w: NDArray[np.float64],
@@ -159,6 +202,8 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
     # both senses of each frequency: a cable's hum is a real line on each axis
     power = np.abs(spec) ** 2
     both = power + power[(-np.arange(PAD * n)) % (PAD * n)]
+    rotor_spec = np.fft.fft((rotor - rotor.mean()) * w)
+    rotor_freq = np.fft.fftfreq(n, 1.0 / fs)
     found: list[HumLine] = []
     hum = np.zeros(n, dtype=complex)
     for base in MAINS_HZ:
@@ -178,6 +223,10 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
                 continue  # no line here
             w2 = (2 * math.pi * f) ** 2
             rp, rm = _project(rotor, t, w, f)
+            # the rotor line's phase means something where it stands above its own noise
+            r_floor = float(np.median(np.abs(rotor_spec[
+                (np.abs(np.abs(rotor_freq) - f) >= 5 * bin_hz)
+                & (np.abs(np.abs(rotor_freq) - f) <= 30 * bin_hz)]))) / w.sum()
             stator_m = (abs(p) + abs(m)) / w2
             rotor_m = abs(rp) + abs(rm)
             z_r = impedance_n_m(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz,
@@ -185,15 +234,19 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
             z_s = impedance_n_m(rig.stator_mass_kg, rig.stator_natural_frequency_hz,
                                 rig.stator_loss_factor, f, towards="low")
             ratio = rotor_m * z_r / (stator_m * z_s) if stator_m * z_s > 0 else math.inf
-            if ratio >= SHARED_FRACTION:
-                found.append(HumLine(f, stator_m, rotor_m, ratio, False,
+            left = (imbalance((p, m), (rp, rm), f, rig)
+                    if max(abs(rp), abs(rm)) >= LINE_FACTOR * r_floor else 0.0)
+            if ratio >= SHARED_FRACTION and left <= SHARED_FRACTION:
+                found.append(HumLine(f, stator_m, rotor_m, ratio, left, False,
                                      "the rotor carries its force"))
                 continue
             e = np.exp(2j * np.pi * f * t)
             hum += p * e + m * np.conj(e)
-            found.append(HumLine(f, stator_m, rotor_m, ratio, True,
+            found.append(HumLine(f, stator_m, rotor_m, ratio, left, True,
                                  "the rotor does not carry its force: no contact moves the "
-                                 "stator so"))
+                                 "stator so" if ratio < SHARED_FRACTION else
+                                 "the rotor's line does not balance the stator's force: the "
+                                 "proximeters' hum, not a contact's"))
     return MainsHum(acc - hum if found and any(x.removed for x in found) else acc,
                     tuple(found))
 

@@ -97,3 +97,26 @@ def test_the_hum_left_is_a_small_share_of_it(hum_hz: float, amplitude: float,
     out = remove_mains_hum(acc, rotor, FS, RIG)
     assert _line(out.acc, hum_hz) < 0.02 * _line(acc, hum_hz) + 3 * _line(clean, hum_hz)
     assert _line(out.acc, -18.0) == pytest.approx(_line(clean, -18.0), rel=1e-2)
+
+
+def test_a_hum_on_the_proximeters_too_is_removed() -> None:
+    """The cables put hum on the proximeters as well: the rotor then shows a line at the
+    mains as large as a contact would give it (0.8 of the stator's force, passing the test
+    of the magnitudes alone), but at a phase of its own, so the two forces do not cancel;
+    before the balance was tested this hum stayed as stator motion (seed 42's rig 4 of the
+    lab box: 26 um of "motion" at 60 Hz, and the normal force negative at times)."""
+    rng = np.random.default_rng(3)
+    acc, rotor, clean = _record(3.0, rng, hum_hz=60.0, hum_m_s2=20.0)
+    w = 2 * math.pi * 60.0
+    zs = impedance_n_m(RIG.stator_mass_kg, RIG.stator_natural_frequency_hz,
+                       RIG.stator_loss_factor, 60.0)
+    zr = impedance_n_m(RIG.rotor_mass_kg, RIG.rotor_natural_frequency_hz,
+                       RIG.rotor_loss_factor, 60.0)
+    stator_hum_m = -(acc - clean) / w ** 2  # what the hum would be as stator motion
+    # 0.8 of the force that would balance it, a quarter turn off that phase
+    rotor = rotor + 1j * 0.8 * (-stator_hum_m * zs / zr)
+    out = remove_mains_hum(acc, rotor, FS, RIG)
+    line = out.lines[0]
+    assert line.force_ratio >= 0.5  # the magnitudes alone would keep it
+    assert line.removed and line.imbalance > 0.5
+    assert _line(out.acc - clean, 60.0) < 0.02 * _line(acc - clean, 60.0)
