@@ -31,7 +31,10 @@ from rubexp.analysis.kinematics import K_SIGMA, phi
 _Z99 = 2.326  # the standard normal's 99th percentile
 
 __all__ = ["KinematicTest", "RegimeDecision", "classify_regime", "corroborate_contact",
-           "stator_force_z"]
+           "stator_force_z", "weigh_lift_off", "FULL_REGIMES"]
+
+#: The regimes of a full contact (the rotor at the bore all the time).
+FULL_REGIMES = ("forward_whirl", "backward_rolling", "backward_slipping")
 
 
 @dataclass(frozen=True)
@@ -181,3 +184,34 @@ def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> R
     bound = max(p, 0.5)
     return RegimeDecision(d.regime, min(d.confidence, bound), (*d.reasons, why),
                           (*d.tests, force, KinematicTest("bore_reached", top, 1.0, bound)))
+
+
+def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: float,
+                   away: float, held: float, consistency: float = 1.0) -> RegimeDecision:
+    """A full contact weighed with its normal force (:mod:`rubexp.analysis.contact_hold`).
+
+    ``held`` is the probability that the rotor is at the bore ``FULL_CONTACT_FRACTION`` of
+    the time or more, read from the share ``away`` of the time its force is zero (NaN where
+    the force does not resolve the question: then ``d`` is returned as it is). A full
+    contact whose force vanishes for longer is a partial rub whose gaps the radius does not
+    resolve: with ``held >= 0.5`` the decision stands at a confidence of at most ``held``;
+    below, the regime is ``partial_rub`` at ``1 - held``, and at most the relative orbit's
+    ``consistency`` (the force is projected on the orbit's direction: an orbit the noise model
+    does not explain, a sensor's scale wrong, gives no force to trust either). Decisions of no
+    full contact are returned as they are.
+    """
+    if d.regime not in FULL_REGIMES or not math.isfinite(held):
+        return d
+    test = KinematicTest("force_held", away, 0.01, held if held >= 0.5 else 1.0 - held)
+    force = (f"normal force {mean_n:.3g} N +- {sigma_n:.2g} N, at zero {100 * away:.1f} % of "
+             f"the time (its lowest {lowest_n:.3g} N): at the bore throughout with "
+             f"probability {held:.2f}")
+    if held >= 0.5:
+        return RegimeDecision(d.regime, min(d.confidence, held), (*d.reasons, force),
+                              (*d.tests, test))
+    why = (f"{force}, so the rotor leaves the bore in gaps the radius does not resolve: a "
+           "partial rub")
+    radius = tuple(r for r in d.reasons if r.startswith("relative radius"))
+    trust = consistency if math.isfinite(consistency) else 1.0
+    return RegimeDecision("partial_rub", min(1.0 - held, trust), (why, *radius),
+                          (test, KinematicTest("orbit_consistent", trust, 1.0, trust)))

@@ -43,6 +43,8 @@ class ContactState:
     confidence : float
     mask : ndarray of bool
         Per sample, at the contact.
+    consistency : float
+        The misfit factor ``Phi(2 K - excess / sigma_model)`` (part of ``confidence``).
     """
 
     fraction: float
@@ -53,6 +55,7 @@ class ContactState:
     state: str
     confidence: float
     mask: NDArray[np.bool_]
+    consistency: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -168,4 +171,4 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
         conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
     consistent = phi(2 * K_SIGMA - excess / model)
     return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
-                        conf * consistent, np.zeros(0, dtype=bool))
+                        conf * consistent, np.zeros(0, dtype=bool), consistent)

@@ -111,6 +111,10 @@ class RubFeatures:
         Kurtosis of the stator acceleration (NaN without a stator).
     stator_to_rotor : float
         Stator runout over rotor runout.
+    contact_consistency : float
+        How far the relative radius's spread is one the noise model allows
+        (:func:`rubexp.analysis.contact.judge_contact`'s misfit factor, part of
+        ``contact_confidence``): what any decision from the relative orbit can be trusted.
     """
 
     speed_hz: float
@@ -134,6 +138,7 @@ class RubFeatures:
     rolling_ratio: float
     stator_impulsiveness: float
     stator_to_rotor: float
+    contact_consistency: float = math.nan
 
     def to_dict(self) -> dict[str, float | str]:
         return asdict(self)

@@ -123,10 +123,13 @@ BASELINE_FRACTIONS = (0.4, 0.7, 0.85, 1.15, 1.5)
 #: The integrator's output rate, where the analog low-pass is modelled, in cutoffs (the
 #: bilinear twin matches the analog filter to 0.1 % in magnitude from 50x).
 MOTION_RATE_PER_CUTOFF = 50.0
-#: The integrator's relative tolerance: 1e-6 instead of the default 1e-7 (1.5x fewer steps);
-#: on the stiffest contact of the box (7e7 N/m) the mean whirl of a 5 s rolling record agrees
-#: with 1e-7's to 1e-10 and the orbit to ~1e-6 C, far below what processing resolves (~1e-3).
-INTEGRATOR_RTOL = 1e-6
+#: The integrator's relative tolerance (absolute: ``rtol C`` on positions). A light contact
+#: on a stiff stator penetrates by ``N / k_c``, down to 1e-5 C (1.4 N on 8e7 N/m): the error
+#: of a step must stay well below that, or the integration itself makes the rotor bounce
+#: (at 1e-6 such a contact left the bore ~100 times a second, 9 % of the time, and its
+#: truth said partial rub); 1e-8 gives the contact of 1e-10 exactly
+#: (tests/sim/test_rigbox.py).
+INTEGRATOR_RTOL = 1e-8
 #: The run directory's description of itself.
 MANIFEST = "rigbox.json"
 

@@ -105,7 +105,8 @@ def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
             RubFeatures.from_row(row), contact_fraction=c.fraction,
             contact_threshold_ratio=c.threshold_m / C,
             contact_low_ratio=c.low_m / C, contact_high_ratio=c.high_m / C,
-            noise_ratio=c.sigma_rho_m / C, contact_state=c.state, contact_confidence=c.confidence)
+            noise_ratio=c.sigma_rho_m / C, contact_state=c.state, contact_confidence=c.confidence,
+            contact_consistency=c.consistency)
         ledger.decide(row, kinematic_decision(f, row))
         row.update(f.columns())
     return floor

@@ -35,6 +35,7 @@ from rubexp.analysis.classify import (
     classify_regime,
     corroborate_contact,
     stator_force_z,
+    weigh_lift_off,
 )
 from rubexp.analysis.features import RubFeatures
 
@@ -285,14 +286,20 @@ def kinematic_entries(d: RegimeDecision) -> list[Entry]:
 def kinematic_decision(f: RubFeatures, row: Mapping[str, Any]) -> RegimeDecision:
     """The kinematic decision of a window from its features, weighed with the force its
     contact needs (:func:`rubexp.analysis.classify.corroborate_contact`, from the row's
-    stator lines)."""
+    stator lines) and with its normal force against zero
+    (:func:`rubexp.analysis.classify.weigh_lift_off`, from the row's ``hold_*`` columns)."""
     duration = as_float(row.get("t_end_s")) - as_float(row.get("t_start_s"))
     z = stator_force_z(*(as_float(row.get(c)) for c in (
         "stator_same_sense_mm", "stator_other_sense_mm", "stator_sense_sigma_mm",
         "stator_runout_mm", "stator_noise_floor_mm", "stator_noise_floor_factor")),
         line_hz=as_float(row.get("stator_sense_hz")), speed_hz=as_float(row.get("speed_hz")),
         bin_hz=1.0 / duration if duration > 0 else 0.0)
-    return corroborate_contact(classify_regime(f), f, z)
+    d = corroborate_contact(classify_regime(f), f, z)
+    mean_n, lowest_n, sigma_n, away, held = (as_float(row.get(c)) for c in (
+        "hold_mean_force_n", "hold_lowest_force_n", "hold_force_sigma_n", "hold_away_share",
+        "hold_probability"))
+    return weigh_lift_off(d, mean_n, lowest_n, sigma_n, away, held,
+                          consistency=f.contact_consistency)
 
 
 def _flag_entry(row: Mapping[str, Any], name: str) -> Entry:

@@ -109,3 +109,32 @@ def test_steady_rolling_on_a_compliant_contact_is_rolling_with_confidence(
     assert row["feature_relative_radius_ratio"] > 1.005  # pressed into the stator
     assert row["regime"] == "backward_rolling"
     assert row["confidence"] > 0.9, row["reasons"]
+
+
+def test_a_partial_rub_lifting_off_at_the_bore_is_no_full_contact(tmp_path: Path) -> None:
+    """A lab-box rig (seed 7, rig 9: supports Ky/Kx 0.815, a 2.3e7 N/m contact) at 17.55 Hz:
+    the synchronous whirl presses on the bore with a force its supports modulate at 2X, down
+    to zero a quarter of the time, leaving gaps of 0.2 % of C, which the radius (0.996-1.012
+    C) cannot show. It came out ``forward_whirl`` at confidence 1.00 with "full contact
+    (100.0 %)"; the normal force's values at zero now make it a partial rub."""
+    from rubexp.bench._rigbox import rig_from_draw
+
+    draw = {"mass_ratio": 0.627102150096172, "frequency_ratio": 2.2299807344844016,
+            "clearance_mm": 1.535397285280729, "radius_ratio": 3.430298651562214,
+            "contact_stiffness_n_m": 22965647.229486722,
+            "friction_coefficient": 0.11890419664935915,
+            "eccentricity_ratio": 0.19788795548462385, "noise": 0.65,
+            "sample_rate_hz": 9250.0, "record_length_s": 6.0,
+            "stiffness_ratio_y": 0.8153429883159298, "speed_fluctuation": 0.0,
+            "near_miss_ratio": 0.9941172805497741, "rotor_mass_kg": 0.7529735764482313,
+            "rotor_natural_frequency_hz": 17.37758681979619,
+            "stator_loss_factor": 0.06432201826434293, "spin": "y_to_x",
+            "eccentricity_phase_rad": 5.238378608266915}
+    spec = rig_from_draw(draw)
+    row, res = _one_record(tmp_path, spec.rig.replace(lowpass_hz=200.0), 17.55,
+                           kc=spec.contact_stiffness_n_m, ky=draw["stiffness_ratio_y"],
+                           eccentricity_phase_rad=draw["eccentricity_phase_rad"])
+    assert row["true_regime"] == "partial_rub"
+    assert row["regime"] == "partial_rub", row["reasons"]
+    assert row["hold_away_share"] > 0.1
+    assert "force_held" in set(res.decision_log["test"])

@@ -176,3 +176,49 @@ def test_a_draw_outside_the_box_is_refused() -> None:
     bad = dict(spec.draw, contact_stiffness_n_m=1e9)
     with pytest.raises(SettingsError, match="contact_stiffness_n_m"):
         rig_from_draw(bad)
+
+
+def test_a_light_stiff_contact_does_not_chatter_at_the_box_tolerance() -> None:
+    """A synchronous full rub pressed with ~1.4 N on an 8e7 N/m contact (a draw of the lab
+    box, seed 42, rig 0 at 11.74 Hz): its penetration is ~2e-8 m, 1e-5 C. At the box's
+    former tolerance (1e-6) the integrator's error made it bounce ~100 times a second
+    (contact 91 %), so its truth said `partial_rub` where the motion at rtol 1e-10 stays on
+    the bore throughout; the box's tolerance must give the converged contact."""
+    from rubexp.bench._rigbox import INTEGRATOR_RTOL
+    from rubexp.sim.dynamics import simulate_motion
+    from rubexp.sim.profiles import SpeedProfile
+    from rubexp.sim.settings import (
+        ContactSettings,
+        IntegratorSettings,
+        SimSettings,
+        SupportSettings,
+    )
+
+    draw = {"mass_ratio": 2.476654424255766, "frequency_ratio": 2.777466669085808,
+            "clearance_mm": 1.7902072578367378, "radius_ratio": 2.8919328432636506,
+            "contact_stiffness_n_m": 81154414.50321548,
+            "friction_coefficient": 0.07482807689972869,
+            "eccentricity_ratio": 0.4961330329896775, "noise": 2.38, "sample_rate_hz": 5180.0,
+            "record_length_s": 3.683, "stiffness_ratio_y": 0.8948243865270054,
+            "speed_fluctuation": 0.0, "near_miss_ratio": 0.962468158602217,
+            "rotor_mass_kg": 0.9423169407868925,
+            "rotor_natural_frequency_hz": 13.603515062848757,
+            "stator_loss_factor": 0.024829880339594136, "spin": "y_to_x",
+            "eccentricity_phase_rad": 0.09165849838730655, "hum_hz": 60.0}
+    spec = rig_from_draw(draw)
+    rig = spec.rig
+
+    def contact(rtol: float) -> tuple[float, float]:
+        s = SimSettings(ContactSettings(contact_stiffness_n_m=spec.contact_stiffness_n_m),
+                        IntegratorSettings(rtol=rtol),
+                        SupportSettings(stiffness_ratio_y=draw["stiffness_ratio_y"]))
+        m, _ = simulate_motion(rig, SpeedProfile.steady(11.74), 1.0, output_rate_hz=15600.0,
+                               eccentricity_phase_rad=draw["eccentricity_phase_rad"],
+                               settle_s=2.0, settings=s)
+        return float(np.mean(m.in_contact)), float(np.mean(m.normal_force_n))
+
+    ref_fraction, ref_force = contact(1e-10)
+    fraction, force = contact(INTEGRATOR_RTOL)
+    assert ref_fraction == 1.0  # the converged motion: on the bore throughout
+    assert fraction == ref_fraction
+    assert force == pytest.approx(ref_force, rel=1e-3)

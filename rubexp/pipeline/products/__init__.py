@@ -33,11 +33,13 @@ OUTPUT_PRODUCTS: dict[str, tuple[str, ...]] = {
     # is judged on: rubexp.analysis.spin) and the rotor's free line (what a window judged
     # out of contact may whirl at: rubexp.analysis.free_whirl), with the stator's noise floor
     # (the level a stator judged out of contact may move to: the same module)
+    # and the normal force against zero (whether a full contact holds: rubexp.analysis.
+    # contact_hold)
     "regime": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "free_line",
-               "stator_noise_floor"),
+               "stator_noise_floor", "contact_hold"),
     "eccentricity": ("eccentricity",),
     "spectra": ("spectra",),
     # the regime too: the run's friction coefficient comes from its sliding windows
     "forces": ("speed_summary", "whirl", "runout", "regime", "stator_sense", "free_line",
-               "forces", "stator_noise_floor"),
+               "forces", "stator_noise_floor", "contact_hold"),
 }

@@ -11,6 +11,10 @@ Registered in the graph of :mod:`rubexp.pipeline.graph` with the other products 
 * ``contact_mask`` (window): the samples in contact, on the window slice the regime features
   use (edges trimmed); the one place the forces learn which samples touch;
 * ``forces`` (window): the columns of :data:`rubexp.analysis.forces.FORCE_COLUMNS`;
+* ``contact_hold`` (window): the normal force of the window's settled stretch against zero
+  (:mod:`rubexp.analysis.contact_hold`: whether a full contact holds, or lifts off in gaps
+  the radius does not resolve), for every window with a stator, whatever its contact state
+  (the run's pass may judge the contact again);
 * ``stator_noise_floor`` (window): the accelerometers' noise and the stator runout it
   gives (``stator_noise_floor_mm``, set from the run's noise by :func:`noise_run_level`).
 """
@@ -113,6 +117,22 @@ def _forces(ctx: Context) -> dict[str, Any]:
     wc = ctx["contact"]
     return window_force_columns(cf, float(np.mean(speed)), rig,
                                 full_contact=None if wc is None else wc.state.state == "full")
+
+
+@product("contact_hold", "window",
+         needs=("record", "stator_force", "relative_orbit_unfiltered", "stretch",
+                "stator_parts"))
+def _contact_hold(ctx: Context) -> dict[str, float]:
+    """The normal force against zero over the window's settled stretch."""
+    from rubexp.analysis.contact_hold import ContactHold, contact_hold
+
+    force, zr, parts = ctx["stator_force"], ctx["relative_orbit_unfiltered"], ctx["stator_parts"]
+    if force is None or zr is None or parts is None:
+        return ContactHold.unknown().columns()
+    stretch = ctx["stretch"]
+    lo, hi = stretch.i0, stretch.i1
+    return contact_hold(force[lo:hi], zr[lo:hi], ctx["record"].sample_rate_hz,
+                        ctx.rig.lowpass_hz, parts.residual_highpass_hz).columns()
 
 
 @product("stator_noise_floor", "window", needs=("record", "stator_acc", "speed", "windows",

@@ -462,6 +462,7 @@ def _features(ctx: Context) -> RubFeatures:
         contact_high_ratio=c.high_m / C if c else nan,
         noise_ratio=c.sigma_rho_m / C if c else nan,
         contact_state=c.state if c else "", contact_confidence=c.confidence if c else nan,
+        contact_consistency=c.consistency if c else nan,
         slip=slip, slip_sigma=sigma_slip, rolling_ratio=1.0 - slip,
         stator_impulsiveness=impulsiveness(acc) if acc is not None else nan,
         stator_to_rotor=(ro["stator_runout_mm"] / ro["rotor_runout_mm"]
