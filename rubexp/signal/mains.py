@@ -20,13 +20,17 @@ kept):
   ``1 / SHARED_FRACTION``;
 * the balance: the two forces must cancel to within ``SHARED_FRACTION`` of the stator's,
   ``min |Z_r X_r + Z_s X_s| <= SHARED_FRACTION |Z_s X_s|`` (both senses summed), where the
-  rotor's line stands :data:`LINE_FACTOR` above its own noise (below, its phase is noise).
+  rotor's line stands :data:`LINE_FACTOR` above its own noise (below, its phase is noise)
+  and carries no more than ``1 / SHARED_FRACTION`` of the force (more, and something else
+  drives the rotor there too).
   The cables put hum on the proximeters too, at phases of their own: the rotor then shows a
   line at the mains whose size may pass the first test, but whose phase has nothing to do
   with the stator's.
 
-A line that fails either is hum: its sinusoid (steady over the whole record, as a hum is) is
-removed from the acceleration. A line that passes both is motion, or cannot be told from it
+A line within two bins of the shaft speed (over the record's range of speeds, which the
+drive's fluctuation widens) is the rotor's own 1X, which the unbalance drives, and stays.
+A line that fails either test is hum: its sinusoid (steady over the whole record, as a hum
+is) is removed from the acceleration. A line that passes both is motion, or cannot be told from it
 (a whirl or a shaft multiple at the mains, a contact force's harmonic on a stator near its
 resonance), and stays.
 """
@@ -45,7 +49,7 @@ if TYPE_CHECKING:
 
 __all__ = ["MAINS_HZ", "MAINS_TOLERANCE", "HumLine", "MainsHum", "remove_mains_hum",
            "HARMONICS", "SHARED_FRACTION", "LINE_FACTOR", "IMPEDANCE_TOLERANCE",
-           "impedance_n_m", "imbalance", "hum_columns"]
+           "impedance_n_m", "imbalance", "hum_columns", "SHAFT_MULTIPLES"]
 
 #: The mains frequencies, and how far the grid's frequency strays from them (EN 50160: +-1 %).
 MAINS_HZ = (50.0, 60.0)
@@ -57,6 +61,11 @@ HARMONICS = (1, 2, 3)
 #: motion, or more), and the factor 2 leaves room for the masses' and the supports' errors
 #: (anisotropic supports split the rotor's natural frequency by a few %).
 SHARED_FRACTION = 0.5
+#: The multiples of the shaft speed where the rotor's line is driven by more than the contact
+#: (the unbalance drives the 1X), so that the forces need not balance: a mains line there
+#: cannot be told from it and stays. (Only the 1X: a hum that a 2X or 3X happens to meet is
+#: still hum; on the lab box, seed 1225, a 50 Hz hum met the 3X of 16.68 Hz.)
+SHAFT_MULTIPLES = (1,)
 #: The relative tolerance of the natural frequencies in the impedances.
 IMPEDANCE_TOLERANCE = 0.1
 #: A line stands this many times above the local median of the windowed spectrum's amplitude:
@@ -151,6 +160,13 @@ def imbalance(stator_acc: tuple[complex, complex], rotor_m: tuple[complex, compl
     return float(np.min(ratio))
 
 
+def _on_shaft_multiple(f_hz: float, shaft_hz: tuple[float, float], width_hz: float) -> bool:
+    """Whether ``f_hz`` lies within ``width_hz`` of the shaft speed's range times one of
+    :data:`SHAFT_MULTIPLES`."""
+    lo, hi = shaft_hz
+    return any(k * lo - width_hz <= f_hz <= k * hi + width_hz for k in SHAFT_MULTIPLES)
+
+
 def _project(z: NDArray[np.complex128], t: NDArray[np.float64], w: NDArray[np.float64],
              f_hz: float) -> tuple[complex, complex]:
     """The Hann-windowed amplitudes of ``z`` at ``+f_hz`` and ``-f_hz`` (exact for a steady
@@ -177,7 +193,8 @@ def _peak(power: NDArray[np.float64], freq: NDArray[np.float64], lo: float, hi: 
 
 
 def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
-                     sample_rate_hz: float, rig: Rig) -> MainsHum:
+                     sample_rate_hz: float, rig: Rig,
+                     shaft_hz: tuple[float, float] | None = None) -> MainsHum:
     """The stator acceleration (``x + iy``, m/s^2) without the mains hum (module notes).
 
     Parameters
@@ -191,6 +208,10 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
     rig : Rig
         The bodies' masses, natural frequencies and loss factors, and the acquisition's
         low-pass (harmonics above it are not looked for).
+    shaft_hz : (float, float), optional
+        The shaft speed's range over the record: a line within two bins of it is the
+        shaft's (the unbalance and the supports drive the rotor there, so the forces
+        need not balance), and stays.
     """
     n = acc.shape[0]
     fs = float(sample_rate_hz)
@@ -221,6 +242,11 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
             p, m = _project(acc, t, w, f)
             if max(abs(p), abs(m)) < LINE_FACTOR * floor:
                 continue  # no line here
+            if shaft_hz is not None and _on_shaft_multiple(f, shaft_hz, 2 * bin_hz):
+                found.append(HumLine(f, 0.0, 0.0, math.nan, math.nan, False,
+                                     "at the shaft speed: the rotor's own 1X, which the "
+                                     "unbalance drives"))
+                continue
             w2 = (2 * math.pi * f) ** 2
             rp, rm = _project(rotor, t, w, f)
             # the rotor line's phase means something where it stands above its own noise
@@ -234,8 +260,11 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
             z_s = impedance_n_m(rig.stator_mass_kg, rig.stator_natural_frequency_hz,
                                 rig.stator_loss_factor, f, towards="low")
             ratio = rotor_m * z_r / (stator_m * z_s) if stator_m * z_s > 0 else math.inf
+            # the balance is tested where the rotor's line is no larger than the contact's force
+            # would make it (more: something else drives it too) and stands above its noise
             left = (imbalance((p, m), (rp, rm), f, rig)
-                    if max(abs(rp), abs(rm)) >= LINE_FACTOR * r_floor else 0.0)
+                    if ratio <= 1.0 / SHARED_FRACTION
+                    and max(abs(rp), abs(rm)) >= LINE_FACTOR * r_floor else 0.0)
             if ratio >= SHARED_FRACTION and left <= SHARED_FRACTION:
                 found.append(HumLine(f, stator_m, rotor_m, ratio, left, False,
                                      "the rotor carries its force"))

@@ -120,3 +120,22 @@ def test_a_hum_on_the_proximeters_too_is_removed() -> None:
     assert line.force_ratio >= 0.5  # the magnitudes alone would keep it
     assert line.removed and line.imbalance > 0.5
     assert _line(out.acc - clean, 60.0) < 0.02 * _line(acc - clean, 60.0)
+
+
+def test_a_line_at_the_shaft_speed_near_the_mains_stays() -> None:
+    """A shaft turning at 50.16 Hz: its stator 1X (the contact's force at the whirl plus the
+    unbalance's on the rotor) lies within the mains' +-1 %, and the rotor's 1X carries more
+    than the contact's force (the unbalance drives it), so the forces do not balance. It is
+    the rotor's own line, not hum (lab box issue 10, seed 42, rig 9: 0.15 mm of stator 1X was
+    taken out as hum, and the rolling windows at that speed fell to confidence 0)."""
+    t = np.arange(int(3.0 * FS)) / FS
+    w = 2 * math.pi * 50.16
+    stator = 0.1e-3 * np.exp(1j * w * t)
+    acc = -(w ** 2) * stator + 0.02 * np.random.default_rng(5).standard_normal(t.size)
+    rotor = 0.3e-3 * np.exp(1j * (w * t + 1.0))
+    out = remove_mains_hum(acc, rotor, FS, RIG, shaft_hz=(50.1, 50.2))
+    assert out.removed == ()
+    assert out.acc is acc
+    # the same line is judged by the force tests alone when the shaft is elsewhere
+    elsewhere = remove_mains_hum(acc, rotor, FS, RIG, shaft_hz=(10.0, 10.1))
+    assert elsewhere.lines[0].why != out.lines[0].why

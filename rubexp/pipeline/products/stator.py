@@ -111,7 +111,7 @@ def _stator_acc_raw(ctx: Context) -> np.ndarray | None:
     return spin_frame(rec.si("acc_x"), rec.si("acc_y"), ctx.rig.spin)
 
 
-@product("mains_hum", "record", needs=("record", "stator_acc_raw", "rotor_orbit"))
+@product("mains_hum", "record", needs=("record", "stator_acc_raw", "rotor_orbit", "speed"))
 def _mains_hum(ctx: Context) -> MainsHum | None:
     """The mains hum on the accelerometers, told from motion by the rotor
     (:func:`rubexp.signal.mains.remove_mains_hum`; None for stator-free records)."""
@@ -121,7 +121,9 @@ def _mains_hum(ctx: Context) -> MainsHum | None:
     if acc is None:
         return None
     rec = ctx["record"]
-    return remove_mains_hum(acc, ctx["rotor_orbit"], rec.sample_rate_hz, ctx.rig)
+    speed = np.asarray(ctx["speed"].speed_hz, dtype=float)
+    return remove_mains_hum(acc, ctx["rotor_orbit"], rec.sample_rate_hz, ctx.rig,
+                            shaft_hz=(float(np.min(speed)), float(np.max(speed))))
 
 
 @product("stator_acc", "record", needs=("mains_hum",))
