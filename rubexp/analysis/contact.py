@@ -20,7 +20,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from rubexp.analysis.kinematics import FULL_CONTACT_FRACTION, K_SIGMA, phi
 
-__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact", "SPAN_ALLOWANCE"]
+__all__ = ["ContactState", "RadiusStats", "radius_stats", "judge_contact", "SPAN_ALLOWANCE",
+           "CALIBRATION_TOLERANCE"]
 
 _Z99 = 2.326  # the standard normal's 99th percentile
 
@@ -125,8 +126,13 @@ def _judge(low: float, high: float, clearance_m: float, sig: float,
 SPAN_ALLOWANCE = 1.0 + K_SIGMA * math.sqrt(2.0) * 3.73 / (2 * _Z99 * math.sqrt(100.0))
 
 
+#: The sensors' calibration tolerance: a proximeter system's scale factor is specified to
+#: +-5 % (API 670), an accelerometer's calibration to a few percent.
+CALIBRATION_TOLERANCE = 0.05
+
+
 def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
-                  clearance_tolerance: float) -> ContactState:
+                  clearance_tolerance: float, scale_sigma_m: float = 0.0) -> ContactState:
     """The contact of a window from its radius statistics, judged block by block.
 
     Each block's contact is judged on its own; the window's state is the one most blocks show,
@@ -144,7 +150,12 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
       a partial rub lifting off less deep than the clearance's tolerance from a full
       contact, and a scale wrong on one axis (the relative orbit an ellipse) from a rolling
       rotor, and it also costs confidence where the measurement's own errors widen a true
-      contact's radius;
+      contact's radius. Those errors include the sensors' calibration (``scale_sigma_m``:
+      :data:`CALIBRATION_TOLERANCE` of the stator's motion other than its circle at the whirl,
+      which a scale error only shifts the radius by), added to the model's noise for the
+      misfit of a full contact only: a set-up mistake (a factor of 1.5 or more) stays far
+      beyond it, and a partial or no contact, which claims that the radius leaves the bore on
+      that very spread, is held to the noise model alone;
     * a noise cannot be wider than the radius it is part of: a model sigma beyond the
       1st-to-99th percentile span over ``2 z99`` (with :data:`SPAN_ALLOWANCE` for the span's
       own scatter) is no measurement error but motion (a partial rub's impacts raising the
@@ -169,6 +180,11 @@ def judge_contact(stats: RadiusStats, clearance_m: float, sigma_rho_m: float, *,
         order = {"full": 0, "partial": 1, "none": 2}
         state = max(counts, key=lambda s: (counts[s], -order[s]))
         conf = min(c for st, c, _ in judged if st == state) * counts[state] / k
-    consistent = phi(2 * K_SIGMA - excess / model)
+    # a full contact's radius is pinned at the bore: its spread is measurement error, the
+    # calibration's included; a partial or no contact claims the radius leaves the bore on
+    # the very spread the misfit doubts (one probe's scale halved makes a slipping rotor's
+    # orbit an ellipse that seems to leave it), and is held to the noise model alone
+    scale = max(scale_sigma_m, 0.0) if state == "full" else 0.0
+    consistent = phi(2 * K_SIGMA - excess / math.hypot(model, scale))
     return ContactState(stats.fraction_above(thr), thr, sig, stats.low_m, stats.high_m, state,
                         conf * consistent, np.zeros(0, dtype=bool), consistent)

@@ -100,7 +100,8 @@ def reassess_regimes(rows: Sequence[MutableMapping[str, Any]],
         p = WindowContact.noise_parts(contacts[key])
         sig = p.white_m if not p.stator_noise else math.hypot(
             p.white_m, min(p.lowband_m, p.path_factor * min(p.acc_floor, floor)))
-        c = judge_contact(stats, C, sig, clearance_tolerance=settings.clearance_tolerance)
+        c = judge_contact(stats, C, sig, clearance_tolerance=settings.clearance_tolerance,
+                          scale_sigma_m=WindowContact.scale_sigma(contacts[key]))
         f = dataclasses.replace(
             RubFeatures.from_row(row), contact_fraction=c.fraction,
             contact_threshold_ratio=c.threshold_m / C,

@@ -18,7 +18,13 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from rubexp.analysis.classify import classify_regime
-from rubexp.analysis.contact import ContactState, RadiusStats, judge_contact, radius_stats
+from rubexp.analysis.contact import (
+    CALIBRATION_TOLERANCE,
+    ContactState,
+    RadiusStats,
+    judge_contact,
+    radius_stats,
+)
 from rubexp.analysis.features import RubFeatures, impulsiveness
 from rubexp.analysis.kinematics import (
     K_SIGMA,
@@ -292,6 +298,9 @@ class WindowContact:
     path_factor: float  # rms displacement per unit of it through the residual path
     stator_noise: bool  # whether the residual path is part of the relative orbit
     state: ContactState
+    #: the calibration's share of the radius error: CALIBRATION_TOLERANCE of the stator's rms
+    #: motion less its line at the whirl (m)
+    scale_m: float = 0.0
 
     def sigma(self, acc_floor: float | None = None) -> float:
         """The per-sample radius uncertainty with the accelerometer floor ``acc_floor``."""
@@ -306,7 +315,15 @@ class WindowContact:
                 "contact_block_low_m": self.stats.block_low_m,
                 "contact_block_high_m": self.stats.block_high_m,
                 "contact_noise": np.array([self.white_m, self.lowband_m, self.acc_floor,
-                                           self.path_factor, float(self.stator_noise)])}
+                                           self.path_factor, float(self.stator_noise)]),
+                "contact_scale_sigma_m": np.array([self.scale_m])}
+
+    @staticmethod
+    def scale_sigma(a: Mapping[str, np.ndarray]) -> float:
+        """The calibration's share of the radius error back from :meth:`arrays` (0 where it
+        was not stored)."""
+        v = a.get("contact_scale_sigma_m")
+        return float(np.asarray(v).ravel()[0]) if v is not None else 0.0
 
     @staticmethod
     def noise_parts(a: Mapping[str, np.ndarray]) -> NoiseParts:
@@ -321,6 +338,17 @@ class WindowContact:
                             np.asarray(a["contact_block_low_m"], dtype=float),
                             np.asarray(a["contact_block_high_m"], dtype=float)),
                 np.asarray(a["contact_noise"], dtype=float))
+
+
+def _unsteady_rms(z: np.ndarray, fs: float, f_hz: float) -> float:
+    """The rms of ``z`` less its mean and its line at ``f_hz`` (least squares): the part of a
+    body's motion that moves a relative orbit's radius when the body's scale is off (a steady
+    circle at the whirl only shifts the radius by a constant)."""
+    t = np.arange(z.shape[0]) / fs
+    e = np.exp(2j * math.pi * f_hz * t)
+    d = z - z.mean()
+    d = d - np.vdot(e, d) / e.shape[0] * e
+    return float(np.sqrt(np.mean(np.abs(d) ** 2)))
 
 
 @product("contact", "window", needs=("record", "contact_orbit", "relative_lines",
@@ -363,10 +391,14 @@ def _contact(ctx: Context) -> WindowContact | None:
     acc_floor = white_floor(parts.acc_residual[sl], fs, 0.6 * lp, min(0.9 * lp, 0.45 * fs))
     speed = max(ctx["speed_summary"]["speed_hz"], 1e-9)
     stats = radius_stats(rho, int(2.0 * fs / speed))
+    scale = CALIBRATION_TOLERANCE * _unsteady_rms(parts.total[sl], fs,
+                                                  float(lines.freq_hz[0]) if len(lines) else 0.0)
     wc = WindowContact(stats, white, lowband, acc_floor, noise_path_factor(fs, hp, lp), use,
-                       ContactState(0.0, 0.0, 0.0, 0.0, 0.0, "", 0.0, np.zeros(0, bool)))
+                       ContactState(0.0, 0.0, 0.0, 0.0, 0.0, "", 0.0, np.zeros(0, bool)),
+                       scale)
     state = judge_contact(stats, rig.clearance_m, wc.sigma(),
-                          clearance_tolerance=ctx.settings.clearance_tolerance)
+                          clearance_tolerance=ctx.settings.clearance_tolerance,
+                          scale_sigma_m=scale)
     return dataclasses.replace(wc, state=dataclasses.replace(state, mask=rho >= state.threshold_m))
 
 
