@@ -187,21 +187,31 @@ def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> R
 
 
 def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: float,
-                   away: float, held: float, consistency: float = 1.0) -> RegimeDecision:
+                   away: float, held: float, consistency: float = 1.0,
+                   resolved: bool = True) -> RegimeDecision:
     """A full contact weighed with its normal force (:mod:`rubexp.analysis.contact_hold`).
 
     ``held`` is the probability that the rotor is at the bore ``FULL_CONTACT_FRACTION`` of
-    the time or more, read from the share ``away`` of the time its force is zero (NaN where
-    the force does not resolve the question: then ``d`` is returned as it is). A full
+    the time or more, read from the share ``away`` of the time its force is zero (NaN without
+    a stator force: then ``d`` is returned as it is). A full
     contact whose force vanishes for longer is a partial rub whose gaps the radius does not
     resolve: with ``held >= 0.5`` the decision stands at a confidence of at most ``held``;
     below, the regime is ``partial_rub`` at ``1 - held``, and at most the relative orbit's
     ``consistency`` (the force is projected on the orbit's direction: an orbit the noise model
     does not explain, a sensor's scale wrong, gives no force to trust either). Decisions of no
-    full contact are returned as they are.
+    full contact are returned as they are. Where the force is not ``resolved`` (its mean
+    within ``K_SIGMA`` of its uncertainty) it cannot decide: a force at zero much of the time
+    (``held < 0.5``) then leaves the full contact at most a coin toss, 0.5.
     """
     if d.regime not in FULL_REGIMES or not math.isfinite(held):
         return d
+    if not resolved:
+        if held >= 0.5:
+            return d
+        why = (f"normal force {mean_n:.3g} N +- {sigma_n:.2g} N, not resolved, at zero "
+               f"{100 * away:.1f} % of the time: a gap may be there, no better than a coin toss")
+        return RegimeDecision(d.regime, min(d.confidence, 0.5), (*d.reasons, why),
+                              (*d.tests, KinematicTest("force_held", away, 0.01, 0.5)))
     test = KinematicTest("force_held", away, 0.01, held if held >= 0.5 else 1.0 - held)
     force = (f"normal force {mean_n:.3g} N +- {sigma_n:.2g} N, at zero {100 * away:.1f} % of "
              f"the time (its lowest {lowest_n:.3g} N): at the bore throughout with "

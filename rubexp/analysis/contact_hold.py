@@ -18,8 +18,9 @@ is held against zero, with a standard uncertainty ``sigma`` of two parts in quad
   high-pass (its quasi-static estimate and the integration's residue there), taken whole as
   error.
 
-The force says something only where its mean stands clear of that uncertainty (``mean N >=
-K_SIGMA sigma``: :attr:`ContactHold.resolved`). There, the share of the time the rotor is
+The force decides only where its mean stands clear of that uncertainty (``mean N >=
+K_SIGMA sigma``: :attr:`ContactHold.resolved`; elsewhere a force at zero much of the time
+leaves the full contact no better than a coin toss). The share of the time the rotor is
 away is read from the values below zero: while it is away the force is zero and half its
 values fall below (an impact's force, shorter than the band, comes out smeared over the
 flights, further below), while a force held ``K_SIGMA`` above zero puts 0.1 % of its values
@@ -61,7 +62,7 @@ MAX_BLOCKS = 8
 BLOCK_VALUES = 100
 #: The result columns of :meth:`ContactHold.columns`.
 HOLD_COLUMNS = ("hold_mean_force_n", "hold_lowest_force_n", "hold_force_sigma_n",
-                "hold_away_share", "hold_probability")
+                "hold_away_share", "hold_probability", "hold_resolved")
 
 
 @dataclass(frozen=True)
@@ -80,8 +81,9 @@ class ContactHold:
         ``2 f0``: the share of the time the rotor is away from the bore.
     probability : float
         That the rotor is at the bore ``FULL_CONTACT_FRACTION`` of the time or more (where it
-        lifts off, the share of the window's blocks that do not; NaN when the force is not
-        :attr:`resolved`).
+        lifts off, the share of the window's blocks that do not); where the force is not
+        :attr:`resolved`, what its values would say were it (the verdict then trusts it no
+        further than a coin toss).
     """
 
     mean_force_n: float
@@ -95,10 +97,11 @@ class ContactHold:
         """Whether the mean force stands ``K_SIGMA`` uncertainties clear of zero."""
         return bool(self.sigma_n > 0 and self.mean_force_n >= K_SIGMA * self.sigma_n)
 
-    def columns(self) -> dict[str, float]:
+    def columns(self) -> dict[str, float | bool]:
         """The :data:`HOLD_COLUMNS` of this window."""
         return dict(zip(HOLD_COLUMNS, (self.mean_force_n, self.lowest_force_n, self.sigma_n,
-                                       self.away_share, self.probability), strict=True))
+                                       self.away_share, self.probability, self.resolved),
+                        strict=True))
 
     @classmethod
     def unknown(cls) -> ContactHold:
@@ -148,9 +151,6 @@ def contact_hold(force_n: ArrayLike, z_rel_m: ArrayLike, sample_rate_hz: float,
     mean = float(np.mean(n))
     below = float(np.mean(values < 0.0))
     away = 2.0 * below
-    out = ContactHold(mean, float(values.min()), sigma, away, math.nan)
-    if not out.resolved:
-        return out
     from scipy.special import betainc, log_ndtr
 
     # the share below zero, k of m, under Jeffreys' prior: P(f0 <= (1 - FULL) / 2); at least

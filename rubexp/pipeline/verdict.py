@@ -298,8 +298,10 @@ def kinematic_decision(f: RubFeatures, row: Mapping[str, Any]) -> RegimeDecision
     mean_n, lowest_n, sigma_n, away, held = (as_float(row.get(c)) for c in (
         "hold_mean_force_n", "hold_lowest_force_n", "hold_force_sigma_n", "hold_away_share",
         "hold_probability"))
+    resolved = row.get("hold_resolved")
     return weigh_lift_off(d, mean_n, lowest_n, sigma_n, away, held,
-                          consistency=f.contact_consistency)
+                          consistency=f.contact_consistency,
+                          resolved=bool(resolved) if resolved is not None else True)
 
 
 def _flag_entry(row: Mapping[str, Any], name: str) -> Entry:

@@ -60,7 +60,26 @@ def test_a_force_the_integration_does_not_measure_says_nothing() -> None:
     force, z, _ = _window(0.7, low_n=4.0)
     h = contact_hold(force, z, FS, BAND, HP)
     assert not h.resolved
-    assert math.isnan(h.probability)
+    assert h.columns()["hold_resolved"] is False
+
+
+def test_an_unresolved_force_at_zero_leaves_a_coin_toss() -> None:
+    """A synchronous rub at the bore whose normal force (0.13 N) is 2.5 times its
+    uncertainty and at zero 29 % of the time (lab box seed 625563402, rig 0, truth partial
+    rub): it came out forward_whirl at 0.84-0.94; the force cannot decide, but it leaves
+    the full contact no more than a coin toss."""
+    from rubexp.analysis.classify import KinematicTest, RegimeDecision, weigh_lift_off
+
+    d = RegimeDecision("forward_whirl", 0.94, ("full contact (100.0 %)",),
+                       (KinematicTest("contact_full", 0.93, 0.87, 0.94),))
+    out = weigh_lift_off(d, 0.13, -0.18, 0.052, 0.29, 0.0, resolved=False)
+    assert out.regime == "forward_whirl" and out.confidence == 0.5
+    assert "force_held" in [t.name for t in out.tests]
+    # a resolved force at zero that long is a partial rub
+    flipped = weigh_lift_off(d, 0.5, -0.18, 0.052, 0.29, 0.0, resolved=True)
+    assert flipped.regime == "partial_rub" and flipped.confidence == 1.0
+    # and an unresolved force that never touches zero says nothing
+    assert weigh_lift_off(d, 0.13, 0.01, 0.052, 0.0, 0.99, resolved=False) is d
 
 
 def test_a_short_window_clear_of_zero_holds() -> None:

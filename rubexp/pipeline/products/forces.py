@@ -122,7 +122,7 @@ def _forces(ctx: Context) -> dict[str, Any]:
 @product("contact_hold", "window",
          needs=("record", "stator_force", "relative_orbit_unfiltered", "stretch",
                 "stator_parts"))
-def _contact_hold(ctx: Context) -> dict[str, float]:
+def _contact_hold(ctx: Context) -> dict[str, float | bool]:
     """The normal force against zero over the window's settled stretch."""
     from rubexp.analysis.contact_hold import ContactHold, contact_hold
 
