@@ -221,6 +221,28 @@ def _end_now(code: int, say: Callable[[], None] | None = None) -> NoReturn:
     os._exit(code)
 
 
+def _end_finished(code: Any) -> None:
+    """End the program whose command has returned ``code`` (an int; anything else is left to
+    Python): the exit functions run, the output is flushed (waiting for a slow reader, as
+    Python's own exit does), and the process ends without the interpreter's teardown, which
+    frees every module and object one by one (0.3-0.5 s of CPU once scipy, pandas and h5py
+    are loaded) for a process that is ending anyway. Left to Python when a thread other
+    than a daemon is still running (its exit joins those first)."""
+    if not isinstance(code, int) or isinstance(code, bool):
+        return
+    if any(t.is_alive() and not t.daemon for t in threading.enumerate()
+           if t is not threading.main_thread()):
+        return
+    try:
+        atexit._run_exitfuncs()  # every exit function, once (the list is cleared after)
+    except BaseException:  # noqa: BLE001 - as at Python's exit: printed, the exit goes on
+        traceback.print_exc()
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    os._exit(code)
+
+
 def _ignore_late_signals() -> None:
     """The program's last exit function: a signal from now on is ignored. Its work is done
     and its output flushed; what is left is the interpreter freeing memory, where Python's
@@ -320,8 +342,13 @@ class RubexpGroup(click.Group):
         quiet_resource_tracker()
         try:
             return super().__call__(*args, **kwargs)
+        except SystemExit as exc:  # how click's main always ends
+            code = exc.code
+            raise
         finally:
             _stop_pool_server()
+            if _AS_PROGRAM and "code" in locals():
+                _end_finished(code)
 
     def invoke(self, ctx: click.Context) -> Any:
         from rubexp._validate import RubexpError
