@@ -108,25 +108,47 @@ def impedance_n_m(mass_kg: float, natural_frequency_hz: float, loss_factor: floa
     return min(vals) if towards == "low" else max(vals)
 
 
-def _project(z: NDArray[np.complex128], t: NDArray[np.float64], w: NDArray[np.float64],
-             f_hz: float) -> tuple[complex, complex]:
-    """The Hann-windowed amplitudes of ``z`` at ``+f_hz`` and ``-f_hz`` (exact for a steady
-    line at that frequency; the window's sidelobes keep other lines out)."""
-    e = np.exp(-2j * np.pi * f_hz * t) * w
-    s = w.sum()
-    return complex(z @ e) / s, complex(z @ np.conj(e)) / s
+def _phasor(t: NDArray[np.float64], w: NDArray[np.float64], f_hz: float
+            ) -> NDArray[np.complex128]:
+    """``exp(-2 pi i f t)``, Hann-windowed: what :func:`_project` takes a line's amplitudes
+    with (one per frequency, for the acceleration and the rotor alike)."""
+    return np.exp(-2j * np.pi * f_hz * t) * w
 
 
-def _peak(power: NDArray[np.float64], freq: NDArray[np.float64], lo: float, hi: float
-          ) -> float | None:
-    """The frequency of the highest bin of ``power`` in ``[lo, hi]``, refined by a parabola
-    through its log and its neighbours' (None when the band is empty)."""
-    idx = np.flatnonzero((freq >= lo) & (freq <= hi))
+def _project(z: NDArray[np.complex128], e: NDArray[np.complex128], w_sum: float
+             ) -> tuple[complex, complex]:
+    """The Hann-windowed amplitudes of ``z`` at ``+f_hz`` and ``-f_hz`` (``e``: their
+    :func:`_phasor`, ``w_sum``: the window's sum; exact for a steady line at that frequency;
+    the window's sidelobes keep other lines out)."""
+    return complex(z @ e) / w_sum, complex(z @ np.conj(e)) / w_sum
+
+
+def _bins(freq: NDArray[np.float64], bands_hz: tuple[tuple[float, float], ...]
+          ) -> NDArray[np.intp]:
+    """Positions (ascending) in ``freq``, a ``numpy.fft.fftfreq`` grid, of every bin that
+    can lie in one of ``bands_hz`` (a few bins more at each end): the candidates a band's
+    own test then picks from, instead of testing the whole spectrum."""
+    n = freq.size
+    step = float(freq[1] - freq[0])
+    ks = [np.arange(max(math.floor(lo / step) - 2, -(n // 2)),
+                    min(math.ceil(hi / step) + 2, (n - 1) // 2) + 1) for lo, hi in bands_hz]
+    signed = np.concatenate(ks) if ks else np.zeros(0, dtype=np.intp)
+    return np.unique(np.where(signed >= 0, signed, signed + n))
+
+
+def _peak(both: NDArray[np.float64], freq: NDArray[np.float64], cand: NDArray[np.intp],
+          lo: float, hi: float) -> float | None:
+    """The frequency of the highest bin of ``both`` (both senses' power, at positions
+    ``cand`` and their neighbours) in ``[lo, hi]``, refined by a parabola through its log
+    and its neighbours' (None when the band is empty)."""
+    idx = cand[(freq[cand] >= lo) & (freq[cand] <= hi)]
     if idx.size == 0:
         return None
-    i = int(idx[np.argmax(power[idx])])
-    if 0 < i < power.size - 1:
-        a, b, c = np.log(np.maximum(power[i - 1:i + 2], 1e-300))
+    j = int(np.argmax(both[np.searchsorted(cand, idx)]))
+    i = int(idx[j])
+    if 0 < i < freq.size - 1:
+        at = np.searchsorted(cand, i)
+        a, b, c = np.log(np.maximum(both[at - 1:at + 2], 1e-300))
         den = a - 2 * b + c
         d = 0.5 * (a - c) / den if den < 0 else 0.0
         return float(freq[i] + d * (freq[1] - freq[0]))
@@ -136,6 +158,10 @@ def _peak(power: NDArray[np.float64], freq: NDArray[np.float64], lo: float, hi: 
 def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
                      sample_rate_hz: float, rig: Rig) -> MainsHum:
     """The stator acceleration (``x + iy``, m/s^2) without the mains hum (module notes).
+
+    The search spectrum is looked at only in the bins each test needs (a harmonic's band
+    and the ring around it, both senses): the same bins, the same numbers, as testing the
+    whole zero-padded spectrum.
 
     Parameters
     ----------
@@ -154,11 +180,10 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
     bin_hz = fs / n
     t = np.arange(n) / fs
     w = np.hanning(n)
-    spec = np.fft.fft((acc - acc.mean()) * w, PAD * n)
-    freq = np.fft.fftfreq(PAD * n, 1.0 / fs).astype(float)
-    # both senses of each frequency: a cable's hum is a real line on each axis
-    power = np.abs(spec) ** 2
-    both = power + power[(-np.arange(PAD * n)) % (PAD * n)]
+    w_sum = float(w.sum())
+    n_pad = PAD * n
+    spec = np.fft.fft((acc - acc.mean()) * w, n_pad)
+    freq = np.fft.fftfreq(n_pad, 1.0 / fs).astype(float)
     found: list[HumLine] = []
     hum = np.zeros(n, dtype=complex)
     for base in MAINS_HZ:
@@ -167,17 +192,28 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
             if f0 > min(rig.lowpass_hz, 0.45 * fs):
                 break
             span = max(MAINS_TOLERANCE * f0, bin_hz)
-            f = _peak(both, freq, f0 - span, f0 + span)
+            # (one bin more each side: the parabola's neighbours)
+            step = float(freq[1] - freq[0])
+            cand = _bins(freq, ((f0 - span - step, f0 + span + step),))
+            # both senses of each frequency: a cable's hum is a real line on each axis
+            both = np.abs(spec[cand]) ** 2 + np.abs(spec[(-cand) % n_pad]) ** 2
+            f = _peak(both, freq, cand, f0 - span, f0 + span)
             if f is None:
                 continue
-            near = np.abs(np.abs(freq) - f)
-            ring = (near >= 5 * bin_hz) & (near <= 30 * bin_hz)
-            floor = float(np.median(np.sqrt(power[ring]))) / w.sum() if ring.any() else 0.0
-            p, m = _project(acc, t, w, f)
+            near_bins = _bins(freq, ((f - 30 * bin_hz, f - 5 * bin_hz),
+                                     (f + 5 * bin_hz, f + 30 * bin_hz),
+                                     (-f - 30 * bin_hz, -f - 5 * bin_hz),
+                                     (-f + 5 * bin_hz, -f + 30 * bin_hz)))
+            near = np.abs(np.abs(freq[near_bins]) - f)
+            ring = near_bins[(near >= 5 * bin_hz) & (near <= 30 * bin_hz)]
+            floor = (float(np.median(np.sqrt(np.abs(spec[ring]) ** 2))) / w_sum
+                     if ring.size else 0.0)
+            e = _phasor(t, w, f)
+            p, m = _project(acc, e, w_sum)
             if max(abs(p), abs(m)) < LINE_FACTOR * floor:
                 continue  # no line here
             w2 = (2 * math.pi * f) ** 2
-            rp, rm = _project(rotor, t, w, f)
+            rp, rm = _project(rotor, e, w_sum)
             stator_m = (abs(p) + abs(m)) / w2
             rotor_m = abs(rp) + abs(rm)
             z_r = impedance_n_m(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz,

@@ -97,3 +97,23 @@ def test_the_hum_left_is_a_small_share_of_it(hum_hz: float, amplitude: float,
     out = remove_mains_hum(acc, rotor, FS, RIG)
     assert _line(out.acc, hum_hz) < 0.02 * _line(acc, hum_hz) + 3 * _line(clean, hum_hz)
     assert _line(out.acc, -18.0) == pytest.approx(_line(clean, -18.0), rel=1e-2)
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(8, 5000), fs=st.floats(10.0, 1e5),
+       bands=st.lists(st.tuples(st.floats(-0.6, 0.6), st.floats(0.0, 0.3)), min_size=1,
+                      max_size=4))
+def test_the_search_bins_hold_every_bin_of_their_bands(n: int, fs: float,
+                                                       bands: list[tuple[float, float]]) -> None:
+    # the hum search tests only these candidates: they must hold every bin a test of the
+    # whole spectrum would pick, so that the lines found are the same to the bit
+    from rubexp.signal.mains import _bins
+
+    freq = np.fft.fftfreq(n, 1.0 / fs)
+    hz = tuple((lo * fs, (lo + width) * fs) for lo, width in bands)
+    cand = _bins(freq, hz)
+    assert np.all(np.diff(cand) > 0)  # ascending, each once
+    assert cand.min(initial=0) >= 0 and cand.max(initial=0) < n
+    for lo, hi in hz:
+        whole = np.flatnonzero((freq >= lo) & (freq <= hi))
+        assert np.isin(whole, cand).all()
