@@ -16,6 +16,7 @@ import subprocess
 import sys
 import textwrap
 import time
+from pathlib import Path
 
 import pytest
 
@@ -76,3 +77,15 @@ def test_a_thread_still_running_is_waited_for() -> None:
     assert "thread done" in out
     assert "exit function before\n" in out
     assert out.endswith("teardown\n")  # Python's own exit
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="POSIX pipes")
+def test_a_profiled_program_ends_as_python_does(tmp_path: Path) -> None:
+    script = tmp_path / "prog.py"
+    script.write_text(PROGRAM)
+    stats = tmp_path / "prof.out"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    proc = subprocess.run([sys.executable, "-m", "cProfile", "-o", str(stats), str(script),
+                           "settings"], capture_output=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert stats.is_file()  # the profiler wrote its statistics after the program

@@ -227,8 +227,11 @@ def _end_finished(code: Any) -> None:
     Python's own exit does), and the process ends without the interpreter's teardown, which
     frees every module and object one by one (0.3-0.5 s of CPU once scipy, pandas and h5py
     are loaded) for a process that is ending anyway. Left to Python when a thread other
-    than a daemon is still running (its exit joins those first)."""
+    than a daemon is still running (its exit joins those first) and under a profiler or a
+    tracer (``python -m cProfile``, a debugger: what they do after the program is theirs)."""
     if not isinstance(code, int) or isinstance(code, bool):
+        return
+    if sys.getprofile() is not None or sys.gettrace() is not None:
         return
     if any(t.is_alive() and not t.daemon for t in threading.enumerate()
            if t is not threading.main_thread()):
@@ -347,7 +350,7 @@ class RubexpGroup(click.Group):
             raise
         finally:
             _stop_pool_server()
-            if _AS_PROGRAM and "code" in locals():
+            if _AS_PROGRAM and "code" in locals() and kwargs.get("standalone_mode", True):
                 _end_finished(code)
 
     def invoke(self, ctx: click.Context) -> Any:
