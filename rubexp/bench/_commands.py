@@ -16,6 +16,8 @@ same with ``--no-report``, a rerun with nothing to do (the report included), and
 
 from __future__ import annotations
 
+import importlib.util
+import os
 import statistics
 import subprocess
 import sys
@@ -27,7 +29,7 @@ from pathlib import Path
 from rubexp._validate import RubexpError
 
 __all__ = ["CommandRow", "command_rows", "format_command_rows", "FLOOR_CODE", "TARGETS",
-           "PAIRS"]
+           "PAIRS", "bytecode_share", "machine_line"]
 
 #: The floor command's program (``python -c FLOOR_CODE RUN_DIR``).
 FLOOR_CODE = """\
@@ -122,6 +124,45 @@ def command_rows(run_dir: str | Path, work: str | Path, *, jobs: int, pairs: int
             walls[r].append(w)
             partners[r].append(p)
     return [CommandRow(r, tuple(walls[r]), tuple(partners[r])) for r in rows]
+
+
+def bytecode_share(root: str | Path | None = None) -> float:
+    """The share of rubexp's modules (those under ``root``: default the package's folder)
+    whose compiled bytecode (``__pycache__/*.pyc``) is
+    current: 1 for an installed package (pip compiles it), 0 for a source tree run with
+    ``PYTHONDONTWRITEBYTECODE`` set, where every process compiles each module it imports
+    again (a quarter of a second of the parent's start and as much of the pool's server's
+    here, which the figures then include)."""
+    import rubexp
+
+    folder = Path(rubexp.__file__).parent if root is None else Path(root)
+    sources = sorted(folder.rglob("*.py"))
+    fresh = 0
+    for src in sources:
+        pyc = Path(importlib.util.cache_from_source(str(src)))
+        try:
+            head = pyc.read_bytes()[:16]
+            st = src.stat()
+        except OSError:
+            continue
+        if head[:4] != importlib.util.MAGIC_NUMBER:
+            continue
+        flags = int.from_bytes(head[4:8], "little")
+        if flags & 1:  # hash-based (PEP 552): current when the source's hash is its own
+            fresh += head[8:16] == importlib.util.source_hash(src.read_bytes())
+        else:  # the source's time and size, as the import system checks them
+            fresh += (int.from_bytes(head[8:12], "little") == int(st.st_mtime) & 0xFFFFFFFF
+                      and int.from_bytes(head[12:16], "little") == st.st_size & 0xFFFFFFFF)
+    return fresh / len(sources) if sources else 0.0
+
+
+def machine_line(load_before: tuple[float, float, float]) -> str:
+    """How the table was measured: the load averages before and after, and rubexp's bytecode
+    (:func:`bytecode_share`)."""
+    after = os.getloadavg()
+    return (f"Load average (1/5/15 min) before {'/'.join(f'{x:.2f}' for x in load_before)}, "
+            f"after {'/'.join(f'{x:.2f}' for x in after)}; rubexp modules with current "
+            f"bytecode: {100 * bytecode_share():.0f} %.")
 
 
 def format_command_rows(rows: Sequence[CommandRow], source: str, jobs: int) -> str:

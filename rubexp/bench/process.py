@@ -262,11 +262,14 @@ def _table1(work: Path) -> str:
 
 
 def _commands_table(sweep: Path, work: Path, label: str) -> str:
-    from rubexp.bench._commands import command_rows, format_command_rows
+    import os
+
+    from rubexp.bench._commands import command_rows, format_command_rows, machine_line
     from rubexp.pipeline.executors import default_jobs
 
+    load = os.getloadavg()
     rows = command_rows(sweep, work, jobs=default_jobs())
-    return format_command_rows(rows, label, default_jobs())
+    return f"{format_command_rows(rows, label, default_jobs())}\n{machine_line(load)}"
 
 
 def commands() -> str:

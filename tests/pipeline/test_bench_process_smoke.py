@@ -119,3 +119,26 @@ def test_tail_run_refuses_a_length_beyond_the_record(tmp_path: Path, two_record_
                                                      ) -> None:
     with pytest.raises(SettingsError, match="cannot keep"):
         bench.tail_run(two_record_run, tmp_path / "tail", 100.0)
+
+
+def test_the_bytecode_share_tells_compiled_modules_from_stale_ones(tmp_path: Path) -> None:
+    # Table 1b says whether rubexp ran from compiled bytecode (an installed package) or
+    # compiled every module in every process (a source tree without .pyc files)
+    import py_compile
+
+    from rubexp.bench import _commands
+
+    pkg = tmp_path / "fake_pkg"
+    pkg.mkdir()
+    for name in ("__init__", "a", "b", "c", "d"):
+        (pkg / f"{name}.py").write_text(f"X = {name!r}\n")
+    assert _commands.bytecode_share(pkg) == 0.0  # nothing compiled
+    for name in ("__init__", "a", "b", "c"):
+        py_compile.compile(str(pkg / f"{name}.py"), doraise=True)
+    assert _commands.bytecode_share(pkg) == pytest.approx(4 / 5)
+    (pkg / "a.py").write_text("X = 'changed, longer'\n")  # its .pyc no longer current
+    assert _commands.bytecode_share(pkg) == pytest.approx(3 / 5)
+    py_compile.compile(str(pkg / "d.py"), doraise=True,
+                       invalidation_mode=py_compile.PycInvalidationMode.CHECKED_HASH)
+    assert _commands.bytecode_share(pkg) == pytest.approx(4 / 5)  # a hash-based .pyc counts
+    assert "bytecode: " in _commands.machine_line((0.0, 0.0, 0.0))
