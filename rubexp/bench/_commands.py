@@ -90,9 +90,11 @@ def _rubexp(*args: str) -> list[str]:
 
 
 def command_rows(run_dir: str | Path, work: str | Path, *, jobs: int, pairs: int = PAIRS,
-                 rows: Sequence[str] = tuple(TARGETS)) -> list[CommandRow]:
+                 rows: Sequence[str] = tuple(TARGETS), first_pair: int = 0
+                 ) -> list[CommandRow]:
     """Time ``rows`` (of :data:`TARGETS`) as commands on ``run_dir``, ``pairs`` alternating
-    pairs each, outputs under ``work``; ``jobs``: N."""
+    pairs each, outputs under ``work``; ``jobs``: N; ``first_pair``: the number of the first
+    pair (an odd one starts with the partner), for pairs timed in rounds apart."""
     run, out = str(run_dir), Path(work)
     floor = [sys.executable, "-c", FLOOR_CODE, run]
     n = str(jobs)
@@ -112,7 +114,7 @@ def command_rows(run_dir: str | Path, work: str | Path, *, jobs: int, pairs: int
         _timed(commands[RERUN_ROW][0])  # untimed: makes that output (and its report) current
     walls: dict[str, list[float]] = {r: [] for r in rows}
     partners: dict[str, list[float]] = {r: [] for r in rows}
-    for k in range(max(int(pairs), 1)):
+    for k in range(first_pair, first_pair + max(int(pairs), 1)):
         for r in rows:
             cmd, partner = commands[r]
             if k % 2 == 0:
