@@ -23,8 +23,11 @@ from collections.abc import Iterable
 __all__ = ["ASSEMBLY_MODULES", "REPORT_MODULES", "import_ahead"]
 
 #: What the run-level steps (:meth:`~rubexp.pipeline.assemble.RunAssembler.finish`) import.
+#: Not scipy.stats: its one user, the eccentricity's fit, runs on a worker whenever there is
+#: a pool (and this process imports these only then); importing it here cost about 0.4 CPU-s
+#: taken from the workers.
 ASSEMBLY_MODULES: tuple[str, ...] = (
-    "pandas", "scipy.stats", "scipy.optimize",
+    "pandas", "scipy.optimize",
     "rubexp.pipeline.verdict_run", "rubexp.pipeline.regime_pass",
     "rubexp.pipeline.window_checks", "rubexp.pipeline.products.forces",
     "rubexp.analysis.eccentricity", "rubexp.analysis.free_whirl", "rubexp.analysis.spin",

@@ -11,7 +11,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from rubexp.pipeline.executors import BATCH_PRELOAD, PRELOAD, REPORT_PRELOAD
+import pytest
+
+from rubexp.pipeline.executors import BATCH_PRELOAD, PRELOAD, REPORT_PRELOAD, default_jobs
 from rubexp.pipeline.import_ahead import ASSEMBLY_MODULES, REPORT_MODULES
 
 REPO = Path(__file__).resolve().parents[2]
@@ -56,3 +58,22 @@ print(json.dumps([m for m in ("pandas", "matplotlib") if m in sys.modules]))
 """)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout) == []
+
+
+@pytest.mark.skipif(default_jobs() < 2, reason="a pool needs two CPUs (one job: no pool)")
+def test_the_parent_of_a_pool_run_needs_no_scipy_stats(case1_run_dir: Path,
+                                                         tmp_path: Path) -> None:
+    # the eccentricity's fit, scipy.stats's one user, runs on a worker whenever there is a
+    # pool: the thread does not import it (it took the workers' CPU), and nothing after the
+    # records asks for it
+    proc = _fresh_python(f"""
+import json, sys
+from rubexp.pipeline.process import process_run
+res = process_run({str(case1_run_dir)!r}, out_dir={str(tmp_path / "out")!r}, force=True,
+                  jobs=2)
+print(json.dumps([res.status, res.n_failed, "scipy.stats" in sys.modules,
+                  "pandas" in sys.modules]))
+""")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout.splitlines()[-1]) == ["processed", 0, False, True]
+
