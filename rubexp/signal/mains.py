@@ -10,14 +10,25 @@ contact judgement survives it.
 A stator line at the mains is told from motion by the physics of the rig: the stator is
 moved only through the contact, whose force acts on both bodies alike, so at any frequency
 but the shaft's (where the unbalance drives the rotor) the rotor's and the stator's lines
-carry the same force: ``|Z_r(f) X_r(f)| = |Z_s(f) X_s(f)|``, with ``Z = m (w_n^2 (1 + i eta)
-- w^2)`` each body's impedance from rig.toml. Where the force the stator's line needs exceeds
-the rotor's by more than ``1 / SHARED_FRACTION``, with each impedance taken at the end of its
-natural frequency's :data:`IMPEDANCE_TOLERANCE` that favours motion (so that a line near
-either resonance is kept), the line is hum: its sinusoid (steady over the whole record, as a
-hum is) is removed from the acceleration. A line that the rotor carries is motion, or cannot
-be told from it (a whirl or a shaft multiple at the mains, a contact force's harmonic on a
-stator near its resonance), and stays.
+carry the same force, in opposite directions: ``Z_r(f) X_r(f) = -Z_s(f) X_s(f)`` in each
+sense, with ``Z = m (w_n^2 (1 + i eta) - w^2)`` each body's impedance from rig.toml. Two
+tests, each with the impedances taken where, within the natural frequencies'
+:data:`IMPEDANCE_TOLERANCE`, they favour motion (so that a line near either resonance is
+kept):
+
+* the magnitudes: the force the stator's line needs must not exceed the rotor's by more than
+  ``1 / SHARED_FRACTION``;
+* the balance: the two forces must cancel to within ``SHARED_FRACTION`` of the stator's,
+  ``min |Z_r X_r + Z_s X_s| <= SHARED_FRACTION |Z_s X_s|`` (both senses summed), where the
+  rotor's line stands :data:`LINE_FACTOR` above its own noise (below, its phase is noise).
+  The cables put hum on the proximeters too, at phases of their own: the rotor then shows a
+  line at the mains whose size may pass the first test, but whose phase has nothing to do
+  with the stator's.
+
+A line that fails either is hum: its sinusoid (steady over the whole record, as a hum is) is
+removed from the acceleration. A line that passes both is motion, or cannot be told from it
+(a whirl or a shaft multiple at the mains, a contact force's harmonic on a stator near its
+resonance), and stays.
 """
 
 from __future__ import annotations
@@ -34,7 +45,7 @@ if TYPE_CHECKING:
 
 __all__ = ["MAINS_HZ", "MAINS_TOLERANCE", "HumLine", "MainsHum", "remove_mains_hum",
            "HARMONICS", "SHARED_FRACTION", "LINE_FACTOR", "IMPEDANCE_TOLERANCE",
-           "impedance_n_m", "hum_columns"]
+           "impedance_n_m", "imbalance", "hum_columns"]
 
 #: The mains frequencies, and how far the grid's frequency strays from them (EN 50160: +-1 %).
 MAINS_HZ = (50.0, 60.0)
@@ -67,6 +78,10 @@ class HumLine:
         The rotor orbit's line at the same frequency (both senses, m).
     force_ratio : float
         The force the rotor's line carries over the force the stator's line needs.
+    imbalance : float
+        What is left of the two forces' sum, over the stator's (0 for a line the contact
+        drives; the smallest over the impedances' tolerance; 0 where the rotor's line is
+        within its noise).
     removed : bool
         Whether it was taken as hum and removed.
     why : str
@@ -76,6 +91,7 @@ class HumLine:
     stator_m: float
     rotor_m: float
     force_ratio: float
+    imbalance: float
     removed: bool
     why: str
 
@@ -108,6 +124,33 @@ def impedance_n_m(mass_kg: float, natural_frequency_hz: float, loss_factor: floa
     return min(vals) if towards == "low" else max(vals)
 
 
+def imbalance(stator_acc: tuple[complex, complex], rotor_m: tuple[complex, complex],
+              f_hz: float, rig: Rig, *, tolerance: float = IMPEDANCE_TOLERANCE) -> float:
+    """``min sum_s |Z_r X_r,s + Z_s X_s,s| / sum_s |Z_s X_s,s|`` over both senses ``s`` of a
+    line at ``f_hz``: the stator's acceleration amplitudes ``stator_acc`` (m/s^2, at ``+f``
+    and ``-f``) and the rotor's displacement ones ``rotor_m``, with the complex impedances of
+    :func:`impedance_n_m` minimised over both natural frequencies' ``tolerance`` (a line the
+    contact drives gives 0)."""
+    w = 2 * math.pi * f_hz
+    xs = -np.asarray(stator_acc, dtype=complex) / w ** 2
+    xr = np.asarray(rotor_m, dtype=complex)
+    grid = np.linspace(1 - tolerance, 1 + tolerance, 41)
+
+    def z(mass: float, fn: float, eta: float) -> NDArray[np.complex128]:
+        return np.asarray(mass * ((2 * math.pi * fn * grid) ** 2 * (1 + 1j * eta) - w ** 2),
+                          dtype=complex)
+
+    z_r = z(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz, rig.rotor_loss_factor)
+    z_s = z(rig.stator_mass_kg, rig.stator_natural_frequency_hz, rig.stator_loss_factor)
+    fs_ = z_s[None, :, None] * xs[None, None, :]  # (rotor grid, stator grid, sense)
+    fr_ = z_r[:, None, None] * xr[None, None, :]
+    den = np.abs(fs_).sum(axis=2)
+    num = np.abs(fr_ + fs_).sum(axis=2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(den > 0, num / den, np.inf)
+    return float(np.min(ratio))
+
+
 def _phasor(t: NDArray[np.float64], w: NDArray[np.float64], f_hz: float
             ) -> NDArray[np.complex128]:
     """``exp(-2 pi i f t)``, Hann-windowed: what :func:`_project` takes a line's amplitudes
@@ -134,6 +177,17 @@ def _bins(freq: NDArray[np.float64], bands_hz: tuple[tuple[float, float], ...]
                     min(math.ceil(hi / step) + 2, (n - 1) // 2) + 1) for lo, hi in bands_hz]
     signed = np.concatenate(ks) if ks else np.zeros(0, dtype=np.intp)
     return np.unique(np.where(signed >= 0, signed, signed + n))
+
+
+def _ring(freq: NDArray[np.float64], f_hz: float, bin_hz: float) -> NDArray[np.intp]:
+    """Positions in ``freq`` (a ``numpy.fft.fftfreq`` grid) of the bins 5 to 30 of the
+    record's bins ``bin_hz`` from ``+-f_hz``, the ring whose median is a line's noise."""
+    cand = _bins(freq, ((f_hz - 30 * bin_hz, f_hz - 5 * bin_hz),
+                        (f_hz + 5 * bin_hz, f_hz + 30 * bin_hz),
+                        (-f_hz - 30 * bin_hz, -f_hz - 5 * bin_hz),
+                        (-f_hz + 5 * bin_hz, -f_hz + 30 * bin_hz)))
+    near = np.abs(np.abs(freq[cand]) - f_hz)
+    return cand[(near >= 5 * bin_hz) & (near <= 30 * bin_hz)]
 
 
 def _peak(both: NDArray[np.float64], freq: NDArray[np.float64], cand: NDArray[np.intp],
@@ -184,6 +238,8 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
     n_pad = PAD * n
     spec = np.fft.fft((acc - acc.mean()) * w, n_pad)
     freq = np.fft.fftfreq(n_pad, 1.0 / fs).astype(float)
+    rotor_spec = np.fft.fft((rotor - rotor.mean()) * w)
+    rotor_freq = np.fft.fftfreq(n, 1.0 / fs).astype(float)
     found: list[HumLine] = []
     hum = np.zeros(n, dtype=complex)
     for base in MAINS_HZ:
@@ -200,12 +256,7 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
             f = _peak(both, freq, cand, f0 - span, f0 + span)
             if f is None:
                 continue
-            near_bins = _bins(freq, ((f - 30 * bin_hz, f - 5 * bin_hz),
-                                     (f + 5 * bin_hz, f + 30 * bin_hz),
-                                     (-f - 30 * bin_hz, -f - 5 * bin_hz),
-                                     (-f + 5 * bin_hz, -f + 30 * bin_hz)))
-            near = np.abs(np.abs(freq[near_bins]) - f)
-            ring = near_bins[(near >= 5 * bin_hz) & (near <= 30 * bin_hz)]
+            ring = _ring(freq, f, bin_hz)
             floor = (float(np.median(np.sqrt(np.abs(spec[ring]) ** 2))) / w_sum
                      if ring.size else 0.0)
             e = _phasor(t, w, f)
@@ -214,6 +265,9 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
                 continue  # no line here
             w2 = (2 * math.pi * f) ** 2
             rp, rm = _project(rotor, e, w_sum)
+            # the rotor line's phase means something where it stands above its own noise
+            r_floor = float(np.median(np.abs(rotor_spec[_ring(rotor_freq, f, bin_hz)]))
+                            ) / w_sum
             stator_m = (abs(p) + abs(m)) / w2
             rotor_m = abs(rp) + abs(rm)
             z_r = impedance_n_m(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz,
@@ -221,15 +275,19 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
             z_s = impedance_n_m(rig.stator_mass_kg, rig.stator_natural_frequency_hz,
                                 rig.stator_loss_factor, f, towards="low")
             ratio = rotor_m * z_r / (stator_m * z_s) if stator_m * z_s > 0 else math.inf
-            if ratio >= SHARED_FRACTION:
-                found.append(HumLine(f, stator_m, rotor_m, ratio, False,
+            left = (imbalance((p, m), (rp, rm), f, rig)
+                    if max(abs(rp), abs(rm)) >= LINE_FACTOR * r_floor else 0.0)
+            if ratio >= SHARED_FRACTION and left <= SHARED_FRACTION:
+                found.append(HumLine(f, stator_m, rotor_m, ratio, left, False,
                                      "the rotor carries its force"))
                 continue
             e = np.exp(2j * np.pi * f * t)
             hum += p * e + m * np.conj(e)
-            found.append(HumLine(f, stator_m, rotor_m, ratio, True,
+            found.append(HumLine(f, stator_m, rotor_m, ratio, left, True,
                                  "the rotor does not carry its force: no contact moves the "
-                                 "stator so"))
+                                 "stator so" if ratio < SHARED_FRACTION else
+                                 "the rotor's line does not balance the stator's force: the "
+                                 "proximeters' hum, not a contact's"))
     return MainsHum(acc - hum if found and any(x.removed for x in found) else acc,
                     tuple(found))
 
