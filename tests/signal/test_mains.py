@@ -139,3 +139,23 @@ def test_a_line_at_the_shaft_speed_near_the_mains_stays() -> None:
     # the same line is judged by the force tests alone when the shaft is elsewhere
     elsewhere = remove_mains_hum(acc, rotor, FS, RIG, shaft_hz=(10.0, 10.1))
     assert elsewhere.lines[0].why != out.lines[0].why
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=st.integers(8, 5000), fs=st.floats(10.0, 1e5),
+       bands=st.lists(st.tuples(st.floats(-0.6, 0.6), st.floats(0.0, 0.3)), min_size=1,
+                      max_size=4))
+def test_the_search_bins_hold_every_bin_of_their_bands(n: int, fs: float,
+                                                       bands: list[tuple[float, float]]) -> None:
+    # the hum search tests only these candidates: they must hold every bin a test of the
+    # whole spectrum would pick, so that the lines found are the same to the bit
+    from rubexp.signal.mains import _bins
+
+    freq = np.fft.fftfreq(n, 1.0 / fs)
+    hz = tuple((lo * fs, (lo + width) * fs) for lo, width in bands)
+    cand = _bins(freq, hz)
+    assert np.all(np.diff(cand) > 0)  # ascending, each once
+    assert cand.min(initial=0) >= 0 and cand.max(initial=0) < n
+    for lo, hi in hz:
+        whole = np.flatnonzero((freq >= lo) & (freq <= hi))
+        assert np.isin(whole, cand).all()
