@@ -132,10 +132,12 @@ def contact_hold(force_n: ArrayLike, z_rel_m: ArrayLike, sample_rate_hz: float,
     m = f.size // per
     if m < 4 or f.shape != z.shape:
         return ContactHold.unknown()
+    from scipy.special import betainc, log_ndtr
+
+    from rubexp.analysis.forces import contact_normal
+
     f = f - f.mean()
-    z = z - z.mean()
-    r = np.abs(z)
-    n = np.real(f * np.conj(z / np.where(r > 0, r, 1.0)))
+    n = np.real(f * np.conj(contact_normal(z - z.mean())))
     # the noise: the median of the force's one-sided spectrum over (highpass, band)
     win = np.hanning(n.size)
     psd = 2.0 * np.abs(np.fft.rfft((n - n.mean()) * win)) ** 2 / (fs * float(np.sum(win ** 2)))
@@ -148,22 +150,19 @@ def contact_hold(force_n: ArrayLike, z_rel_m: ArrayLike, sample_rate_hz: float,
     unmeasured = float(np.sqrt(np.sum(np.abs(spec[low_band]) ** 2))) / f.size
     sigma = math.hypot(noise, unmeasured)
     values = n[:m * per].reshape(m, per).mean(axis=1)
-    mean = float(np.mean(n))
-    below = float(np.mean(values < 0.0))
-    away = 2.0 * below
-    from scipy.special import betainc, log_ndtr
-
+    negative = values < 0.0
+    k = int(np.count_nonzero(negative))
+    away = 2.0 * k / m
     # the share below zero, k of m, under Jeffreys' prior: P(f0 <= (1 - FULL) / 2); at least
     # the probability that no value's force is at zero, prod_j Phi(N_j / sigma) (where every
     # value stands clear of zero, the few values of a short window say more than their count)
-    k = int(np.count_nonzero(values < 0.0))
     held = max(float(betainc(k + 0.5, m - k + 0.5, (1.0 - FULL_CONTACT_FRACTION) / 2.0)),
                math.exp(float(np.sum(log_ndtr(values / sigma)))))
     if held < 0.5:
         # lifting off, but maybe in a part of the window only: its blocks with no value below
         # zero are at the bore; the window is what most blocks show (as judge_contact does
         # with the radius), sure by the share of blocks that agree
-        blocks = np.array_split(values < 0.0, max(1, min(MAX_BLOCKS, m // BLOCK_VALUES)))
+        blocks = np.array_split(negative, max(1, min(MAX_BLOCKS, m // BLOCK_VALUES)))
         clean = float(np.mean([not b.any() for b in blocks]))
         held = clean if clean > 0.5 else 1.0 - (1.0 - held) * (1.0 - clean)
-    return ContactHold(mean, float(values.min()), sigma, away, held)
+    return ContactHold(float(np.mean(n)), float(values.min()), sigma, away, held)

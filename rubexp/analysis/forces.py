@@ -48,7 +48,7 @@ from rubexp._validate import RubexpError, check_number
 from rubexp.rig import Rig
 
 __all__ = [
-    "ContactForces", "derivative", "stator_coefficients", "stator_force",
+    "ContactForces", "contact_normal", "derivative", "stator_coefficients", "stator_force",
     "lowpass_correction", "undo_lowpass", "contact_forces", "slip_velocity",
     "window_force_columns", "FORCE_COLUMNS", "SLIP_SIGMAS", "MIN_INDEPENDENT",
     "quasi_static_stator",
@@ -214,6 +214,13 @@ class ContactForces:
     band_hz: float
 
 
+def contact_normal(z_rel_m: ArrayLike) -> NDArray[np.complex128]:
+    """The contact's unit normal per sample, ``n = z_rel / |z_rel|`` (0 where ``z_rel`` is)."""
+    z = np.asarray(z_rel_m, dtype=np.complex128)
+    r = np.abs(z)
+    return np.asarray(z / np.where(r > 0, r, 1.0), dtype=np.complex128)
+
+
 def slip_velocity(z_rel_m: ArrayLike, speed_hz: ArrayLike, sample_rate_hz: float,
                   contact_radius_m: float) -> NDArray[np.float64]:
     """Sliding speed at the contact, ``Im(z_rel' conj(n)) + a Omega`` (m/s, per sample).
@@ -224,8 +231,7 @@ def slip_velocity(z_rel_m: ArrayLike, speed_hz: ArrayLike, sample_rate_hz: float
     (``a Omega + C w`` of the paper for a circular whirl ``w``).
     """
     z = np.asarray(z_rel_m, dtype=np.complex128)
-    r = np.abs(z)
-    n = z / np.where(r > 0, r, 1.0)
+    n = contact_normal(z)
     dz = derivative(z, sample_rate_hz)
     omega = 2 * math.pi * np.asarray(speed_hz, dtype=float)
     return np.asarray(np.imag(dz * np.conj(n)) + contact_radius_m * omega, dtype=float)
@@ -259,7 +265,7 @@ def contact_forces(force_n: ArrayLike, z_rel_m: ArrayLike, speed_hz: ArrayLike,
                           field="force_n/z_rel_m/in_contact",
                           expected="1-D arrays over the same samples (>= 3)")
     r = np.abs(z)
-    fn = f * np.conj(z / np.where(r > 0, r, 1.0))
+    fn = f * np.conj(contact_normal(z))
     v = slip_velocity(z, speed_hz, fs, contact_radius_m)
     return ContactForces(fn.real.copy(), fn.imag.copy(), v, r, derivative(r, fs), mask,
                          fs, check_number(band_hz, "band_hz", positive=True))

@@ -49,7 +49,7 @@ if TYPE_CHECKING:
 
 __all__ = ["MAINS_HZ", "MAINS_TOLERANCE", "HumLine", "MainsHum", "remove_mains_hum",
            "HARMONICS", "SHARED_FRACTION", "LINE_FACTOR", "IMPEDANCE_TOLERANCE",
-           "impedance_n_m", "imbalance", "hum_columns", "SHAFT_MULTIPLES"]
+           "impedance_n_m", "imbalance", "hum_columns"]
 
 #: The mains frequencies, and how far the grid's frequency strays from them (EN 50160: +-1 %).
 MAINS_HZ = (50.0, 60.0)
@@ -61,11 +61,6 @@ HARMONICS = (1, 2, 3)
 #: motion, or more), and the factor 2 leaves room for the masses' and the supports' errors
 #: (anisotropic supports split the rotor's natural frequency by a few %).
 SHARED_FRACTION = 0.5
-#: The multiples of the shaft speed where the rotor's line is driven by more than the contact
-#: (the unbalance drives the 1X), so that the forces need not balance: a mains line there
-#: cannot be told from it and stays. (Only the 1X: a hum that a 2X or 3X happens to meet is
-#: still hum; on the lab box, seed 1225, a 50 Hz hum met the 3X of 16.68 Hz.)
-SHAFT_MULTIPLES = (1,)
 #: The relative tolerance of the natural frequencies in the impedances.
 IMPEDANCE_TOLERANCE = 0.1
 #: A line stands this many times above the local median of the windowed spectrum's amplitude:
@@ -121,16 +116,24 @@ class MainsHum:
 PAD = 4
 
 
+def _impedances(mass_kg: float, natural_frequency_hz: float, loss_factor: float, f_hz: float,
+                tolerance: float) -> NDArray[np.complex128]:
+    """``Z(f) = m (w_n^2 (1 + i eta) - w^2)`` (N/m) of a body over 41 natural frequencies
+    spanning its ``tolerance`` (the one natural frequency when it is 0)."""
+    fn = natural_frequency_hz * (np.linspace(1 - tolerance, 1 + tolerance, 41) if tolerance
+                                 else np.ones(1))
+    return np.asarray(mass_kg * ((2 * math.pi * fn) ** 2 * (1 + 1j * loss_factor)
+                                 - (2 * math.pi * f_hz) ** 2), dtype=np.complex128)
+
+
 def impedance_n_m(mass_kg: float, natural_frequency_hz: float, loss_factor: float,
                   f_hz: float, *, towards: str = "", tolerance: float = IMPEDANCE_TOLERANCE
                   ) -> float:
     """``|Z(f)| = m |w_n^2 (1 + i eta) - w^2|`` (N/m) of a body; ``towards="low"`` / ``"high"``:
     the smallest / largest over its natural frequency's ``tolerance``."""
-    grid = [natural_frequency_hz] if not towards else list(
-        natural_frequency_hz * np.linspace(1 - tolerance, 1 + tolerance, 41))
-    vals = [mass_kg * abs((2 * math.pi * fn) ** 2 * (1 + 1j * loss_factor)
-                          - (2 * math.pi * f_hz) ** 2) for fn in grid]
-    return min(vals) if towards == "low" else max(vals)
+    vals = np.abs(_impedances(mass_kg, natural_frequency_hz, loss_factor, f_hz,
+                              tolerance if towards else 0.0))
+    return float(vals.min() if towards == "low" else vals.max())
 
 
 def imbalance(stator_acc: tuple[complex, complex], rotor_m: tuple[complex, complex],
@@ -143,14 +146,10 @@ def imbalance(stator_acc: tuple[complex, complex], rotor_m: tuple[complex, compl
     w = 2 * math.pi * f_hz
     xs = -np.asarray(stator_acc, dtype=complex) / w ** 2
     xr = np.asarray(rotor_m, dtype=complex)
-    grid = np.linspace(1 - tolerance, 1 + tolerance, 41)
-
-    def z(mass: float, fn: float, eta: float) -> NDArray[np.complex128]:
-        return np.asarray(mass * ((2 * math.pi * fn * grid) ** 2 * (1 + 1j * eta) - w ** 2),
-                          dtype=complex)
-
-    z_r = z(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz, rig.rotor_loss_factor)
-    z_s = z(rig.stator_mass_kg, rig.stator_natural_frequency_hz, rig.stator_loss_factor)
+    z_r = _impedances(rig.rotor_mass_kg, rig.rotor_natural_frequency_hz, rig.rotor_loss_factor,
+                      f_hz, tolerance)
+    z_s = _impedances(rig.stator_mass_kg, rig.stator_natural_frequency_hz,
+                      rig.stator_loss_factor, f_hz, tolerance)
     fs_ = z_s[None, :, None] * xs[None, None, :]  # (rotor grid, stator grid, sense)
     fr_ = z_r[:, None, None] * xr[None, None, :]
     den = np.abs(fs_).sum(axis=2)
@@ -158,13 +157,6 @@ def imbalance(stator_acc: tuple[complex, complex], rotor_m: tuple[complex, compl
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = np.where(den > 0, num / den, np.inf)
     return float(np.min(ratio))
-
-
-def _on_shaft_multiple(f_hz: float, shaft_hz: tuple[float, float], width_hz: float) -> bool:
-    """Whether ``f_hz`` lies within ``width_hz`` of the shaft speed's range times one of
-    :data:`SHAFT_MULTIPLES`."""
-    lo, hi = shaft_hz
-    return any(k * lo - width_hz <= f_hz <= k * hi + width_hz for k in SHAFT_MULTIPLES)
 
 
 def _phasor(t: NDArray[np.float64], w: NDArray[np.float64], f_hz: float
@@ -247,8 +239,8 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
         low-pass (harmonics above it are not looked for).
     shaft_hz : (float, float), optional
         The shaft speed's range over the record: a line within two bins of it is the
-        shaft's (the unbalance and the supports drive the rotor there, so the forces
-        need not balance), and stays.
+        shaft's 1X (the unbalance drives the rotor there, so the forces need not
+        balance), and stays.
     """
     n = acc.shape[0]
     fs = float(sample_rate_hz)
@@ -284,7 +276,11 @@ def remove_mains_hum(acc: NDArray[np.complex128], rotor: NDArray[np.complex128],
             p, m = _project(acc, e, w_sum)
             if max(abs(p), abs(m)) < LINE_FACTOR * floor:
                 continue  # no line here
-            if shaft_hz is not None and _on_shaft_multiple(f, shaft_hz, 2 * bin_hz):
+            # the unbalance drives the rotor's 1X, so the forces need not balance there: a
+            # mains line at the shaft speed cannot be told from it (only the 1X: a hum that
+            # a 2X or 3X meets is still hum, as a 50 Hz hum at the 3X of 16.68 Hz was)
+            if shaft_hz is not None and \
+                    shaft_hz[0] - 2 * bin_hz <= f <= shaft_hz[1] + 2 * bin_hz:
                 found.append(HumLine(f, 0.0, 0.0, math.nan, math.nan, False,
                                      "at the shaft speed: the rotor's own 1X, which the "
                                      "unbalance drives"))
