@@ -186,6 +186,14 @@ def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> R
                           (*d.tests, force, KinematicTest("bore_reached", top, 1.0, bound)))
 
 
+def _force_decides(d: RegimeDecision, held: float, why: str) -> RegimeDecision:
+    """``d`` with its contact test's confidence raised to ``held`` (the force's) and the
+    reason ``why``."""
+    tests = tuple(KinematicTest(t.name, t.statistic, t.threshold, max(t.confidence, held))
+                  if t.name.startswith("contact_") else t for t in d.tests)
+    return RegimeDecision(d.regime, min(t.confidence for t in tests), (*d.reasons, why), tests)
+
+
 def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: float,
                    away: float, held: float, consistency: float = 1.0,
                    resolved: bool = True) -> RegimeDecision:
@@ -198,10 +206,21 @@ def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: f
     resolve: with ``held >= 0.5`` the decision stands at a confidence of at most ``held``;
     below, the regime is ``partial_rub`` at ``1 - held``, and at most the relative orbit's
     ``consistency`` (the force is projected on the orbit's direction: an orbit the noise model
-    does not explain, a sensor's scale wrong, gives no force to trust either). Decisions of no
-    full contact are returned as they are. Where the force is not ``resolved`` (its mean
-    within ``K_SIGMA`` of its uncertainty) it cannot decide: a force at zero much of the time
-    (``held < 0.5``) then leaves the full contact at most a coin toss, 0.5.
+    does not explain, a sensor's scale wrong, gives no force to trust either). Where the force
+    is not ``resolved`` (its mean within ``K_SIGMA`` of its uncertainty) it cannot decide: a
+    force at zero much of the time (``held < 0.5``) then leaves the full contact at most a
+    coin toss, 0.5.
+
+    The force and the relative radius judge the same thing, whether the rotor stays at the
+    bore, and the force does it directly: it is zero wherever the rotor is not there, whatever
+    direction it is projected on. A full contact whose force stands ``K_SIGMA`` of its
+    uncertainty clear of zero at every independent value (``lowest_n``) is at the bore
+    throughout with probability ``held``, however weakly its radius shows it (a margin the
+    measurement's errors blur, a spread beyond the noise model: ``consistency``): its
+    contact test is at least ``held``. A partial contact keeps its radius's test: a sensor's
+    scale wrong turns the projection's direction enough for it to reach zero while the rotor
+    stays at the bore (both proximeters' scale halved on the case-1 sample: two rolling
+    windows then read as partial rubs whose force is at zero part of the time).
     """
     if d.regime not in FULL_REGIMES or not math.isfinite(held):
         return d
@@ -217,8 +236,15 @@ def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: f
              f"the time (its lowest {lowest_n:.3g} N): at the bore throughout with "
              f"probability {held:.2f}")
     if held >= 0.5:
-        return RegimeDecision(d.regime, min(d.confidence, held), (*d.reasons, force),
+        kept = RegimeDecision(d.regime, min(d.confidence, held), (*d.reasons, force),
                               (*d.tests, test))
+        contact = next((t.confidence for t in d.tests if t.name.startswith("contact_")), 1.0)
+        if not (lowest_n >= K_SIGMA * sigma_n and contact < held):
+            return kept
+        why = (f"its lowest {lowest_n / sigma_n:.1f} sigma clear of zero: the rotor presses on "
+               f"the bore throughout, however weakly the radius shows it (contact test "
+               f"{contact:.2g}, orbit consistency {consistency:.2g})")
+        return _force_decides(kept, held, why)
     why = (f"{force}, so the rotor leaves the bore in gaps the radius does not resolve: a "
            "partial rub")
     radius = tuple(r for r in d.reasons if r.startswith("relative radius"))

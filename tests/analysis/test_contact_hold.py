@@ -82,6 +82,38 @@ def test_an_unresolved_force_at_zero_leaves_a_coin_toss() -> None:
     assert weigh_lift_off(d, 0.13, 0.01, 0.052, 0.0, 0.99, resolved=False) is d
 
 
+def test_a_force_clear_of_zero_decides_a_contact_the_radius_blurs() -> None:
+    """A slipping full contact whose relative radius spreads 0.70-1.29 C, far beyond its noise
+    model (orbit consistency 0, its contact test 0), while the normal force, 0.39 N +- 0.033
+    N, never comes within 3.2 sigma of zero (lab box seed 1225, rig 3, 3.16 Hz, truth slipping
+    throughout): right at confidence 0 before; the force decides the contact, so the
+    confidence is the force's. A force that dips within 3 sigma of zero decides nothing
+    (seed 633647088, rig 2: a partial rub, its lowest 1.07 sigma), nor does one for a
+    partial contact."""
+    from rubexp.analysis.classify import KinematicTest, RegimeDecision, weigh_lift_off
+
+    tests = (KinematicTest("contact_full", 0.70, 0.685, 0.0),
+             KinematicTest("whirl_sense", 201.8, 0.0, 1.0),
+             KinematicTest("slip_z", 50.4, 3.0, 1.0))
+    d = RegimeDecision("backward_slipping", 0.0, ("full contact (100.0 %)",), tests)
+    out = weigh_lift_off(d, 0.392, 0.105, 0.0329, 0.0, 0.9946, consistency=0.0)
+    assert out.regime == "backward_slipping"
+    assert out.confidence == pytest.approx(0.9946)
+    assert {t.name: t.confidence for t in out.tests}["contact_full"] == pytest.approx(0.9946)
+    assert any("clear of zero" in r for r in out.reasons)
+    # the whirl's own tests still bound it
+    weak = RegimeDecision("backward_slipping", 0.0, d.reasons,
+                          (*tests[:2], KinematicTest("slip_z", 3.2, 3.0, 0.58)))
+    assert weigh_lift_off(weak, 0.392, 0.105, 0.0329, 0.0, 0.9946).confidence == \
+        pytest.approx(0.58)
+    # lowest 1.07 sigma above zero: the radius's doubt stands
+    dip = weigh_lift_off(d, 7.89, 0.807, 0.753, 0.0, 0.875, consistency=0.0)
+    assert dip.confidence == 0.0
+    partial = RegimeDecision("partial_rub", 0.0, ("at the clearance 60.0 % of the time",),
+                             (KinematicTest("contact_partial", 1.2, 0.9, 0.0),))
+    assert weigh_lift_off(partial, 2.7, -1.0, 0.3, 0.45, 0.0) is partial
+
+
 def test_a_short_window_clear_of_zero_holds() -> None:
     """0.5 s (200 values of the band): none below zero and each 20 sigma clear of it."""
     force, z, _ = _window(0.5, seconds=0.5)
