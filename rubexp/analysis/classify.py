@@ -186,17 +186,17 @@ def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> R
                           (*d.tests, force, KinematicTest("bore_reached", top, 1.0, bound)))
 
 
-def _force_decides(d: RegimeDecision, held: float, why: str) -> RegimeDecision:
-    """``d`` with its contact test's confidence raised to ``held`` (the force's) and the
-    reason ``why``."""
-    tests = tuple(KinematicTest(t.name, t.statistic, t.threshold, max(t.confidence, held))
+def _force_decides(d: RegimeDecision, p: float, why: str) -> RegimeDecision:
+    """``d`` with its contact test's confidence raised to ``p`` (the force's) and the reason
+    ``why``."""
+    tests = tuple(KinematicTest(t.name, t.statistic, t.threshold, max(t.confidence, p))
                   if t.name.startswith("contact_") else t for t in d.tests)
     return RegimeDecision(d.regime, min(t.confidence for t in tests), (*d.reasons, why), tests)
 
 
 def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: float,
                    away: float, held: float, consistency: float = 1.0,
-                   resolved: bool = True) -> RegimeDecision:
+                   resolved: bool = True, magnitude_n: float = math.nan) -> RegimeDecision:
     """A full contact weighed with its normal force (:mod:`rubexp.analysis.contact_hold`).
 
     ``held`` is the probability that the rotor is at the bore ``FULL_CONTACT_FRACTION`` of
@@ -217,11 +217,27 @@ def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: f
     uncertainty clear of zero at every independent value (``lowest_n``) is at the bore
     throughout with probability ``held``, however weakly its radius shows it (a margin the
     measurement's errors blur, a spread beyond the noise model: ``consistency``): its
-    contact test is at least ``held``. A partial contact keeps its radius's test: a sensor's
-    scale wrong turns the projection's direction enough for it to reach zero while the rotor
-    stays at the bore (both proximeters' scale halved on the case-1 sample: two rolling
-    windows then read as partial rubs whose force is at zero part of the time).
+    contact test is at least ``held``. A partial contact is at least ``1 - held`` where the
+    resolved force is at zero part of the time (``held < 0.5``) and the whole contact force,
+    normal and friction, vanishes too: its lowest magnitude (``magnitude_n``) within one
+    ``sigma_n`` of zero, where a gap of ten independent values or more puts one with
+    probability ``1 - exp(-5)`` (the noise's magnitude is Rayleigh). The projection alone does
+    not do: a sensor's scale wrong turns its direction enough for it to reach zero while the
+    rotor stays at the bore (both proximeters' scale halved on the case-1 sample: two rolling
+    windows then read as partial rubs whose normal force is at zero part of the time; with
+    the x proximeter's halved, a slipping window's whole force came down to 1.75 sigma, and
+    never below).
     """
+    if d.regime == "partial_rub" and math.isfinite(held):
+        gap = resolved and held < 0.5 and magnitude_n <= sigma_n
+        contact = next((t.confidence for t in d.tests if t.name.startswith("contact_")), 1.0)
+        if not (gap and contact < 1.0 - held):
+            return d
+        why = (f"normal force {mean_n:.3g} N +- {sigma_n:.2g} N, at zero {100 * away:.1f} % "
+               f"of the time, the whole contact force down to {magnitude_n:.2g} N: the rotor "
+               f"leaves the bore with probability {1.0 - held:.2f}, however weakly the radius "
+               f"shows it (contact test {contact:.2g}, orbit consistency {consistency:.2g})")
+        return _force_decides(d, 1.0 - held, why)
     if d.regime not in FULL_REGIMES or not math.isfinite(held):
         return d
     if not resolved:

@@ -62,7 +62,8 @@ MAX_BLOCKS = 8
 BLOCK_VALUES = 100
 #: The result columns of :meth:`ContactHold.columns`.
 HOLD_COLUMNS = ("hold_mean_force_n", "hold_lowest_force_n", "hold_force_sigma_n",
-                "hold_away_share", "hold_probability", "hold_resolved")
+                "hold_away_share", "hold_probability", "hold_resolved",
+                "hold_lowest_magnitude_n")
 
 
 @dataclass(frozen=True)
@@ -84,6 +85,11 @@ class ContactHold:
         lifts off, the share of the window's blocks that do not); where the force is not
         :attr:`resolved`, what its values would say were it (the verdict then trusts it no
         further than a coin toss).
+    lowest_magnitude_n : float
+        The lowest magnitude of the whole contact force (normal and friction) per independent
+        value (N): the force vanishes while the rotor is away, whatever direction the orbit
+        gives for its normal, so a value at the noise shows a gap that no error of the
+        contact's direction makes.
     """
 
     mean_force_n: float
@@ -91,6 +97,7 @@ class ContactHold:
     sigma_n: float
     away_share: float
     probability: float
+    lowest_magnitude_n: float = math.nan
 
     @property
     def resolved(self) -> bool:
@@ -100,7 +107,8 @@ class ContactHold:
     def columns(self) -> dict[str, float | bool]:
         """The :data:`HOLD_COLUMNS` of this window."""
         return dict(zip(HOLD_COLUMNS, (self.mean_force_n, self.lowest_force_n, self.sigma_n,
-                                       self.away_share, self.probability, self.resolved),
+                                       self.away_share, self.probability, self.resolved,
+                                       self.lowest_magnitude_n),
                         strict=True))
 
     @classmethod
@@ -150,6 +158,7 @@ def contact_hold(force_n: ArrayLike, z_rel_m: ArrayLike, sample_rate_hz: float,
     unmeasured = float(np.sqrt(np.sum(np.abs(spec[low_band]) ** 2))) / f.size
     sigma = math.hypot(noise, unmeasured)
     values = n[:m * per].reshape(m, per).mean(axis=1)
+    magnitude = float(np.abs(f[:m * per].reshape(m, per).mean(axis=1)).min())
     negative = values < 0.0
     k = int(np.count_nonzero(negative))
     away = 2.0 * k / m
@@ -165,4 +174,4 @@ def contact_hold(force_n: ArrayLike, z_rel_m: ArrayLike, sample_rate_hz: float,
         blocks = np.array_split(negative, max(1, min(MAX_BLOCKS, m // BLOCK_VALUES)))
         clean = float(np.mean([not b.any() for b in blocks]))
         held = clean if clean > 0.5 else 1.0 - (1.0 - held) * (1.0 - clean)
-    return ContactHold(float(np.mean(n)), float(values.min()), sigma, away, held)
+    return ContactHold(float(np.mean(n)), float(values.min()), sigma, away, held, magnitude)

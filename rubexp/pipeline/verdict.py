@@ -301,7 +301,8 @@ def kinematic_decision(f: RubFeatures, row: Mapping[str, Any]) -> RegimeDecision
     resolved = row.get("hold_resolved")
     return weigh_lift_off(d, mean_n, lowest_n, sigma_n, away, held,
                           consistency=f.contact_consistency,
-                          resolved=bool(resolved) if resolved is not None else True)
+                          resolved=bool(resolved) if resolved is not None else True,
+                          magnitude_n=as_float(row.get("hold_lowest_magnitude_n")))
 
 
 def _flag_entry(row: Mapping[str, Any], name: str) -> Entry:

@@ -41,6 +41,8 @@ def test_a_held_force_is_a_full_contact() -> None:
     assert h.away_share == 0.0
     assert h.probability > 0.999
     assert h.lowest_force_n == pytest.approx(1.5, abs=0.3)
+    # the whole force (normal and 10 % friction) never comes near zero either
+    assert h.lowest_magnitude_n == pytest.approx(1.5 * math.hypot(1, 0.1), abs=0.3)
 
 
 @pytest.mark.parametrize("ratio", [1.1, 1.5, 3.0])
@@ -52,6 +54,8 @@ def test_a_force_at_zero_part_of_the_time_is_no_full_contact(ratio: float) -> No
     assert h.probability < 0.01
     # the share away read from the values below zero, within the noise's smear
     assert h.away_share == pytest.approx(away, abs=0.05 + 0.2 * away)
+    # in the gaps the whole force is at its noise
+    assert h.lowest_magnitude_n <= h.sigma_n
 
 
 def test_a_force_the_integration_does_not_measure_says_nothing() -> None:
@@ -114,6 +118,30 @@ def test_a_force_clear_of_zero_decides_a_contact_the_radius_blurs() -> None:
     assert weigh_lift_off(partial, 2.7, -1.0, 0.3, 0.45, 0.0) is partial
 
 
+def test_a_gap_of_the_whole_force_backs_a_partial_contact_the_radius_blurs() -> None:
+    """A partial rub away from the bore 56 % of the time whose radius spreads beyond its
+    noise model (orbit consistency 0; issue-10 box seed 42, rig 9, 11.35 Hz): right at
+    confidence 0 before. Its normal force is at zero in the gaps and so is the whole contact
+    force (0.05 sigma): the force shows the gaps, and the partial contact is the force's
+    1 - held. A normal force at zero while the whole force stays 1.75 sigma clear of it is a
+    projection on a wrong direction (case-1 sample, x proximeter's scale halved: a slipping
+    rotor read as a partial rub), and backs nothing."""
+    from rubexp.analysis.classify import KinematicTest, RegimeDecision, weigh_lift_off
+
+    d = RegimeDecision("partial_rub", 0.0, ("at the clearance 43.0 % of the time",),
+                       (KinematicTest("contact_partial", 1.21, 0.93, 0.0),))
+    out = weigh_lift_off(d, 9.80, -4.1, 1.17, 0.56, 0.0, consistency=0.0,
+                         magnitude_n=0.06)
+    assert out.regime == "partial_rub" and out.confidence == 1.0
+    assert any("whole contact force" in r for r in out.reasons)
+    assert weigh_lift_off(d, 5.66, -0.44, 1.10, 0.028, 0.048, consistency=0.57,
+                          magnitude_n=1.93) is d
+    # nor does an unresolved force, or one that holds
+    assert weigh_lift_off(d, 2.0, -4.1, 1.17, 0.56, 0.0, magnitude_n=0.06,
+                          resolved=False) is d
+    assert weigh_lift_off(d, 9.80, 2.0, 0.1, 0.0, 0.99, magnitude_n=0.06) is d
+
+
 def test_a_short_window_clear_of_zero_holds() -> None:
     """0.5 s (200 values of the band): none below zero and each 20 sigma clear of it."""
     force, z, _ = _window(0.5, seconds=0.5)
@@ -131,5 +159,6 @@ def test_the_frame_does_not_matter(angle: float, ratio: float) -> None:
     b = contact_hold(force * r, z * r, FS, BAND, HP)
     assert b.mean_force_n == pytest.approx(a.mean_force_n, rel=1e-9)
     assert b.away_share == a.away_share
+    assert b.lowest_magnitude_n == pytest.approx(a.lowest_magnitude_n, rel=1e-9)
     assert (math.isnan(a.probability) and math.isnan(b.probability)) or \
         b.probability == pytest.approx(a.probability, rel=1e-9, abs=1e-12)
