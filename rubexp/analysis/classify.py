@@ -186,6 +186,11 @@ def corroborate_contact(d: RegimeDecision, f: RubFeatures, stator_z: float) -> R
                           (*d.tests, force, KinematicTest("bore_reached", top, 1.0, bound)))
 
 
+def _contact_confidence(d: RegimeDecision) -> float:
+    """The confidence of ``d``'s contact test (1 without one)."""
+    return next((t.confidence for t in d.tests if t.name.startswith("contact_")), 1.0)
+
+
 def _force_decides(d: RegimeDecision, p: float, why: str) -> RegimeDecision:
     """``d`` with its contact test's confidence raised to ``p`` (the force's) and the reason
     ``why``."""
@@ -197,11 +202,11 @@ def _force_decides(d: RegimeDecision, p: float, why: str) -> RegimeDecision:
 def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: float,
                    away: float, held: float, consistency: float = 1.0,
                    resolved: bool = True, magnitude_n: float = math.nan) -> RegimeDecision:
-    """A full contact weighed with its normal force (:mod:`rubexp.analysis.contact_hold`).
+    """A contact weighed with its normal force (:mod:`rubexp.analysis.contact_hold`).
 
     ``held`` is the probability that the rotor is at the bore ``FULL_CONTACT_FRACTION`` of
     the time or more, read from the share ``away`` of the time its force is zero (NaN without
-    a stator force: then ``d`` is returned as it is). A full
+    a stator force: then ``d`` is returned as it is; so are decisions of no contact). A full
     contact whose force vanishes for longer is a partial rub whose gaps the radius does not
     resolve: with ``held >= 0.5`` the decision stands at a confidence of at most ``held``;
     below, the regime is ``partial_rub`` at ``1 - held``, and at most the relative orbit's
@@ -230,7 +235,7 @@ def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: f
     """
     if d.regime == "partial_rub" and math.isfinite(held):
         gap = resolved and held < 0.5 and magnitude_n <= sigma_n
-        contact = next((t.confidence for t in d.tests if t.name.startswith("contact_")), 1.0)
+        contact = _contact_confidence(d)
         if not (gap and contact < 1.0 - held):
             return d
         why = (f"normal force {mean_n:.3g} N +- {sigma_n:.2g} N, at zero {100 * away:.1f} % "
@@ -254,7 +259,7 @@ def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: f
     if held >= 0.5:
         kept = RegimeDecision(d.regime, min(d.confidence, held), (*d.reasons, force),
                               (*d.tests, test))
-        contact = next((t.confidence for t in d.tests if t.name.startswith("contact_")), 1.0)
+        contact = _contact_confidence(d)
         if not (lowest_n >= K_SIGMA * sigma_n and contact < held):
             return kept
         why = (f"its lowest {lowest_n / sigma_n:.1f} sigma clear of zero: the rotor presses on "
