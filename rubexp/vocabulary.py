@@ -7,12 +7,14 @@ the command line's help all use the same tuples.
 
 from __future__ import annotations
 
-__all__ = ["REGIMES", "OUTPUTS", "FIGURES", "FIGURE_NEEDS", "text_name"]
+__all__ = ["REGIMES", "FULL_REGIMES", "OUTPUTS", "FIGURES", "FIGURE_NEEDS", "text_name"]
 
 #: Rub regimes, in code order (a simulator's truth stores a regime per sample as an index).
 REGIMES: tuple[str, ...] = (
     "no_rub", "partial_rub", "forward_whirl", "backward_rolling", "backward_slipping",
 )
+#: The regimes of a full contact (the rotor at the bore all the time).
+FULL_REGIMES: tuple[str, ...] = REGIMES[2:]
 #: The outputs processing can make (``--only``); each asks the product graph for what it needs.
 OUTPUTS: tuple[str, ...] = ("speed", "whirl", "runout", "regime", "eccentricity", "spectra",
                              "forces")

@@ -27,14 +27,12 @@ from dataclasses import dataclass, field
 
 from rubexp.analysis.features import RubFeatures
 from rubexp.analysis.kinematics import K_SIGMA, phi
+from rubexp.vocabulary import FULL_REGIMES
 
 _Z99 = 2.326  # the standard normal's 99th percentile
 
 __all__ = ["KinematicTest", "RegimeDecision", "classify_regime", "corroborate_contact",
            "stator_force_z", "weigh_lift_off", "FULL_REGIMES"]
-
-#: The regimes of a full contact (the rotor at the bore all the time).
-FULL_REGIMES = ("forward_whirl", "backward_rolling", "backward_slipping")
 
 
 @dataclass(frozen=True)
@@ -233,7 +231,9 @@ def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: f
     the x proximeter's halved, a slipping window's whole force came down to 1.75 sigma, and
     never below).
     """
-    if d.regime == "partial_rub" and math.isfinite(held):
+    if not math.isfinite(held):
+        return d
+    if d.regime == "partial_rub":
         gap = resolved and held < 0.5 and magnitude_n <= sigma_n
         contact = _contact_confidence(d)
         if not (gap and contact < 1.0 - held):
@@ -243,7 +243,7 @@ def weigh_lift_off(d: RegimeDecision, mean_n: float, lowest_n: float, sigma_n: f
                f"leaves the bore with probability {1.0 - held:.2f}, however weakly the radius "
                f"shows it (contact test {contact:.2g}, orbit consistency {consistency:.2g})")
         return _force_decides(d, 1.0 - held, why)
-    if d.regime not in FULL_REGIMES or not math.isfinite(held):
+    if d.regime not in FULL_REGIMES:
         return d
     if not resolved:
         if held >= 0.5:
